@@ -1,0 +1,3 @@
+from randlidar_cli.cli import main
+
+main()

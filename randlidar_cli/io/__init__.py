@@ -1,0 +1,144 @@
+"""File formats: one module per format, each with ``probe``, ``read`` and ``write``.
+
+The format of a file is chosen by its magic bytes (``probe``), never by its extension;
+the format to write is chosen by the output file's extension.
+
+Every format module provides::
+
+    NAME: str                      # "keysight-bin", "keysight-h5", ...
+    EXTENSIONS: tuple[str, ...]    # for writing, e.g. (".bin",)
+    def probe(path: Path) -> bool  # True when the file's first bytes are this format
+    def read(path: Path) -> Capture
+    def write(waveforms: Sequence[Waveform], path: Path) -> None
+
+Readers raise :class:`~randlidar_cli.errors.FormatError` (message starts with the file
+name) for anything damaged; writers are called through :func:`write`, which writes to a
+temporary file beside the target and renames it, so a killed run leaves nothing half
+written and an existing file is never replaced without ``force``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+
+from randlidar_cli.errors import FormatError
+from randlidar_cli.waveform import Capture, Waveform
+
+# Probe order matters only for formats whose magic could overlap (MATLAB v7.3 files are
+# HDF5 with a 512-byte text preamble; plain HDF5 starts with the HDF5 signature).
+_MODULES = ("keysight_bin", "keysight_h5", "npy", "keysight_csv")
+
+
+def formats() -> list[ModuleType]:
+    """The format modules in probe order (imported on first use)."""
+    return [importlib.import_module(f"randlidar_cli.io.{name}") for name in _MODULES]
+
+
+def probe(path: str | Path) -> ModuleType:
+    """The format module that recognises ``path`` by its content.
+
+    Raises
+    ------
+    FormatError
+        When the file is missing, unreadable, empty or in no supported format.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FormatError(path, "no such file")
+    if path.is_dir():
+        raise FormatError(path, "is a directory, not a capture file")
+    try:
+        size = path.stat().st_size
+        with path.open("rb"):
+            pass
+    except OSError as exc:
+        raise FormatError(path, f"cannot be read ({exc.strerror})") from exc
+    if size == 0:
+        raise FormatError(path, "file is empty")
+    for module in formats():
+        if module.probe(path):
+            return module
+    names = ", ".join(m.NAME for m in formats())
+    raise FormatError(path, f"not a supported capture format (supported: {names})")
+
+
+def read(path: str | Path, **options) -> Capture:
+    """Read every waveform record of a capture file, choosing the format by content.
+
+    Parameters
+    ----------
+    path : str or Path
+        The capture file.
+    **options
+        Passed to the format's reader (``dt`` for ``.npy`` without a sidecar).
+    """
+    path = Path(path)
+    module = probe(path)
+    return module.read(path, **options)
+
+
+def writer_for(path: str | Path) -> ModuleType:
+    """The format module that writes files with ``path``'s extension."""
+    suffix = Path(path).suffix.lower()
+    for module in formats():
+        if suffix in module.EXTENSIONS:
+            return module
+    known = ", ".join(ext for m in formats() for ext in m.EXTENSIONS)
+    raise FormatError(path, f"cannot write files ending in {suffix or '(nothing)'!r} "
+                            f"(known: {known})")
+
+
+def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
+          force: bool = False) -> Path:
+    """Write records to ``path`` in the format its extension names, atomically.
+
+    Parameters
+    ----------
+    waveforms : Waveform or sequence of Waveform
+        Records to write, in order.
+    path : str or Path
+        Output file; its extension selects the format.
+    force : bool
+        Replace an existing file.  Without it an existing file is refused.
+    """
+    path = Path(path)
+    if isinstance(waveforms, Waveform):
+        waveforms = [waveforms]
+    module = writer_for(path)
+    if path.exists() and not force:
+        raise FormatError(path, "exists already (use --force to replace it)")
+    with atomic_path(path) as tmp:
+        module.write(list(waveforms), tmp)
+    return path
+
+
+class atomic_path:
+    """Context manager giving a temporary path beside ``target``, renamed on success.
+
+    On an exception (or a kill) the temporary file is removed or left under a hidden
+    name; ``target`` is untouched until the final :func:`os.replace`.
+    """
+
+    def __init__(self, target: Path) -> None:
+        self.target = Path(target)
+        self.tmp: Path | None = None
+
+    def __enter__(self) -> Path:
+        self.target.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part"
+                                    + self.target.suffix, dir=self.target.parent)
+        os.close(fd)
+        self.tmp = Path(name)
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        assert self.tmp is not None
+        if exc_type is None:
+            os.replace(self.tmp, self.target)
+        else:
+            self.tmp.unlink(missing_ok=True)

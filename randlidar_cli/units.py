@@ -1,0 +1,108 @@
+"""Quantities with units at the edges of the program: ``"200ns"`` -> ``2e-07``.
+
+Inside the library every value is SI (seconds, metres, hertz, volts).  Units exist only
+when a user types an option or when a value is printed for a person.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+PREFIXES: dict[str, float] = {
+    "f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "µ": 1e-6, "μ": 1e-6, "m": 1e-3,
+    "c": 1e-2, "": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "T": 1e12,
+}
+
+#: Base unit symbols accepted for each physical dimension.
+DIMENSIONS: dict[str, tuple[str, ...]] = {
+    "s": ("s",),
+    "m": ("m",),
+    "Hz": ("Hz", "S/s", "Sa/s"),
+    "V": ("V",),
+    "dB": ("dB",),
+}
+
+_NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*([A-Za-zµμ/]*)\s*$")
+
+
+def parse_quantity(text: str | float | int, unit: str, *, allow_bare: bool = True) -> float:
+    """Parse a number with an optional SI prefix and unit into SI.
+
+    Parameters
+    ----------
+    text : str or float
+        For example ``"200ns"``, ``"1.5 GHz"``, ``"30cm"``, ``"128GS/s"`` or ``"2e-9"``.
+    unit : str
+        The expected base unit, one of ``s``, ``m``, ``Hz``, ``V``, ``dB``.
+    allow_bare : bool
+        Accept a bare number as already in SI.
+
+    Returns
+    -------
+    float
+        The value in SI units.
+
+    Raises
+    ------
+    ValueError
+        When the text is not a finite number followed by a known prefix and ``unit``.
+    """
+    if isinstance(text, int | float):
+        value = float(text)
+        if not math.isfinite(value):
+            raise ValueError(f"{text!r} is not a finite number")
+        return value
+    match = _QUANTITY.match(str(text))
+    if not match:
+        raise ValueError(f"{text!r} is not a quantity in {unit} (e.g. 200n{unit})")
+    number, suffix = match.groups()
+    value = float(number)
+    if not math.isfinite(value):
+        raise ValueError(f"{text!r} is not a finite number")
+    if suffix == "":
+        if not allow_bare:
+            raise ValueError(f"{text!r} needs a unit ({unit})")
+        return value
+    if unit == "dB":
+        if suffix == "dB":
+            return value
+        raise ValueError(f"{text!r}: unknown unit {suffix!r}, expected dB")
+    for symbol in DIMENSIONS[unit]:
+        if suffix.endswith(symbol):
+            prefix = suffix[: -len(symbol)]
+            if prefix in PREFIXES:
+                return value * PREFIXES[prefix]
+    raise ValueError(f"{text!r}: unknown unit {suffix!r}, expected {unit} with an SI prefix")
+
+
+_DISPLAY_PREFIXES = [(1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""),
+                     (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
+
+
+def format_quantity(value: float | None, unit: str, digits: int = 4) -> str:
+    """Format an SI value for a person: ``format_quantity(2e-7, "s") == "200 ns"``.
+
+    Parameters
+    ----------
+    value : float or None
+        Value in SI units; ``None`` and NaN print as ``"—"``.
+    unit : str
+        Base unit symbol.
+    digits : int
+        Significant digits.
+    """
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    if value == 0 or not math.isfinite(value):
+        return f"{value:g} {unit}"
+    magnitude = abs(value)
+    scale, prefix = _DISPLAY_PREFIXES[-1]
+    for scale_i, prefix_i in _DISPLAY_PREFIXES:
+        if magnitude >= scale_i * 0.9995:
+            scale, prefix = scale_i, prefix_i
+            break
+    if unit == "m" and prefix in ("k", "G", "T", "M"):
+        scale, prefix = 1.0, ""
+    return f"{value / scale:.{digits}g} {prefix}{unit}"

@@ -1,0 +1,257 @@
+"""The one data object: a waveform record and the capture (file) that holds records.
+
+A :class:`Waveform` keeps what the file says and nothing derived: the samples, the sample
+interval ``dt`` and the time of the first sample ``t0`` (seconds), the y units, the label
+and the instrument metadata.  Sample rate, duration and the time axis are computed.
+
+Samples may be stored as the instrument stored them (for example int16 codes of an
+Infiniium ``.h5`` file, or a read-only memory map of a multi-gigabyte ``.bin`` file) with
+a linear scale ``volts = raw * y_increment + y_origin``.  :attr:`Waveform.samples` gives
+float32 volts for the whole record and :meth:`Waveform.block` for a slice, so that a
+streaming analysis converts (and therefore allocates) one block at a time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+WAVEFORM_TYPES = ("unknown", "normal", "peak_detect", "average",
+                  "horizontal_histogram", "vertical_histogram", "logic")
+
+
+@dataclass(frozen=True)
+class Instrument:
+    """What the file says about the instrument and the acquisition.
+
+    Attributes
+    ----------
+    model, serial : str
+        Instrument model and serial number (empty when the file does not say).
+    date, time : str
+        Acquisition date and time as the instrument wrote them.
+    bandwidth_hz : float or None
+        Maximum analog bandwidth in hertz, where the file stores it.
+    """
+
+    model: str = ""
+    serial: str = ""
+    date: str = ""
+    time: str = ""
+    bandwidth_hz: float | None = None
+
+    def describe(self) -> str:
+        """``"MODEL (SERIAL)"`` or ``""``."""
+        if self.model and self.serial:
+            return f"{self.model} ({self.serial})"
+        return self.model or self.serial
+
+
+@dataclass(frozen=True, eq=False)
+class Waveform:
+    """One record: samples plus the header needed to interpret them.
+
+    Attributes
+    ----------
+    raw : numpy.ndarray
+        Stored samples, shape ``(points,)`` or ``(segments, points)``; may be a memory map.
+    dt : float, seconds
+        Sample interval (> 0).
+    t0 : float, seconds
+        Time of the first sample relative to the trigger.
+    label : str
+        Channel label, e.g. ``"Channel 1"``.
+    y_units : str
+        Units of :attr:`samples` (``"V"`` for analog records).
+    y_increment, y_origin : float
+        Linear scale from :attr:`raw` to :attr:`samples`.
+    waveform_type : str
+        One of :data:`WAVEFORM_TYPES`.
+    instrument : Instrument
+        Instrument metadata from the file.
+    count : int
+        Number of averages (average) or hits (histogram), 0 when not stated.
+    minimum : numpy.ndarray or None
+        For peak-detect records, the minimum buffer (``raw`` then holds the maximum).
+    time_tags : numpy.ndarray or None, seconds
+        For segmented records, each segment's trigger time since the first trigger.
+    segment_t0 : numpy.ndarray or None, seconds
+        For segmented records, each segment's own ``t0`` when the file stores one.
+    """
+
+    raw: np.ndarray
+    dt: float
+    t0: float = 0.0
+    label: str = "Channel 1"
+    y_units: str = "V"
+    y_increment: float = 1.0
+    y_origin: float = 0.0
+    waveform_type: str = "normal"
+    instrument: Instrument = field(default_factory=Instrument)
+    count: int = 0
+    minimum: np.ndarray | None = None
+    time_tags: np.ndarray | None = None
+    segment_t0: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.raw.ndim not in (1, 2):
+            raise ValueError(f"{self.label}: samples must be 1-D or 2-D, got {self.raw.shape}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"{self.label}: sample interval must be positive, got {self.dt}")
+        if self.waveform_type not in WAVEFORM_TYPES:
+            raise ValueError(f"{self.label}: unknown waveform type {self.waveform_type!r}")
+
+    # ----------------------------------------------------------------- derived values
+    @property
+    def is_segmented(self) -> bool:
+        """True for a ``(segments, points)`` record."""
+        return self.raw.ndim == 2
+
+    @property
+    def segments(self) -> int:
+        """Number of segments (1 for an unsegmented record)."""
+        return self.raw.shape[0] if self.raw.ndim == 2 else 1
+
+    @property
+    def points(self) -> int:
+        """Samples per segment."""
+        return self.raw.shape[-1]
+
+    @property
+    def sample_rate(self) -> float:
+        """Samples per second, ``1 / dt``."""
+        return 1.0 / self.dt
+
+    @property
+    def duration(self) -> float:
+        """Length of one segment in seconds, ``points * dt``."""
+        return self.points * self.dt
+
+    @property
+    def time(self) -> np.ndarray:
+        """Time axis of one segment in seconds (float64), ``t0 + i * dt``."""
+        return self.t0 + self.dt * np.arange(self.points, dtype=np.float64)
+
+    @property
+    def is_scaled(self) -> bool:
+        """True when :attr:`raw` needs the linear scale to become :attr:`samples`."""
+        return not (self.y_increment == 1.0 and self.y_origin == 0.0)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """Samples in :attr:`y_units`: float32 for analog records, never a wrapped integer.
+
+        Float32 raw samples with no scale come back as they are stored (no copy).
+        Digital (uint8) and counts records come back unscaled in their own dtype.
+        """
+        return self._scale(self.raw)
+
+    def block(self, start: int, stop: int, segment: int | None = None) -> np.ndarray:
+        """Samples ``start:stop`` of one segment (or of the record) as scaled values.
+
+        Parameters
+        ----------
+        start, stop : int
+            Sample indices within the segment.
+        segment : int, optional
+            Segment index for segmented records (required then).
+        """
+        if self.is_segmented:
+            if segment is None:
+                raise ValueError(f"{self.label}: segmented record needs a segment index")
+            return self._scale(self.raw[segment, start:stop])
+        return self._scale(self.raw[start:stop])
+
+    def iter_blocks(self, block_points: int, segment: int | None = None
+                    ) -> Iterator[np.ndarray]:
+        """Yield consecutive blocks of at most ``block_points`` scaled samples."""
+        for start in range(0, self.points, block_points):
+            yield self.block(start, min(start + block_points, self.points), segment)
+
+    def _scale(self, raw: np.ndarray) -> np.ndarray:
+        if self.waveform_type == "logic" or raw.dtype == np.uint8 and not self.is_scaled:
+            return np.asarray(raw)
+        if raw.dtype == np.float32 and not self.is_scaled:
+            return raw
+        out = np.asarray(raw, dtype=np.float32)
+        if self.is_scaled:
+            out = out * np.float32(self.y_increment) + np.float32(self.y_origin)
+        return out.astype(np.float32, copy=False)
+
+    def with_samples(self, samples: np.ndarray, **changes) -> Waveform:
+        """A copy holding new (already scaled) samples, other fields kept unless changed."""
+        return replace(self, raw=samples, y_increment=1.0, y_origin=0.0, **changes)
+
+    def nonfinite(self) -> tuple[int, ...] | None:
+        """Index of the first NaN or infinite sample, or ``None`` (scans block by block)."""
+        if self.raw.dtype.kind not in "fc":
+            return None
+        rows = self.raw if self.is_segmented else self.raw[np.newaxis]
+        step = 1 << 22
+        for seg in range(rows.shape[0]):
+            for start in range(0, rows.shape[1], step):
+                chunk = np.asarray(rows[seg, start:start + step])
+                bad = np.flatnonzero(~np.isfinite(chunk))
+                if bad.size:
+                    index = start + int(bad[0])
+                    return (seg, index) if self.is_segmented else (index,)
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class Capture:
+    """The records read from one file, in file order, with the file's format name.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The file the records came from.
+    format : str
+        ``"keysight-bin"``, ``"keysight-h5"``, ``"keysight-csv"``, ``"npy"`` or ``"matlab"``.
+    waveforms : tuple of Waveform
+        One per label (segments of one label are merged into one record).
+    """
+
+    path: Path
+    format: str
+    waveforms: tuple[Waveform, ...]
+
+    @property
+    def labels(self) -> list[str]:
+        """Labels in file order."""
+        return [w.label for w in self.waveforms]
+
+    def __getitem__(self, label: str) -> Waveform:
+        return self.get(label)
+
+    def get(self, label: str) -> Waveform:
+        """The record with that label; ``"1"``, ``"CH1"`` and ``"Channel 1"`` all match.
+
+        Raises
+        ------
+        KeyError
+            With a message that lists the labels the file holds.
+        """
+        for w in self.waveforms:
+            if w.label == label:
+                return w
+        wanted = normalise_label(label)
+        matches = [w for w in self.waveforms if normalise_label(w.label) == wanted]
+        if len(matches) == 1:
+            return matches[0]
+        raise KeyError(f"{self.path.name}: no waveform labelled {label!r} "
+                       f"(the file has {', '.join(map(repr, self.labels)) or 'none'})")
+
+
+def normalise_label(label: str) -> str:
+    """Canonical form of a channel label: ``"CH1"``, ``"1"``, ``"Channel 1"`` -> ``"channel 1"``."""
+    text = label.strip().lower()
+    for prefix in ("channel", "chan", "ch"):
+        if text.startswith(prefix) and text[len(prefix):].strip().isdigit():
+            return f"channel {int(text[len(prefix):])}"
+    if text.isdigit():
+        return f"channel {int(text)}"
+    return text
