@@ -1,0 +1,294 @@
+"""Analysis results: one object per result, stored as one HDF5 group with provenance.
+
+Layout of a results file (documented for users in ``docs/results.md``)::
+
+    /                        attrs: randlidar_results = "1" (schema), next_sequence
+    /<kind>/<UTC time>-<id>  one group per result; attrs: kind, sequence, created_utc,
+                             randlidar_version, command_line, parameters_json,
+                             inputs_json ([{path, sha256}]), summary_json (the same object
+                             as the command's --json line), and every scalar figure of
+                             the summary as its own attribute
+        <curve>              dataset; attrs unit, and for a regular axis axis_name,
+                             axis_unit, axis_start, axis_step (never an axis array)
+        tables/<name>/<col>  one 1-D dataset per column, attr unit
+
+Appending never touches existing groups: the file is copied to a temporary file beside
+it, the new group is written there, and the copy replaces the original with an atomic
+rename.  A run killed at any moment leaves the previous file intact and readable.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from randlidar_cli import __version__
+from randlidar_cli.errors import ResultsError
+
+SCHEMA = "1"
+
+
+@dataclass
+class Curve:
+    """A curve on a regular axis: ``values[i]`` at ``axis_start + i * axis_step``.
+
+    Attributes
+    ----------
+    values : numpy.ndarray
+        Curve values (any shape; the axis runs along the last dimension).
+    unit : str
+        Unit of the values (``""`` for dimensionless).
+    axis_name, axis_unit : str
+        Name and SI unit of the axis, e.g. ``"lag"``, ``"s"``.
+    axis_start, axis_step : float
+        First axis value and spacing, SI.
+    """
+
+    values: np.ndarray
+    unit: str = ""
+    axis_name: str = ""
+    axis_unit: str = ""
+    axis_start: float | None = None
+    axis_step: float | None = None
+
+
+@dataclass
+class Result:
+    """One analysis result, ready for JSON and for an HDF5 group.
+
+    Attributes
+    ----------
+    kind : str
+        Analysis name, e.g. ``"range"``, ``"spectrum"``; the HDF5 group's parent.
+    summary : dict
+        The figures, exactly the object the command prints with ``--json``.
+    curves : dict of str to Curve or numpy.ndarray
+        Curves to store as datasets.
+    tables : dict of str to dict of str to numpy.ndarray
+        Column tables (e.g. per-window results); columns named with unit suffixes.
+    parameters : dict
+        Analysis parameters in SI.
+    inputs : list of Path
+        Input files (hashed with SHA-256 when stored).
+    """
+
+    kind: str
+    summary: dict[str, Any]
+    curves: dict[str, Curve | np.ndarray] = field(default_factory=dict)
+    tables: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    parameters: dict[str, Any] = field(default_factory=dict)
+    inputs: list[Path] = field(default_factory=list)
+
+
+def sha256(path: str | Path, block: int = 1 << 22) -> str:
+    """Hex SHA-256 of a file, read in blocks."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        while chunk := fh.read(block):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Plain JSON types: numpy scalars and arrays to Python, NaN and inf to ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def is_results_file(path: str | Path) -> bool:
+    """True when ``path`` is an HDF5 file written by this module."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as fh:
+            return fh.attrs.get("randlidar_results") is not None
+    except OSError:
+        return False
+
+
+def append(path: str | Path, results: Result | list[Result], *, force: bool = False,
+           argv: list[str] | None = None) -> list[str]:
+    """Append results to a results file (created if absent), atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The HDF5 results file.
+    results : Result or list of Result
+        Results to add, one group each, in order.
+    force : bool
+        Replace a file that exists but is not a results file.
+    argv : list of str, optional
+        The command line to record; defaults to ``sys.argv``.
+
+    Returns
+    -------
+    list of str
+        The HDF5 paths of the new groups.
+    """
+    import h5py
+
+    path = Path(path)
+    results = [results] if isinstance(results, Result) else list(results)
+    existing = path.exists()
+    if existing and not is_results_file(path):
+        if not force:
+            raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
+                               "(use --force to replace it)")
+        existing = False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    command_line = " ".join(argv if argv is not None else ["randlidar", *sys.argv[1:]])
+    hashes: dict[Path, str] = {}
+    try:
+        if existing:
+            shutil.copy2(path, tmp)
+        with h5py.File(tmp, "a" if existing else "w") as fh:
+            fh.attrs["randlidar_results"] = SCHEMA
+            names = []
+            for result in results:
+                for p in result.inputs:
+                    if Path(p) not in hashes:
+                        hashes[Path(p)] = sha256(p)
+                names.append(_write_group(fh, result, command_line, hashes))
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return names
+
+
+def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str]) -> str:
+    sequence = int(fh.attrs.get("next_sequence", 0))
+    fh.attrs["next_sequence"] = sequence + 1
+    now = time.gmtime()
+    stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", now)
+    name = f"{result.kind}/{stamp}-{sequence:04d}"
+    group = fh.create_group(name)
+    attrs = group.attrs
+    attrs["kind"] = result.kind
+    attrs["sequence"] = sequence
+    attrs["created_utc"] = stamp
+    attrs["randlidar_version"] = __version__
+    attrs["command_line"] = command_line
+    attrs["parameters_json"] = json.dumps(to_jsonable(result.parameters))
+    attrs["inputs_json"] = json.dumps([{"path": str(Path(p).resolve()), "sha256": hashes[Path(p)]}
+                                       for p in result.inputs])
+    summary = to_jsonable(result.summary)
+    attrs["summary_json"] = json.dumps(summary)
+    for key, value in summary.items():
+        if isinstance(value, bool | int | float | str) and key not in attrs:
+            attrs[key] = value
+    for key, curve in result.curves.items():
+        if not isinstance(curve, Curve):
+            curve = Curve(np.asarray(curve))
+        ds = group.create_dataset(key, data=np.asarray(curve.values),
+                                  compression="gzip" if np.size(curve.values) > 4096 else None)
+        ds.attrs["unit"] = curve.unit
+        if curve.axis_start is not None:
+            ds.attrs["axis_name"] = curve.axis_name
+            ds.attrs["axis_unit"] = curve.axis_unit
+            ds.attrs["axis_start"] = float(curve.axis_start)
+            ds.attrs["axis_step"] = float(curve.axis_step)
+    for table_name, columns in result.tables.items():
+        table = group.create_group(f"tables/{table_name}")
+        for column, values in columns.items():
+            ds = table.create_dataset(column, data=np.asarray(values))
+            ds.attrs["unit"] = _unit_from_suffix(column)
+    return "/" + name
+
+
+def _unit_from_suffix(name: str) -> str:
+    for suffix, unit in (("_s", "s"), ("_m", "m"), ("_hz", "Hz"), ("_db", "dB"), ("_v", "V")):
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+@dataclass
+class StoredResult:
+    """A result group read back from a results file."""
+
+    group: str
+    kind: str
+    sequence: int
+    created_utc: str
+    command_line: str
+    summary: dict[str, Any]
+    parameters: dict[str, Any]
+    inputs: list[dict[str, str]]
+    curves: dict[str, Curve]
+    tables: dict[str, dict[str, np.ndarray]]
+
+
+def load(path: str | Path) -> list[StoredResult]:
+    """Every result group of a results file, in the order the results were written.
+
+    Raises
+    ------
+    ResultsError
+        When the file is not a randlidar results file or is damaged.
+    """
+    import h5py
+
+    path = Path(path)
+    if not path.exists():
+        raise ResultsError(f"{path.name}: no such file")
+    try:
+        fh = h5py.File(path, "r")
+    except OSError as exc:
+        raise ResultsError(f"{path.name}: not an HDF5 file or damaged ({exc})") from exc
+    with fh:
+        if fh.attrs.get("randlidar_results") is None:
+            raise ResultsError(f"{path.name}: not a randlidar results file")
+        out = []
+        try:
+            for kind in fh:
+                for name in fh[kind]:
+                    out.append(_read_group(fh[kind][name]))
+        except (KeyError, ValueError, OSError, json.JSONDecodeError) as exc:
+            raise ResultsError(f"{path.name}: damaged results group ({exc})") from exc
+    return sorted(out, key=lambda r: r.sequence)
+
+
+def _read_group(group) -> StoredResult:
+    attrs = group.attrs
+    curves: dict[str, Curve] = {}
+    tables: dict[str, dict[str, np.ndarray]] = {}
+    for key, item in group.items():
+        if key == "tables":
+            for tname, tgroup in item.items():
+                tables[tname] = {c: tgroup[c][()] for c in tgroup}
+            continue
+        a = item.attrs
+        curves[key] = Curve(item[()], str(a.get("unit", "")), str(a.get("axis_name", "")),
+                            str(a.get("axis_unit", "")),
+                            float(a["axis_start"]) if "axis_start" in a else None,
+                            float(a["axis_step"]) if "axis_step" in a else None)
+    return StoredResult(group.name, str(attrs["kind"]), int(attrs["sequence"]),
+                        str(attrs["created_utc"]), str(attrs["command_line"]),
+                        json.loads(attrs["summary_json"]), json.loads(attrs["parameters_json"]),
+                        json.loads(attrs["inputs_json"]), curves, tables)
