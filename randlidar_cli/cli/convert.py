@@ -1,0 +1,37 @@
+"""``randlidar convert IN OUT``: between .bin, .h5, .csv/.tsv and .npy."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command("convert")
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.argument("target", type=click.Path(dir_okay=False))
+@click.option("--channel", "channels", multiple=True, metavar="LABEL",
+              help="Convert only this channel (repeatable); .npy output needs exactly one.")
+@click.option("--dt", type=str, default=None, metavar="TIME",
+              help="Sample interval when SOURCE is a .npy file without its sidecar.")
+@click.option("--force", is_flag=True, help="Replace TARGET if it exists.")
+def command(source: str, target: str, channels: tuple[str, ...], dt: str | None,
+            force: bool) -> None:
+    """Convert SOURCE to the format named by TARGET's extension (.bin, .h5, .csv,
+    .tsv, .npy). Samples are kept exactly (float32 volts); dt, t0, labels and the
+    instrument metadata travel with them. An existing TARGET is refused unless --force."""
+    from pathlib import Path
+
+    from randlidar_cli import io
+    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.options import SECONDS
+    from randlidar_cli.errors import FormatError
+
+    if Path(source).resolve() == Path(target).resolve():
+        raise click.UsageError("SOURCE and TARGET are the same file")
+    io.writer_for(target)  # unknown extension: fail before reading anything
+    if Path(target).exists() and not force:
+        raise FormatError(target, "exists already (use --force to replace it)")
+    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
+    capture = load_capture(source, **options)
+    waveforms = [capture.get(c) for c in channels] if channels else list(capture.waveforms)
+    io.write(waveforms, target, force=force)
+    click.echo(f"wrote {target} ({len(waveforms)} record(s) from {capture.format})", err=True)
