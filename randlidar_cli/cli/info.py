@@ -12,16 +12,24 @@ from randlidar_cli.cli.options import json_option
 @json_option
 @click.option("--dt", type=str, default=None, metavar="TIME",
               help="Sample interval for a .npy file without its sidecar.")
-def command(files: tuple[str, ...], as_json: bool, dt: str | None) -> None:
+@click.option("--check", is_flag=True,
+              help="Also scan every sample (block by block) for NaN or infinite values; "
+                   "the first one is reported with its position and the exit status is 1.")
+def command(files: tuple[str, ...], as_json: bool, dt: str | None, check: bool) -> None:
     """Show each file's waveform records: label, points, segments, sample rate, duration,
-    y units, instrument and date. With --json, one JSON object per file."""
+    y units, instrument and date. With --json, one JSON object per file.
+
+    The header is read and the samples are memory-mapped, so even a multi-gigabyte capture
+    opens at once; --check reads every sample."""
     from randlidar_cli.capture_info import describe
-    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.common import load_capture, select
     from randlidar_cli.cli.options import SECONDS, echo_json
 
     options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
     for path in files:
         capture = load_capture(path, **options)
+        if check:
+            select(capture, capture.labels)
         summary = describe(capture)
         if as_json:
             echo_json(summary)
@@ -35,14 +43,27 @@ def _render(capture, summary: dict) -> None:
     from randlidar_cli.cli.options import stdout_console
     from randlidar_cli.units import format_quantity
 
-    table = Table(title=f"{capture.path.name} ({summary['format']})", title_justify="left")
-    for column in ("label", "points", "segments", "sample rate", "duration", "t0",
-                   "y units", "type", "instrument", "date"):
-        table.add_column(column, justify="right" if column in ("points", "segments") else "left")
+    instruments = {(w.instrument.describe(), w.instrument.date, w.instrument.time)
+                   for w in capture.waveforms}
+    shared = len(instruments) == 1
+    caption = ""
+    if shared:
+        name, date, clock = next(iter(instruments))
+        caption = "  ".join(x for x in (name, date, clock) if x)
+    table = Table(title=f"{capture.path.name} ({summary['format']})", title_justify="left",
+                  caption=caption or None, caption_justify="left")
+    columns = ["label", "points", "segs", "rate", "duration", "t0", "units", "type"]
+    if not shared:
+        columns += ["instrument", "date"]
+    for column in columns:
+        table.add_column(column, justify="right" if column in ("points", "segs") else "left",
+                         no_wrap=column in ("label", "points", "rate", "duration", "t0"))
     for w in capture.waveforms:
-        table.add_row(w.label, f"{w.points:,}", str(w.segments),
-                      format_quantity(w.sample_rate, "Sa/s"),
-                      format_quantity(w.duration, "s"), format_quantity(w.t0, "s"),
-                      w.y_units, w.waveform_type, w.instrument.describe(),
-                      " ".join(x for x in (w.instrument.date, w.instrument.time) if x))
+        row = [w.label, f"{w.points:,}", str(w.segments), format_quantity(w.sample_rate, "Sa/s"),
+               format_quantity(w.duration, "s"), format_quantity(w.t0, "s"), w.y_units or "-",
+               "digital" if w.raw.dtype == "uint8" else w.waveform_type]
+        if not shared:
+            row += [w.instrument.describe(),
+                    " ".join(x for x in (w.instrument.date, w.instrument.time) if x)]
+        table.add_row(*row)
     stdout_console().print(table)

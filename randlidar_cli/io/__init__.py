@@ -60,7 +60,8 @@ def probe(path: str | Path) -> ModuleType:
         raise FormatError(path, f"cannot be read ({exc.strerror})") from exc
     if size == 0:
         raise FormatError(path, "file is empty")
-    for module in formats():
+    for name in _MODULES:  # imported one at a time: the first match stops the search
+        module = importlib.import_module(f"randlidar_cli.io.{name}")
         if module.probe(path):
             return module
     names = ", ".join(m.NAME for m in formats())
