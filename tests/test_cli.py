@@ -45,7 +45,8 @@ def test_version():
 def test_missing_file_is_one_line_exit_1():
     out = main_subprocess("info", "no-such-capture.bin")
     assert out.returncode == 1
-    assert out.stderr.strip().splitlines() == ["randlidar: error: no-such-capture.bin: no such file"]
+    expected = "randlidar: error: no-such-capture.bin: no such file"
+    assert out.stderr.strip().splitlines() == [expected]
     assert out.stdout == ""
 
 
