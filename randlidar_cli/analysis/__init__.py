@@ -1,0 +1,14 @@
+"""Analyses: pure functions on arrays (SI units), never reading files.
+
+Modules
+-------
+correlation
+    Shared cross-correlation primitives: normalisation, FFT cross-correlation (single,
+    paired and all-pairs batches), sub-sample peak position, FWHM, central lobe.
+ranging
+    Distance, peak-sidelobe ratio, targets, windows and statistics from S/R traces.
+crosstalk
+    Maximal correlation of every signal with every reference (parallel channels).
+sweep
+    Precision, peak-sidelobe ratio and detection probability against SNR.
+"""
