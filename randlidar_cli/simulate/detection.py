@@ -1,0 +1,244 @@
+"""The detection chain: photodetector, amplifier, oscilloscope bandwidth, noise, 10-bit ADC.
+
+Order of the elements (each one can be switched off; all off gives the ideal trace,
+the normalised intensity itself):
+
+1. **Photodetector** response: an ``order``-pole Butterworth low-pass of the given -3 dB
+   bandwidth (order 1, the default, is the single-pole RC response of an amplified
+   photodiode such as the Newport 818-BB-30A, 1.5 GHz).
+2. **Responsivity and gain**: volts = ``responsivity [A/W] * gain [V/A] * P [W]``, where
+   ``P = power * I`` and the intensity ``I`` of a channel has a mean of 1.
+3. **Oscilloscope** analog bandwidth: a 4-pole Butterworth (UXR: 20 GHz).
+4. **Detection noise**: white Gaussian noise at the ADC of standard deviation
+   ``10**(-snr/20)`` times the standard deviation of the trace's fluctuation after steps
+   1-3 (the paper's definition, applied to the band-limited trace so that the SNR of the
+   written trace is the SNR asked for).
+5. **Quantisation**: ``bits`` (UXR: 10) over a full scale that is either given (centred on
+   the trace mean) or chosen to hold the trace with a 4-sigma noise margin; samples
+   beyond it clip and are counted.
+
+The analog filters are digital IIR filters (bilinear transform, ``scipy.signal.butter``)
+run with :func:`scipy.signal.sosfilt` at an internal rate ``oversample * sample_rate`` high
+enough for the intensity's bandwidth; their state is carried from block to block, and a
+pre-roll (40 time constants of the slowest filter) removes the start-up transient.  The
+ADC then takes every ``oversample``-th sample, aliasing what the filters let through, as a
+real oscilloscope does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+#: The scope's filter order (a flat, steep response like a real-time oscilloscope's).
+SCOPE_ORDER = 4
+
+
+@dataclass(frozen=True)
+class DetectionParams:
+    """Parameters of the measurement chain (SI units; ``None`` switches an element off).
+
+    Attributes
+    ----------
+    detector_bandwidth_hz : float or None, Hz
+        Photodetector -3 dB bandwidth.
+    detector_order : int
+        Butterworth order of the photodetector response (1 = single pole).
+    scope_bandwidth_hz : float or None, Hz
+        Oscilloscope -3 dB bandwidth (4-pole Butterworth).
+    responsivity_a_per_w : float or None, A/W
+        Photodiode responsivity; ``None`` with ``gain_v_per_a`` ``None`` writes intensity.
+    gain_v_per_a : float or None, V/A
+        Transimpedance gain of the amplifier.
+    power_w : float, W
+        Mean optical power of a reference channel at its detector.
+    bits : int or None
+        ADC resolution.
+    full_scale_v : float or None, volts
+        ADC full scale (peak to peak); ``None`` chooses it from the trace.
+    """
+
+    detector_bandwidth_hz: float | None = 1.5e9
+    detector_order: int = 1
+    scope_bandwidth_hz: float | None = 20e9
+    responsivity_a_per_w: float | None = 0.8
+    gain_v_per_a: float | None = 1000.0
+    power_w: float = 0.18e-3
+    bits: int | None = 10
+    full_scale_v: float | None = None
+
+    @property
+    def volts_per_intensity(self) -> float:
+        """Volts for a unit (mean-channel) intensity: ``R G P``, or 1 when switched off."""
+        if self.responsivity_a_per_w is None or self.gain_v_per_a is None:
+            return 1.0
+        return self.responsivity_a_per_w * self.gain_v_per_a * self.power_w
+
+    def as_dict(self) -> dict:
+        """JSON-ready dict, with the scope order and the volts scale stated."""
+        out = asdict(self)
+        out["detector_response"] = (f"Butterworth low-pass, order {self.detector_order}"
+                                    if self.detector_bandwidth_hz else "off")
+        out["scope_response"] = (f"Butterworth low-pass, order {SCOPE_ORDER}"
+                                 if self.scope_bandwidth_hz else "off")
+        out["volts_per_unit_intensity"] = self.volts_per_intensity
+        return out
+
+    def filters(self) -> list[tuple[float, int]]:
+        """The enabled analog filters as ``(bandwidth_hz, order)``."""
+        out = []
+        if self.detector_bandwidth_hz:
+            out.append((self.detector_bandwidth_hz, self.detector_order))
+        if self.scope_bandwidth_hz:
+            out.append((self.scope_bandwidth_hz, SCOPE_ORDER))
+        return out
+
+
+def oversampling(params: DetectionParams, sample_rate: float, intensity_bandwidth: float
+                 ) -> int:
+    """Integer factor of the internal simulation rate over the ADC rate.
+
+    1 without filters (the samples of the intensity are then exact whatever the rate);
+    otherwise large enough that the internal Nyquist frequency exceeds 1.25 times the
+    intensity bandwidth and every filter's cutoff.
+    """
+    bands = [b for b, _ in params.filters()]
+    if not bands:
+        return 1
+    need = 2.5 * max([intensity_bandwidth, *bands])
+    return max(1, math.ceil(need / sample_rate - 1e-9))
+
+
+def settle_samples(params: DetectionParams, internal_rate: float) -> int:
+    """Pre-roll samples (internal rate) for the filters to forget their start."""
+    bands = [b for b, _ in params.filters()]
+    if not bands:
+        return 0
+    order = max(o for _, o in params.filters())
+    return math.ceil(40.0 * order / (2.0 * np.pi * min(bands)) * internal_rate)
+
+
+class AnalogChain:
+    """The photodetector and scope filters with their state, for ``traces`` traces.
+
+    Parameters
+    ----------
+    params : DetectionParams
+        Chain parameters.
+    internal_rate : float, Hz
+        Rate at which blocks are fed.
+    traces : int
+        Number of traces filtered side by side (axis 0 of every block).
+    """
+
+    def __init__(self, params: DetectionParams, internal_rate: float, traces: int) -> None:
+        from scipy.signal import butter
+
+        self.params = params
+        sections = [butter(order, band, btype="low", fs=internal_rate, output="sos")
+                    for band, order in params.filters()]
+        self.sos = np.vstack(sections) if sections else None
+        self.zi: np.ndarray | None = None
+        self.traces = traces
+
+    def prime(self, levels: np.ndarray) -> None:
+        """Start every filter in the steady state of a constant input ``levels``."""
+        if self.sos is None:
+            return
+        from scipy.signal import sosfilt_zi
+
+        base = sosfilt_zi(self.sos)  # (sections, 2) for a unit step
+        self.zi = base[:, np.newaxis, :] * np.asarray(levels, dtype=np.float64)[None, :, None]
+
+    def process(self, block: np.ndarray) -> np.ndarray:
+        """Filter a ``(traces, b)`` block of intensity and scale it to volts."""
+        out = block
+        if self.sos is not None:
+            from scipy.signal import sosfilt
+
+            if self.zi is None:
+                self.prime(block[:, 0])
+            out, self.zi = sosfilt(self.sos, block, axis=-1, zi=self.zi)
+        return out * self.params.volts_per_intensity
+
+
+@dataclass
+class Digitised:
+    """One trace after noise and ADC: what the capture file stores.
+
+    Attributes
+    ----------
+    raw : numpy.ndarray
+        int16 ADC codes (``bits`` set) or float32 volts.
+    y_increment, y_origin : float, volts
+        ``volts = raw * y_increment + y_origin``.
+    noise_sigma_v : float, volts
+        Standard deviation of the added noise (0 without noise).
+    clipped : int
+        Samples outside the ADC range.
+    """
+
+    raw: np.ndarray
+    y_increment: float
+    y_origin: float
+    noise_sigma_v: float
+    clipped: int
+
+
+def noise_sigma(clean: np.ndarray, snr_db: float | None) -> float:
+    """``10**(-snr/20)`` times the fluctuation's standard deviation (volts); 0 for None."""
+    if snr_db is None:
+        return 0.0
+    return float(10.0 ** (-snr_db / 20.0) * _std(clean))
+
+
+def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
+             rng: np.random.Generator, block: int = 1 << 22) -> Digitised:
+    """Add detection noise and quantise one clean trace (volts, float32), block by block."""
+    sigma = noise_sigma(clean, snr_db)
+    n = clean.size
+    if params.bits:
+        levels = 1 << params.bits
+        if params.full_scale_v:
+            centre = float(_mean(clean))
+            span = params.full_scale_v
+        else:
+            lo, hi = float(clean.min()) - 4 * sigma, float(clean.max()) + 4 * sigma
+            centre, span = 0.5 * (lo + hi), 1.02 * max(hi - lo, 1e-12)
+        lsb = span / levels
+        raw = np.empty(n, dtype=np.int16)
+    else:
+        raw = np.empty(n, dtype=np.float32)
+    clipped = 0
+    for start in range(0, n, block):
+        chunk = clean[start:start + block].astype(np.float64)
+        if sigma:
+            chunk += sigma * rng.standard_normal(chunk.size)
+        if params.bits:
+            codes = np.rint((chunk - centre) / lsb)
+            low, high = -(levels // 2), levels // 2 - 1
+            clipped += int(np.count_nonzero((codes < low) | (codes > high)))
+            raw[start:start + block] = np.clip(codes, low, high).astype(np.int16)
+        else:
+            raw[start:start + block] = chunk.astype(np.float32)
+    if params.bits:
+        return Digitised(raw, lsb, centre, sigma, clipped)
+    return Digitised(raw, 1.0, 0.0, sigma, 0)
+
+
+def _mean(x: np.ndarray, block: int = 1 << 22) -> float:
+    total = 0.0
+    for start in range(0, x.size, block):
+        total += float(np.sum(x[start:start + block], dtype=np.float64))
+    return total / max(x.size, 1)
+
+
+def _std(x: np.ndarray, block: int = 1 << 22) -> float:
+    mean = _mean(x, block)
+    total = 0.0
+    for start in range(0, x.size, block):
+        d = x[start:start + block].astype(np.float64) - mean
+        total += float(d @ d)
+    return math.sqrt(total / max(x.size, 1))
