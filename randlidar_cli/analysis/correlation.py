@@ -297,9 +297,12 @@ def peak_offset(c: np.ndarray, i: int, method: str = "gaussian") -> float:
 
 def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> float:
     lo, hi = max(0, i - half), min(len(c), i + half + 1)
-    seg = c[lo:hi]  # the peak sits in the middle, far from the segment's wrap-around
-    spec = np.fft.rfft(seg)
+    seg = c[lo:hi]
     n = seg.size
+    # remove the line through the end points: the periodic extension becomes continuous
+    # and the trigonometric interpolant does not ring (Gibbs) at the peak
+    trend = seg[0] + (seg[-1] - seg[0]) * np.arange(n) / (n - 1)
+    spec = np.fft.rfft(seg - trend)
     k = np.arange(spec.size)
     weight = np.full(spec.size, 2.0)
     weight[0] = 1.0
@@ -308,6 +311,7 @@ def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> flo
     positions = (i - lo) + np.linspace(-1.0, 1.0, 2 * factor + 1)
     phase = np.exp(2j * np.pi * np.outer(positions, k) / n)
     values = (phase @ (spec * weight)).real / n
+    values += seg[0] + (seg[-1] - seg[0]) * positions / (n - 1)
     j = int(np.argmax(values))
     step = 1.0 / factor
     if 0 < j < values.size - 1:

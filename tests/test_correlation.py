@@ -1,0 +1,137 @@
+"""Cross-correlation primitives: convention, lag sign, batches, sub-sample peak, FWHM."""
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from randlidar_cli.analysis import correlation as C
+from randlidar_cli.errors import DataError
+
+
+def band_limited_pair(n, dt, band_hz, delay_s, rng, pad=512, shape="gauss"):
+    """(signal, reference): band-limited noise and the same noise delayed by ``delay_s``.
+
+    The delay is applied in the frequency domain (exact for any fraction of a sample).
+    ``shape="gauss"``: Gaussian spectrum, power -3 dB at ``band_hz``; ``"brick"``: cut.
+    """
+    w = rng.standard_normal(n + 2 * pad)
+    f = np.fft.rfftfreq(w.size, dt)
+    spec = np.fft.rfft(w)
+    if shape == "gauss":
+        spec *= np.exp(-0.5 * np.log(2) * (f / band_hz) ** 2)
+    else:
+        spec[f > band_hz] = 0
+    ref = np.fft.irfft(spec, w.size)[pad:pad + n]
+    sig = np.fft.irfft(spec * np.exp(-2j * np.pi * f * delay_s), w.size)[pad:pad + n]
+    return sig, ref
+
+
+def direct(s, r, lags):
+    """The definition, summed by hand: c[k] = sum_t s[t+k] r[t] / min(N)."""
+    s, r = C.normalise(s), C.normalise(r)
+    out = []
+    for k in lags:
+        total = sum(s[t + k] * r[t] for t in range(len(r)) if 0 <= t + k < len(s))
+        out.append(total / min(len(s), len(r)))
+    return np.array(out)
+
+
+def test_normalise_mean_variance_copy_and_integers():
+    x = np.array([30000, 30001, 29999, 30002], dtype=np.int16)  # sums overflow int16
+    y = C.normalise(x)
+    assert y.dtype == np.float64
+    assert abs(y.mean()) < 1e-12 and abs(y.std() - 1) < 1e-12
+    f = np.arange(5, dtype=np.float32)
+    C.normalise(f)
+    assert f[1] == 1.0  # input untouched
+    rows = C.normalise(np.array([[1.0, 2, 3], [5, 5, 6]]))
+    np.testing.assert_allclose(rows.std(axis=1), 1)
+
+
+@pytest.mark.parametrize("bad", [np.full(10, 0.3), np.zeros(4, np.int8), np.array([])])
+def test_normalise_refuses_constant_or_empty(bad):
+    with pytest.raises(DataError, match="no variance|no samples"):
+        C.normalise(bad, "signal")
+
+
+def test_identical_traces_give_one_at_zero_lag():
+    x = np.random.default_rng(0).standard_normal(1000)
+    lags, c = C.xcorr(x, 3 * x + 7, 1e-9)
+    assert c[lags == 0][0] == pytest.approx(1.0, abs=1e-12)
+    assert c.max() == c[lags == 0][0]
+
+
+@pytest.mark.parametrize("delay", [5, -9])
+def test_positive_lag_means_signal_after_reference(delay):
+    rng = np.random.default_rng(1)
+    r = rng.standard_normal(700)
+    s = np.roll(r, delay)  # s[t] = r[t - delay]: arrives `delay` samples later
+    lags, c = C.xcorr(s, r, 2e-10)
+    assert lags[np.argmax(c)] == pytest.approx(delay * 2e-10)
+
+
+@pytest.mark.parametrize("ns, nr, gate", [(97, 97, None), (120, 80, None), (80, 120, None),
+                                          (101, 101, (-7e-9, 12e-9)), (64, 64, 5e-9)])
+def test_xcorr_matches_definition(ns, nr, gate):
+    rng = np.random.default_rng(ns + nr)
+    s, r = rng.standard_normal(ns), rng.standard_normal(nr)
+    lags, c = C.xcorr(s, r, 1e-9, gate)
+    k = np.rint(lags / 1e-9).astype(int)
+    np.testing.assert_allclose(c, direct(s, r, k), atol=1e-12)
+    if gate is None:  # and scipy's full correlation, same convention
+        ref = scipy.signal.correlate(C.normalise(s), C.normalise(r)) / min(ns, nr)
+        np.testing.assert_array_equal(k, scipy.signal.correlation_lags(ns, nr))
+        np.testing.assert_allclose(c, ref, atol=1e-12)
+
+
+def test_batches_equal_single_correlations():
+    rng = np.random.default_rng(2)
+    sig, ref = rng.standard_normal((3, 600)), rng.standard_normal((4, 600))
+    for gate in [(-20e-9, 35e-9), 3e-9, None]:
+        lags, batch = C.xcorr_batch(sig, ref, 1e-9, gate)
+        cmax, lag_max = C.xcorr_max(sig, ref, 1e-9, gate, dtype=np.float64, chunk=2)
+        for i in range(3):
+            for j in range(4):
+                one_lags, one = C.xcorr(sig[i], ref[j], 1e-9, gate)
+                np.testing.assert_allclose(lags, one_lags)
+                np.testing.assert_allclose(batch[i, j], one, atol=1e-12)
+                assert cmax[i, j] == pytest.approx(one.max(), abs=1e-12)
+                assert lag_max[i, j] == one_lags[np.argmax(one)]
+        pair_lags, pairs = C.xcorr_pairs(sig, ref[:3], 1e-9, gate, dtype=np.float64)
+        for i in range(3):
+            np.testing.assert_allclose(pairs[i], batch[i, i], atol=1e-12)
+
+
+def test_gate_excluding_every_lag():
+    x = np.random.default_rng(3).standard_normal(100)
+    with pytest.raises(DataError, match="excludes every lag"):
+        C.xcorr(x, x, 1e-9, (200e-9, 300e-9))
+
+
+def test_parabolic_is_biased_gaussian_and_fft_are_not():
+    """Band-limited (1.5 GHz) peaks sampled at 10 GS/s: ~3 samples FWHM."""
+    rng = np.random.default_rng(4)
+    dt = 1e-10
+    errors = {"gaussian": [], "parabolic": [], "fft": []}
+    for frac in np.linspace(0.05, 0.95, 10):
+        s, r = band_limited_pair(8192, dt, 1.5e9, (7 + frac) * dt, rng)
+        lags, c = C.xcorr(s, r, dt, (-40 * dt, 40 * dt))
+        i = int(np.argmax(c))
+        for method, errs in errors.items():
+            errs.append(lags[i] / dt + C.peak_offset(c, i, method) - (7 + frac))
+    worst = {m: np.abs(e).max() for m, e in errors.items()}
+    assert worst["parabolic"] > 0.02          # several hundredths of a sample
+    assert worst["gaussian"] < 0.005 and worst["fft"] < 0.005
+    assert worst["parabolic"] > 5 * worst["gaussian"]
+
+
+def test_fwhm_of_a_gaussian_and_lobe_of_a_sinc():
+    x = np.arange(-200, 201)
+    sigma = 7.3
+    g = np.exp(-0.5 * (x / sigma) ** 2)
+    assert C.fwhm(g, 200, 2e-12) == pytest.approx(2 * np.sqrt(2 * np.log(2)) * sigma * 2e-12,
+                                                  rel=2e-3)
+    sinc = np.sinc((x - 0.3) / 10.0)  # zeros at x = 0.3 +- 10
+    lo, hi = C.central_lobe(sinc, 200)
+    assert (lo, hi) == (190, 212)     # c[190] and c[211]: first samples past the zeros
+    assert np.isnan(C.fwhm(np.ones(9), 4, 1.0))
