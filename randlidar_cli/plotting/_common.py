@@ -1,0 +1,236 @@
+"""Shared helpers of the figure modules: matplotlib set-up, axes, units and prefixes.
+
+matplotlib is imported only inside :func:`pyplot` (``Agg`` backend, no display), so that
+importing :mod:`randlidar_cli.plotting` costs nothing until a figure is drawn.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from randlidar_cli.errors import RandlidarError
+
+#: Figure size in inches and resolution in dots per inch of every figure (640 × 400 px).
+SIZE = (6.4, 4.0)
+DPI = 100
+
+_PREFIXES = [(1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""),
+             (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
+#: Units that take SI prefixes on an axis (dB, dimensionless values do not).
+_PREFIXABLE = {"s", "Hz", "m", "V", "W", "A"}
+
+
+def pyplot():
+    """``matplotlib.pyplot`` with the non-interactive ``Agg`` backend.
+
+    Raises
+    ------
+    RandlidarError
+        When matplotlib is not installed (one line: how to install it).
+    """
+    try:
+        import matplotlib
+    except ImportError as exc:  # pragma: no cover - matplotlib is a test dependency
+        raise RandlidarError("figures need matplotlib: pip install 'randlidar[plot]'") from exc
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def new_figure(ncols: int = 1, nrows: int = 1, width: float | None = None,
+               height: float | None = None, width_ratios: Sequence[float] | None = None):
+    """A figure with ``nrows × ncols`` axes (constrained layout), and the axes array.
+
+    ``width`` and ``height`` are in inches (default :data:`SIZE`, scaled per panel).
+    """
+    plt = pyplot()
+    w = width if width is not None else SIZE[0] * (1 if ncols == 1 else 0.75 * ncols)
+    h = height if height is not None else SIZE[1] * (1 if nrows == 1 else 0.75 * nrows)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(w, h), dpi=DPI, layout="constrained",
+                             squeeze=False, width_ratios=width_ratios)
+    return fig, axes.ravel()
+
+
+def to_png(fig) -> bytes:
+    """The figure as PNG bytes; the figure is closed."""
+    plt = pyplot()
+    buffer = io.BytesIO()
+    try:
+        fig.savefig(buffer, format="png", dpi=DPI)
+    finally:
+        plt.close(fig)
+    return buffer.getvalue()
+
+
+def prefix(values: Any, unit: str) -> tuple[float, str]:
+    """Scale and prefixed unit to show SI ``values`` with, e.g. ``(1e-9, "ns")``.
+
+    Parameters
+    ----------
+    values : array_like
+        Values in SI ``unit``; the largest finite magnitude chooses the prefix.
+    unit : str
+        Base unit symbol (``"s"``, ``"Hz"``, ``"m"``, ...). Distances below 1 m use
+        ``cm`` from 10 cm to 1 m and ``mm`` from 0.1 mm to 10 cm, as a lab writes them.
+
+    Returns
+    -------
+    scale : float
+        Divide SI values by this to plot them.
+    label : str
+        The prefixed unit for the axis label.
+    """
+    if unit not in _PREFIXABLE:
+        return 1.0, unit
+    arr = np.abs(np.asarray(values, dtype=float)).ravel()
+    arr = arr[np.isfinite(arr) & (arr > 0)]
+    if arr.size == 0:
+        return 1.0, unit
+    magnitude = float(arr.max())
+    if unit == "m":
+        if magnitude >= 1.0:
+            return 1.0, "m"
+        if magnitude >= 0.1:
+            return 1e-2, "cm"
+        if magnitude >= 1e-4:
+            return 1e-3, "mm"
+    for scale, p in _PREFIXES:
+        if magnitude >= scale * 0.9995:
+            return scale, p + unit
+    return _PREFIXES[-1][0], _PREFIXES[-1][1] + unit
+
+
+def label(name: str, unit: str) -> str:
+    """Axis label ``"name (unit)"``, or ``name`` alone for dimensionless values."""
+    return f"{name} ({unit})" if unit else name
+
+
+def fmt(value: Any, unit: str, digits: int = 3) -> str:
+    """A value for an annotation, e.g. ``fmt(4.5e-11, "s") == "45 ps"``; ``—`` for null."""
+    if value is None or isinstance(value, float) and not math.isfinite(value):
+        return "—"
+    if unit == "dB":
+        return f"{value:.{digits}g} dB"
+    scale, text = prefix([value], unit)
+    return f"{value / scale:.{digits}g} {text}".strip()
+
+
+def axis(curve) -> np.ndarray:
+    """The x axis of a curve: ``axis_start + i * axis_step`` (sample index without one)."""
+    n = np.shape(curve.values)[-1]
+    if curve.axis_start is None or curve.axis_step is None:
+        return np.arange(n, dtype=float)
+    return curve.axis_start + curve.axis_step * np.arange(n, dtype=float)
+
+
+def find_curve(result, names: Iterable[str], axis_unit: str | None = None):
+    """The first curve of ``result`` named in ``names``; else the first on ``axis_unit``.
+
+    Returns ``None`` when the result has no such curve.
+    """
+    curves = getattr(result, "curves", {}) or {}
+    for name in names:
+        curve = _as_curve(curves.get(name))
+        if curve is not None:
+            return curve
+    if axis_unit is not None:
+        for name, curve in curves.items():
+            curve = _as_curve(curve)
+            if curve is not None and curve.axis_unit == axis_unit and not _is_trace(name):
+                return curve
+    return None
+
+
+def trace_curves(result) -> dict[str, Any]:
+    """The intensity-trace excerpts of a result: curves named ``trace*`` or ``*_trace``."""
+    out = {}
+    for name, curve in (getattr(result, "curves", {}) or {}).items():
+        curve = _as_curve(curve)
+        if curve is not None and _is_trace(name):
+            out[name] = curve
+    return out
+
+
+def _is_trace(name: str) -> bool:
+    return name.startswith("trace") or name.endswith("_trace")
+
+
+def _as_curve(curve):
+    from randlidar_cli.results import Curve
+
+    if curve is None:
+        return None
+    if isinstance(curve, Curve) or hasattr(curve, "values"):
+        return curve
+    return Curve(np.asarray(curve))
+
+
+def title(result) -> str:
+    """A short title naming the analysed channel(s) of a result."""
+    s = getattr(result, "summary", {}) or {}
+    if s.get("signal") or s.get("reference"):
+        return f"{s.get('signal', '?')} vs {s.get('reference', '?')}"
+    parts = [str(s[k]) for k in ("channel", "manifest") if s.get(k)]
+    if s.get("path"):
+        parts.insert(0, str(s["path"]).rsplit("/", 1)[-1])
+    return " · ".join(parts)
+
+
+def number(value: Any) -> float:
+    """A summary value as float (``None`` and non-numbers to NaN)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def array(value: Any) -> np.ndarray:
+    """A summary list (or nested lists) as a float array, nulls as NaN, shape kept."""
+    if value is None:
+        return np.array([], dtype=float)
+    return np.array(_nan(value), dtype=float)
+
+
+def _nan(value: Any) -> Any:
+    if isinstance(value, list | tuple):
+        return [_nan(v) for v in value]
+    return math.nan if value is None else value
+
+
+def decimate(x: np.ndarray, y: np.ndarray, points: int = 4000,
+             mode: str = "minmax") -> tuple[np.ndarray, np.ndarray]:
+    """Fewer points to draw, keeping what the eye needs.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        Abscissa and ordinate, same length.
+    points : int
+        Approximate number of points to keep.
+    mode : {"minmax", "max"}
+        ``"minmax"`` keeps each block's minimum and maximum (traces, correlations);
+        ``"max"`` keeps each block's maximum, like a spectrum analyser's peak detector.
+    """
+    n = y.size
+    if n <= points:
+        return x, y
+    per = int(math.ceil(n / (points // 2 if mode == "minmax" else points)))
+    blocks = n // per
+    yb = y[: blocks * per].reshape(blocks, per)
+    xb = x[: blocks * per].reshape(blocks, per)
+    rows = np.arange(blocks)
+    hi = np.nanargmax(yb, axis=1)
+    if mode == "max":
+        return xb[rows, hi], yb[rows, hi]
+    lo = np.nanargmin(yb, axis=1)
+    first = np.minimum(lo, hi)
+    second = np.maximum(lo, hi)
+    xs = np.column_stack([xb[rows, first], xb[rows, second]]).ravel()
+    ys = np.column_stack([yb[rows, first], yb[rows, second]]).ravel()
+    return xs, ys

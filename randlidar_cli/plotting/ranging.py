@@ -1,0 +1,164 @@
+"""Ranging figures: S–R cross-correlation with the targets (Fig. 4(e,f)), the crosstalk
+matrix (Fig. 6(b,d)) with the pair correlations (Fig. 7(b)), and precision, peak-sidelobe
+ratio and detection probability against SNR (Fig. 5) of ``parallel-random-lidar.tex``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from randlidar_cli.plotting._common import (
+    array,
+    axis,
+    decimate,
+    find_curve,
+    fmt,
+    label,
+    new_figure,
+    number,
+    prefix,
+    title,
+)
+
+C = 299_792_458.0
+#: Most pair correlations overlaid on one crosstalk figure.
+MAX_PAIRS = 16
+
+
+def _targets(summary: dict) -> list[tuple[float, float, float]]:
+    """``(lag_s, distance_m, psl_db)`` of every reported target, strongest first."""
+    out = []
+    for t in summary.get("targets") or []:
+        out.append((number(t.get("lag_s")), number(t.get("distance_m")), number(t.get("psl_db"))))
+    if not out and summary.get("lag_s") is not None:
+        out.append((number(summary.get("lag_s")), number(summary.get("distance_m")),
+                    number(summary.get("psl_db"))))
+    return [t for t in out if np.isfinite(t[0])]
+
+
+def xcorr_figure(result):
+    """S–R cross-correlation against lag, each detected target marked with its distance.
+
+    Uses the curve ``xcorr`` (or ``correlation``, ``cross_correlation``, or the first curve
+    on a seconds axis); a distance axis on top when a target ties lag to distance.
+    """
+    curve = find_curve(result, ("xcorr", "cross_correlation", "correlation"), axis_unit="s")
+    if curve is None:
+        return None
+    s = result.summary
+    lag = axis(curve)
+    c = np.asarray(curve.values, dtype=float).reshape(-1, lag.size)[0]
+    scale, unit = prefix(lag, "s")
+    fig, (ax,) = new_figure()
+    xs, ys = decimate(lag, c)
+    ax.plot(xs / scale, ys, lw=0.8, color="C0", label="S ⋆ R")
+    targets = _targets(s)
+    for i, (tl, dist, psl) in enumerate(targets):
+        ax.axvline(tl / scale, color="C3", ls="--", lw=0.9,
+                   label="detected target" if i == 0 else None)
+        text = f"D = {fmt(dist, 'm')}" + (f"\nPSL {psl:.1f} dB" if np.isfinite(psl) else "")
+        ax.annotate(text, (tl / scale, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(4, -4), textcoords="offset points", va="top", fontsize="x-small",
+                    color="C3")
+    if targets and np.isfinite(targets[0][1]):
+        n_air = number(result.parameters.get("group_index", 1.0)) \
+            if hasattr(result, "parameters") else 1.0
+        n_air = n_air if np.isfinite(n_air) and n_air > 0 else 1.0
+        tau0 = targets[0][0] - 2 * n_air * targets[0][1] / C
+        dscale, dunit = prefix([C * (lag[-1] - tau0) / (2 * n_air)], "m")
+        top = ax.secondary_xaxis(
+            "top", functions=(lambda x: C * (x * scale - tau0) / (2 * n_air) / dscale,
+                              lambda d: (d * dscale * 2 * n_air / C + tau0) / scale))
+        top.set_xlabel(label("distance D", dunit), fontsize="small")
+    fwhm = number(s.get("fwhm_s"))
+    if np.isfinite(fwhm):
+        ax.text(0.02, 0.04, f"peak FWHM {fmt(fwhm, 's')} → resolution "
+                f"{fmt(number(s.get('resolution_m', C * fwhm / 2)), 'm')}",
+                transform=ax.transAxes, fontsize="x-small")
+    ax.set_xlabel(label("lag τ (S after R)", unit))
+    ax.set_ylabel("normalised cross-correlation")
+    ax.legend(loc="upper left", fontsize="small")
+    ax.set_title(f"Cross-correlation — {title(result)}".rstrip(" —"), fontsize="medium",
+                 loc="left")
+    return fig
+
+
+def crosstalk_matrix_figure(result):
+    """The maximal correlation of every signal with every reference, as an image."""
+    s = result.summary
+    m = array(s.get("max_correlation"))
+    if m.ndim != 2 or m.size == 0:
+        return None
+    signals = [str(x) for x in s.get("signals") or []]
+    refs = [str(x) for x in s.get("references") or []]
+    fig, (ax,) = new_figure(width=5.6, height=4.6)
+    image = ax.imshow(m, cmap="viridis", vmin=0, vmax=max(1.0, float(np.nanmax(m))),
+                      origin="upper", interpolation="nearest")
+    fig.colorbar(image, ax=ax, label="max |S ⋆ R| over the range gate")
+    n_s, n_r = m.shape
+    if n_r <= 24 and len(refs) == n_r:
+        ax.set_xticks(range(n_r), refs, rotation=45 if n_r > 4 else 0, ha="right"
+                      if n_r > 4 else "center", fontsize="small")
+    if n_s <= 24 and len(signals) == n_s:
+        ax.set_yticks(range(n_s), signals, fontsize="small")
+    if n_s * n_r <= 36:
+        for (i, j), v in np.ndenumerate(m):
+            ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize="small",
+                    color="k" if v > 0.6 else "w")
+    ax.set_xlabel("reference")
+    ax.set_ylabel("signal")
+    lo, hi = number(s.get("diagonal_min")), number(s.get("off_diagonal_max"))
+    ax.set_title(f"Crosstalk: diagonal min {lo:.3g}, off-diagonal max {hi:.3g}",
+                 fontsize="medium")
+    return fig
+
+
+def crosstalk_pairs_figure(result):
+    """The S–R correlation curves of a crosstalk result (Fig. 6(b), 7(b)), when stored."""
+    curves = {k: c for k, c in (result.curves or {}).items()
+              if getattr(c, "axis_unit", "") == "s" and np.ndim(c.values) == 1}
+    if not curves:
+        return None
+    fig, (ax,) = new_figure()
+    allx = np.concatenate([axis(c) for c in curves.values()])
+    scale, unit = prefix(allx, "s")
+    for i, (name, curve) in enumerate(list(curves.items())[:MAX_PAIRS]):
+        xs, ys = decimate(axis(curve), np.asarray(curve.values, dtype=float))
+        ax.plot(xs / scale, ys - 1.2 * i, lw=0.8,
+                label=name.removeprefix("xcorr_").replace("_", " ⋆ "))
+    ax.set_xlabel(label("lag τ", unit))
+    ax.set_ylabel("cross-correlation (offset for clarity)")
+    ax.legend(loc="upper right", fontsize="x-small")
+    ax.set_title("Signal–reference correlations", fontsize="medium")
+    return fig
+
+
+def sweep_figure(result):
+    """Precision, peak-sidelobe ratio (3 dB line) and detection probability against SNR."""
+    s = result.summary
+    table = next(iter((getattr(result, "tables", None) or {}).values()), {})
+    def col(key):
+        return array(s.get(key)) if s.get(key) is not None else array(table.get(key))
+    snr = col("snr_db")
+    if snr.size == 0:
+        return None
+    fig, axes = new_figure(ncols=3, width=12.8, height=3.8)
+    precision = col("precision_m")
+    pscale, punit = prefix(precision, "m")
+    panels = ((axes[0], precision / pscale if precision.size else precision,
+               label("precision", punit), "(a) precision"),
+              (axes[1], col("psl_db"), "peak-sidelobe ratio (dB)", "(b) peak-sidelobe ratio"),
+              (axes[2], col("detection_probability"), "detection probability",
+               "(c) detection probability"))
+    for ax, y, ylabel, name in panels:
+        if y.size == snr.size:
+            ax.plot(snr, y, "o-", ms=4, lw=1)
+        ax.set_xlabel("SNR (dB)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(name, fontsize="medium")
+        ax.grid(alpha=0.3)
+    threshold = number(getattr(result, "parameters", {}).get("threshold_db", 3.0))
+    axes[1].axhline(threshold if np.isfinite(threshold) else 3.0, color="k", ls="--", lw=0.9,
+                    label="detection threshold")
+    axes[1].legend(loc="lower right", fontsize="small")
+    axes[2].set_ylim(-0.05, 1.05)
+    return fig

@@ -1,0 +1,180 @@
+"""Spatial-channel and interference figures: the correlation map with its radial profile
+and fit (Fig. 3(c,d)) and the interference curves with their fits (Fig. 7(c,d)) of
+``parallel-random-lidar.tex``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from randlidar_cli.plotting._common import (
+    array,
+    axis,
+    find_curve,
+    fmt,
+    label,
+    new_figure,
+    number,
+    prefix,
+)
+
+
+def _map_points(result):
+    """``(dx, dy, value)`` arrays of the spatial correlation map, or ``None``.
+
+    Read from a table holding ``dx_m``, ``dy_m`` and a value column (``max_correlation``
+    or the first other column), else from a 2-D curve ``map`` whose regular axis is Δx
+    (the same step assumed along Δy, centred).
+    """
+    for columns in (getattr(result, "tables", None) or {}).values():
+        if "dx_m" in columns and "dy_m" in columns:
+            value_key = "max_correlation" if "max_correlation" in columns else next(
+                (k for k in columns if k not in ("dx_m", "dy_m", "x_m", "y_m")), None)
+            if value_key is not None:
+                return (np.asarray(columns["dx_m"], dtype=float),
+                        np.asarray(columns["dy_m"], dtype=float),
+                        np.asarray(columns[value_key], dtype=float))
+    curve = find_curve(result, ("map", "correlation_map"))
+    if curve is not None and np.ndim(curve.values) == 2:
+        values = np.asarray(curve.values, dtype=float)
+        x = axis(curve)
+        step = curve.axis_step if curve.axis_step else 1.0
+        y = (np.arange(values.shape[0]) - (values.shape[0] - 1) / 2) * step
+        xx, yy = np.meshgrid(x, y)
+        return xx.ravel(), yy.ravel(), values.ravel()
+    return None
+
+
+def spatial_figure(result):
+    """Spatial correlation map (Δx, Δy) and its azimuthal average against Δr with the fit.
+
+    The fit drawn is the stored curve ``radial_fit`` when there is one, else the model
+    ``background + (peak − background)·2^(−(Δr/HWHM)²)`` from the summary.
+    """
+    s = result.summary
+    points = _map_points(result)
+    profile = find_curve(result, ("radial_profile", "radial", "profile"), axis_unit="m")
+    if points is None and profile is None:
+        return None
+    fig, axes = new_figure(ncols=2, width=11.0, height=4.4)
+    ax_map, ax_r = axes
+    if points is not None:
+        dx, dy, v = points
+        scale, unit = prefix(np.concatenate([dx, dy]), "m")
+        art = ax_map.scatter(dx / scale, dy / scale, c=v, s=max(4.0, 4000.0 / max(v.size, 1)),
+                             marker="s", cmap="viridis", vmin=0)
+        fig.colorbar(art, ax=ax_map, label=r"max$_{\Delta t}$ $|C_s|$")
+        ax_map.set_aspect("equal")
+        ax_map.set_xlabel(label("Δx", unit))
+        ax_map.set_ylabel(label("Δy", unit))
+    else:
+        ax_map.set_axis_off()
+    ax_map.set_title("(c) maximal cross-correlation", fontsize="medium")
+    hwhm = number(s.get("hwhm_m"))
+    if profile is not None:
+        r = axis(profile)
+        y = np.asarray(profile.values, dtype=float).reshape(-1, r.size)[0]
+        rscale, runit = prefix(r, "m")
+        ax_r.plot(r / rscale, y, "o", ms=4, label="azimuthal average")
+        fit = find_curve(result, ("radial_fit", "fit"))
+        if fit is not None:
+            fr = axis(fit)
+            ax_r.plot(fr / rscale, np.asarray(fit.values, dtype=float).reshape(-1, fr.size)[0],
+                      "-", color="C3", label="Gaussian + constant fit")
+        elif np.isfinite(hwhm) and hwhm > 0:
+            peak, bg = number(s.get("peak")), number(s.get("background"))
+            fr = np.linspace(0, r.max() if r.size else 4 * hwhm, 200)
+            if np.isfinite(peak) and np.isfinite(bg):
+                ax_r.plot(fr / rscale, bg + (peak - bg) * 2.0 ** (-(fr / hwhm) ** 2), "-",
+                          color="C3", label="Gaussian + constant fit")
+        if np.isfinite(hwhm):
+            ax_r.axvline(hwhm / rscale, color="k", ls=":", lw=0.9)
+            err = number(s.get("hwhm_err_m"))
+            text = f"HWHM = {fmt(hwhm, 'm')}" + (f" ± {fmt(err, 'm', 2)}"
+                                                  if np.isfinite(err) else "")
+            width = number(s.get("channel_width_m"))
+            if np.isfinite(width):
+                text += f"\nchannel width {fmt(width, 'm')}"
+            n = number(s.get("channels_estimate"))
+            if np.isfinite(n):
+                text += f"\n≈ {n:.0f} channels"
+            ax_r.text(0.97, 0.95, text, transform=ax_r.transAxes, ha="right", va="top",
+                      fontsize="small")
+        ax_r.set_xlabel(label("Δr", runit))
+        ax_r.set_ylabel("max cross-correlation")
+        ax_r.legend(loc="center right", fontsize="small")
+    else:
+        ax_r.set_axis_off()
+    ax_r.set_title("(d) radial profile", fontsize="medium")
+    pos = s.get("fixed_position_m")
+    if pos is not None:
+        where = ", ".join(f"{number(p) / 1e-3:g}" for p in np.ravel(pos)) + " mm"
+        name = str(s.get("manifest", "")).rsplit("/", 1)[-1]
+        fig.suptitle(f"Spatial correlation — {name}, fixed detector at ({where})",
+                     fontsize="medium")
+    return fig
+
+
+def _loglog_fit(ax, x, y, slope, color, name):
+    """Draw ``y`` against ``x`` in log-log with the straight line of the stated slope."""
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if not ok.any():
+        return
+    ax.loglog(x[ok], y[ok], "o", color=color, ms=4, label=name)
+    if np.isfinite(slope):
+        intercept = np.mean(np.log10(y[ok]) - slope * np.log10(x[ok]))
+        xf = np.geomspace(x[ok].min(), x[ok].max(), 50)
+        ax.loglog(xf, 10 ** intercept * xf ** slope, "-", color=color, lw=1,
+                  label=f"fit, slope {slope:.2f}")
+
+
+def interference_figure(result):
+    """The interference study: correlations against SNR, against T, and against M."""
+    s = result.summary
+    snr = array(s.get("snr_db"))
+    t = array(s.get("T_s"))
+    m = array(s.get("M"))
+    panels = [p for p, ok in (("snr", snr.size > 0), ("T", t.size > 0), ("M", m.size > 0))
+              if ok]
+    if not panels:
+        return None
+    fig, axes = new_figure(ncols=len(panels), width=4.4 * len(panels), height=3.9)
+    for ax, panel in zip(axes, panels, strict=True):
+        if panel == "snr":
+            for key, style, name in (("auto_vs_snr", "ks-", r"$I_\alpha\star I_\alpha$"),
+                                     ("cross_vs_snr", "o:", r"$I_\alpha\star I_\beta$"),
+                                     ("interference_vs_snr", "^--",
+                                      r"$I_\alpha\star I_{\alpha,\beta}$")):
+                y = array(s.get(key))
+                if y.size == snr.size:
+                    ax.plot(snr, y, style, ms=4, label=name)
+            ax.set_xlabel("SNR (dB)")
+            ax.set_ylabel("maximal correlation")
+            ax.set_ylim(-0.05, 1.1)
+            ax.set_title("(c) correlations vs detection SNR", fontsize="medium")
+        elif panel == "T":
+            tscale, tunit = prefix(t, "s")
+            _loglog_fit(ax, t / tscale, array(s.get("cross")), number(s.get("slope_cross")),
+                        "C0", r"$I_\alpha\star I_\beta$")
+            _loglog_fit(ax, t / tscale, array(s.get("interference")),
+                        number(s.get("slope_interference")), "C3",
+                        r"$I_\alpha\star I_{\alpha,\beta}$")
+            ax.set_xlabel(label("accumulation time T", tunit))
+            ax.set_ylabel("maximal correlation")
+            ax.set_title("(d) decay with accumulation time", fontsize="medium")
+        else:
+            _loglog_fit(ax, m, array(s.get("inc")), number(s.get("exponent_inc")), "C2",
+                        r"$I_\alpha\star I_{inc}$")
+            _loglog_fit(ax, m, array(s.get("coh")), number(s.get("exponent_coh")), "C4",
+                        r"$I_\alpha\star I_{coh}$")
+            from matplotlib.ticker import NullFormatter
+
+            ok = m[np.isfinite(m) & (m > 0)]
+            ax.set_xticks(ok, [f"{v:g}" for v in ok])
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlabel("overlapping channels M")
+            ax.set_ylabel("maximal correlation")
+            ax.set_title("growth with channel count", fontsize="medium")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize="x-small")
+        ax.grid(alpha=0.3, which="both")
+    return fig
