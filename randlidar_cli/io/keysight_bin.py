@@ -256,7 +256,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
 
 def _plan(path: Path, w: Waveform) -> list[tuple[lay.RecordHeader, list[tuple[int, np.ndarray]]]]:
     """The records (header, [(buffer_type, 1-D samples)]) that store ``w``."""
-    samples = _stored(path, w, w.samples)
+    samples = _stored(path, w)
     rows = samples if w.is_segmented else samples[np.newaxis]
     min_rows = None
     if w.minimum is not None:
@@ -303,17 +303,21 @@ def _plan(path: Path, w: Waveform) -> list[tuple[lay.RecordHeader, list[tuple[in
     return plan
 
 
-def _stored(path: Path, w: Waveform, samples: np.ndarray) -> np.ndarray:
-    """``samples`` in the dtype a ``.bin`` buffer stores: float32, uint8 or int32."""
-    if samples.dtype in (np.uint8, np.bool_) or w.waveform_type == "logic":
-        if samples.dtype not in (np.uint8, np.bool_) and samples.size and (
-                samples.min() < 0 or samples.max() > 255):
-            raise FormatError(path, f"{w.label!r}: logic samples must lie in 0..255")
-        return np.asarray(samples, dtype="u1")
-    if samples.dtype.kind in "iu":
-        if samples.size and (samples.min() < -_INT32_MAX - 1 or samples.max() > _INT32_MAX):
-            raise FormatError(path, f"{w.label!r}: counts do not fit 32 bits")
-        return np.asarray(samples, dtype="<i4")
+def _stored(path: Path, w: Waveform) -> np.ndarray:
+    """The samples of ``w`` in the dtype a ``.bin`` buffer stores: float32, uint8 or int32.
+
+    Unscaled integer records keep their integers (uint8/bool/logic as digital, others as
+    int32 counts); everything else is written as scaled float32 (:attr:`Waveform.samples`).
+    """
+    raw = w.raw
+    if not w.is_scaled and (raw.dtype.kind in "bui" or w.waveform_type == "logic"):
+        low, high = (0, 255) if raw.dtype.kind == "b" or raw.dtype == np.uint8 or (
+            w.waveform_type == "logic") else (-_INT32_MAX - 1, _INT32_MAX)
+        if raw.dtype.kind not in "bui" or raw.size and (raw.min() < low or raw.max() > high):
+            kind = "logic samples" if high == 255 else "counts"
+            raise FormatError(path, f"{w.label!r}: {kind} do not fit {low}..{high} integers")
+        return np.asarray(raw, dtype="u1" if high == 255 else "<i4")
+    samples = w.samples
     if samples.dtype.kind != "f":
         raise FormatError(path, f"{w.label!r}: cannot store {samples.dtype} samples")
     return np.asarray(samples, dtype="<f4")
