@@ -62,7 +62,7 @@ def read(path: Path, dt: float | None = None, **options) -> Capture:
         raw = np.load(path, mmap_mode="r", allow_pickle=False)
     except (ValueError, OSError, EOFError) as exc:
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise FormatError(path, f"damaged .npy file ({message})") from exc
+        raise FormatError(path, f"damaged or unsupported .npy file ({message})") from exc
     if raw.dtype.names is not None or raw.dtype.kind not in "iuf":
         raise FormatError(path, f"unsupported sample type {raw.dtype} (need int/float)")
     if raw.ndim not in (1, 2) or raw.size == 0:
