@@ -165,3 +165,114 @@ def available_memory() -> int:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return 1 << 62
+
+
+def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
+    """Render a scene and write its captures, ``truth.json`` (and ``scan.csv``).
+
+    Parameters
+    ----------
+    cfg : randlidar_cli.simulate.scenes.SceneConfig
+        The scene.
+    output_dir : str or Path
+        Directory for the files (created when missing).
+    force : bool
+        Replace existing files; without it existing files are refused before any work.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each capture is written.
+
+    Returns
+    -------
+    dict
+        The content of ``truth.json``.
+    """
+    import json
+    from pathlib import Path
+
+    from randlidar_cli import __version__, io
+    from randlidar_cli.simulate import scenes
+    from randlidar_cli.simulate.detection import digitise
+    from randlidar_cli.waveform import Instrument, Waveform
+
+    laser, jobs = scenes.build(cfg)
+    out_dir = Path(output_dir)
+    names = [o.file for job in jobs for o in job.outputs] + ["truth.json"]
+    if cfg.scene == "scan":
+        names.append("scan.csv")
+    existing = [n for n in names if (out_dir / n).exists()]
+    if existing and not force:
+        raise scenes.SimulationError(f"{out_dir / existing[0]} exists already "
+                                     "(use --force to replace it)")
+    fs, points = cfg.sample_rate_hz, cfg.points
+    detection = cfg.effective_detection()
+    instrument = Instrument(model="randlidar-sim", serial=f"seed{cfg.seed}"[:11],
+                            bandwidth_hz=detection.scope_bandwidth_hz)
+    captures: list[dict] = []
+    total = sum(len(job.outputs) for job in jobs)
+    for ji, job in enumerate(jobs):
+        clean = render(laser, job.traces, detection, fs, points, job.t_start_s)
+        for oi, output in enumerate(job.outputs):
+            waves, infos = [], []
+            for ti, (index, snr) in enumerate(zip(output.traces, output.snr_db, strict=True)):
+                spec = job.traces[index]
+                rng = np.random.default_rng([cfg.seed, 1, ji, oi, ti])
+                dig = digitise(clean[index], detection, snr, rng)
+                waves.append(Waveform(raw=dig.raw, dt=1.0 / fs, t0=0.0, label=spec.label,
+                                      y_units="V", y_increment=dig.y_increment,
+                                      y_origin=dig.y_origin, instrument=instrument))
+                infos.append({"label": spec.label, **spec.info, "snr_db": snr,
+                              "noise_sigma_v": dig.noise_sigma_v,
+                              "adc_lsb_v": dig.y_increment if detection.bits else None,
+                              "clipped_samples": dig.clipped})
+            io.write(waves, out_dir / output.file, force=force)
+            captures.append({"file": output.file, **output.info, "traces": infos})
+            if progress is not None:
+                progress(len(captures), total)
+        del clean
+    truth = _truth(cfg, laser, captures, __version__, scenes)
+    with io.atomic_path(out_dir / "truth.json") as tmp:
+        tmp.write_text(json.dumps(truth, indent=2, default=_json_default) + "\n")
+    if cfg.scene == "scan":
+        with io.atomic_path(out_dir / "scan.csv") as tmp:
+            rows = ["file,x_m,y_m"] + [f"{c['file']},{c['x_m']:.9g},{c['y_m']:.9g}"
+                                       for c in captures]
+            tmp.write_text("\n".join(rows) + "\n")
+    return truth
+
+
+def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dict:
+    channels: dict[tuple, dict] = {}
+    for capture in captures:
+        for trace in capture["traces"]:
+            for member in trace.get("members", [trace]):
+                key = (member.get("channel"), member.get("distance_m"))
+                if "distance_m" in member and key not in channels:
+                    channels[key] = {k: member[k] for k in ("channel", "distance_m", "delay_s")}
+    return {
+        "generator": f"randlidar {version} simulate",
+        "scene": cfg.scene, "seed": cfg.seed,
+        "speed_of_light_m_per_s": scenes.SPEED_OF_LIGHT, "group_index": cfg.group_index,
+        "delay_definition": "2 * distance * group_index / speed_of_light",
+        "laser": {**laser.params.as_dict(), "intensity_bandwidth_hz": laser.bandwidth_hz,
+                  "mode_frequencies": "q*FSR + cumulative U[0, 2*spread*FSR/M] spacings, "
+                                      "independent per group q; phases U[0, 2pi)"},
+        "detection": cfg.effective_detection().as_dict(),
+        "snr_definition": "noise std = 10**(-snr/20) * std of the band-limited trace",
+        "sampling": {"sample_rate_hz": cfg.sample_rate_hz, "dt_s": 1.0 / cfg.sample_rate_hz,
+                     "duration_s": cfg.points / cfg.sample_rate_hz, "points": cfg.points,
+                     "t0_s": 0.0},
+        "geometry": {"magnification": cfg.magnification, "radius_w0": cfg.radius_w0,
+                     "w0_detector_m": laser.params.w0_m * cfg.magnification,
+                     "attenuation_db": cfg.attenuation_db, "isolation": cfg.isolation,
+                     "coherent_mixing": cfg.coherent},
+        "channels": [channels[k] for k in sorted(channels)],
+        "captures": captures,
+    }
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"cannot write {type(obj).__name__} to JSON")

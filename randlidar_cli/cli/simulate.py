@@ -1,0 +1,171 @@
+"""``randlidar simulate SCENE -o DIR``: synthetic captures with a known answer."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+
+from randlidar_cli.cli.options import DECIBELS, HERTZ, METRES, POSITIVE_SECONDS, Quantity
+from randlidar_cli.units import PREFIXES
+
+VOLTS = Quantity("V", positive=True)
+SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
+
+
+class Watts(click.ParamType):
+    """Optical power such as ``0.18mW`` (bare numbers are watts); must be positive."""
+
+    name = "power"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None):
+        if isinstance(value, float):
+            return value
+        text = str(value).strip()
+        number = text[:-1] if text.endswith("W") else text
+        scale = 1.0
+        if text.endswith("W") and number and number[-1] in PREFIXES and not number[-1].isdigit():
+            scale, number = PREFIXES[number[-1]], number[:-1]
+        try:
+            result = float(number) * scale
+        except ValueError:
+            self.fail(f"{value!r} is not a power (e.g. 0.18mW)", param, ctx)
+        if not result > 0:
+            self.fail(f"{value!r} must be positive", param, ctx)
+        return result
+
+
+class Position(click.ParamType):
+    """A detector-plane position ``X,Y`` with units, e.g. ``2.9mm,0mm`` (bare: metres)."""
+
+    name = "X,Y"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None):
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).split(",")
+        if len(parts) != 2:
+            self.fail(f"{value!r} is not a position X,Y (e.g. 2.9mm,0mm)", param, ctx)
+        return tuple(METRES.convert(p.strip(), param, ctx) for p in parts)
+
+
+@click.command("simulate")
+@click.argument("scene", type=click.Choice(SCENES))
+@click.option("-o", "--output", "output_dir", required=True,
+              type=click.Path(file_okay=False), help="Directory for captures and truth.json.")
+@click.option("--format", "fmt", type=click.Choice(["bin", "h5"]), default="bin",
+              show_default=True, help="Capture format.")
+@click.option("--force", is_flag=True, help="Replace existing files.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Random seed (same seed, same bytes).")
+@click.option("--duration", type=POSITIVE_SECONDS, default="1us", show_default=True)
+@click.option("--sample-rate", type=HERTZ, default="128GS/s", show_default=True)
+@click.option("--snr", "snrs", type=DECIBELS, multiple=True,
+              help="SNR of the signal traces (repeat for a sweep, one capture each) "
+                   "[default: 20dB].")
+@click.option("--reference-snr", type=DECIBELS, help="SNR of the reference traces "
+              "[default: as --snr].")
+@click.option("--no-noise", is_flag=True, help="No detection noise.")
+@click.option("--distance", "distances", type=METRES, multiple=True,
+              help="Target distance (repeatable: a D series for 'single', one per channel "
+                   "for 'parallel'/'mixed').")
+@click.option("--channels", type=int, help="Number of channels (parallel, mixed).")
+@click.option("--position", "positions", type=Position(), multiple=True,
+              help="Channel position X,Y at the detector plane (repeatable).")
+@click.option("--radius", type=float, default=2.9, show_default=True,
+              help="r/w0 of the default channel ring.")
+@click.option("--no-isolation", is_flag=True, help="single/parallel: unisolated channel "
+              "(propagation scrambles the echo).")
+@click.option("--incoherent", is_flag=True, help="mixed: add echo intensities, not fields.")
+@click.option("--attenuation", type=DECIBELS, default="0.7dB", show_default=True,
+              help="Echo power loss relative to the reference.")
+@click.option("--group-index", type=float, default=1.0, show_default=True,
+              help="Group index of air in 2 D n_g / c.")
+@click.option("--modes", type=int, default=300, show_default=True,
+              help="Transverse modes M.")
+@click.option("--groups", type=int, default=40, show_default=True,
+              help="Longitudinal mode groups Q.")
+@click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
+              help="Free spectral range.")
+@click.option("--transverse-spread", type=float,
+              help="Transverse modes fill this fraction of an FSR [default: 1, degenerate "
+                   "0.02].")
+@click.option("--wavelength", type=METRES, default="1064nm", show_default=True)
+@click.option("--w0", type=METRES, default="150um", show_default=True,
+              help="Fundamental beam radius at the output coupler.")
+@click.option("--magnification", type=float, default=6.7, show_default=True,
+              help="Output-coupler to detector-plane magnification.")
+@click.option("--detector-bandwidth", type=HERTZ, default="1.5GHz", show_default=True)
+@click.option("--detector-order", type=int, default=1, show_default=True,
+              help="Butterworth order of the detector response (1: single pole).")
+@click.option("--no-detector", is_flag=True, help="No photodetector band limit.")
+@click.option("--scope-bandwidth", type=HERTZ, default="20GHz", show_default=True)
+@click.option("--no-scope", is_flag=True, help="No oscilloscope band limit.")
+@click.option("--power", type=Watts(), default="0.18mW", show_default=True,
+              help="Mean optical power of a reference at its detector.")
+@click.option("--responsivity", type=float, default=0.8, show_default=True, help="A/W.")
+@click.option("--gain", type=float, default=1000.0, show_default=True,
+              help="Transimpedance gain, V/A.")
+@click.option("--no-gain", is_flag=True, help="Write the normalised intensity (1 V = mean).")
+@click.option("--bits", type=int, default=10, show_default=True, help="ADC resolution.")
+@click.option("--no-quantisation", is_flag=True, help="Keep float32 samples (no ADC).")
+@click.option("--full-scale", type=VOLTS,
+              help="ADC full scale, peak to peak [default: fit the trace].")
+@click.option("--ideal", is_flag=True, help="Switch off detector, scope, gain, noise, ADC.")
+@click.option("--scan-step", type=METRES, default="0.2mm", show_default=True)
+@click.option("--scan-extent", type=METRES, default="0.6mm", show_default=True,
+              help="Half-width of the scan grid around the fixed detector.")
+def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opts) -> None:
+    """Write synthetic random-LiDAR captures with a known answer.
+
+    SCENE is single (Fig. 4), parallel (Fig. 6), mixed (Fig. 7), degenerate or detuned
+    (Fig. 1) or scan (Fig. 3).  Every parameter, the seed and the true delay and
+    distance of every channel go to DIR/truth.json.
+    """
+    import sys
+
+    from randlidar_cli.simulate import DetectionParams, LaserParams, run_scene
+    from randlidar_cli.simulate.scenes import SceneConfig, SimulationError
+
+    o = opts
+    ideal = o["ideal"]
+    if o["no_noise"] or ideal:
+        snrs: tuple = (None,)
+    else:
+        snrs = tuple(o["snrs"]) or (20.0,)
+    detection = DetectionParams(
+        detector_bandwidth_hz=None if (o["no_detector"] or ideal) else o["detector_bandwidth"],
+        detector_order=o["detector_order"],
+        scope_bandwidth_hz=None if (o["no_scope"] or ideal) else o["scope_bandwidth"],
+        responsivity_a_per_w=None if (o["no_gain"] or ideal) else o["responsivity"],
+        gain_v_per_a=None if (o["no_gain"] or ideal) else o["gain"],
+        power_w=o["power"],
+        bits=None if (o["no_quantisation"] or ideal) else o["bits"],
+        full_scale_v=o["full_scale"])
+    if o["detector_order"] < 1:
+        raise SimulationError("--detector-order must be at least 1")
+    cfg = SceneConfig(
+        scene=scene, seed=seed,
+        laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],
+                          wavelength_m=o["wavelength"], w0_m=o["w0"]),
+        spread=o["transverse_spread"], detection=detection,
+        sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
+        reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],
+        channels=o["channels"], distances_m=tuple(o["distances"]),
+        positions_m=tuple(o["positions"]), magnification=o["magnification"],
+        radius_w0=o["radius"], attenuation_db=o["attenuation"],
+        group_index=o["group_index"], isolation=not o["no_isolation"],
+        coherent=not o["incoherent"], scan_step_m=o["scan_step"],
+        scan_extent_m=o["scan_extent"], fmt=fmt)
+
+    def progress(done: int, total: int) -> None:
+        if total > 1:
+            click.echo(f"\r{done}/{total} captures", err=True, nl=done == total)
+
+    truth = run_scene(cfg, output_dir, force=force, progress=progress)
+    for capture in truth["captures"]:
+        sys.stdout.write(f"{output_dir.rstrip('/')}/{capture['file']}\n")
+    for channel in truth["channels"]:
+        click.echo(f"channel {channel['channel']}: D = {channel['distance_m']:.4g} m, "
+                   f"delay = {channel['delay_s'] * 1e9:.5g} ns", err=True)
+

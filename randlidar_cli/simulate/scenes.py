@@ -1,0 +1,322 @@
+"""The paper's experiments as scenes: which traces to render and which files to write.
+
+=========== ==============================================================================
+scene       captures (labels)
+=========== ==============================================================================
+single      Fig. 4: ``R1`` and ``S1`` (echo of a target at D, delayed 2D/c); one capture
+            per distance.  Without isolation the echo is the propagated multimode beam:
+            every Laguerre-Gaussian mode gains its Gouy phase ``(2p+|l|) atan(2D/z_R)``
+            (z_R = pi w0^2 / lambda), evaluated at the same normalised position; the
+            common curvature phase drops out of the intensity.
+parallel    Fig. 6: ``R1, S1, R2, S2, ...`` for N channels (default 2 at 16 and 53 cm).
+mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes' field sum ``|sum E_b(t-tau_b)|^2``
+            (or, with ``coherent=False``, the intensity sum) on one detector.
+degenerate  Fig. 1(b,c): ``Channel 1`` of a nearly degenerate cavity (spread 0.02 FSR).
+detuned     Fig. 1(d,e): ``Channel 1`` of the detuned cavity (spread 1 FSR).
+scan        Fig. 3: ``Channel 1`` fixed, ``Channel 2`` on a grid around it; one capture per
+            position (consecutive acquisition windows) and ``scan.csv`` (file, x_m, y_m).
+=========== ==============================================================================
+
+Channel positions are given at the detector plane (metres); the laser sees them divided
+by the output magnification.  Default positions: the appendix's 15 points at
+``r / w0 = 2.9`` equally spaced in angle (first at angle 0), and beyond 15 channels a
+square grid of 0.6 mm (detector plane) nearest the axis.  Echo delays are
+``2 D n_g / c`` with ``c = 299792458 m/s`` and the group index ``n_g`` of air (default 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from randlidar_cli.errors import RandlidarError
+from randlidar_cli.simulate import TraceSpec, available_memory, render_plan
+from randlidar_cli.simulate.detection import DetectionParams
+from randlidar_cli.simulate.laser import Laser, LaserParams, Term
+from randlidar_cli.simulate.modes import grid_positions, ring_positions
+
+SPEED_OF_LIGHT = 299_792_458.0
+SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
+DEGENERATE_SPREAD = 0.02
+MAX_CHANNELS = 300
+GRID_SPACING_M = 0.6e-3
+SCOPE_CAP = 0.4
+
+
+class SimulationError(RandlidarError):
+    """Options that describe no simulation this program can run (caught before work)."""
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Everything a scene needs (SI units).  ``None`` spread: the scene's default."""
+
+    scene: str
+    seed: int = 0
+    laser: LaserParams = field(default_factory=LaserParams)
+    spread: float | None = None
+    detection: DetectionParams = field(default_factory=DetectionParams)
+    sample_rate_hz: float = 128e9
+    duration_s: float = 1e-6
+    snr_db: tuple[float | None, ...] = (20.0,)
+    reference_snr_db: float | None = None
+    channels: int | None = None
+    distances_m: tuple[float, ...] = ()
+    positions_m: tuple[tuple[float, float], ...] = ()
+    magnification: float = 6.7
+    radius_w0: float = 2.9
+    attenuation_db: float = 0.7
+    group_index: float = 1.0
+    isolation: bool = True
+    coherent: bool = True
+    scan_step_m: float = 0.2e-3
+    scan_extent_m: float = 0.6e-3
+    fmt: str = "bin"
+
+    @property
+    def points(self) -> int:
+        """Samples per trace."""
+        return int(round(self.duration_s * self.sample_rate_hz))
+
+    def effective_detection(self) -> DetectionParams:
+        """The chain with the scope bandwidth capped at 0.4 x the sample rate.
+
+        A real-time oscilloscope at a reduced sample rate narrows its bandwidth in the same
+        way; the cap is stated in ``truth.json`` (``scope_bandwidth_hz``).
+        """
+        band = self.detection.scope_bandwidth_hz
+        if band is None or band <= SCOPE_CAP * self.sample_rate_hz:
+            return self.detection
+        return replace(self.detection, scope_bandwidth_hz=SCOPE_CAP * self.sample_rate_hz)
+
+    def effective_laser(self) -> LaserParams:
+        """Laser parameters with the scene's spread (degenerate: 0.02, else 1)."""
+        default = DEGENERATE_SPREAD if self.scene == "degenerate" else 1.0
+        return replace(self.laser, spread=default if self.spread is None else self.spread)
+
+
+@dataclass
+class Output:
+    """One capture file: which rendered traces it holds and at which SNR each."""
+
+    file: str
+    traces: list[int]
+    snr_db: list[float | None]
+    info: dict = field(default_factory=dict)
+
+
+@dataclass
+class Job:
+    """Traces rendered together (one acquisition window) and the files made from them."""
+
+    t_start_s: float
+    traces: list[TraceSpec]
+    outputs: list[Output]
+
+
+def validate(cfg: SceneConfig) -> None:
+    """Refuse impossible options with a one-line :class:`SimulationError`."""
+    det, las = cfg.detection, cfg.laser
+    checks = [
+        (cfg.scene in SCENES, f"unknown scene {cfg.scene!r} (known: {', '.join(SCENES)})"),
+        (las.modes >= 1, f"--modes must be at least 1, got {las.modes}"),
+        (las.groups >= 1, f"--groups must be at least 1, got {las.groups}"),
+        (las.fsr_hz > 0 and las.w0_m > 0 and las.wavelength_m > 0,
+         "--fsr, --w0 and --wavelength must be positive"),
+        (cfg.spread is None or cfg.spread >= 0, "--transverse-spread must not be negative"),
+        (cfg.duration_s > 0 and cfg.sample_rate_hz > 0, "duration and sample rate must be > 0"),
+        (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
+        (all(d >= 0 for d in cfg.distances_m),
+         f"target distance must not be negative, got {min(cfg.distances_m, default=0):g} m"),
+        (cfg.magnification > 0, "--magnification must be positive"),
+        (cfg.group_index >= 1.0, "--group-index must be at least 1"),
+        (cfg.channels is None or 1 <= cfg.channels <= MAX_CHANNELS,
+         f"--channels must be between 1 and {MAX_CHANNELS}, got {cfg.channels}"),
+        (det.bits is None or 1 <= det.bits <= 16, "--bits must be between 1 and 16"),
+        (cfg.scan_step_m > 0 and cfg.scan_extent_m >= 0, "--scan-step must be positive"),
+        (cfg.fmt in ("bin", "h5", "npy"), f"unknown format {cfg.fmt!r}"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise SimulationError(message)
+    band = det.detector_bandwidth_hz
+    if band is not None and cfg.sample_rate_hz < 2 * band:
+        raise SimulationError(
+            f"sample rate {cfg.sample_rate_hz / 1e9:g} GS/s is below twice the detector "
+            f"bandwidth ({band / 1e9:g} GHz): raise --sample-rate or lower the bandwidth")
+
+
+def channel_positions(cfg: SceneConfig, count: int) -> np.ndarray:
+    """Detector-plane positions (metres, shape ``(count, 2)``) of the first channels."""
+    if cfg.positions_m:
+        if len(cfg.positions_m) < count:
+            raise SimulationError(f"{count} channels need {count} --position values, "
+                                  f"got {len(cfg.positions_m)}")
+        return np.asarray(cfg.positions_m[:count], dtype=np.float64)
+    w0_detector = cfg.laser.w0_m * cfg.magnification
+    if count <= 15:
+        return ring_positions(15, cfg.radius_w0, w0_detector)[:count]
+    return grid_positions(count, GRID_SPACING_M)
+
+
+def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
+    """The laser realisation and the render jobs of a scene (no rendering yet)."""
+    validate(cfg)
+    laser = Laser(cfg.effective_laser(), np.random.default_rng([cfg.seed, 0]))
+    builder = {"single": _single, "parallel": _parallel, "mixed": _mixed,
+               "degenerate": _cavity, "detuned": _cavity, "scan": _scan}[cfg.scene]
+    jobs = builder(cfg, laser)
+    det = cfg.effective_detection()
+    need = max(render_plan(laser, job.traces, det, cfg.sample_rate_hz, cfg.points)
+               .bytes_needed(len(job.outputs)) for job in jobs)
+    have = available_memory()
+    if need > have:
+        raise SimulationError(f"this scene needs about {need / 1e9:.3g} GB of memory but "
+                              f"{have / 1e9:.3g} GB is available: shorten --duration, lower "
+                              "--sample-rate or use fewer channels")
+    return laser, jobs
+
+
+# ----------------------------------------------------------------------- helpers
+def _delay(cfg: SceneConfig, distance: float) -> float:
+    return 2.0 * distance * cfg.group_index / SPEED_OF_LIGHT
+
+
+def _echo_amplitude(cfg: SceneConfig) -> float:
+    return float(10.0 ** (-cfg.attenuation_db / 20.0))
+
+
+def _channel(cfg: SceneConfig, laser: Laser, positions: np.ndarray, index: int) -> dict:
+    pos = positions[index]
+    waist = pos / cfg.magnification
+    return {"channel": index + 1, "position_detector_m": pos.tolist(),
+            "position_waist_m": waist.tolist(),
+            "r_over_w0": float(np.hypot(*waist) / laser.params.w0_m)}
+
+
+def _snr_tag(cfg: SceneConfig, snr: float | None) -> str:
+    if len(cfg.snr_db) < 2:
+        return ""
+    return "_nonoise" if snr is None else f"_snr{snr:g}dB"
+
+
+def _ref_snr(cfg: SceneConfig, snr: float | None) -> float | None:
+    return snr if cfg.reference_snr_db is None else cfg.reference_snr_db
+
+
+def _ext(cfg: SceneConfig) -> str:
+    return "." + cfg.fmt
+
+
+def _reference_and_echo(cfg: SceneConfig, laser: Laser, positions: np.ndarray, i: int,
+                        weights: np.ndarray, distance: float) -> tuple[TraceSpec, TraceSpec]:
+    base = _channel(cfg, laser, positions, i)
+    tau = _delay(cfg, distance)
+    echo_w = _echo_amplitude(cfg) * weights[i]
+    if not cfg.isolation:
+        echo_w = echo_w * np.exp(1j * laser.gouy_phases(2.0 * distance))
+    ref = TraceSpec(f"R{i + 1}", [[Term(weights[i])]],
+                    {**base, "role": "reference", "delay_s": 0.0})
+    echo = TraceSpec(f"S{i + 1}", [[Term(echo_w, tau)]],
+                     {**base, "role": "signal", "distance_m": distance, "delay_s": tau,
+                      "power_ratio": _echo_amplitude(cfg) ** 2, "isolated": cfg.isolation})
+    return ref, echo
+
+
+# ------------------------------------------------------------------------ scenes
+def _single(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    distances = cfg.distances_m or (0.30,)
+    positions = channel_positions(cfg, 1)
+    weights = laser.weights_at(positions / cfg.magnification)
+    traces: list[TraceSpec] = []
+    outputs: list[Output] = []
+    for k, d in enumerate(distances):
+        ref, echo = _reference_and_echo(cfg, laser, positions, 0, weights, d)
+        if k == 0:
+            traces.append(ref)
+        traces.append(echo)
+        tag = f"_D{d * 100:g}cm" if len(distances) > 1 else ""
+        for snr in cfg.snr_db:
+            outputs.append(Output(f"single{tag}{_snr_tag(cfg, snr)}{_ext(cfg)}",
+                                  [0, len(traces) - 1], [_ref_snr(cfg, snr), snr],
+                                  {"distance_m": d}))
+    return [Job(0.0, traces, outputs)]
+
+
+def _parallel(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    n = cfg.channels or max(2, len(cfg.distances_m))
+    distances = _distances(cfg, n, 0.16, 0.53)
+    positions = channel_positions(cfg, n)
+    weights = laser.weights_at(positions / cfg.magnification)
+    traces: list[TraceSpec] = []
+    for i in range(n):
+        traces.extend(_reference_and_echo(cfg, laser, positions, i, weights, distances[i]))
+    outputs = [Output(f"parallel{_snr_tag(cfg, snr)}{_ext(cfg)}", list(range(2 * n)),
+                      [_ref_snr(cfg, snr), snr] * n) for snr in cfg.snr_db]
+    return [Job(0.0, traces, outputs)]
+
+
+def _mixed(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    n = cfg.channels or max(2, len(cfg.distances_m))
+    distances = _distances(cfg, n, 0.17, 0.26)
+    positions = channel_positions(cfg, n)
+    weights = laser.weights_at(positions / cfg.magnification)
+    traces, terms, members = [], [], []
+    for i in range(n):
+        ref, echo = _reference_and_echo(cfg, laser, positions, i, weights, distances[i])
+        traces.append(ref)
+        terms.append(echo.groups[0][0])
+        members.append({k: echo.info[k] for k in ("channel", "distance_m", "delay_s")})
+    groups = [terms] if cfg.coherent else [[t] for t in terms]
+    traces.append(TraceSpec("Smix", groups, {
+        "role": "mixed signal", "coherent": cfg.coherent, "members": members,
+        "power_ratio_each": _echo_amplitude(cfg) ** 2, "isolated": cfg.isolation}))
+    outputs = [Output(f"mixed{_snr_tag(cfg, snr)}{_ext(cfg)}", list(range(n + 1)),
+                      [_ref_snr(cfg, snr)] * n + [snr]) for snr in cfg.snr_db]
+    return [Job(0.0, traces, outputs)]
+
+
+def _cavity(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    positions = channel_positions(cfg, 1)
+    weights = laser.weights_at(positions / cfg.magnification)
+    info = {**_channel(cfg, laser, positions, 0), "role": "emission",
+            "delay_s": 0.0}
+    traces = [TraceSpec("Channel 1", [[Term(weights[0])]], info)]
+    outputs = [Output(f"{cfg.scene}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0], [snr])
+               for snr in cfg.snr_db]
+    return [Job(0.0, traces, outputs)]
+
+
+def _scan(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    fixed = channel_positions(cfg, 1)[0]
+    steps = np.arange(-cfg.scan_extent_m, cfg.scan_extent_m + 0.5 * cfg.scan_step_m,
+                      cfg.scan_step_m)
+    jobs = []
+    for k, (dx, dy) in enumerate((dx, dy) for dx in steps for dy in steps):
+        positions = np.array([fixed, fixed + np.array([dx, dy])])
+        weights = laser.weights_at(positions / cfg.magnification)
+        traces = []
+        for i, label in enumerate(("Channel 1", "Channel 2")):
+            info = {**_channel(cfg, laser, positions, i), "channel": i + 1,
+                    "role": "fixed" if i == 0 else "scanned", "delay_s": 0.0}
+            traces.append(TraceSpec(label, [[Term(weights[i])]], info))
+        t_start = k * cfg.points / cfg.sample_rate_hz
+        outputs = [Output(f"scan_{k:03d}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0, 1], [snr, snr],
+                          {"offset_m": [float(dx), float(dy)],
+                           "x_m": float(positions[1, 0]), "y_m": float(positions[1, 1]),
+                           "t_start_s": t_start})
+                   for snr in cfg.snr_db]
+        jobs.append(Job(t_start, traces, outputs))
+    return jobs
+
+
+def _distances(cfg: SceneConfig, n: int, first: float, last: float) -> tuple[float, ...]:
+    if not cfg.distances_m:
+        return tuple(float(d) for d in np.linspace(first, last, n)) if n > 1 else (first,)
+    if len(cfg.distances_m) == 1:
+        return cfg.distances_m * n
+    if len(cfg.distances_m) != n:
+        raise SimulationError(f"{n} channels need 1 or {n} --distance values, "
+                              f"got {len(cfg.distances_m)}")
+    return cfg.distances_m
