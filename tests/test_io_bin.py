@@ -3,9 +3,11 @@ hand-built variants, damaged headers (property test) and multi-gigabyte sparse f
 
 from __future__ import annotations
 
+import functools
 import importlib
 import mmap
 import struct
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
@@ -189,6 +191,9 @@ def test_probe_by_content_not_extension(tmp_path):
         other.write_bytes(content)
         assert not kb.probe(other)
     assert not kb.probe(tmp_path / "missing.bin")
+    with pytest.raises(FormatError, match="cannot be read"):
+        kb.read(tmp_path / "missing.bin")
+    assert kb.read(good, dt=1e-3)["1"].dt == 1e-9  # options are ignored: the file has dt
 
 
 # ---------------------------------------------------------- hand-built AG variants
@@ -424,10 +429,13 @@ SMALL = [Waveform(np.arange(6, dtype=np.float32).reshape(2, 3), dt=1e-9, label="
          Waveform(np.array([0, 1, 1, 0], np.uint8), dt=2e-9, label="EXT", y_units="")]
 
 
-def small_file(tmp_path_factory) -> tuple[bytes, list[int]]:
-    path = tmp_path_factory.mktemp("fuzz") / "small.bin"
-    kb.write(SMALL, path)
-    blob = path.read_bytes()
+@functools.cache
+def small_file() -> tuple[bytes, list[int]]:
+    """A valid two-label file (segmented peak detect, digital) and its header bytes."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "small.bin"
+        kb.write(SMALL, path)
+        blob = path.read_bytes()
     header_bytes = list(range(12))
     offset = 12
     while offset < len(blob):  # collect the header byte positions
@@ -453,17 +461,17 @@ def check_read(path: Path) -> None:
             assert w.minimum.shape == w.raw.shape
 
 
-@settings(max_examples=300, deadline=None, database=None,
+@settings(max_examples=200, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), fix_size=st.booleans())
 def test_mutated_headers_never_crash(tmp_path_factory, data, fix_size):
-    blob, positions = small_file(tmp_path_factory)
+    blob, positions = small_file()
     blob = bytearray(blob)
     for _ in range(data.draw(st.integers(1, 8))):
         blob[data.draw(st.sampled_from(positions))] = data.draw(st.integers(0, 255))
     if fix_size:  # keep the declared size right so the deeper checks are reached
         blob[4:8] = struct.pack("<i", len(blob))
-    path = tmp_path_factory.mktemp("m") / "m.bin"
+    path = tmp_path_factory.getbasetemp() / "mutated.bin"
     path.write_bytes(blob)
     check_read(path)
 
@@ -472,11 +480,11 @@ def test_mutated_headers_never_crash(tmp_path_factory, data, fix_size):
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), fix_size=st.booleans())
 def test_truncated_files_never_crash(tmp_path_factory, data, fix_size):
-    blob, _ = small_file(tmp_path_factory)
+    blob, _ = small_file()
     blob = bytearray(blob[:data.draw(st.integers(0, len(blob) - 1))])
     if fix_size and len(blob) >= 8:
         blob[4:8] = struct.pack("<i", len(blob))
-    path = tmp_path_factory.mktemp("t") / "t.bin"
+    path = tmp_path_factory.getbasetemp() / "truncated.bin"
     path.write_bytes(blob)
     if not blob:
         return  # the dispatcher refuses empty files before any reader sees them

@@ -73,8 +73,11 @@ def read(path: Path, **options) -> Capture:
         When the file is not this format, or any header disagrees with the file.
     """
     path = Path(path)
-    size = path.stat().st_size
-    head = read_head(path, 16)
+    try:
+        size = path.stat().st_size
+        head = read_head(path, 16)
+    except OSError as exc:
+        raise FormatError(path, f"cannot be read ({exc.strerror})") from exc
     if not lay.is_magic(head):
         raise FormatError(path, f"not a Keysight/Agilent .bin file (starts with {head[:4]!r})")
     version = head[2:4]
@@ -220,7 +223,8 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
     uint8 (or bool, or ``"logic"``) samples as digital buffers (type 6, 1 byte a point);
     other integer samples as int32 counts (type 5).  Peak-detect records get a minimum
     and a maximum buffer; segmented records one record per segment, with segment index
-    (from 1), time tag (s) and x origin (s).
+    (from 1), time tag (s) and x origin (s).  A segmented record of a single segment
+    is read back as an unsegmented one (the file cannot tell them apart).
 
     Parameters
     ----------
