@@ -281,3 +281,11 @@ def test_real_int16_converts_to_float32_volts(tmp_path: Path, real_captures: Pat
     assert back.raw.dtype == np.float32 and not back.is_scaled
     assert np.array_equal(back.samples, w.samples)
     assert (back.dt, back.t0, back.instrument) == (w.dt, w.t0, w.instrument)
+
+
+def test_logic_and_digital_groups_stay_unscaled(tmp_path: Path) -> None:
+    w = Waveform(raw=np.array([0, 1, 3, 255], np.uint8), dt=1e-9, label="Digital 1",
+                 waveform_type="logic", y_units="")
+    back = io.read(io.write(w, tmp_path / "d.h5"))["Digital 1"]
+    assert back.raw.dtype == np.uint8 and back.waveform_type == "logic"
+    assert np.array_equal(back.samples, w.raw) and back.y_units == ""
