@@ -112,3 +112,173 @@ def test_two_appendix_channels_are_uncorrelated():
     auto = normalised_correlation(a, a, 0)[0]
     assert auto == pytest.approx(1.0)
     assert cross < 0.25
+
+
+# ----------------------------------------------------------------------- detection
+def test_detector_response_is_the_documented_single_pole():
+    from scipy.signal import sosfreqz
+
+    from randlidar_cli.simulate.detection import AnalogChain
+
+    det = DetectionParams(detector_bandwidth_hz=1.5e9, scope_bandwidth_hz=None)
+    chain = AnalogChain(det, 128e9, 1)
+    freq, h = sosfreqz(chain.sos, worN=[1.5e9, 15e9], fs=128e9)
+    assert 20 * np.log10(abs(h[0])) == pytest.approx(-3.01, abs=0.05)
+    assert 20 * np.log10(abs(h[1])) == pytest.approx(-20.0, abs=0.6)  # 20 dB/decade
+
+
+def test_filter_state_is_carried_across_blocks():
+    from randlidar_cli.simulate.detection import AnalogChain
+
+    det = DetectionParams(detector_bandwidth_hz=1.5e9, scope_bandwidth_hz=20e9)
+    x = np.random.default_rng(0).standard_normal((2, 5000)) + 1.0
+    whole = AnalogChain(det, 64e9, 2)
+    whole.prime(np.ones(2))
+    pieces = AnalogChain(det, 64e9, 2)
+    pieces.prime(np.ones(2))
+    joined = np.concatenate([pieces.process(x[:, :1234]), pieces.process(x[:, 1234:])], axis=1)
+    np.testing.assert_allclose(joined, whole.process(x), rtol=1e-12)
+
+
+# -------------------------------------------------------------------------- scenes
+def _run(tmp_path, scene, name="out", **kw):
+    from randlidar_cli.simulate import run_scene
+    from randlidar_cli.simulate.scenes import SceneConfig
+
+    kw.setdefault("duration_s", 200e-9)
+    return run_scene(SceneConfig(scene=scene, **kw), tmp_path / name, force=True), tmp_path / name
+
+
+def _lag(ref: np.ndarray, sig: np.ndarray, dt: float, max_lag: int) -> tuple[float, float]:
+    """Lag (s) of the cross-correlation peak with parabolic interpolation, and its height."""
+    c = normalised_correlation(ref, sig, max_lag)[max_lag:]
+    k = int(np.argmax(c[1:-1])) + 1
+    y0, y1, y2 = c[k - 1], c[k], c[k + 1]
+    return (k + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)) * dt, float(y1)
+
+
+def test_single_echo_delay_is_2d_over_c(tmp_path):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "single", distances_m=(0.30, 0.53), snr_db=(30.0,))
+    assert truth["speed_of_light_m_per_s"] == 299792458.0 and truth["group_index"] == 1.0
+    for capture in truth["captures"]:
+        cap = io.read(out / capture["file"])
+        assert cap.labels == ["R1", "S1"]
+        d = capture["distance_m"]
+        assert capture["traces"][1]["delay_s"] == pytest.approx(2 * d / 299792458.0, rel=1e-12)
+        lag, peak = _lag(cap["R1"].samples, cap["S1"].samples, cap["R1"].dt, 800)
+        assert abs(lag - 2 * d / 299792458.0) < 2e-12  # well below the 7.8 ps sample
+        assert peak > 0.9
+
+
+def test_unisolated_echo_no_longer_correlates(tmp_path):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "single", isolation=False, snr_db=(None,))
+    cap = io.read(out / truth["captures"][0]["file"])
+    _, peak = _lag(cap["R1"].samples, cap["S1"].samples, cap["R1"].dt, 800)
+    assert peak < 0.3
+
+
+@pytest.mark.parametrize("snr", [3.0, 10.0, 25.0])
+def test_written_trace_has_the_requested_snr(tmp_path, snr):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "detuned", name="noisy", snr_db=(snr,), seed=4)
+    clean_truth, clean_out = _run(tmp_path, "detuned", name="clean", snr_db=(None,), seed=4)
+    noisy = io.read(out / "detuned.bin")["Channel 1"].samples.astype(np.float64)
+    clean = io.read(clean_out / "detuned.bin")["Channel 1"].samples.astype(np.float64)
+    measured = 10 * np.log10(np.var(clean) / np.var(noisy - clean))
+    assert abs(measured - snr) < 0.5
+
+
+def test_parallel_files_read_back_with_labels_and_dt(tmp_path):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "parallel", sample_rate_hz=64e9, snr_db=(None,))
+    cap = io.read(out / "parallel.bin")
+    assert cap.labels == ["R1", "S1", "R2", "S2"]
+    assert all(w.dt == pytest.approx(1 / 64e9, rel=1e-12) for w in cap.waveforms)
+    assert [c["distance_m"] for c in truth["channels"]] == [0.16, 0.53]
+    r1, s1, r2, s2 = (cap[label].samples for label in ("R1", "S1", "R2", "S2"))
+    lag, same = _lag(r1, s1, cap["R1"].dt, 400)
+    assert abs(lag - truth["channels"][0]["delay_s"]) < 5e-12
+    cross = np.abs(normalised_correlation(r1, s2, 400)).max()
+    assert cross < same / 3
+
+
+def test_mixed_echo_correlates_with_both_references(tmp_path):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "mixed", snr_db=(None,), duration_s=400e-9)
+    cap = io.read(out / "mixed.bin")
+    assert cap.labels == ["R1", "R2", "Smix"]
+    for channel in truth["channels"]:
+        ref = cap[f"R{channel['channel']}"].samples
+        lag, _ = _lag(ref, cap["Smix"].samples, cap["Smix"].dt, 400)
+        assert abs(lag - channel["delay_s"]) < 10e-12
+
+
+def test_scan_manifest(tmp_path):
+    import csv
+
+    truth, out = _run(tmp_path, "scan", scan_extent_m=0.2e-3, scan_step_m=0.2e-3,
+                      duration_s=50e-9, sample_rate_hz=32e9)
+    with (out / "scan.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 9 and set(rows[0]) == {"file", "x_m", "y_m"}
+    assert all((out / r["file"]).exists() for r in rows)
+
+
+def test_same_seed_same_bytes(tmp_path):
+    a, out_a = _run(tmp_path, "parallel", name="a", seed=11, duration_s=50e-9)
+    b, out_b = _run(tmp_path, "parallel", name="b", seed=11, duration_s=50e-9)
+    c, out_c = _run(tmp_path, "parallel", name="c", seed=12, duration_s=50e-9)
+    data = (out_a / "parallel.bin").read_bytes()
+    assert data == (out_b / "parallel.bin").read_bytes()
+    assert (out_a / "truth.json").read_bytes() == (out_b / "truth.json").read_bytes()
+    assert data != (out_c / "parallel.bin").read_bytes()
+
+
+# ----------------------------------------------------------------------------- CLI
+def _cli(*args):
+    from click.testing import CliRunner
+
+    from randlidar_cli.cli import cli
+
+    return CliRunner().invoke(cli, list(args))
+
+
+def test_cli_writes_h5_and_truth(tmp_path):
+    import json
+
+    from randlidar_cli import io
+
+    result = _cli("simulate", "single", "-o", str(tmp_path), "--distance", "30cm",
+                  "--duration", "100ns", "--format", "h5", "--snr", "10dB", "--snr", "20dB")
+    assert result.exit_code == 0, result.output
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["seed"] == 0 and truth["channels"][0]["distance_m"] == pytest.approx(0.3)
+    cap = io.read(tmp_path / "single_snr10dB.h5")
+    assert sorted(cap.labels) == ["R1", "S1"] and cap["R1"].dt == pytest.approx(1 / 128e9)
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["single", "--distance", "-3cm"], "negative"),
+    (["detuned", "--modes", "0"], "--modes"),
+    (["detuned", "--sample-rate", "2GS/s"], "twice the detector bandwidth"),
+    (["parallel", "--duration", "1s"], "memory"),
+])
+def test_cli_bad_options_one_line_error(tmp_path, args, fragment):
+    from randlidar_cli.cli import cli
+    from randlidar_cli.cli.errors import run
+
+    result = _cli("simulate", *args, "-o", str(tmp_path / "x"))
+    assert result.exit_code in (1, 2)
+    message = str(result.exception) if result.exception else result.output
+    assert fragment in message and "\n" not in message.strip()
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(SystemExit) as exit_info:
+        run(cli, ["simulate", *args, "-o", str(tmp_path / "x")])
+    assert exit_info.value.code == 1
