@@ -1,0 +1,56 @@
+"""``randlidar results FILE.h5``: list what a results file holds."""
+
+from __future__ import annotations
+
+import click
+
+from randlidar_cli.cli.options import json_option
+
+#: Summary keys shown in the listing, first match first (at most three per result).
+HEADLINE = ("distance_m", "precision_m", "psl_db", "fsr_hz", "fwhm_s", "tds",
+            "diagonal_min", "off_diagonal_max", "hwhm_m", "channels_estimate",
+            "slope_cross", "exponent_inc", "exponent_coh", "bandwidth_3db_hz")
+
+
+@click.command(name="results")
+@click.argument("path", type=click.Path(dir_okay=False))
+@json_option
+def command(path: str, as_json: bool) -> None:
+    """List the results a results file holds, in the order they were run.
+
+    One row per result group: its HDF5 path (/kind/UTC time-sequence), inputs and
+    headline figures. With --json, one JSON object per group: group, kind, created_utc,
+    command_line, inputs ([{path, sha256}]) and summary (the analysis's own --json
+    object). A file that is not a randlidar results file, or is damaged: exit 1.
+    """
+    from pathlib import Path
+
+    from randlidar_cli import results as store
+    from randlidar_cli.cli.options import echo_json, stdout_console
+
+    stored = store.load(path)
+    if as_json:
+        for r in stored:
+            echo_json({"group": r.group, "kind": r.kind, "created_utc": r.created_utc,
+                       "command_line": r.command_line, "inputs": r.inputs,
+                       "summary": r.summary})
+        return
+    from rich.table import Table
+
+    from randlidar_cli.report import value_text
+
+    table = Table(title=f"{Path(path).name}: {len(stored)} result"
+                  f"{'' if len(stored) == 1 else 's'}", title_justify="left")
+    table.add_column("#", justify="right")
+    table.add_column("group (/kind/UTC time-sequence)", overflow="fold", min_width=20)
+    table.add_column("inputs", overflow="fold")
+    table.add_column("figures", overflow="fold")
+    for r in stored:
+        inputs = ", ".join(Path(i.get("path", "")).name for i in r.inputs) or "—"
+        shown = [k for k in HEADLINE
+                 if isinstance(r.summary.get(k), int | float)][:3]
+        if not shown:  # a sweep or a study: its first curve's extent
+            shown = [k for k, v in r.summary.items() if isinstance(v, list)][:1]
+        figures = "; ".join(f"{k} {value_text(k, r.summary[k])}" for k in shown) or "—"
+        table.add_row(str(r.sequence), r.group, inputs, figures)
+    stdout_console().print(table)
