@@ -237,7 +237,8 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
             else:
                 values = [w.block(start, stop)]
             block = np.column_stack([time] + [np.asarray(v, np.float64) for v in values])
-            np.savetxt(fh, block, fmt="%.9E", delimiter=delimiter, newline="\r\n")
+            row = delimiter.join(["%.9E"] * block.shape[1]) + "\r\n"
+            fh.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
 def _exact(value: float) -> str:
