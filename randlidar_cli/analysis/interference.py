@@ -1,0 +1,387 @@
+"""Cross-channel interference: the numerical study of the paper's Fig. 7(c, d).
+
+The fields ``E_alpha(t)`` of the channels come from the simulator's laser model
+(:mod:`randlidar_cli.simulate.laser`, exact mode sum by NUFFT).  In every window of
+``n = T / dt`` samples:
+
+* each single-channel field is scaled so that its intensity fluctuation has unit
+  variance, ``<dI_alpha^2> = 1`` (``dI = I - <I>``, means and variances in the window);
+* a mixed trace ``I_x`` (``I_{a,b} = 2 Re[E_a* E_b]``, ``I_inc = sum_{b != a} I_b``,
+  ``I_coh = |sum_b E_b|^2 - sum_b I_b``) is built from the scaled fields and only
+  mean-removed, never rescaled: this is why ``I_inc`` grows as sqrt(M), ``I_coh`` as M;
+* the maximal correlation is the appendix's Eq. (xcorr),
+  ``max_dt <dI_a(t) dI_x(t + dt)>_t``, with the biased ``1/n`` normalisation of
+  :mod:`randlidar_cli.analysis.correlation`, over every lag of the window (or ``max_lag``).
+
+Detection noise (the inset of Fig. 7(c)): white Gaussian noise of standard deviation
+``10**(-snr/20)`` in units of a single channel's fluctuation (the appendix's sigma) is
+added to the signal trace; a single-channel signal is then normalised to unit variance
+again, a mixed one only mean-removed.  The reference ``I_a`` stays clean.
+
+Correlations are batched: every trace is Fourier-transformed once per window (float32
+real FFTs of length ``next_fast_len(2n - 1)``) and each pair costs one product and one
+inverse FFT, in chunks that bound the memory.  Mean values are over pairs (or channels),
+windows and realisations of the mode frequencies; the standard errors are over
+realisations.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import scipy.fft as sfft
+
+from randlidar_cli.analysis.correlation import lag_indices
+
+#: Pairs correlated per chunk (bounds the memory of the inverse FFTs).
+CHUNK = 16
+
+
+def _default_windows() -> tuple[float, ...]:
+    return tuple(float(t) for t in np.logspace(-8, -5, 13))
+
+
+@dataclass(frozen=True)
+class StudyParams:
+    """Configuration of the study (SI units).
+
+    Attributes
+    ----------
+    modes, groups : int
+        Transverse modes ``M`` and longitudinal groups ``Q`` of the laser.
+    channels : int
+        Channels on a ring of radius ``radius_w0 * w0``.
+    radius_w0 : float
+        Ring radius in units of the fundamental beam radius.
+    dt_s : float, seconds
+        Time step.
+    realisations : int
+        Random realisations of the mode frequencies and phases.
+    window_s : float, seconds
+        Accumulation time T of the SNR study and of the mixing study.
+    windows_s : tuple of float, seconds
+        Accumulation times of the study versus T.
+    snr_db : tuple of float, dB
+        SNRs of the noise study.
+    mixed : tuple of int
+        Numbers of mixed channels (2 .. ``channels``).
+    fit_min_mixed : int
+        Smallest number of mixed channels used in the power-law fits (M >> 1).
+    repeats : int
+        Consecutive windows per realisation (more statistics at no extra field cost).
+    max_lag_s : float or None, seconds
+        Lag range ``-max_lag .. max_lag``; ``None`` for every lag of the window.
+    seed : int
+        Seed of the realisations and of the noise.
+    w0_m, fsr_hz, spread : float
+        Laser parameters passed to :class:`~randlidar_cli.simulate.laser.LaserParams`.
+    """
+
+    modes: int = 300
+    groups: int = 40
+    channels: int = 15
+    radius_w0: float = 2.9
+    dt_s: float = 20e-12
+    realisations: int = 10
+    window_s: float = 200e-9
+    windows_s: tuple[float, ...] = field(default_factory=_default_windows)
+    snr_db: tuple[float, ...] = (-5.0, 0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
+    mixed: tuple[int, ...] | None = None
+    fit_min_mixed: int = 4
+    repeats: int = 1
+    max_lag_s: float | None = None
+    seed: int = 0
+    w0_m: float = 150e-6
+    fsr_hz: float = 375e6
+    spread: float = 1.0
+
+    def mixed_counts(self) -> tuple[int, ...]:
+        """The numbers of mixed channels (default 2 .. ``channels``)."""
+        counts = self.mixed if self.mixed else tuple(range(2, self.channels + 1))
+        return tuple(sorted({int(m) for m in counts}))
+
+    def points(self, window_s: float) -> int:
+        """Samples in a window of ``window_s`` seconds."""
+        return max(2, int(round(window_s / self.dt_s)))
+
+    def total_points(self) -> int:
+        """Samples of field needed per channel and realisation."""
+        return self.repeats * max(self.points(t) for t in (*self.windows_s, self.window_s))
+
+    def check(self) -> None:
+        """Raise ValueError for a configuration the study cannot run."""
+        if self.channels < 2:
+            raise ValueError("the study needs at least 2 channels")
+        if self.realisations < 1 or self.repeats < 1:
+            raise ValueError("realisations and repeats must be at least 1")
+        counts = self.mixed_counts()
+        if counts[0] < 2 or counts[-1] > self.channels:
+            raise ValueError(f"mixed channel counts must lie in 2..{self.channels}")
+        if len([m for m in counts if m >= self.fit_min_mixed]) < 2:
+            raise ValueError(f"need two mixed counts >= {self.fit_min_mixed} for the fit")
+        if len(self.windows_s) < 2:
+            raise ValueError("the study versus T needs at least two accumulation times")
+
+    def as_dict(self) -> dict:
+        """JSON-ready parameters."""
+        out = asdict(self)
+        out["mixed"] = list(self.mixed_counts())
+        return out
+
+
+# ----------------------------------------------------------------------------- fields
+def channel_fields(params: StudyParams, realisation: int) -> np.ndarray:
+    """Baseband fields of every channel for one realisation, complex64 ``(P, points)``."""
+    from randlidar_cli.simulate.laser import Laser, LaserParams, Term, field_blocks
+    from randlidar_cli.simulate.modes import ring_positions
+
+    laser = Laser(LaserParams(modes=params.modes, groups=params.groups, fsr_hz=params.fsr_hz,
+                              spread=params.spread, w0_m=params.w0_m),
+                  np.random.default_rng([params.seed, realisation]))
+    xy = ring_positions(params.channels, params.radius_w0, params.w0_m)
+    weights = laser.weights_at(xy)
+    coeffs = np.vstack([laser.static_coefficients([Term(w)]) for w in weights])
+    points = params.total_points()
+    out = np.empty((params.channels, points), dtype=np.complex64)
+    for start, block in field_blocks(laser, coeffs, 0.0, params.dt_s, points, 1 << 18):
+        out[:, start:start + block.shape[1]] = block
+    return out
+
+
+def unit_fields(fields: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fields scaled so that each intensity fluctuation has unit variance.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray), float32, shape ``(P, n)`` each
+        Real and imaginary parts of the scaled fields.
+    """
+    re = np.ascontiguousarray(fields.real, dtype=np.float64)
+    im = np.ascontiguousarray(fields.imag, dtype=np.float64)
+    scale = 1.0 / np.sqrt((re * re + im * im).std(axis=-1, keepdims=True))
+    return (re * scale).astype(np.float32), (im * scale).astype(np.float32)
+
+
+# ------------------------------------------------------------------- batched correlation
+class _Window:
+    """FFT bookkeeping of one window: reference spectra and maxima over the lag range."""
+
+    def __init__(self, references: np.ndarray, dt: float, max_lag: float | None) -> None:
+        self.n = references.shape[-1]
+        self.lo, self.hi = lag_indices(max_lag, dt, self.n, self.n)
+        self.length = sfft.next_fast_len(self.n + max(abs(self.lo), abs(self.hi)), real=True)
+        self.ref = np.conj(self.spectrum(references))
+
+    def spectrum(self, traces: np.ndarray) -> np.ndarray:
+        """Real FFT (float32) of mean-removed traces, rows along the last axis."""
+        return sfft.rfft(np.asarray(traces, dtype=np.float32), self.length, axis=-1)
+
+    def maxima(self, spectra: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        """``max_lag c`` of signal spectra ``spectra[k]`` with references ``refs[k]``."""
+        out = np.empty(len(refs))
+        for i in range(0, len(refs), CHUNK):
+            prod = self.ref[refs[i:i + CHUNK]]
+            prod *= spectra[i:i + CHUNK]
+            c = sfft.irfft(prod, self.length, axis=-1, overwrite_x=True)
+            best = c[:, max(self.lo, 0):self.hi + 1].max(axis=-1)
+            if self.lo < 0:
+                best = np.maximum(best, c[:, self.length + self.lo:
+                                          self.length + min(self.hi + 1, 0)].max(axis=-1))
+            out[i:i + CHUNK] = best / self.n
+        return out
+
+
+def _pairs(p: int) -> tuple[np.ndarray, np.ndarray]:
+    a, b = np.triu_indices(p, k=1)
+    return a, b
+
+
+def _centre(x: np.ndarray) -> np.ndarray:
+    return x - x.mean(axis=-1, keepdims=True, dtype=np.float64).astype(x.dtype)
+
+
+def _intensity(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    return _centre(re * re + im * im)
+
+
+def _interference(re: np.ndarray, im: np.ndarray, ia: np.ndarray, ib: np.ndarray
+                  ) -> np.ndarray:
+    """``2 Re[E_a* E_b]`` of the pairs ``(ia, ib)``, mean-removed."""
+    return _centre(2.0 * (re[ia] * re[ib] + im[ia] * im[ib]))
+
+
+def pair_correlations(e: tuple[np.ndarray, np.ndarray], dt: float,
+                      max_lag: float | None = None) -> tuple[float, float]:
+    """Mean ``I_a * I_b`` and ``I_a * I_{a,b}`` over every pair of one window.
+
+    Parameters
+    ----------
+    e : (numpy.ndarray, numpy.ndarray), shape ``(P, n)`` each
+        Real and imaginary parts of the fields scaled by :func:`unit_fields`.
+    dt : float, seconds
+    max_lag : float or None, seconds
+
+    Returns
+    -------
+    (float, float)
+        Cross term over unordered pairs; interference term over ordered pairs.
+    """
+    re, im = e
+    win = _Window(_intensity(re, im), dt, max_lag)
+    a, b = _pairs(re.shape[0])
+    cross, inter = [], []
+    for i in range(0, a.size, CHUNK):
+        ia, ib = a[i:i + CHUNK], b[i:i + CHUNK]
+        cross.append(win.maxima(np.conj(win.ref[ib]), ia))
+        spec = win.spectrum(_interference(re, im, ia, ib))
+        inter.append(win.maxima(spec, ia))
+        inter.append(win.maxima(spec, ib))
+    return float(np.concatenate(cross).mean()), float(np.concatenate(inter).mean())
+
+
+def noise_correlations(e: tuple[np.ndarray, np.ndarray], dt: float, snr_db: float,
+                       rng: np.random.Generator, max_lag: float | None = None
+                       ) -> tuple[float, float, float]:
+    """Mean auto, cross and interference terms of one window with noise on the signal.
+
+    Returns
+    -------
+    (float, float, float)
+        ``I_a * (I_a + n)``, ``I_a * (I_b + n)`` and ``I_a * (I_{a,b} + n)``; the noisy
+        single-channel signals are renormalised, the noisy mixed one only mean-removed.
+    """
+    sigma = 10.0 ** (-snr_db / 20.0)
+    re, im = e
+    d_i = _intensity(re, im)
+    win = _Window(d_i, dt, max_lag)
+
+    def noisy(x: np.ndarray, rescale: bool) -> np.ndarray:
+        y = _centre(x + np.float32(sigma) * rng.standard_normal(x.shape, dtype=np.float32))
+        return y / y.std(axis=-1, keepdims=True) if rescale else y
+
+    auto = win.maxima(win.spectrum(noisy(d_i, True)), np.arange(re.shape[0])).mean()
+    a, b = _pairs(re.shape[0])
+    cross, inter = [], []
+    for i in range(0, a.size, CHUNK):
+        ia, ib = a[i:i + CHUNK], b[i:i + CHUNK]
+        cross.append(win.maxima(win.spectrum(noisy(d_i[ib], True)), ia))
+        inter.append(win.maxima(win.spectrum(noisy(_interference(re, im, ia, ib), False)), ia))
+    return float(auto), float(np.concatenate(cross).mean()), float(np.concatenate(inter).mean())
+
+
+def mixing_correlations(e: tuple[np.ndarray, np.ndarray], dt: float, counts: tuple[int, ...],
+                        max_lag: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Mean ``I_a * I_inc`` and ``I_a * I_coh`` for the first ``M`` channels mixed.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        One value per count, averaged over the ``M`` channels ``a`` of the mixture.
+    """
+    re, im = e
+    win = _Window(_intensity(re, im), dt, max_lag)
+    spec_i = np.conj(win.ref)  # spectra of dI (linear: spec(sum) = sum of spectra)
+    inc, coh = np.empty(len(counts)), np.empty(len(counts))
+    for k, m in enumerate(counts):
+        members = np.arange(m)
+        total = spec_i[:m].sum(axis=0)
+        inc[k] = win.maxima(total[np.newaxis] - spec_i[:m], members).mean()
+        s_re, s_im = re[:m].sum(axis=0), im[:m].sum(axis=0)
+        i_coh = s_re * s_re + s_im * s_im - (re[:m] * re[:m] + im[:m] * im[:m]).sum(axis=0)
+        spec = win.spectrum(_centre(i_coh)[np.newaxis])
+        coh[k] = win.maxima(np.repeat(spec, m, axis=0), members).mean()
+    return inc, coh
+
+
+# --------------------------------------------------------------------------- the study
+def power_law(x: np.ndarray, y: np.ndarray) -> float:
+    """Slope of a straight-line fit of ``log y`` against ``log x`` (NaN if y <= 0)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if np.any(y <= 0) or x.size < 2:
+        return math.nan
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def work_units(params: StudyParams) -> int:
+    """Total progress units of :func:`run_study` (samples processed, in thousands)."""
+    per = sum(params.points(t) for t in params.windows_s) * 3
+    per += params.points(params.window_s) * (len(params.snr_db) * 4 + 2)
+    per += params.total_points() // 4
+    return params.realisations * params.repeats * max(1, per // 1000)
+
+
+def run_study(params: StudyParams, progress: Callable[[int], None] | None = None) -> dict:
+    """Run the whole study.
+
+    Parameters
+    ----------
+    params : StudyParams
+    progress : callable, optional
+        Called with a number of completed work units (see :func:`work_units`).
+
+    Returns
+    -------
+    dict
+        Curves and figures: ``T_s``, ``cross``, ``interference`` (and ``*_sem``),
+        ``slope_cross``, ``slope_interference``, ``M``, ``inc``, ``coh``,
+        ``exponent_inc``, ``exponent_coh``, ``snr_db``, ``auto_vs_snr``,
+        ``cross_vs_snr``, ``interference_vs_snr`` (the first SNR point, ``inf``, is
+        noise-free).
+    """
+    params.check()
+    step = progress or (lambda units: None)
+    t_values = np.asarray(sorted(params.windows_s), dtype=float)
+    counts = params.mixed_counts()
+    snrs = np.asarray([math.inf, *params.snr_db], dtype=float)
+    r, reps = params.realisations, params.repeats
+    vs_t = np.zeros((r, 2, t_values.size))
+    vs_snr = np.zeros((r, 3, snrs.size))
+    vs_m = np.zeros((r, 2, len(counts)))
+    n0 = params.points(params.window_s)
+    rng = np.random.default_rng([params.seed, 1_000_003])
+    for k in range(r):
+        fields = channel_fields(params, k)
+        step(max(1, params.total_points() // 4000))
+        for j, t in enumerate(t_values):
+            n = params.points(t)
+            for w in range(reps):
+                e = unit_fields(fields[:, w * n:(w + 1) * n])
+                vs_t[k, :, j] += np.array(pair_correlations(e, params.dt_s, params.max_lag_s))
+                step(max(1, 3 * n // 1000))
+        for w in range(reps):
+            e = unit_fields(fields[:, w * n0:(w + 1) * n0])
+            cross, inter = pair_correlations(e, params.dt_s, params.max_lag_s)
+            vs_snr[k, :, 0] += (1.0, cross, inter)
+            for s, snr in enumerate(snrs[1:], start=1):
+                vs_snr[k, :, s] += noise_correlations(e, params.dt_s, snr, rng,
+                                                      params.max_lag_s)
+            inc, coh = mixing_correlations(e, params.dt_s, counts, params.max_lag_s)
+            vs_m[k, 0] += inc
+            vs_m[k, 1] += coh
+            step(max(1, n0 * (len(params.snr_db) * 4 + 2) // 1000))
+        del fields
+    vs_t, vs_snr, vs_m = vs_t / reps, vs_snr / reps, vs_m / reps
+
+    def mean_sem(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sem = x.std(axis=0, ddof=1) / math.sqrt(r) if r > 1 else np.full(x.shape[1:], math.nan)
+        return x.mean(axis=0), sem
+
+    (t_mean, t_sem), (s_mean, s_sem), (m_mean, m_sem) = map(mean_sem, (vs_t, vs_snr, vs_m))
+    m_arr = np.asarray(counts, dtype=float)
+    fit = m_arr >= params.fit_min_mixed
+    return {
+        "T_s": t_values, "cross": t_mean[0], "interference": t_mean[1],
+        "cross_sem": t_sem[0], "interference_sem": t_sem[1],
+        "slope_cross": power_law(t_values, t_mean[0]),
+        "slope_interference": power_law(t_values, t_mean[1]),
+        "M": np.asarray(counts), "inc": m_mean[0], "coh": m_mean[1],
+        "inc_sem": m_sem[0], "coh_sem": m_sem[1],
+        "exponent_inc": power_law(m_arr[fit], m_mean[0][fit]),
+        "exponent_coh": power_law(m_arr[fit], m_mean[1][fit]),
+        "snr_db": snrs, "auto_vs_snr": s_mean[0], "cross_vs_snr": s_mean[1],
+        "interference_vs_snr": s_mean[2], "auto_vs_snr_sem": s_sem[0],
+        "cross_vs_snr_sem": s_sem[1], "interference_vs_snr_sem": s_sem[2],
+    }
