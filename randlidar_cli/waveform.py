@@ -101,6 +101,14 @@ class Waveform:
             raise ValueError(f"{self.label}: samples must be 1-D or 2-D, got {self.raw.shape}")
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"{self.label}: sample interval must be positive, got {self.dt}")
+        if self.minimum is not None and self.minimum.shape != self.raw.shape:
+            raise ValueError(f"{self.label}: minimum buffer shape {self.minimum.shape} "
+                             f"differs from {self.raw.shape}")
+        for name in ("time_tags", "segment_t0"):
+            value = getattr(self, name)
+            if value is not None and len(value) != self.segments:
+                raise ValueError(f"{self.label}: {name} has {len(value)} entries for "
+                                 f"{self.segments} segments")
         if self.waveform_type not in WAVEFORM_TYPES:
             raise ValueError(f"{self.label}: unknown waveform type {self.waveform_type!r}")
 
@@ -145,9 +153,15 @@ class Waveform:
         """Samples in :attr:`y_units`: float32 for analog records, never a wrapped integer.
 
         Float32 raw samples with no scale come back as they are stored (no copy).
-        Digital (uint8) and counts records come back unscaled in their own dtype.
+        Digital (uint8, logic) records come back unscaled in their own dtype; every other
+        record (int16 codes, int32 counts, float64) as float32.
         """
         return self._scale(self.raw)
+
+    @property
+    def minimum_samples(self) -> np.ndarray | None:
+        """The scaled minimum buffer of a peak-detect record (``None`` otherwise)."""
+        return None if self.minimum is None else self._scale(self.minimum)
 
     def block(self, start: int, stop: int, segment: int | None = None) -> np.ndarray:
         """Samples ``start:stop`` of one segment (or of the record) as scaled values.
