@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -116,8 +116,7 @@ _floats = st.floats(width=32, allow_nan=True, allow_infinity=True)
 
 
 @pytest.mark.parametrize("suffix", FORMATS)
-@settings(max_examples=25, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=None)
 @given(samples=hnp.arrays(np.float32, st.integers(1, 40), elements=_floats),
        dt=st.floats(1e-15, 1e-2), t0=st.floats(-1.0, 1.0))
 def test_property_any_float32_dt_t0(suffix: str, samples: np.ndarray, dt: float,

@@ -129,11 +129,12 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
             raw=raw, label=name, waveform_type=wtype, instrument=replace(
                 instrument, bandwidth_hz=float(_attr(attrs, "MaxBandwidth", 0.0)) or None),
             count=int(_attr(attrs, "Count", 0)), y_units=_unit(_attr(attrs, "YUnits", b"Volt")),
-            **_timebase(path, name, {k: _need(path, name, attrs, k) for k in ("XInc", "XOrg")}))
+            **_timebase(path, name, {k: _attr(attrs, k, where=(path, name))
+                                     for k in ("XInc", "XOrg")}))
         dtype = raw[1] if isinstance(raw, tuple) else raw.dtype
         if np.dtype(dtype).kind in "iu" and wtype != "logic":
-            fields["y_increment"] = float(_need(path, name, attrs, "YInc"))
-            fields["y_origin"] = float(_need(path, name, attrs, "YOrg"))
+            fields["y_increment"] = float(_attr(attrs, "YInc", where=(path, name)))
+            fields["y_origin"] = float(_attr(attrs, "YOrg", where=(path, name)))
         elif np.dtype(dtype).kind not in "iuf":
             raise FormatError(path, f"{name}: unsupported sample type {np.dtype(dtype)}")
         items.append(fields)
@@ -231,14 +232,13 @@ def _timebase(path: Path, name: str, values: dict) -> dict:
     return {"dt": dt, "t0": t0}
 
 
-def _need(path: Path, name: str, attrs, key: str):
-    if key not in attrs:
-        raise FormatError(path, f"{name}: missing attribute {key}")
-    return np.asarray(attrs[key]).reshape(-1)[0]
-
-
-def _attr(attrs, key: str, default):
-    return np.asarray(attrs[key]).reshape(-1)[0] if key in attrs else default
+def _attr(attrs, key: str, default=None, where: tuple[Path, str] | None = None):
+    """Scalar attribute ``key``; ``default`` when absent, or FormatError given ``where``."""
+    if key in attrs:
+        return np.asarray(attrs[key]).reshape(-1)[0]
+    if where is not None:
+        raise FormatError(where[0], f"{where[1]}: missing attribute {key}")
+    return default
 
 
 def _text(value) -> str:
@@ -257,8 +257,7 @@ def _natural(name: str) -> list:
 
 
 def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
 
 
 # ------------------------------------------------------------------------- writer
