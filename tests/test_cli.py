@@ -102,7 +102,7 @@ def test_info_table_for_people(capture_h5):
 def test_convert_keeps_samples_and_refuses_to_overwrite(capture_h5, tmp_path, ext):
     target = tmp_path / f"out{ext}"
     args = ["convert", str(capture_h5), str(target)]
-    if ext == ".npy":
+    if ext in (".npy", ".csv"):  # one record per file in these formats
         args += ["--channel", "Channel 2"]
     assert run(*args).exit_code == 0
     back = io.read(target)
@@ -114,6 +114,14 @@ def test_convert_keeps_samples_and_refuses_to_overwrite(capture_h5, tmp_path, ex
     assert again.returncode == 1 and "exists already" in again.stderr
     assert target.read_bytes() == before
     assert run(*args, "--force").exit_code == 0
+
+
+def test_convert_several_records_to_csv_names_the_target(capture_h5, tmp_path):
+    out = main_subprocess("convert", str(capture_h5), str(tmp_path / "two.csv"))
+    assert out.returncode == 1
+    assert out.stderr.startswith("randlidar: error: two.csv: ")
+    assert "--channel" in out.stderr
+    assert list(tmp_path.glob("*two.csv*")) == []
 
 
 def test_convert_unknown_extension(capture_h5, tmp_path):

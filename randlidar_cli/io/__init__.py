@@ -113,8 +113,11 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
     module = writer_for(path)
     if path.exists() and not force:
         raise FormatError(path, "exists already (use --force to replace it)")
-    with atomic_path(path) as tmp:
-        module.write(list(waveforms), tmp)
+    try:
+        with atomic_path(path) as tmp:
+            module.write(list(waveforms), tmp)
+    except FormatError as exc:  # name the user's file, not the temporary one
+        raise FormatError(path, exc.reason) from exc
     return path
 
 
