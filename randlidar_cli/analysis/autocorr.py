@@ -1,0 +1,202 @@
+"""Temporal autocorrelation ``C_t(dt)`` of an intensity trace and the figures it gives.
+
+``C_t`` is the correlation of the mean-removed, variance-normalised trace with itself
+(:mod:`randlidar_cli.analysis.correlation` convention: biased estimator, ``C_t(0) = 1``),
+computed by FFT for lags ``0..max_lag``.  A long record is cut into consecutive windows
+(200 ns in the paper), each window is normalised and correlated on its own, and the
+window correlations are averaged; windows are read a batch at a time with
+:meth:`~randlidar_cli.waveform.Waveform.block`, so memory stays bounded.
+
+From the averaged curve (symmetric, ``C_t(-dt) = C_t(dt)``):
+
+* the FWHM of the central peak (half-maximum crossings interpolated between samples,
+  :func:`~randlidar_cli.analysis.correlation.fwhm`) and the axial resolution
+  ``c * FWHM / 2``;
+* the central lobe, out to the first minimum or zero crossing
+  (:func:`~randlidar_cli.analysis.correlation.central_lobe`); beyond it, the side peaks
+  (local maxima at least ``side_threshold`` high, lag refined to a fraction of a sample)
+  and the time-delay signature: the largest ``|C_t|`` beyond the lobe, with its lag.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from randlidar_cli.analysis.correlation import central_lobe, fwhm, peak_offset, xcorr_pairs
+from randlidar_cli.analysis.progress import Progress, report
+from randlidar_cli.errors import DataError
+from randlidar_cli.waveform import Waveform
+
+SPEED_OF_LIGHT = 299_792_458.0  #: m/s (vacuum; the paper's Delta D = c * Delta t_c / 2)
+DEFAULT_MAX_LAG = 10e-9  #: s, several round trips of the paper's 2.67 ns cavity
+DEFAULT_WINDOW_POINTS = 1 << 22  #: longest window used when none is asked for
+SIDE_THRESHOLD = 0.1  #: least height of a reported side peak
+
+
+@dataclass(frozen=True)
+class SidePeak:
+    """A correlation peak beyond the central lobe: lag (s) and height (dimensionless)."""
+
+    lag: float
+    height: float
+
+
+@dataclass(frozen=True)
+class Autocorrelation:
+    """The averaged autocorrelation and its figures (SI units).
+
+    Attributes
+    ----------
+    c : numpy.ndarray
+        ``C_t`` at lags ``k * dt``, ``k = 0..K`` (``c[0] == 1``).
+    dt : float, seconds
+        Lag step (the sample interval).
+    windows : int
+        Number of windows averaged.
+    window_points : int
+        Samples per window.
+    fwhm : float, seconds
+        Full width at half maximum of the central peak (NaN if it never halves).
+    axial_resolution : float, metres
+        ``c * fwhm / 2``.
+    side_peaks : list of SidePeak
+        Peaks beyond the central lobe, by increasing lag.
+    tds : float
+        Time-delay signature: ``max |C_t|`` beyond the central lobe (NaN if no lag lies
+        beyond it).
+    tds_lag : float, seconds
+        Lag of that maximum.
+    """
+
+    c: np.ndarray
+    dt: float
+    windows: int
+    window_points: int
+    fwhm: float
+    axial_resolution: float
+    side_peaks: list[SidePeak] = field(default_factory=list)
+    tds: float = math.nan
+    tds_lag: float = math.nan
+
+    @property
+    def lags(self) -> np.ndarray:
+        """Lag of each value of :attr:`c`, seconds."""
+        return self.dt * np.arange(self.c.size)
+
+
+def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
+                      window: float | None = None, *, batch: int = 64,
+                      progress: Progress | None = None) -> tuple[np.ndarray, int, int]:
+    """Window-averaged ``C_t`` for lags ``0..max_lag``.
+
+    Parameters
+    ----------
+    waveform : Waveform
+        The record (every segment contributes its windows).
+    max_lag : float, seconds
+        Largest lag.
+    window : float, seconds, optional
+        Window length; default the whole segment, or :data:`DEFAULT_WINDOW_POINTS` samples
+        when the segment is longer.
+    batch : int
+        Windows correlated together.
+    progress : callable, optional
+        ``progress(windows_done, windows_total)``.
+
+    Returns
+    -------
+    c : numpy.ndarray, shape (K + 1,)
+    windows, window_points : int
+
+    Raises
+    ------
+    DataError
+        Capture shorter than the window, window not longer than the lag range, constant
+        samples.
+    """
+    label, dt, points = waveform.label, waveform.dt, waveform.points
+    lag_points = math.floor(max_lag / dt + 1e-9)
+    if lag_points < 1:
+        raise DataError(f"{label}: max lag {max_lag:.4g} s is shorter than one sample "
+                        f"({dt:.4g} s)")
+    if window is None:
+        width = min(points, DEFAULT_WINDOW_POINTS)
+    else:
+        width = round(window / dt)
+        if width > points:
+            raise DataError(f"{label}: capture of {points * dt:.4g} s ({points} samples) is "
+                            f"shorter than the {window:.4g} s window")
+    if width <= lag_points:
+        raise DataError(f"{label}: window of {width * dt:.4g} s is not longer than the max "
+                        f"lag {max_lag:.4g} s")
+    per_segment = points // width
+    total = per_segment * waveform.segments
+    acc = np.zeros(lag_points + 1)
+    done = 0
+    for seg in range(waveform.segments):
+        index = seg if waveform.is_segmented else None
+        for w0 in range(0, per_segment, batch):
+            k = min(batch, per_segment - w0)
+            rows = waveform.block(w0 * width, (w0 + k) * width, index).reshape(k, width)
+            try:
+                _, c = xcorr_pairs(rows, rows, dt, (0.0, lag_points * dt))
+            except DataError as exc:
+                raise DataError(f"{label}: constant samples in a {width * dt:.4g} s window "
+                                f"starting at {(w0 * width) * dt:.4g} s, no fluctuation to "
+                                "correlate") from exc
+            acc += c.sum(axis=0, dtype=np.float64)
+            done += k
+            report(progress, done, total)
+    return acc / total, total, width
+
+
+def autocorrelation(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
+                    window: float | None = None, *, side_threshold: float = SIDE_THRESHOLD,
+                    max_side_peaks: int = 10, progress: Progress | None = None
+                    ) -> Autocorrelation:
+    """``C_t`` of a record and its figures (see the module notes).
+
+    Parameters
+    ----------
+    waveform : Waveform
+    max_lag : float, seconds
+    window : float, seconds, optional
+        See :func:`correlation_curve`.
+    side_threshold : float
+        Least height of a side peak.
+    max_side_peaks : int
+        Most side peaks reported (the highest, listed by lag).
+    progress : callable, optional
+    """
+    c, windows, width = correlation_curve(waveform, max_lag, window, progress=progress)
+    return measure(c, waveform.dt, windows=windows, window_points=width,
+                   side_threshold=side_threshold, max_side_peaks=max_side_peaks)
+
+
+def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 0,
+            side_threshold: float = SIDE_THRESHOLD, max_side_peaks: int = 10
+            ) -> Autocorrelation:
+    """Figures of a one-sided autocorrelation ``c`` (lags ``k * dt``, ``c[0]`` the peak)."""
+    from scipy.signal import find_peaks
+
+    k = c.size - 1
+    full = np.concatenate([c[:0:-1], c])
+    width = fwhm(full, k, dt)
+    _, hi = central_lobe(full, k)
+    beyond = c[hi - k:]
+    side: list[SidePeak] = []
+    tds = tds_lag = math.nan
+    if beyond.size:
+        j = int(np.argmax(np.abs(beyond)))
+        tds, tds_lag = float(abs(beyond[j])), (hi - k + j) * dt
+        found, props = find_peaks(beyond, height=side_threshold)
+        keep = np.sort(found[np.argsort(props["peak_heights"])[::-1][:max_side_peaks]])
+        for i in keep:
+            at = hi - k + int(i)
+            shift = peak_offset(c, at, "parabolic") if 0 < at < k else 0.0
+            side.append(SidePeak((at + shift) * dt, float(c[at])))
+    return Autocorrelation(c, dt, windows, window_points, width,
+                           SPEED_OF_LIGHT * width / 2, side, tds, tds_lag)
