@@ -125,7 +125,9 @@ class atomic_path:
     """Context manager giving a temporary path beside ``target``, renamed on success.
 
     On an exception (or a kill) the temporary file is removed or left under a hidden
-    name; ``target`` is untouched until the final :func:`os.replace`.
+    name; ``target`` is untouched until the final :func:`os.replace`.  A writer may leave
+    companion files named ``<temporary name><suffix>`` (the ``.npy.json`` sidecar): they
+    are renamed to ``<target name><suffix>`` first, the main file last.
     """
 
     def __init__(self, target: Path) -> None:
@@ -142,7 +144,13 @@ class atomic_path:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         assert self.tmp is not None
+        companions = [p for p in self.tmp.parent.glob(self.tmp.name + "*") if p != self.tmp]
         if exc_type is None:
+            for companion in companions:
+                suffix = companion.name[len(self.tmp.name):]
+                os.replace(companion, self.target.with_name(self.target.name + suffix))
             os.replace(self.tmp, self.target)
         else:
+            for companion in companions:
+                companion.unlink(missing_ok=True)
             self.tmp.unlink(missing_ok=True)

@@ -10,8 +10,6 @@ Arrays are memory-mapped, never loaded whole.
 from __future__ import annotations
 
 import json
-import os
-import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,8 +23,6 @@ NAME = "npy"
 EXTENSIONS = (".npy",)
 MAGIC = b"\x93NUMPY"
 SIDECAR_VERSION = 1
-# The dispatcher writes to ".<name>.<random>.part.npy" and renames it to <name>.
-_TEMPORARY = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]+\.part\.npy$")
 
 
 def probe(path: Path) -> bool:
@@ -122,8 +118,9 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
     """Write one record: samples (float32 volts; uint8 for logic) and the sidecar.
 
     The array is filled block by block through :func:`numpy.lib.format.open_memmap`, so a
-    memory-mapped record is never converted whole.  The sidecar goes beside the final
-    file name (the dispatcher's temporary name is recognised).
+    memory-mapped record is never converted whole.  The sidecar is written beside
+    ``path`` as ``<path>.json``; when ``path`` is the dispatcher's temporary file, the
+    dispatcher renames the sidecar with it (companion files of :class:`atomic_path`).
 
     Raises
     ------
@@ -148,8 +145,6 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
             rows[seg, start:stop] = w.block(start, stop, seg if w.is_segmented else None)
     out.flush()
     del rows, out
-    match = _TEMPORARY.match(path.name)
-    final = path.with_name(match["name"]) if match else path
     meta = {
         "format": "randlidar-npy-sidecar", "version": SIDECAR_VERSION,
         "dt_s": w.dt, "t0_s": w.t0, "label": w.label, "y_units": w.y_units,
@@ -160,7 +155,4 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
         "time_tags_s": None if w.time_tags is None else [float(v) for v in w.time_tags],
         "segment_t0_s": None if w.segment_t0 is None else [float(v) for v in w.segment_t0],
     }
-    target = sidecar(final)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.part")
-    tmp.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, target)
+    sidecar(path).write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
