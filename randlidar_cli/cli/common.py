@@ -14,10 +14,19 @@ from randlidar_cli.errors import DataError
 
 
 def load_capture(path: str | Path, **options):
-    """Read a capture file through the format dispatcher (format chosen by content)."""
-    from randlidar_cli import io
+    """Read a capture file through the format dispatcher (format chosen by content).
 
-    return io.read(path, **options)
+    ``dt`` (from ``--dt``) applies only to ``.npy`` files; given for another format, whose
+    header states the sample interval, it is an error rather than silently ignored.
+    """
+    from randlidar_cli import io
+    from randlidar_cli.errors import FormatError
+
+    module = io.probe(path)
+    if options.get("dt") is not None and module.NAME != "npy":
+        raise FormatError(path, f"--dt applies only to .npy files; this {module.NAME} file "
+                                "states its own sample interval")
+    return module.read(Path(path), **options)
 
 
 def select(capture, labels: Sequence[str] = ()) -> list:
