@@ -30,7 +30,7 @@ from randlidar_cli.errors import DataError
 LagRange = float | tuple[float, float] | None
 
 
-def normalise(x: np.ndarray, name: str = "trace") -> np.ndarray:
+def normalise(x: np.ndarray, name: str = "trace", dtype: type = np.float64) -> np.ndarray:
     """Float64 copy with the mean removed and unit variance (along the last axis).
 
     Parameters
@@ -39,6 +39,8 @@ def normalise(x: np.ndarray, name: str = "trace") -> np.ndarray:
         Samples (any unit, any dtype; integers are converted to float before any sum).
     name : str
         Used in error messages.
+    dtype : numpy dtype
+        Result type (float64 default; float32 for fast batches, sums still in float64).
 
     Returns
     -------
@@ -50,17 +52,19 @@ def normalise(x: np.ndarray, name: str = "trace") -> np.ndarray:
     DataError
         Empty or constant input ("has no variance").
     """
-    a = np.array(x, dtype=np.float64)  # copy; ints -> float first (no wrap-around)
+    a = np.array(x, dtype=dtype)  # copy; ints -> float first (no wrap-around)
     if a.size == 0 or a.shape[-1] == 0:
         raise DataError(f"{name}: no samples")
-    a -= a.mean(axis=-1, keepdims=True)
-    std = a.std(axis=-1, keepdims=True)
-    flat = np.ptp(np.asarray(x).reshape(-1, a.shape[-1]), axis=-1) == 0
-    bad = flat | ~(std.reshape(-1) > 0) | ~np.isfinite(std.reshape(-1))
+    mean = a.mean(axis=-1, keepdims=True, dtype=np.float64)
+    a -= mean.astype(dtype)
+    std = np.sqrt(np.einsum("...i,...i->...", a, a, dtype=np.float64)
+                  / a.shape[-1])[..., np.newaxis]
+    # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
+    bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
     if bad.any():
-        where = f" (row {int(np.flatnonzero(bad)[0])})" if a.ndim > 1 else ""
+        where = f" (row {int(np.flatnonzero(bad.reshape(-1))[0])})" if a.ndim > 1 else ""
         raise DataError(f"{name}{where} has no variance (constant samples)")
-    a /= std
+    a /= std.astype(dtype)
     return a
 
 
@@ -140,8 +144,8 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
     lags_s : numpy.ndarray, shape (L,), seconds
     c : numpy.ndarray, shape (n, L)
     """
-    s = normalise(np.atleast_2d(signals), "signal").astype(dtype)
-    r = normalise(np.atleast_2d(references), "reference").astype(dtype)
+    s = normalise(np.atleast_2d(signals), "signal", dtype)
+    r = normalise(np.atleast_2d(references), "reference", dtype)
     if s.shape != r.shape:
         raise DataError(f"signal windows {s.shape} and reference windows {r.shape} differ")
     n_points = s.shape[1]
@@ -151,7 +155,8 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
     spec *= np.conj(sfft.rfft(r, length, axis=-1, workers=workers))
     full = sfft.irfft(spec, length, axis=-1, workers=workers)
     lags = np.arange(lo, hi + 1)
-    return lags * dt, full[:, lags % length] / n_points
+    c = full[:, lo:hi + 1] if lo >= 0 else full[:, lags % length]
+    return lags * dt, c / n_points
 
 
 def _blocked_spectra(s: np.ndarray, r: np.ndarray, lo: int, hi: int, block: int):
@@ -185,8 +190,8 @@ def _batch_chunks(signals, references, dt, max_lag, dtype, chunk):
     """``(lags_s, generator of (first row, c chunk of shape (W, rows, m)))``."""
     from threadpoolctl import threadpool_limits
 
-    s = normalise(np.atleast_2d(signals), "signal").astype(dtype)
-    r = normalise(np.atleast_2d(references), "reference").astype(dtype)
+    s = normalise(np.atleast_2d(signals), "signal", dtype)
+    r = normalise(np.atleast_2d(references), "reference", dtype)
     if s.shape[1] != r.shape[1]:
         raise DataError(f"signals have {s.shape[1]} samples, references {r.shape[1]}")
     n_points = s.shape[1]

@@ -1,0 +1,83 @@
+"""Crosstalk of parallel channels: maximal correlation of every signal with every reference.
+
+``max_correlation[i, j] = max over the range gate of xcorr(signal_i, reference_j)``
+(the paper's Eq. xcorr, Fig. 6(b,d)).  All pairs come from each trace's Fourier
+transform taken once (:func:`randlidar_cli.analysis.correlation.xcorr_max`), never pair
+by pair, so 300 channels x 25,600 samples with a +-10 ns gate take seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from randlidar_cli.analysis import correlation as corr
+from randlidar_cli.errors import DataError
+
+
+@dataclass
+class CrosstalkResult:
+    """The matrices and their summary (SI)."""
+
+    max_correlation: np.ndarray   # (n, m)
+    lag_s: np.ndarray             # (n, m), seconds
+    diagonal_min: float | None
+    off_diagonal_max: float | None
+
+
+def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
+              lag_range_s: corr.LagRange, *, pairs: list[tuple[int, int]] | None = None,
+              lag_shift_s: np.ndarray | None = None) -> CrosstalkResult:
+    """Maximal correlation between every signal and every reference.
+
+    Parameters
+    ----------
+    signals : numpy.ndarray, shape (n, N)
+    references : numpy.ndarray, shape (m, N)
+    dt : float, seconds
+    lag_range_s : float or (float, float), seconds
+        Range gate on the lag (positive: signal after reference).
+    pairs : list of (int, int), optional
+        The (signal, reference) entries that are channels: the "diagonal".  Default
+        ``(i, i)``.
+    lag_shift_s : numpy.ndarray, shape (n, m), seconds, optional
+        Added to the lags (``t0`` of signal minus ``t0`` of reference).
+
+    Returns
+    -------
+    CrosstalkResult
+        ``diagonal_min``: the weakest channel; ``off_diagonal_max``: the strongest
+        crosstalk (None when every entry is a channel).
+    """
+    signals, references = np.atleast_2d(signals), np.atleast_2d(references)
+    if signals.shape[1] != references.shape[1]:
+        raise DataError(f"signals have {signals.shape[1]} samples and references "
+                        f"{references.shape[1]}: records must have equal lengths")
+    c_max, lag = corr.xcorr_max(signals, references, dt, lag_range_s)
+    if lag_shift_s is not None:
+        lag = lag + lag_shift_s
+    n, m = c_max.shape
+    if pairs is None:
+        pairs = [(i, i) for i in range(min(n, m))]
+    on = np.zeros((n, m), bool)
+    for i, j in pairs:
+        on[i, j] = True
+    return CrosstalkResult(c_max, lag, float(c_max[on].min()) if on.any() else None,
+                           float(c_max[~on].max()) if (~on).any() else None)
+
+
+def gate_from_distances(min_distance_m: float | None, max_distance_m: float | None,
+                        max_lag_s: float, offset_s: float = 0.0, n_group: float = 1.0
+                        ) -> tuple[float, float]:
+    """Lag gate (s) from a distance gate, or ``+-max_lag_s`` when neither is given."""
+    from randlidar_cli.analysis.ranging import lag_from_distance
+
+    if min_distance_m is None and max_distance_m is None:
+        return -max_lag_s, max_lag_s
+    lo = -math.inf if min_distance_m is None else float(
+        lag_from_distance(min_distance_m, offset_s, n_group))
+    hi = math.inf if max_distance_m is None else float(
+        lag_from_distance(max_distance_m, offset_s, n_group))
+    return lo, hi

@@ -1,0 +1,126 @@
+"""SNR performance (Fig. 5): precision, peak-sidelobe ratio and detection probability.
+
+SNR is the paper's: ``10 log10(var(intensity fluctuation) / var(noise))`` dB; noise of
+standard deviation ``10**(-snr/20)`` is added to the unit-variance signal.  Detection noise
+passes through the detector like the light does, so by default the added noise has the
+clean signal's own spectrum (``noise="shaped"``); ``noise="white"`` adds independent
+samples over the whole Nyquist band, most of which a 1.5 GHz signal at 128 GS/s never
+sees (its correlation hardly changes).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from randlidar_cli.analysis.correlation import normalise
+from randlidar_cli.analysis.ranging import RangeResult, range_pair
+from randlidar_cli.errors import DataError
+
+
+@dataclass
+class SweepResult:
+    """One row per SNR (lists, SI)."""
+
+    snr_db: list[float]
+    precision_m: list[float | None]
+    psl_db: list[float]
+    detection_probability: list[float | None]
+    distance_m: list[float]
+
+    def summary(self) -> dict:
+        """The JSON object of ``randlidar sweep --json``."""
+        return {"snr_db": self.snr_db, "precision_m": self.precision_m,
+                "psl_db": self.psl_db, "detection_probability": self.detection_probability}
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Columns for the results file (``-o``)."""
+        return {k: np.array([np.nan if v is None else v for v in vals], dtype=np.float64)
+                for k, vals in {**self.summary(), "distance_m": self.distance_m}.items()}
+
+
+def shaped_noise(like: np.ndarray, rng: np.random.Generator, smooth_bins: int = 64
+                 ) -> np.ndarray:
+    """Unit-variance Gaussian noise with the (smoothed) power spectrum of ``like``."""
+    x = normalise(like)
+    power = np.abs(np.fft.rfft(x)) ** 2
+    kernel = np.ones(smooth_bins) / smooth_bins
+    power = np.convolve(power, kernel, mode="same")
+    spec = np.sqrt(power) * (rng.standard_normal(power.size)
+                             + 1j * rng.standard_normal(power.size))
+    noise = np.fft.irfft(spec, x.size)
+    return noise / noise.std()
+
+
+def add_noise(x: np.ndarray, snr_db: float, rng: np.random.Generator,
+              noise: str = "shaped") -> np.ndarray:
+    """``normalise(x)`` plus noise of standard deviation ``10**(-snr_db/20)``."""
+    clean = normalise(x)
+    if noise == "white":
+        n = rng.standard_normal(clean.size)
+    elif noise == "shaped":
+        n = shaped_noise(clean, rng)
+    else:
+        raise ValueError(f"unknown noise {noise!r} (shaped, white)")
+    return clean + n * 10.0 ** (-snr_db / 20.0)
+
+
+def measured_snr_db(trace: np.ndarray, noise_only: np.ndarray) -> float:
+    """SNR (dB) of a trace against a noise-only capture: ``(var - var_n) / var_n``."""
+    var, var_n = float(np.var(np.asarray(trace, np.float64))), float(
+        np.var(np.asarray(noise_only, np.float64)))
+    if var_n <= 0:
+        raise DataError("the noise capture has no variance")
+    if var <= var_n:
+        return -math.inf
+    return 10.0 * math.log10((var - var_n) / var_n)
+
+
+def _row(results: list[tuple[float, RangeResult]]) -> SweepResult:
+    results = sorted(results, key=lambda item: item[0])
+    return SweepResult([s for s, _ in results], [r.precision_m for _, r in results],
+                       [r.psl_db for _, r in results],
+                       [r.detection_probability for _, r in results],
+                       [r.distance_m for _, r in results])
+
+
+def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
+                      snrs_db: list[float], *, windows: int = 100, window_s: float = 200e-9,
+                      noise: str = "shaped", seed: int = 0, **options) -> SweepResult:
+    """Add noise at each SNR to a clean pair and range it window by window.
+
+    Parameters
+    ----------
+    signal, reference : numpy.ndarray, shape (N,)
+        The clean pair (noise is added to the signal only).
+    dt : float, seconds
+    snrs_db : list of float, dB
+    windows : int
+        Windows per SNR (the first ``windows * window_s`` of the pair; fewer when the
+        pair is shorter, at least 2).
+    window_s : float, seconds
+    noise : {"shaped", "white"}
+    seed : int
+        Same seed, same noise.
+    **options
+        Passed to :func:`~randlidar_cli.analysis.ranging.range_pair` (gate, truth, ...).
+    """
+    points = round(window_s / dt)
+    available = min(np.size(signal), np.size(reference)) // max(points, 1)
+    use = min(windows, available)
+    if use < 2:
+        raise DataError(f"the pair holds {available} window(s) of {window_s:.4g} s: "
+                        "need at least 2")
+    s = np.asarray(signal).reshape(-1)[:use * points]
+    r = np.asarray(reference).reshape(-1)[:use * points]
+    rng = np.random.default_rng(seed)
+    rows = [(float(snr), range_pair(add_noise(s, snr, rng, noise), r, dt, window_s=window_s,
+                                    **options)) for snr in snrs_db]
+    return _row(rows)
+
+
+def sweep_results(snrs_db: list[float], results: list[RangeResult]) -> SweepResult:
+    """Rows from captures already ranged (SNR from truth.json or a noise capture)."""
+    return _row(list(zip(snrs_db, results, strict=True)))

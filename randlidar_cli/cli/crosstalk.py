@@ -1,0 +1,115 @@
+"""``randlidar crosstalk``: maximal correlation of every signal with every reference."""
+
+from __future__ import annotations
+
+import click
+
+from randlidar_cli.cli.options import METRES, POSITIVE_SECONDS, SECONDS, json_option, output_option
+from randlidar_cli.cli.range import pairing_options
+
+
+@click.command("crosstalk")
+@click.argument("inputs", nargs=-1, required=True)
+@pairing_options
+@click.option("--window", type=POSITIVE_SECONDS,
+              help="Use the first window of this length (e.g. 200ns); default whole records.")
+@click.option("--min-distance", type=METRES, help="Range gate: nearest distance.")
+@click.option("--max-distance", type=METRES, help="Range gate: farthest distance.")
+@click.option("--max-lag", type=POSITIVE_SECONDS, default=10e-9, show_default=True,
+              help="Gate +-max-lag when no distance gate is given (seconds).")
+@click.option("--offset", type=SECONDS, default=0.0, show_default=True,
+              help="Zero offset tau0 for the distance gate.")
+@click.option("--group-index", type=float, default=1.0, show_default=True,
+              help="Group index n_g of air for the distance gate.")
+@json_option
+@output_option
+def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
+            max_lag, offset, group_index, as_json, output, force):
+    """Maximal cross-correlation (over the range gate) of every signal with every reference.
+
+    Pairs as for `range` (--pair S1:R1 --pair S2:R2, or S<k>/R<k> labels); the listed pairs
+    are the diagonal of the matrix, which must stand far above the rest.  Computed from
+    each trace's FFT taken once (300 channels welcome).
+    """
+    import numpy as np
+
+    from randlidar_cli.analysis.crosstalk import crosstalk, gate_from_distances
+    from randlidar_cli.cli.common import emit
+    from randlidar_cli.cli.range import name, resolve_pairs
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.results import Result
+
+    gate = gate_from_distances(min_distance, max_distance, max_lag, offset, group_index)
+    results = []
+    for paths, channel_pairs in resolve_pairs(inputs, signal, reference, pairs):
+        sigs, refs, index = [], [], []
+        for s, r in channel_pairs:
+            if s not in sigs:
+                sigs.append(s)
+            if r not in refs:
+                refs.append(r)
+            index.append((sigs.index(s), refs.index(r)))
+        dt = min(w.dt for w in sigs + refs)
+        traces = [_on_grid(w, dt, resample) for w in sigs + refs]
+        n_points = min(t.size for t in traces)
+        if window is not None:
+            if round(window / dt) > n_points:
+                raise DataError(f"the window ({round(window / dt)} samples) is longer than "
+                                f"the trace ({n_points} samples)")
+            n_points = round(window / dt)
+        stack = np.stack([t[:n_points] for t in traces])
+        shifts = np.array([[s.t0 - r.t0 for r in refs] for s in sigs])
+        res = crosstalk(stack[:len(sigs)], stack[len(sigs):], dt, gate, pairs=index,
+                        lag_shift_s=shifts)
+        summary = {"signals": [name(paths[0], s) for s in sigs],
+                   "references": [name(paths[-1], r) for r in refs],
+                   "max_correlation": res.max_correlation, "lag_s": res.lag_s,
+                   "diagonal_min": res.diagonal_min, "off_diagonal_max": res.off_diagonal_max}
+        results.append(Result("crosstalk", summary,
+                              {"max_correlation": res.max_correlation, "lag_s": res.lag_s},
+                              {}, {"gate_s": list(gate), "window_s": window,
+                                   "resample": resample}, sorted(set(paths))))
+    emit(results, as_json=as_json, output=output, force=force, render=_render)
+
+
+def _on_grid(w, dt: float, resample: bool):
+    """One record's samples (segments joined) at interval ``dt`` as float32."""
+    import math
+
+    import numpy as np
+
+    from randlidar_cli.errors import DataError
+
+    x = np.asarray(w.samples, dtype=np.float32).reshape(-1)
+    if math.isclose(w.dt, dt, rel_tol=1e-9):
+        return x
+    if not resample:
+        raise DataError(f"{w.label}: sample interval {w.dt:.6g} s differs from {dt:.6g} s: "
+                        "use --resample")
+    import scipy.signal
+
+    return scipy.signal.resample(x, round(x.size * w.dt / dt)).astype(np.float32)
+
+
+def _render(results: list) -> None:
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+
+    console = stdout_console()
+    for r in results:
+        s = r.summary
+        table = Table(title="Maximal correlation (rows: signals, columns: references)",
+                      caption=f"diagonal min {_f(s['diagonal_min'])}, "
+                              f"off-diagonal max {_f(s['off_diagonal_max'])}")
+        table.add_column("")
+        shown = s["references"][:12]
+        for ref in shown:
+            table.add_column(ref.split(":", 1)[-1], justify="right")
+        for label, row in list(zip(s["signals"], s["max_correlation"], strict=True))[:40]:
+            table.add_row(label.split(":", 1)[-1], *(f"{v:.3f}" for v in row[:len(shown)]))
+        console.print(table)
+
+
+def _f(value) -> str:
+    return "—" if value is None else f"{value:.3f}"

@@ -1,0 +1,215 @@
+"""``randlidar range``: distance from signal and reference traces by cross-correlation.
+
+Also the pairing shared by ``crosstalk`` and ``sweep``: :func:`pairing_options`,
+:func:`ranging_options` and :func:`resolve_pairs`.
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+import click
+
+from randlidar_cli.cli.options import (
+    DECIBELS,
+    METRES,
+    POSITIVE_SECONDS,
+    SECONDS,
+    json_option,
+    output_option,
+)
+
+PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
+            "std(background))) dB, c_peak the correlation at the peak and the background "
+            "every value in the range gate outside the peak's own lobe (first minima or "
+            "zero crossings on both sides); detected when PSL > --threshold (3 dB).")
+
+
+def pairing_options(f: Callable) -> Callable:
+    """``--signal/--reference``, ``--pair S:R`` (repeatable) and ``--resample``."""
+    f = click.option("--resample", is_flag=True,
+                     help="Resample to the finer sample interval when they differ.")(f)
+    f = click.option("--pair", "pairs", multiple=True, metavar="S:R",
+                     help="Signal and reference labels of one channel (repeatable).")(f)
+    f = click.option("--reference", metavar="LABEL", help="Reference label (e.g. 'Channel 1').")(f)
+    return click.option("--signal", metavar="LABEL", help="Signal (echo) label.")(f)
+
+
+def ranging_options(f: Callable) -> Callable:
+    """Range gate, zero offset, group index, peak method, threshold, window."""
+    opts = [
+        click.option("--window", type=POSITIVE_SECONDS,
+                     help="Window length (e.g. 200ns); default one window per record or "
+                          "segment (segments are always separate windows)."),
+        click.option("--min-distance", type=METRES, help="Range gate: nearest distance."),
+        click.option("--max-distance", type=METRES, help="Range gate: farthest distance."),
+        click.option("--offset", type=SECONDS, default=0.0, show_default=True,
+                     help="Zero offset tau0 in D = c (tau - tau0) / (2 n_g)."),
+        click.option("--calibrate", type=click.Path(dir_okay=False),
+                     help="Capture of a target at a known distance (--at): sets tau0."),
+        click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
+        click.option("--group-index", type=float, default=1.0, show_default=True,
+                     help="Group index n_g of air (1.000273 at 1064 nm, 15 C)."),
+        click.option("--method", type=click.Choice(["gaussian", "parabolic", "fft"]),
+                     default="gaussian", show_default=True, help="Sub-sample peak method."),
+        click.option("--threshold", type=DECIBELS, default=3.0, show_default=True,
+                     help="Detection threshold on the PSL (dB)."),
+        click.option("--tolerance", type=METRES, default=0.01, show_default=True,
+                     help="Detection window around the median distance (or --truth)."),
+    ]
+    for opt in reversed(opts):
+        f = opt(f)
+    return f
+
+
+def expand(inputs: tuple[str, ...]) -> list[Path]:
+    """Paths, with glob patterns expanded (sorted); a pattern matching nothing is kept."""
+    out: list[Path] = []
+    for item in inputs:
+        matches = sorted(glob.glob(item)) if any(ch in item for ch in "*?[") else []
+        out.extend([Path(m) for m in matches] or [Path(item)])
+    return out
+
+
+def _auto_pairs(labels: list[str]) -> list[tuple[str, str]]:
+    sig = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"S(.+)", lab))}
+    ref = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"R(.+)", lab))}
+    matched = [(sig[k], ref[k]) for k in sig if k in ref]
+    if matched:
+        return matched
+    if len(sig) == 1 and ref:
+        return [(next(iter(sig.values())), r) for r in ref.values()]
+    if len(labels) == 2:
+        return [(labels[1], labels[0])]
+    return []
+
+
+def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | None,
+                  pairs: tuple[str, ...]) -> list[tuple[list[Path], list]]:
+    """Groups of ``(paths, [(signal Waveform, reference Waveform), ...])``, one per capture.
+
+    Two files, each holding one analog record and no labels given: signal then reference.
+    Otherwise every input is a capture and the pairs come from ``--pair S:R``, from
+    ``--signal/--reference``, or from the labels (``S<k>`` with ``R<k>``; one ``S..`` with
+    every ``R..``; two records: the second is the signal).
+    """
+    from randlidar_cli.cli.common import is_analog, load_capture, select
+    from randlidar_cli.errors import DataError
+
+    paths = expand(inputs)
+    if (signal is None) != (reference is None):
+        raise DataError("give both --signal and --reference (or --pair S:R)")
+    explicit = [tuple(p.split(":", 1)) for p in pairs]
+    if any(len(p) != 2 or not all(p) for p in explicit):
+        raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {pairs!r}")
+    if signal is not None:
+        explicit.insert(0, (signal, reference))
+    captures = [load_capture(p) for p in paths]
+    analog = [[w for w in c.waveforms if is_analog(w)] for c in captures]
+    if not explicit and len(paths) == 2 and all(len(a) == 1 for a in analog):
+        s, r = select(captures[0], [analog[0][0].label])[0], \
+            select(captures[1], [analog[1][0].label])[0]
+        return [(paths, [(s, r)])]
+    groups = []
+    for path, capture, records in zip(paths, captures, analog, strict=True):
+        wanted = explicit or _auto_pairs([w.label for w in records])
+        if not wanted:
+            raise DataError(f"{path.name}: cannot tell signal from reference among "
+                            f"{', '.join(capture.labels)}: use --signal/--reference or --pair")
+        groups.append(([path], [tuple(select(capture, list(p))) for p in wanted]))
+    return groups
+
+
+def name(path: Path, waveform) -> str:
+    """``file:label`` as written in JSON."""
+    return f"{path.name}:{waveform.label}"
+
+
+def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
+                options: dict, pairing: tuple) -> float:
+    """The zero offset: ``--offset``, or measured on ``--calibrate`` at ``--at``."""
+    from randlidar_cli.errors import DataError
+
+    if calibrate is None:
+        if at_distance is not None:
+            raise DataError("--at needs --calibrate FILE")
+        return offset
+    if at_distance is None:
+        raise DataError("--calibrate needs --at DISTANCE (the target's known distance)")
+    from randlidar_cli.analysis.ranging import calibrate_offset
+
+    (_, [(s, r), *_]), *_ = resolve_pairs((calibrate,), *pairing)
+    return calibrate_offset(s.samples, r.samples, s.dt, at_distance, dt_reference=r.dt,
+                            t0_signal=s.t0, t0_reference=r.t0, **options)
+
+
+@click.command("range", epilog=PSL_HELP)
+@click.argument("inputs", nargs=-1, required=True)
+@pairing_options
+@ranging_options
+@click.option("--truth", type=METRES, help="True distance: detection probability around it.")
+@click.option("--targets", "max_targets", type=click.IntRange(1, 100), default=8,
+              show_default=True, help="At most this many targets per pair.")
+@json_option
+@output_option
+def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
+            offset, calibrate, at_distance, group_index, method, threshold, tolerance, truth,
+            max_targets, as_json, output, force):
+    """Distance from signal and reference traces by cross-correlation.
+
+    INPUTS: SIGNAL REFERENCE files, or captures (globs welcome) with --signal/--reference,
+    --pair S:R, or S<k>/R<k> labels.  Positive lag: the signal arrives after the
+    reference; D = c (tau - tau0) / (2 n_g); resolution c FWHM / 2.  With --window (or
+    segments): mean distance, precision (std), mean PSL and detection probability over
+    windows.
+    """
+    from randlidar_cli.analysis.ranging import range_pair
+    from randlidar_cli.cli.common import emit
+    from randlidar_cli.results import Curve, Result
+
+    options = dict(resample=resample, window_s=window, min_distance_m=min_distance,
+                   max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
+                   method=method, tolerance_m=tolerance)
+    pairing = (signal, reference, pairs)
+    tau0 = offset_from(calibrate, at_distance, offset, options, pairing)
+    results = []
+    for paths, channel_pairs in resolve_pairs(inputs, *pairing):
+        for s, r in channel_pairs:
+            res = range_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
+                             t0_reference=r.t0, offset_s=tau0, truth_m=truth,
+                             max_targets=max_targets, **options)
+            s_path, r_path = paths[0], paths[-1]
+            summary = {"signal": name(s_path, s), "reference": name(r_path, r),
+                       **res.summary()}
+            curve = Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
+                          float(res.lags_s[1] - res.lags_s[0]))
+            results.append(Result("range", summary, {"correlation": curve},
+                                  {"windows": res.window_table},
+                                  {**options, "offset_s": tau0, "truth_m": truth,
+                                   "calibrate": calibrate, "at_m": at_distance},
+                                  sorted(set(paths))))
+    emit(results, as_json=as_json, output=output, force=force, render=_render)
+
+
+def _render(results: list) -> None:
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+    from randlidar_cli.units import format_quantity as q
+
+    table = Table(title="Ranging", caption="PSL = 10 log10(peak / (3 std background))")
+    for col in ("signal", "reference", "distance", "lag", "PSL", "detected", "resolution",
+                "windows", "precision", "P(detect)", "targets"):
+        table.add_column(col)
+    for r in results:
+        s = r.summary
+        prob = s["detection_probability"]
+        table.add_row(s["signal"], s["reference"], q(s["distance_m"], "m"), q(s["lag_s"], "s"),
+                      f"{s['psl_db']:.2f} dB", "yes" if s["detected"] else "no",
+                      q(s["resolution_m"], "m"), str(s["windows"]), q(s["precision_m"], "m"),
+                      "—" if prob is None else f"{prob:.2f}",
+                      ", ".join(q(t["distance_m"], "m") for t in s["targets"]))
+    stdout_console().print(table)

@@ -1,0 +1,147 @@
+"""``randlidar sweep``: precision, PSL and detection probability against SNR (Fig. 5)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from randlidar_cli.cli.options import METRES, POSITIVE_SECONDS, json_option, output_option
+from randlidar_cli.cli.range import PSL_HELP, pairing_options
+
+
+def parse_snr_list(text: str) -> list[float]:
+    """``-2:12:1`` (start:stop:step, stop included) or ``0,3,6`` -> list of dB."""
+    from randlidar_cli.errors import DataError
+
+    try:
+        if ":" in text:
+            start, stop, step = (float(v) for v in text.split(":"))
+            if step <= 0 or stop < start:
+                raise ValueError
+            count = int(round((stop - start) / step)) + 1
+            return [round(start + k * step, 9) for k in range(count)]
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise DataError(f"--snr-db {text!r}: give start:stop:step (e.g. -2:12:1) or a "
+                        "comma list") from None
+
+
+def truth_for(path: Path, label: str) -> dict:
+    """The ``truth.json`` entry (beside the capture) of one trace: snr_db, distance_m."""
+    from randlidar_cli.errors import DataError
+
+    truth_file = path.parent / "truth.json"
+    if not truth_file.exists():
+        raise DataError(f"{path.name}: no truth.json beside it (use --noise FILE or "
+                        "--snr-db with a clean pair)")
+    truth = json.loads(truth_file.read_text())
+    for capture in truth.get("captures", []):
+        if capture.get("file") == path.name:
+            for trace in capture.get("traces", []):
+                if trace.get("label") == label:
+                    return trace
+    raise DataError(f"{truth_file}: nothing about {path.name}:{label}")
+
+
+@click.command("sweep", epilog=PSL_HELP)
+@click.argument("inputs", nargs=-1, required=True)
+@pairing_options
+@click.option("--snr-db", "snr_text", help="Add noise at these SNRs to a clean pair: "
+              "start:stop:step (dB, stop included) or a comma list.")
+@click.option("--noise", "noise_file", type=click.Path(dir_okay=False),
+              help="Noise-only capture: each capture's SNR measured against it.")
+@click.option("--noise-shape", type=click.Choice(["shaped", "white"]), default="shaped",
+              show_default=True, help="Added noise: the signal's own spectrum, or white.")
+@click.option("--windows", type=click.IntRange(2), default=100, show_default=True,
+              help="Windows per SNR.")
+@click.option("--window", type=POSITIVE_SECONDS, default=200e-9, show_default=True,
+              help="Window length (seconds).")
+@click.option("--min-distance", type=METRES, help="Range gate: nearest distance.")
+@click.option("--max-distance", type=METRES, help="Range gate: farthest distance.")
+@click.option("--tolerance", type=METRES, default=0.01, show_default=True,
+              help="Detection window around the median distance (or the truth).")
+@click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
+@json_option
+@output_option
+def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_shape,
+            windows, window, min_distance, max_distance, tolerance, truth, seed, as_json,
+            output, force):
+    """Precision, peak-sidelobe ratio and detection probability against SNR.
+
+    Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
+    captures at several attenuations whose SNR comes from truth.json beside them or is
+    measured against a noise-only capture (--noise FILE).
+    """
+    from randlidar_cli.analysis.ranging import range_pair
+    from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
+    from randlidar_cli.cli.common import emit, load_capture
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.results import Result
+
+    options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
+                   tolerance_m=tolerance)
+    groups = [(paths, p) for paths, ps in resolve(inputs, signal, reference, pairs)
+              for p in ps]
+    if snr_text is not None:
+        if len(groups) != 1:
+            raise DataError(f"--snr-db needs one clean pair, got {len(groups)}")
+        paths, (s, r) = groups[0]
+        if s.dt != r.dt and not resample:
+            raise DataError("sample intervals of signal and reference differ: use --resample")
+        result = sweep_added_noise(s.samples, r.samples, s.dt, parse_snr_list(snr_text),
+                                   windows=windows, window_s=window, noise=noise_shape,
+                                   seed=seed, truth_m=truth, **options)
+        inputs_used = sorted(set(paths))
+    else:
+        noise = None
+        if noise_file is not None:
+            capture = load_capture(noise_file)
+            noise = capture.waveforms[0].samples
+        snrs, ranged = [], []
+        for paths, (s, r) in groups:
+            info = truth_for(paths[0], s.label) if noise is None else {}
+            snr = info.get("snr_db") if noise is None else measured_snr_db(s.samples, noise)
+            if snr is None:
+                raise DataError(f"{paths[0].name}:{s.label}: truth.json gives no SNR")
+            samples = s.samples.reshape(-1)[:windows * round(window / s.dt)]
+            ref = r.samples.reshape(-1)[:samples.size]
+            ranged.append(range_pair(samples, ref, s.dt, dt_reference=r.dt, t0_signal=s.t0,
+                                     t0_reference=r.t0, resample=resample, window_s=window,
+                                     truth_m=truth if truth is not None
+                                     else info.get("distance_m"), **options))
+            snrs.append(float(snr))
+        result = sweep_results(snrs, ranged)
+        inputs_used = sorted({p for paths, _ in groups for p in paths}
+                             | ({Path(noise_file)} if noise_file else set()))
+    emit([Result("sweep", result.summary(), {}, {"sweep": result.table()},
+                 {**options, "windows": windows, "window_s": window, "seed": seed,
+                  "noise_shape": noise_shape, "snr_db": snr_text, "truth_m": truth},
+                 inputs_used)],
+         as_json=as_json, output=output, force=force, render=_render)
+
+
+def resolve(inputs, signal, reference, pairs):
+    """Pairs as for ``range``."""
+    from randlidar_cli.cli.range import resolve_pairs
+
+    return resolve_pairs(inputs, signal, reference, pairs)
+
+
+def _render(results: list) -> None:
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+    from randlidar_cli.units import format_quantity as q
+
+    s = results[0].summary
+    table = Table(title="SNR sweep")
+    for col in ("SNR", "precision", "PSL", "P(detect)"):
+        table.add_column(col, justify="right")
+    for snr, prec, psl, prob in zip(s["snr_db"], s["precision_m"], s["psl_db"],
+                                    s["detection_probability"], strict=True):
+        table.add_row(f"{snr:g} dB", q(prec, "m"), f"{psl:.2f} dB",
+                      "—" if prob is None else f"{prob:.2f}")
+    stdout_console().print(table)
