@@ -165,7 +165,12 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     truth = run_scene(cfg, output_dir, force=force, progress=progress)
     for capture in truth["captures"]:
         sys.stdout.write(f"{output_dir.rstrip('/')}/{capture['file']}\n")
-    for channel in truth["channels"]:
+    channels = truth["channels"]
+    if len(channels) > 16:
+        click.echo(f"{len(channels)} channels: true delays and distances in truth.json",
+                   err=True)
+        channels = []
+    for channel in channels:
         click.echo(f"channel {channel['channel']}: D = {channel['distance_m']:.4g} m, "
                    f"delay = {channel['delay_s'] * 1e9:.5g} ns", err=True)
 
