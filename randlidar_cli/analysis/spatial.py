@@ -1,0 +1,379 @@
+"""Spatial correlation of the intensity fluctuations and the number of channels (Fig. 3).
+
+A scan is a list of captures, each with the trace of a fixed detector and of a scanned
+one at ``(x, y)``.  For every position the maximal correlation ``max_dt |C_s(dx, dy; dt)|``
+of the normalised traces (:func:`max_abs_correlation`) gives a map; its azimuthal average
+about the fixed position in ``dr`` bins (:func:`radial_profile`) is fitted by
+
+    C(dr) = A exp(-ln 2 (dr / h)^2) + B          (:func:`fit_profile`)
+
+whose half width at half maximum is ``h``.  The channel width is ``2 h``, the suggested
+spacing ``factor * 2 h`` (the paper: 0.3 mm width, 0.6 mm spacing) and the channel count
+of a beam of diameter ``D`` is ``(D / spacing)^2`` (9.8 mm / 0.6 mm -> 267, the paper's
+"about 300").  Pure functions on arrays; :func:`parse_manifest` parses text the command
+line has read.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from randlidar_cli.errors import DataError, FormatError
+
+#: Fewest positions a scan may have (a 3 x 3 grid).
+MIN_POSITIONS = 9
+#: Fewest radial bins for the fit (three parameters).
+MIN_BINS = 4
+UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9}
+_COLUMN = re.compile(r"^\s*(?P<name>[a-z_]+?)\s*(?:_(?P<u1>[a-zµμ]+)|[\[(]\s*(?P<u2>[a-zµμ]+)"
+                     r"\s*[\])]|/\s*(?P<u3>[a-zµμ]+))?\s*$", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A scan: capture files and the scanned detector's positions.
+
+    Attributes
+    ----------
+    files : list of Path
+        Capture files (relative paths resolved against the manifest's folder).
+    xy_m : numpy.ndarray, shape ``(P, 2)``, metres
+        Scanned detector position of each capture.
+    lines : list of int
+        Manifest line of each capture (for messages).
+    fixed_m : tuple of float or None, metres
+        Fixed detector position when the manifest states it (``fixed_x``, ``fixed_y``).
+    """
+
+    files: list[Path]
+    xy_m: np.ndarray
+    lines: list[int]
+    fixed_m: tuple[float, float] | None = None
+
+
+def _column(header: str) -> tuple[str, float | None]:
+    match = _COLUMN.match(header)
+    if not match:
+        return header.strip().lower(), None
+    unit = match["u1"] or match["u2"] or match["u3"]
+    name = match["name"].lower()
+    if unit is not None and unit.lower().replace("μ", "µ") not in UNITS:
+        return f"{name}_{unit}".lower(), None  # e.g. "file_name": not a unit
+    return name, None if unit is None else UNITS[unit.lower().replace("μ", "µ")]
+
+
+def _value(text: str, scale: float | None, where: str) -> float:
+    from randlidar_cli.units import parse_quantity
+
+    text = text.strip()
+    try:
+        if scale is not None:
+            return float(text) * scale
+        return parse_quantity(text, "m", allow_bare=False)
+    except ValueError:
+        hint = "" if scale is not None else " (no unit: name the column x_m, x_mm or 'x [mm]')"
+        raise ValueError(f"{where}: {text!r} is not a position{hint}") from None
+
+
+def parse_manifest(text: str, name: str, base: Path) -> Manifest:
+    """Parse a scan manifest (CSV with a header: file, x, y; units in the header).
+
+    Units: ``x_m``/``x_mm``/``x_um`` columns, ``x [mm]``, ``x (mm)``, ``x/mm``, or units in
+    every value (``1.2mm``).  Optional ``fixed_x``, ``fixed_y`` columns (same unit rules)
+    give the fixed detector's position.  Lines starting with ``#`` are comments.
+
+    Raises
+    ------
+    FormatError
+        Missing columns, unparsable values, repeated positions, too few positions.
+    """
+    rows = [(i, line) for i, line in enumerate(text.splitlines(), start=1)
+            if line.strip() and not line.lstrip().startswith("#")]
+    if not rows:
+        raise FormatError(name, "empty manifest (expected a header: file,x_m,y_m)")
+    header = next(csv.reader([rows[0][1]]))
+    columns = [_column(h) for h in header]
+    names = [c[0] for c in columns]
+    index = {}
+    for key, aliases in (("file", ("file", "path", "filename", "capture")), ("x", ("x",)),
+                         ("y", ("y",)), ("fixed_x", ("fixed_x",)), ("fixed_y", ("fixed_y",))):
+        found = [i for i, n in enumerate(names) if n in aliases]
+        if found:
+            index[key] = found[0]
+    missing = [k for k in ("file", "x", "y") if k not in index]
+    if missing:
+        raise FormatError(name, f"line {rows[0][0]}: header lacks column(s) "
+                                f"{', '.join(missing)} (expected e.g. file,x_m,y_m)")
+    files, xy, lines, fixed = [], [], [], []
+    for number, cells in zip((r[0] for r in rows[1:]),
+                             csv.reader(io.StringIO("\n".join(r[1] for r in rows[1:]))),
+                             strict=True):
+        if len(cells) < len(header):
+            raise FormatError(name, f"line {number}: {len(cells)} fields, "
+                                    f"the header has {len(header)}")
+        try:
+            pos = [_value(cells[index[k]], columns[index[k]][1], f"line {number}")
+                   for k in ("x", "y")]
+            if "fixed_x" in index and "fixed_y" in index:
+                fixed.append(tuple(_value(cells[index[k]], columns[index[k]][1],
+                                          f"line {number}") for k in ("fixed_x", "fixed_y")))
+        except ValueError as exc:
+            raise FormatError(name, str(exc)) from None
+        path = Path(cells[index["file"]].strip())
+        files.append(path if path.is_absolute() else base / path)
+        xy.append(pos)
+        lines.append(number)
+    xy_arr = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(files) < MIN_POSITIONS:
+        raise FormatError(name, f"{len(files)} positions; a scan needs at least "
+                                f"{MIN_POSITIONS} (e.g. a 3 x 3 grid)")
+    _check_repeats(xy_arr, lines, name)
+    if fixed and len(set(fixed)) > 1:
+        raise FormatError(name, "fixed_x/fixed_y change within one scan (one fixed position "
+                                "per manifest)")
+    return Manifest(files, xy_arr, lines, fixed[0] if fixed else None)
+
+
+def _check_repeats(xy: np.ndarray, lines: list[int], name: str) -> None:
+    span = float(np.ptp(xy, axis=0).max()) if len(xy) > 1 else 0.0
+    tol = max(span * 1e-9, 1e-15)
+    keys = np.round(xy / tol).astype(np.int64)
+    _, first, inverse, counts = np.unique(keys, axis=0, return_index=True,
+                                          return_inverse=True, return_counts=True)
+    if np.any(counts > 1):
+        dup = int(np.flatnonzero(counts[inverse.ravel()] > 1)[1])
+        orig = int(first[inverse.ravel()[dup]])
+        x, y = xy[dup] * 1e3
+        raise FormatError(name, f"line {lines[dup]}: position ({x:.6g} mm, {y:.6g} mm) "
+                                f"repeats line {lines[orig]}")
+
+
+# ------------------------------------------------------------------ per-position values
+def max_abs_correlation(fixed: np.ndarray, scanned: np.ndarray, dt: float,
+                        max_lag: float | None) -> tuple[float, float]:
+    """``max |C_s|`` over the lag range of two normalised traces, and its lag.
+
+    Parameters
+    ----------
+    fixed, scanned : numpy.ndarray
+        Traces of the fixed and scanned detectors (any unit).
+    dt : float, seconds
+    max_lag : float or None, seconds
+        Lags ``-max_lag .. max_lag`` (``None``: every lag).
+
+    Returns
+    -------
+    (float, float)
+        Maximal magnitude and its lag (seconds; positive: scanned after fixed).
+    """
+    from randlidar_cli.analysis.correlation import xcorr
+
+    lags, c = xcorr(scanned, fixed, dt, max_lag)
+    k = int(np.argmax(np.abs(c)))
+    return float(abs(c[k])), float(lags[k])
+
+
+def snr_db(trace_variance: float, noise_variance: float) -> float:
+    """SNR in dB of a trace: ``10 log10((var - var_noise) / var_noise)`` (NaN if <= 0)."""
+    signal = trace_variance - noise_variance
+    if noise_variance <= 0 or signal <= 0:
+        return math.nan
+    return 10.0 * math.log10(signal / noise_variance)
+
+
+# ------------------------------------------------------------------------ the scan
+@dataclass
+class ProfileFit:
+    """Gaussian plus constant fitted to the radial profile (metres; errors are 1 sigma).
+
+    ``C(dr) = amplitude * exp(-ln 2 (dr / hwhm)^2) + background``; ``peak`` is ``C(0)``.
+    """
+
+    amplitude: float
+    hwhm_m: float
+    background: float
+    amplitude_err: float
+    hwhm_err_m: float
+    background_err: float
+
+    @property
+    def peak(self) -> float:
+        """Fitted value at ``dr = 0``."""
+        return self.amplitude + self.background
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        return _gauss(np.asarray(r, float), self.amplitude, self.hwhm_m, self.background)
+
+
+def _gauss(r, amplitude, hwhm, background):
+    return amplitude * np.exp(-math.log(2.0) * (r / hwhm) ** 2) + background
+
+
+def _gauss2d(xy, amplitude, x0, y0, hwhm, background):
+    return _gauss(np.hypot(xy[0] - x0, xy[1] - y0), amplitude, hwhm, background)
+
+
+def nearest_spacing(xy: np.ndarray) -> float:
+    """Median distance from each position to its nearest neighbour (metres)."""
+    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    np.fill_diagonal(d, np.inf)
+    return float(np.median(d.min(axis=1)))
+
+
+def fixed_position(xy: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """Fixed detector position estimated from the map: centre of a 2-D Gaussian fit.
+
+    Falls back to the position of the largest value when the fit fails or leaves the scan.
+    """
+    from scipy.optimize import curve_fit
+
+    k = int(np.argmax(values))
+    x0, y0 = xy[k]
+    step = nearest_spacing(xy)
+    p0 = (values[k] - values.min(), x0, y0, step, values.min())
+    try:
+        p, _ = curve_fit(_gauss2d, xy.T, values, p0=p0, maxfev=5000)
+    except (RuntimeError, ValueError):
+        return float(x0), float(y0)
+    if not (np.isfinite(p).all() and np.hypot(p[1] - x0, p[2] - y0) <= step):
+        return float(x0), float(y0)
+    return float(p[1]), float(p[2])
+
+
+def radial_profile(dr: np.ndarray, values: np.ndarray, bin_width: float) -> dict:
+    """Azimuthal average of ``values`` in bins ``[k w - w/2, k w + w/2)`` of ``dr``.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``centre_m`` (bin centres ``k w``), ``dr_m`` (mean ``dr`` in the bin, where the fit
+        evaluates it), ``mean``, ``sem`` (NaN for a single value) and ``count``; empty bins
+        are left out.
+    """
+    k = np.floor(dr / bin_width + 0.5).astype(np.int64)
+    bins = np.unique(k)
+    out = {key: np.empty(bins.size) for key in ("centre_m", "dr_m", "mean", "sem", "count")}
+    for i, b in enumerate(bins):
+        sel = k == b
+        n = int(sel.sum())
+        out["centre_m"][i] = b * bin_width
+        out["dr_m"][i] = dr[sel].mean()
+        out["mean"][i] = values[sel].mean()
+        out["sem"][i] = values[sel].std(ddof=1) / math.sqrt(n) if n > 1 else math.nan
+        out["count"][i] = n
+    return out
+
+
+def fit_profile(r: np.ndarray, c: np.ndarray) -> ProfileFit:
+    """Least-squares fit of a Gaussian plus constant (``scipy.optimize.curve_fit``).
+
+    Raises
+    ------
+    DataError
+        Fewer than :data:`MIN_BINS` points, or a fit that does not converge.
+    """
+    from scipy.optimize import curve_fit
+
+    if r.size < MIN_BINS:
+        raise DataError(f"{r.size} radial bins; the fit needs at least {MIN_BINS} "
+                        "(scan a wider area or use a narrower --bin-width)")
+    order = np.argsort(r)
+    r, c = r[order], c[order]
+    background = float(np.min(c))
+    half = background + 0.5 * (c[0] - background)
+    below = np.flatnonzero(c < half)
+    h0 = float(r[below[0]]) if below.size else float(r[-1])
+    try:
+        p, cov = curve_fit(_gauss, r, c, p0=(c[0] - background, max(h0, r[1]), background),
+                           bounds=([0.0, 1e-12, -np.inf], [np.inf, np.inf, np.inf]),
+                           maxfev=10000)
+    except (RuntimeError, ValueError) as exc:
+        raise DataError(f"the Gaussian fit of the radial profile failed ({exc})") from None
+    err = np.sqrt(np.clip(np.diag(cov), 0.0, None)) if np.isfinite(cov).all() else [math.nan] * 3
+    return ProfileFit(float(p[0]), float(p[1]), float(p[2]), *map(float, err))
+
+
+def beam_fwhm(xy: np.ndarray, mean_intensity: np.ndarray, bin_width: float) -> float | None:
+    """Beam diameter: FWHM of the azimuthally averaged time-integrated intensity.
+
+    The centre is the intensity-weighted centroid of the positions above half maximum.
+    ``None`` when the scan does not reach half maximum (it does not cover the beam).
+    """
+    level = np.asarray(mean_intensity, float)
+    top = level.max()
+    if not top > 0:
+        return None
+    bright = level >= 0.5 * top
+    centre = (xy[bright] * level[bright, None]).sum(axis=0) / level[bright].sum()
+    prof = radial_profile(np.hypot(*(xy - centre).T), level, bin_width)
+    r, m = prof["dr_m"], prof["mean"]
+    half = 0.5 * m[0]
+    below = np.flatnonzero(m < half)
+    if below.size == 0 or below[0] == 0:
+        return None
+    j = int(below[0])
+    radius = r[j - 1] + (m[j - 1] - half) / (m[j - 1] - m[j]) * (r[j] - r[j - 1])
+    return float(2.0 * radius)
+
+
+def channel_count(beam_diameter: float, spacing: float) -> int:
+    """Channels of ``spacing`` in a beam of ``beam_diameter``: ``round((D / s)^2)``."""
+    return int(round((beam_diameter / spacing) ** 2))
+
+
+@dataclass
+class ScanAnalysis:
+    """Everything :func:`analyse_scan` finds (SI units)."""
+
+    fixed_m: tuple[float, float]
+    dr_m: np.ndarray
+    profile: dict
+    fit: ProfileFit
+    channel_width_m: float
+    spacing_m: float
+    beam_diameter_m: float | None
+    channels_estimate: int | None
+
+
+def analyse_scan(xy: np.ndarray, values: np.ndarray, *, fixed: tuple[float, float] | None = None,
+                 bin_width: float | None = None, spacing_factor: float = 2.0,
+                 spacing: float | None = None, beam_diameter: float | None = None,
+                 mean_intensity: np.ndarray | None = None) -> ScanAnalysis:
+    """Map -> radial profile -> fit -> channel width, spacing and channel count.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray, shape ``(P, 2)``, metres
+        Scanned positions.
+    values : numpy.ndarray, shape ``(P,)``
+        Maximal correlation at each position.
+    fixed : (float, float), metres, optional
+        Fixed detector position; default :func:`fixed_position` of the map.
+    bin_width : float, metres, optional
+        Radial bin width; default the scan's :func:`nearest_spacing`.
+    spacing_factor : float
+        Suggested spacing in channel widths (paper: 2); ignored when ``spacing`` is given.
+    beam_diameter : float, metres, optional
+        For the channel count; default :func:`beam_fwhm` of ``mean_intensity`` if given.
+    """
+    xy = np.asarray(xy, float)
+    values = np.asarray(values, float)
+    if fixed is None:
+        fixed = fixed_position(xy, values)
+    width = bin_width or nearest_spacing(xy)
+    dr = np.hypot(xy[:, 0] - fixed[0], xy[:, 1] - fixed[1])
+    profile = radial_profile(dr, values, width)
+    fit = fit_profile(profile["dr_m"], profile["mean"])
+    channel_width = 2.0 * fit.hwhm_m
+    spacing = spacing or spacing_factor * channel_width
+    if beam_diameter is None and mean_intensity is not None:
+        beam_diameter = beam_fwhm(xy, mean_intensity, width)
+    count = channel_count(beam_diameter, spacing) if beam_diameter else None
+    return ScanAnalysis(fixed, dr, profile, fit, channel_width, spacing, beam_diameter, count)

@@ -1,0 +1,232 @@
+"""``randlidar spatial MANIFEST...``: spatial correlation width and channel count (Fig. 3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from randlidar_cli.cli.options import (
+    METRES,
+    Quantity,
+    json_option,
+    output_option,
+    plot_option,
+)
+
+NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
+POSITIVE_METRES = Quantity("m", positive=True)
+
+EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x, y of the "
+          "scanned detector (units in the header: x_m, x_mm, 'x [mm]'; optional fixed_x, "
+          "fixed_y). Relative file names are relative to the manifest. Fit: C(dr) = A "
+          "exp(-ln2 (dr/HWHM)^2) + B; peak = A + B; channels = (beam diameter / spacing)^2.")
+
+
+@click.command("spatial", epilog=EPILOG)
+@click.argument("manifests", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--fixed", "fixed_label", default="Channel 1", show_default=True, metavar="LABEL",
+              help="Label of the fixed detector's trace.")
+@click.option("--scanned", "scanned_label", default="Channel 2", show_default=True,
+              metavar="LABEL", help="Label of the scanned detector's trace.")
+@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default="10ns", show_default=True,
+              help="Largest |lag| searched for the maximal correlation.")
+@click.option("--bin-width", type=POSITIVE_METRES,
+              help="Radial bin width; default the scan's nearest-neighbour spacing.")
+@click.option("--spacing-factor", type=click.FloatRange(min=0, min_open=True), default=2.0,
+              show_default=True, help="Suggested channel spacing in channel widths.")
+@click.option("--spacing", type=POSITIVE_METRES, help="Channel spacing (overrides the factor).")
+@click.option("--beam-diameter", type=POSITIVE_METRES,
+              help="Beam diameter for the channel count (e.g. 9.8mm); default the FWHM of "
+                   "the time-integrated intensity when the scan covers the beam.")
+@click.option("--fixed-position", type=(METRES, METRES), default=None, metavar="X Y",
+              help="Fixed detector position; default the manifest's, else the map's centre.")
+@click.option("--noise", type=click.Path(dir_okay=False),
+              help="Capture of the detection noise (beam blocked): SNR at every position.")
+@json_option
+@output_option
+@plot_option
+def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, max_lag: float,
+            bin_width: float | None, spacing_factor: float, spacing: float | None,
+            beam_diameter: float | None, fixed_position: tuple[float, float] | None,
+            noise: str | None, as_json: bool, output: str | None, force: bool,
+            plot: str | None) -> None:
+    """Spatial correlation of the intensity fluctuations from scans, one result per scan.
+
+    For every position: the maximum over lag of |C_s| between the fixed and the scanned
+    detector's normalised traces; the map over (dx, dy), its azimuthal average against
+    dr, a Gaussian-plus-constant fit (HWHM with its uncertainty), the channel width
+    (2 HWHM), a suggested spacing and the number of channels in the beam.
+    """
+    from randlidar_cli.cli.common import emit
+
+    noise_var = _noise_variance(noise, scanned_label) if noise else None
+    results = [_scan(Path(m), fixed_label, scanned_label, max_lag, noise_var, bin_width,
+                     spacing_factor, spacing, beam_diameter, fixed_position,
+                     [Path(noise)] if noise else [])
+               for m in manifests]
+    draw = None
+    if plot:
+        from randlidar_cli.plotting import draw
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=draw)
+
+
+def _noise_variance(path: str, label: str) -> float:
+    import numpy as np
+
+    from randlidar_cli.cli.common import load_capture, select
+
+    capture = load_capture(path)
+    try:
+        record = select(capture, [label])[0]
+    except KeyError:
+        record = select(capture)[0]
+    return float(np.var(record.samples, dtype=np.float64))
+
+
+def _read_manifest(path: Path):
+    from randlidar_cli.analysis.spatial import parse_manifest
+    from randlidar_cli.errors import FormatError
+
+    if not path.exists():
+        raise FormatError(path, "no such file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FormatError(path, f"cannot be read as a text manifest ({exc})") from None
+    manifest = parse_manifest(text, path.name, path.parent)
+    for file, line in zip(manifest.files, manifest.lines, strict=True):
+        if not file.is_file():
+            raise FormatError(path, f"line {line}: {file.name}: no such file")
+    return manifest
+
+
+def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
+          spacing_factor, spacing, beam_diameter, fixed_position, extra_inputs):
+    import numpy as np
+
+    from randlidar_cli.analysis import spatial
+    from randlidar_cli.cli.common import load_capture, select
+    from randlidar_cli.cli.options import stderr_console
+    from randlidar_cli.errors import DataError
+
+    manifest = _read_manifest(path)
+    n = len(manifest.files)
+    corr, lag, mean_v, snr = (np.full(n, np.nan) for _ in range(4))
+    console = stderr_console()
+    from rich.progress import Progress
+
+    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
+        task = bar.add_task(f"{path.name}", total=n)
+        for i, file in enumerate(manifest.files):
+            capture = load_capture(file)
+            fixed, scanned = select(capture, [fixed_label, scanned_label])
+            if not np.isclose(fixed.dt, scanned.dt, rtol=1e-9):
+                raise DataError(f"{file.name}: {fixed.label} and {scanned.label} have "
+                                f"different sample intervals")
+            f, s = fixed.samples.ravel(), scanned.samples.ravel()
+            corr[i], lag[i] = spatial.max_abs_correlation(f, s, fixed.dt, max_lag)
+            mean_v[i] = float(np.mean(s, dtype=np.float64))
+            if noise_var is not None:
+                snr[i] = spatial.snr_db(float(np.var(s, dtype=np.float64)), noise_var)
+            bar.advance(task)
+    fixed_xy = fixed_position or manifest.fixed_m
+    result = spatial.analyse_scan(manifest.xy_m, corr, fixed=fixed_xy, bin_width=bin_width,
+                                  spacing_factor=spacing_factor, spacing=spacing,
+                                  beam_diameter=beam_diameter, mean_intensity=mean_v)
+    return _result(path, manifest, result, corr, lag, mean_v, snr, dict(
+        fixed_label=fixed_label, scanned_label=scanned_label, max_lag_s=max_lag,
+        bin_width_m=bin_width, spacing_factor=spacing_factor, spacing_m=spacing,
+        beam_diameter_m=beam_diameter, fixed_position_given=fixed_xy is not None,
+        noise=str(extra_inputs[0]) if extra_inputs else None), extra_inputs)
+
+
+def _result(path, manifest, res, corr, lag, mean_v, snr, parameters, extra_inputs):
+    import numpy as np
+
+    from randlidar_cli.results import Curve, Result
+
+    fit = res.fit
+    summary = {
+        "manifest": str(path), "fixed_position_m": list(res.fixed_m),
+        "hwhm_m": fit.hwhm_m, "hwhm_err_m": fit.hwhm_err_m,
+        "channel_width_m": res.channel_width_m, "spacing_m": res.spacing_m,
+        "background": fit.background, "peak": fit.peak,
+        "channels_estimate": res.channels_estimate, "beam_diameter_m": res.beam_diameter_m,
+    }
+    xy = manifest.xy_m
+    positions = {"x_m": xy[:, 0], "y_m": xy[:, 1], "dx_m": xy[:, 0] - res.fixed_m[0],
+                 "dy_m": xy[:, 1] - res.fixed_m[1], "dr_m": res.dr_m, "max_correlation": corr,
+                 "lag_s": lag, "mean_v": mean_v}
+    if np.isfinite(snr).any():
+        positions["snr_db"] = snr
+    prof = res.profile
+    tables = {"positions": positions,
+              "radial": {"centre_m": prof["centre_m"], "dr_m": prof["dr_m"],
+                         "mean": prof["mean"], "sem": prof["sem"], "count": prof["count"]},
+              "fit": {k: np.array([getattr(fit, k)]) for k in (
+                  "amplitude", "amplitude_err", "hwhm_m", "hwhm_err_m", "background",
+                  "background_err")}}
+    width = float(np.median(np.diff(prof["centre_m"]))) if prof["centre_m"].size > 1 else 0.0
+    curves = {}
+    if width > 0 and np.allclose(np.diff(prof["centre_m"]), width):
+        curves["radial_profile"] = Curve(prof["mean"], "", "dr", "m", 0.0, width)
+    r_max = float(res.dr_m.max())
+    curves["radial_fit"] = Curve(fit(np.linspace(0.0, r_max, 201)), "", "dr", "m", 0.0,
+                                 r_max / 200)
+    grid = _grid(xy, corr)
+    if grid is not None:
+        values, x0, step, y0, ystep = grid
+        curves["map"] = Curve(values, "", "x", "m", x0, step)
+        parameters = {**parameters, "map_y_start_m": y0, "map_y_step_m": ystep}
+    return Result("spatial", summary, curves, tables, parameters,
+                  [path, *manifest.files, *extra_inputs])
+
+
+def _grid(xy, values):
+    """The map as a 2-D array when the positions form a full regular grid, else None."""
+    import numpy as np
+
+    xs, ys = np.unique(np.round(xy[:, 0], 12)), np.unique(np.round(xy[:, 1], 12))
+    if xs.size * ys.size != len(xy) or xs.size < 2 or ys.size < 2:
+        return None
+    dx, dy = np.diff(xs), np.diff(ys)
+    if not (np.allclose(dx, dx[0], rtol=1e-6) and np.allclose(dy, dy[0], rtol=1e-6)):
+        return None
+    ix = np.rint((xy[:, 0] - xs[0]) / dx[0]).astype(int)
+    iy = np.rint((xy[:, 1] - ys[0]) / dy[0]).astype(int)
+    out = np.full((ys.size, xs.size), np.nan)
+    out[iy, ix] = values
+    return out, float(xs[0]), float(dx[0]), float(ys[0]), float(dy[0])
+
+
+def _render(results) -> None:
+    import numpy as np
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+    from randlidar_cli.units import format_quantity
+
+    def q(value) -> str:
+        return "—" if value is None else format_quantity(value, "m", 3)
+
+    with_snr = any("snr_db" in r.tables["positions"] for r in results)
+    table = Table(title="Spatial channels (HWHM ± 1σ; width = 2 HWHM)", title_justify="left")
+    columns = ["manifest", "fixed (mm)", "HWHM", "width", "spacing", "peak", "bkg", "beam",
+               "channels"] + (["SNR"] if with_snr else [])
+    for column in columns:
+        table.add_column(column, justify="left" if column == "manifest" else "right")
+    for r in results:
+        s = r.summary
+        x, y = (1e3 * v for v in s["fixed_position_m"])
+        row = [Path(s["manifest"]).name, f"{x:.3g}, {y:.3g}",
+               f"{q(s['hwhm_m'])} ± {q(s['hwhm_err_m'])}", q(s["channel_width_m"]),
+               q(s["spacing_m"]), f"{s['peak']:.3f}", f"{s['background']:.3f}",
+               q(s["beam_diameter_m"]),
+               "—" if s["channels_estimate"] is None else str(s["channels_estimate"])]
+        if with_snr:
+            snr = r.tables["positions"].get("snr_db")
+            row.append("—" if snr is None else f"{np.nanmean(snr):.1f} dB")
+        table.add_row(*row)
+    stdout_console().print(table)
