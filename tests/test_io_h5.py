@@ -289,3 +289,16 @@ def test_logic_and_digital_groups_stay_unscaled(tmp_path: Path) -> None:
     back = io.read(io.write(w, tmp_path / "d.h5"))["Digital 1"]
     assert back.raw.dtype == np.uint8 and back.waveform_type == "logic"
     assert np.array_equal(back.samples, w.raw) and back.y_units == ""
+
+
+def test_records_keep_the_order_they_were_written(tmp_path):
+    from randlidar_cli import io
+    from randlidar_cli.waveform import Waveform
+
+    labels = ["R1", "S1", "R2", "S2", "Channel 10", "Channel 2"]
+    ws = [Waveform(np.full(4, k, np.float32), dt=1e-9, label=label)
+          for k, label in enumerate(labels)]
+    io.write(ws, tmp_path / "order.h5")
+    back = io.read(tmp_path / "order.h5")
+    assert back.labels == labels
+    assert [float(w.samples[0]) for w in back.waveforms] == list(range(len(labels)))

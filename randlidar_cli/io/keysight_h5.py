@@ -96,7 +96,11 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
     if not groups:
         raise FormatError(path, "/Waveforms holds no waveform groups")
     items = []
-    for name, group in sorted(groups, key=lambda item: _natural(item[0])):
+    # Files that track creation order (ours do) keep the order the records were saved in;
+    # others (the instrument's) list groups by name, which we sort naturally.
+    tracked = fh["Waveforms"].id.get_create_plist().get_link_creation_order() != 0
+    ordered = groups if tracked else sorted(groups, key=lambda item: _natural(item[0]))
+    for name, group in ordered:
         attrs = group.attrs
         datasets = {k: d for k, d in group.items() if isinstance(d, h5py.Dataset)}
         segs = sorted((int(m["k"]), d) for k, d in datasets.items()
@@ -288,7 +292,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
         fh.create_dataset("FileType/KeysightH5FileType",
                           data=np.array(b"Keysight Waveform", dtype="S40"))
         fh.create_dataset("Frame/TheFrame", data=frame)
-        top = fh.create_group("Waveforms")
+        top = fh.create_group("Waveforms", track_order=True)
         top.attrs["NumWaveforms"] = np.int32(len(waveforms))
         for w in waveforms:
             _write_group(top.create_group(w.label), w)
