@@ -20,6 +20,8 @@ DIMENSIONS: dict[str, tuple[str, ...]] = {
     "m": ("m",),
     "Hz": ("Hz", "S/s", "Sa/s"),
     "V": ("V",),
+    "W": ("W",),
+    "A/W": ("A/W",),
     "dB": ("dB",),
 }
 

@@ -35,7 +35,8 @@ class Quantity(click.ParamType):
         return result
 
     def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
-        return {"s": "TIME", "m": "DIST", "Hz": "FREQ", "V": "VOLT", "dB": "DB"}[self.unit]
+        return {"s": "TIME", "m": "DIST", "Hz": "FREQ", "V": "VOLT", "dB": "DB",
+                "W": "POWER", "A/W": "RESP"}[self.unit]
 
 
 SECONDS = Quantity("s")
@@ -43,6 +44,8 @@ POSITIVE_SECONDS = Quantity("s", positive=True)
 METRES = Quantity("m")
 HERTZ = Quantity("Hz", positive=True)
 DECIBELS = Quantity("dB")
+VOLTS = Quantity("V", positive=True)
+WATTS = Quantity("W", positive=True)
 
 
 def json_option(f: Callable) -> Callable:

@@ -6,33 +6,16 @@ from typing import Any
 
 import click
 
-from randlidar_cli.cli.options import DECIBELS, HERTZ, METRES, POSITIVE_SECONDS, Quantity
-from randlidar_cli.units import PREFIXES
+from randlidar_cli.cli.options import (
+    DECIBELS,
+    HERTZ,
+    METRES,
+    POSITIVE_SECONDS,
+    VOLTS,
+    WATTS,
+)
 
-VOLTS = Quantity("V", positive=True)
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
-
-
-class Watts(click.ParamType):
-    """Optical power such as ``0.18mW`` (bare numbers are watts); must be positive."""
-
-    name = "power"
-
-    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None):
-        if isinstance(value, float):
-            return value
-        text = str(value).strip()
-        number = text[:-1] if text.endswith("W") else text
-        scale = 1.0
-        if text.endswith("W") and number and number[-1] in PREFIXES and not number[-1].isdigit():
-            scale, number = PREFIXES[number[-1]], number[:-1]
-        try:
-            result = float(number) * scale
-        except ValueError:
-            self.fail(f"{value!r} is not a power (e.g. 0.18mW)", param, ctx)
-        if not result > 0:
-            self.fail(f"{value!r} must be positive", param, ctx)
-        return result
 
 
 class Position(click.ParamType):
@@ -101,7 +84,7 @@ class Position(click.ParamType):
 @click.option("--no-detector", is_flag=True, help="No photodetector band limit.")
 @click.option("--scope-bandwidth", type=HERTZ, default="20GHz", show_default=True)
 @click.option("--no-scope", is_flag=True, help="No oscilloscope band limit.")
-@click.option("--power", type=Watts(), default="0.18mW", show_default=True,
+@click.option("--power", type=WATTS, default="0.18mW", show_default=True,
               help="Mean optical power of a reference at its detector.")
 @click.option("--responsivity", type=float, default=0.8, show_default=True, help="A/W.")
 @click.option("--gain", type=float, default=1000.0, show_default=True,
