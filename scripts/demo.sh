@@ -3,7 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 shopt -s nullglob
-captures=(sample_data/*.bin sample_data/*.h5)
+captures=(sample_data/*/*.bin sample_data/*/*.h5)
 if [ ${#captures[@]} -eq 0 ]; then
     echo "sample_data/ holds no captures" >&2
     exit 1
