@@ -20,6 +20,7 @@ import csv
 import io
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -232,14 +233,16 @@ def fixed_position(xy: np.ndarray, values: np.ndarray) -> tuple[float, float]:
 
     Falls back to the position of the largest value when the fit fails or leaves the scan.
     """
-    from scipy.optimize import curve_fit
+    from scipy.optimize import OptimizeWarning, curve_fit
 
     k = int(np.argmax(values))
     x0, y0 = xy[k]
     step = nearest_spacing(xy)
     p0 = (values[k] - values.min(), x0, y0, step, values.min())
     try:
-        p, _ = curve_fit(_gauss2d, xy.T, values, p0=p0, maxfev=5000)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OptimizeWarning)  # covariance unused here
+            p, _ = curve_fit(_gauss2d, xy.T, values, p0=p0, maxfev=5000)
     except (RuntimeError, ValueError):
         return float(x0), float(y0)
     if not (np.isfinite(p).all() and np.hypot(p[1] - x0, p[2] - y0) <= step):
@@ -279,7 +282,7 @@ def fit_profile(r: np.ndarray, c: np.ndarray) -> ProfileFit:
     DataError
         Fewer than :data:`MIN_BINS` points, or a fit that does not converge.
     """
-    from scipy.optimize import curve_fit
+    from scipy.optimize import OptimizeWarning, curve_fit
 
     if r.size < MIN_BINS:
         raise DataError(f"{r.size} radial bins; the fit needs at least {MIN_BINS} "
@@ -291,9 +294,11 @@ def fit_profile(r: np.ndarray, c: np.ndarray) -> ProfileFit:
     below = np.flatnonzero(c < half)
     h0 = float(r[below[0]]) if below.size else float(r[-1])
     try:
-        p, cov = curve_fit(_gauss, r, c, p0=(c[0] - background, max(h0, r[1]), background),
-                           bounds=([0.0, 1e-12, -np.inf], [np.inf, np.inf, np.inf]),
-                           maxfev=10000)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OptimizeWarning)  # inf covariance: NaN errors
+            p, cov = curve_fit(_gauss, r, c, p0=(c[0] - background, max(h0, r[1]), background),
+                               bounds=([0.0, 1e-12, -np.inf], [np.inf, np.inf, np.inf]),
+                               maxfev=10000)
     except (RuntimeError, ValueError) as exc:
         raise DataError(f"the Gaussian fit of the radial profile failed ({exc})") from None
     err = np.sqrt(np.clip(np.diag(cov), 0.0, None)) if np.isfinite(cov).all() else [math.nan] * 3

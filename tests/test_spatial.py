@@ -1,0 +1,180 @@
+"""``randlidar spatial``: known-answer scans, the simulator's scan scene, manifest errors."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from randlidar_cli import io
+from randlidar_cli.analysis import spatial
+from randlidar_cli.cli import cli
+from randlidar_cli.errors import FormatError, RandlidarError
+from randlidar_cli.waveform import Waveform
+
+HWHM = 0.15e-3  # the paper's value at the beam centre
+
+
+def smoothed_field_pair(rng, r: float, n: int, hwhm: float = HWHM):
+    """Traces at two points ``r`` apart of a white random field smoothed by a Gaussian.
+
+    A white field smoothed by a Gaussian kernel of standard deviation ``a`` has the
+    spatial correlation ``exp(-r^2 / (4 a^2))``: half maximum at ``r = 2 a sqrt(ln 2)``.
+    Time samples are independent, so only the zero-lag correlation is non-zero.  The two
+    point values are drawn exactly from that joint Gaussian distribution.
+    """
+    a = hwhm / (2.0 * math.sqrt(math.log(2.0)))
+    rho = math.exp(-r * r / (4.0 * a * a))
+    z1, z2 = rng.standard_normal((2, n))
+    return z1, rho * z1 + math.sqrt(1.0 - rho * rho) * z2
+
+
+def grid(step: float, half: int, centre=(0.0, 0.0)) -> np.ndarray:
+    g = np.arange(-half, half + 1) * step
+    return np.array([(centre[0] + x, centre[1] + y) for x in g for y in g])
+
+
+def test_known_spatial_correlation_gives_hwhm_and_channel_count():
+    rng = np.random.default_rng(7)
+    fixed = (0.31e-3, -0.22e-3)  # off the grid: the centre is found by the 2-D fit
+    xy = grid(0.05e-3, 10, (0.3e-3, -0.2e-3))
+    values = np.array([spatial.max_abs_correlation(*smoothed_field_pair(
+        rng, math.hypot(x - fixed[0], y - fixed[1]), 6000), 1e-10, 5e-10)[0] for x, y in xy])
+    res = spatial.analyse_scan(xy, values, beam_diameter=9.8e-3)
+    assert res.fit.hwhm_m == pytest.approx(HWHM, rel=0.05)
+    assert res.fit.hwhm_err_m < 0.05 * HWHM
+    assert res.fixed_m == pytest.approx(fixed, abs=5e-6)
+    assert res.channel_width_m == pytest.approx(2 * res.fit.hwhm_m)
+    assert res.spacing_m == pytest.approx(4 * res.fit.hwhm_m)
+    assert res.channels_estimate == round((9.8e-3 / res.spacing_m) ** 2)
+    assert 240 <= res.channels_estimate <= 295  # 9.8 mm / 0.6 mm: about 267
+    assert res.fit.peak == pytest.approx(1.0, abs=0.03)
+    assert 0.0 < res.fit.background < 0.06
+
+
+def test_channel_count_and_beam_fwhm():
+    assert spatial.channel_count(9.8e-3, 0.6e-3) == 267
+    xy = grid(0.25e-3, 16)
+    fwhm = 5e-3
+    level = np.exp(-4 * math.log(2) * ((xy ** 2).sum(axis=1)) / fwhm ** 2)
+    assert spatial.beam_fwhm(xy, level, 0.25e-3) == pytest.approx(fwhm, rel=0.03)
+    inner = np.hypot(*xy.T) < 1e-3  # a scan inside the beam does not measure it
+    assert spatial.beam_fwhm(xy[inner], level[inner], 0.25e-3) is None
+
+
+@pytest.mark.parametrize("header, scale", [("file,x_m,y_m", 1.0), ("file,x_mm,y_mm", 1e-3),
+                                           ("file,x [mm],y [mm]", 1e-3),
+                                           ("path,x (um),y (um)", 1e-6), ("file,x/cm,y/cm", 1e-2)])
+def test_manifest_units_in_header(tmp_path, header, scale):
+    rows = [header] + [f"c{i}.bin,{i % 3},{i // 3}" for i in range(9)]
+    m = spatial.parse_manifest("\n".join(rows), "scan.csv", tmp_path)
+    assert m.files[4] == tmp_path / "c4.bin"
+    assert m.xy_m[5] == pytest.approx([2 * scale, 1 * scale])
+
+
+def test_manifest_units_in_values_and_fixed_columns(tmp_path):
+    rows = ["# a comment", "file,x,y,fixed_x_mm,fixed_y_mm"]
+    rows += [f"c{i}.bin,{i % 3}mm,{i // 3}mm,1,1" for i in range(9)]
+    m = spatial.parse_manifest("\n".join(rows), "scan.csv", tmp_path)
+    assert m.xy_m[-1] == pytest.approx([2e-3, 2e-3])
+    assert m.fixed_m == pytest.approx((1e-3, 1e-3))
+    with pytest.raises(FormatError, match="no unit"):
+        spatial.parse_manifest("file,x,y\n" + "\n".join(f"c{i},{i},0" for i in range(9)),
+                               "scan.csv", tmp_path)
+
+
+def write_scan(folder, xy, rng, n=3000, dt=1e-10, name="scan.csv"):
+    """Captures (Channel 1 fixed at the origin, Channel 2 scanned) and their manifest."""
+    rows = ["file,x_mm,y_mm"]
+    for i, (x, y) in enumerate(xy):
+        f, s = smoothed_field_pair(rng, math.hypot(x, y), n)
+        waves = [Waveform((1 + 0.1 * f).astype(np.float32), dt, label="Channel 1"),
+                 Waveform((1 + 0.1 * s).astype(np.float32), dt, label="Channel 2")]
+        io.write(waves, folder / f"p{i:03d}.bin")
+        rows.append(f"p{i:03d}.bin,{x * 1e3:.6f},{y * 1e3:.6f}")
+    (folder / name).write_text("\n".join(rows) + "\n")
+    return folder / name
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def test_cli_json_table_and_results_file(tmp_path):
+    manifest = write_scan(tmp_path, grid(0.06e-3, 4), np.random.default_rng(3))
+    noise = tmp_path / "noise.bin"
+    io.write([Waveform(np.random.default_rng(4).normal(0, 0.01, 3000).astype(np.float32),
+                       1e-10, label="Channel 2")], noise)
+    out = run("spatial", manifest, "--json", "--beam-diameter", "9.8mm", "--noise", noise,
+              "-o", tmp_path / "r.h5")
+    assert out.exit_code == 0, out.output
+    summary = json.loads(out.stdout.strip().splitlines()[0])
+    assert list(summary) == ["manifest", "fixed_position_m", "hwhm_m", "hwhm_err_m",
+                             "channel_width_m", "spacing_m", "background", "peak",
+                             "channels_estimate", "beam_diameter_m"]
+    assert summary["hwhm_m"] == pytest.approx(HWHM, rel=0.12)
+    assert summary["beam_diameter_m"] == pytest.approx(9.8e-3)
+    assert summary["channels_estimate"] > 100
+    from randlidar_cli.results import load
+
+    stored = load(tmp_path / "r.h5")[0]
+    assert {"map", "radial_profile", "radial_fit"} <= set(stored.curves)
+    assert stored.curves["map"].values.shape == (9, 9)
+    assert {"positions", "radial", "fit"} <= set(stored.tables)
+    snr = stored.tables["positions"]["snr_db"]
+    assert np.all(np.abs(snr - 20.0) < 0.5)  # signal std 0.1 V, noise 0.01 V
+    table = run("spatial", manifest)
+    assert table.exit_code == 0 and "HWHM" in table.output
+
+
+def test_simulated_scan_width_shrinks_with_more_modes(tmp_path):
+    from randlidar_cli.simulate import run_scene
+    from randlidar_cli.simulate.detection import DetectionParams
+    from randlidar_cli.simulate.laser import LaserParams
+    from randlidar_cli.simulate.scenes import SceneConfig
+
+    hwhm = {}
+    for modes in (10, 40):
+        cfg = SceneConfig(scene="scan", laser=LaserParams(modes=modes, groups=8),
+                          sample_rate_hz=8e9, duration_s=150e-9, snr_db=(None,),
+                          positions_m=((0.0, 0.0),), scan_step_m=0.12e-3,
+                          scan_extent_m=0.48e-3, detection=DetectionParams(bits=None))
+        run_scene(cfg, tmp_path / f"m{modes}")
+        out = run("spatial", tmp_path / f"m{modes}" / "scan.csv", "--json")
+        assert out.exit_code == 0, out.output
+        summary = json.loads(out.stdout)
+        assert summary["fixed_position_m"] == pytest.approx([0.0, 0.0], abs=30e-6)
+        assert 0 < summary["hwhm_err_m"] < 0.3 * summary["hwhm_m"]
+        hwhm[modes] = summary["hwhm_m"]
+    assert 0.05e-3 < hwhm[40] < 0.8 * hwhm[10] < 1e-3
+
+
+def error_line(out) -> str:
+    """The one line ``randlidar`` prints (``randlidar: error: <message>``), exit status 1."""
+    assert out.exit_code == 1, out.output
+    assert isinstance(out.exception, RandlidarError), repr(out.exception)
+    message = str(out.exception)
+    assert "\n" not in message
+    return message
+
+
+def test_manifest_errors_are_one_line(tmp_path):
+    manifest = write_scan(tmp_path, grid(0.1e-3, 1), np.random.default_rng(5))
+    (tmp_path / "p004.bin").unlink()
+    line = error_line(run("spatial", manifest))
+    assert "scan.csv" in line and "line 6" in line and "p004.bin: no such file" in line
+
+    rows = manifest.read_text().splitlines()
+    repeated = tmp_path / "repeat.csv"
+    repeated.write_text("\n".join(rows[:4] + [rows[2].replace("p001", "p004")] + rows[5:]))
+    line = error_line(run("spatial", repeated))
+    assert "repeat.csv" in line and "repeats line 3" in line
+
+    few = tmp_path / "few.csv"
+    few.write_text("\n".join(rows[:5]))
+    line = error_line(run("spatial", few))
+    assert "few.csv" in line and "4 positions" in line
+
+    line = error_line(run("spatial", tmp_path / "absent.csv"))
+    assert "absent.csv: no such file" in line
