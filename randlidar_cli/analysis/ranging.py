@@ -60,8 +60,9 @@ def find_targets(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
 
     The strongest sample is always returned first (detected or not); further peaks are
     kept while their PSL exceeds ``threshold_db`` and they lie more than the resolution
-    (the first peak's FWHM) from every kept peak.  PSLs use the background outside the
-    lobes of all kept peaks (for one target: exactly the paper's definition).
+    (the first peak's FWHM) from every kept peak.  The first PSL is exactly the paper's
+    (background: the gate outside the peak's own lobe, :func:`psl_db`); each further
+    peak's background also leaves out the lobes of the stronger peaks before it.
 
     Parameters
     ----------
@@ -74,9 +75,11 @@ def find_targets(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     if c.size < 3:
         raise DataError("the range gate leaves fewer than 3 lags")
     excluded = np.zeros(c.size, bool)
-    kept: list[tuple[int, float]] = []
+    kept: list[Target] = []
     resolution = math.nan
-    for _ in range(max_targets):
+    for _ in range(4 * max_targets):
+        if len(kept) == max_targets:
+            break
         masked = np.where(excluded, -np.inf, c)
         i = int(np.argmax(masked))
         if not np.isfinite(masked[i]):
@@ -84,21 +87,18 @@ def find_targets(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
         lo, hi = corr.central_lobe(c, i)
         trial = excluded.copy()
         trial[lo:hi] = True
-        if kept and (_psl(c, i, trial) <= threshold_db or c[i] <= 0):
+        psl = _psl(c, i, trial)
+        if kept and (psl <= threshold_db or c[i] <= 0):
             break
         if not kept:
             resolution = corr.fwhm(c, i, dt)
-        separated = all(abs(i - j) * dt > (resolution if np.isfinite(resolution) else 0)
-                        for j, _ in kept)
-        if separated:
-            kept.append((i, corr.peak_offset(c, i, method)))
+        gap = resolution if np.isfinite(resolution) else 0.0
+        if all(abs(lags_s[i] - t.lag_s) > gap for t in kept):
+            lag = float(lags_s[i] + corr.peak_offset(c, i, method) * dt)
+            kept.append(Target(lag, float(distance_from_lag(lag, offset_s, n_group)), psl,
+                               float(c[i]), corr.fwhm(c, i, dt)))
         excluded = trial
-    out = []
-    for i, offset in kept:
-        lag = float(lags_s[i] + offset * dt)
-        out.append(Target(lag, float(distance_from_lag(lag, offset_s, n_group)),
-                          _psl(c, i, excluded), float(c[i]), corr.fwhm(c, i, dt)))
-    return out
+    return kept
 
 
 def _psl(c: np.ndarray, i: int, excluded: np.ndarray) -> float:

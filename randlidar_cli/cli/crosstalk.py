@@ -99,7 +99,7 @@ def _render(results: list) -> None:
     console = stdout_console()
     for r in results:
         s = r.summary
-        table = Table(title="Maximal correlation (rows: signals, columns: references)",
+        table = Table(title="Maximal correlation (signal rows, reference columns)",
                       caption=f"diagonal min {_f(s['diagonal_min'])}, "
                               f"off-diagonal max {_f(s['off_diagonal_max'])}")
         table.add_column("")

@@ -1,0 +1,199 @@
+"""Ranging with known answers: synthetic band-limited traces written as real captures."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from randlidar_cli import io
+from randlidar_cli.analysis import ranging as R
+from randlidar_cli.cli import cli
+from randlidar_cli.errors import DataError, RandlidarError
+from randlidar_cli.waveform import Waveform
+
+DT = 1 / 128e9           # 128 GS/s
+BAND = 1.5e9             # detector bandwidth
+WINDOW = 25_600          # 200 ns
+
+
+def traces(n, delays_s, rng, band=BAND, dt=DT, pad=2048):
+    """Band-limited noise (Gaussian spectrum, -3 dB at ``band``), delayed exactly."""
+    w = rng.standard_normal(n + 2 * pad)
+    f = np.fft.rfftfreq(w.size, dt)
+    spec = np.fft.rfft(w) * np.exp(-0.5 * np.log(2) * (f / band) ** 2)
+    out = [np.fft.irfft(spec * np.exp(-2j * np.pi * f * d), w.size)[pad:pad + n]
+           for d in delays_s]
+    return [o / o.std() for o in out]
+
+
+def with_noise(x, snr_db, rng):
+    """In-band detection noise (same spectrum as the light) at ``snr_db``."""
+    (noise,) = traces(x.size, [0.0], rng)
+    return x + noise * 10 ** (-snr_db / 20)
+
+
+def delay(d_m):
+    return 2 * d_m / R.C_LIGHT
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def capture(path, records):
+    io.write([Waveform(np.asarray(x, np.float32), DT, label=lab, t0=t0)
+              for lab, x, t0 in records], path)
+    return path
+
+
+@pytest.mark.parametrize("distance", [0.07, 0.30, 0.66])
+def test_distances_7_to_66_cm_within_2_mm_at_10_db(distance, tmp_path):
+    rng = np.random.default_rng(int(distance * 100))
+    r, s = traces(WINDOW, [0, delay(distance)], rng)
+    s, r = with_noise(s, 10, rng), with_noise(r, 10, rng)
+    io.write(Waveform(s.astype(np.float32), DT, label="S"), tmp_path / "s.npy")
+    io.write(Waveform(r.astype(np.float32), DT, label="R"), tmp_path / "r.npy")
+    out = run("range", tmp_path / "s.npy", tmp_path / "r.npy", "--json")
+    assert out.exit_code == 0, out.output
+    got = json.loads(out.output)
+    assert set(got) == {"signal", "reference", "lag_s", "distance_m", "psl_db", "detected",
+                        "fwhm_s", "resolution_m", "targets", "windows", "precision_m",
+                        "detection_probability"}
+    assert got["distance_m"] == pytest.approx(distance, abs=2e-3)
+    assert got["detected"] and got["psl_db"] > 3
+    assert got["targets"][0]["distance_m"] == pytest.approx(distance, abs=2e-3)
+    assert got["precision_m"] is None and got["detection_probability"] is None
+    # resolution c FWHM / 2: a 1.5 GHz detector gives some centimetres (paper: 5.3 cm)
+    assert 0.02 < got["resolution_m"] < 0.08
+
+
+def test_uncorrelated_trace_is_not_detected():
+    rng = np.random.default_rng(5)
+    r, s = traces(WINDOW, [0, 0], rng)[0], traces(WINDOW, [0], rng)[0]
+    res = R.range_pair(s, r, DT, min_distance_m=0, max_distance_m=1.0)
+    assert not res.detected and res.psl_db < 3
+
+
+def test_mixed_signal_gives_both_targets_strongest_first():
+    rng = np.random.default_rng(6)
+    r1, s1 = traces(WINDOW, [0, delay(0.16)], rng)
+    r2, s2 = traces(WINDOW, [0, delay(0.53)], rng)
+    mixed = with_noise(s1 + 0.8 * s2, 10, rng)
+    one = R.range_pair(mixed, r1, DT, min_distance_m=0, max_distance_m=1.0)
+    two = R.range_pair(mixed, r2, DT, min_distance_m=0, max_distance_m=1.0)
+    assert one.distance_m == pytest.approx(0.16, abs=2e-3) and one.detected
+    assert two.distance_m == pytest.approx(0.53, abs=2e-3) and two.detected
+    # one reference correlated with the sum of two delayed copies of itself: two targets
+    both = R.range_pair(with_noise(r1 + 0.7 * s1, 10, rng) + 0 * r1, r1, DT,
+                        min_distance_m=-0.05, max_distance_m=1.0)
+    found = [t.distance_m for t in both.targets]
+    assert found[0] == pytest.approx(0.0, abs=2e-3) and found[1] == pytest.approx(0.16, abs=2e-3)
+    assert both.targets[0].height > both.targets[1].height  # strongest first
+    # the first PSL is the paper's (its background holds the second peak), both detected
+    assert both.targets[0].psl_db > 3 and both.targets[1].psl_db > 3
+
+
+def test_windows_precision_and_detection_probability_fall_with_snr():
+    rng = np.random.default_rng(7)
+    n_win = 20
+    r, s = traces(WINDOW * n_win, [0, delay(0.30)], rng)
+    stats = {}
+    for snr in (10, 4, -16):
+        res = R.range_pair(with_noise(s, snr, rng), with_noise(r, snr, rng), DT,
+                           window_s=200e-9, min_distance_m=0, max_distance_m=1.0,
+                           truth_m=0.30, tolerance_m=0.01)
+        assert res.windows == n_win and len(res.window_table["distance_m"]) == n_win
+        stats[snr] = res
+    for snr in (10, 4):
+        assert stats[snr].precision_m < 3e-3            # a few millimetres (paper: 1.5 mm)
+        assert stats[snr].detection_probability >= 0.95
+        assert stats[snr].distance_m == pytest.approx(0.30, abs=2e-3)
+    assert stats[-16].detection_probability < 0.5
+    assert stats[-16].psl_db < stats[4].psl_db < stats[10].psl_db
+
+
+def test_t0_of_each_trace_counts_and_segments_are_windows(tmp_path):
+    rng = np.random.default_rng(8)
+    r, s = traces(3 * WINDOW, [0, delay(0.30)], rng)
+    # the signal record starts 1.23 ns after the reference: the echo seems 1.23 ns earlier
+    shift = 157.4 * DT
+    cut = 157
+    res = R.range_pair(s[cut:], r, DT, t0_signal=cut * DT, t0_reference=0.0,
+                       min_distance_m=0, max_distance_m=1.0)
+    assert res.distance_m == pytest.approx(0.30, abs=2e-3)
+    res = R.range_pair(s, r, DT, t0_signal=shift, min_distance_m=0, max_distance_m=2)
+    assert res.lag_s == pytest.approx(delay(0.30) + shift, abs=2e-12)
+    seg = R.range_pair(s.reshape(3, WINDOW), r.reshape(3, WINDOW), DT, min_distance_m=0,
+                       max_distance_m=1.0)
+    assert seg.windows == 3 and seg.precision_m < 2e-3
+
+
+def test_offset_group_index_and_calibration(tmp_path):
+    rng = np.random.default_rng(9)
+    tau0 = 1.2e-9
+    r, s16, s40 = traces(WINDOW, [0, tau0 + delay(0.16), tau0 + delay(0.40)], rng)
+    cal = capture(tmp_path / "cal.h5", [("R1", r, 0.0), ("S1", s16, 0.0)])
+    meas = capture(tmp_path / "meas.h5", [("R1", r, 0.0), ("S1", s40, 0.0)])
+    out = run("range", meas, "--calibrate", cal, "--at", "16cm", "--json")
+    assert out.exit_code == 0, out.output
+    assert json.loads(out.output)["distance_m"] == pytest.approx(0.40, abs=1e-3)
+    out = run("range", meas, "--offset", "1.2ns", "--json", "--group-index", "1.0003")
+    assert json.loads(out.output)["distance_m"] == pytest.approx(0.40 / 1.0003, abs=1e-3)
+
+
+def test_output_file_stores_curve_and_window_table(tmp_path):
+    from randlidar_cli import results
+
+    rng = np.random.default_rng(10)
+    r, s = traces(4 * WINDOW, [0, delay(0.25)], rng)
+    path = capture(tmp_path / "c.h5", [("Channel 1", r, 0.0), ("Channel 2", s, 0.0)])
+    out = run("range", path, "--signal", "Channel 2", "--reference", "Channel 1",
+              "--window", "200ns", "--max-distance", "1m", "-o", tmp_path / "res.h5")
+    assert out.exit_code == 0, out.output
+    assert "Ranging" in out.output
+    (stored,) = results.load(tmp_path / "res.h5")
+    assert stored.kind == "range" and stored.summary["windows"] == 4
+    assert stored.curves["correlation"].axis_unit == "s"
+    np.testing.assert_allclose(stored.tables["windows"]["distance_m"], 0.25, atol=2e-3)
+
+
+def test_bad_input_is_one_line_exit_1(tmp_path):
+    rng = np.random.default_rng(11)
+    r, s = traces(WINDOW, [0, delay(0.3)], rng)
+    flat = capture(tmp_path / "flat.h5", [("R1", np.ones(WINDOW), 0.0), ("S1", s, 0.0)])
+    good = capture(tmp_path / "good.h5", [("R1", r, 0.0), ("S1", s, 0.0)])
+    io.write(Waveform(s[::2].astype(np.float32), 2 * DT, label="S"), tmp_path / "slow.npy")
+    io.write(Waveform(r.astype(np.float32), DT, label="R"), tmp_path / "r.npy")
+    cases = [((flat,), "has no variance"),
+             ((good, "--window", "1us"), "longer than the trace"),
+             ((good, "--min-distance", "50m", "--max-distance", "60m"), "excludes every lag"),
+             ((tmp_path / "slow.npy", tmp_path / "r.npy"), "use --resample")]
+    for args, message in cases:
+        out = run("range", *args)
+        assert out.exit_code == 1, (args, out.output)
+        assert isinstance(out.exception, RandlidarError)
+        assert message in str(out.exception) and "\n" not in str(out.exception)
+    ok = run("range", tmp_path / "slow.npy", tmp_path / "r.npy", "--resample", "--json",
+             "--max-distance", "1m", "--min-distance", "0")
+    assert ok.exit_code == 0, ok.output
+    assert json.loads(ok.output)["distance_m"] == pytest.approx(0.30, abs=3e-3)
+    with pytest.raises(DataError):
+        R.split_windows(np.zeros(10), 2)
+
+
+def test_simulator_single_scene_truth(tmp_path):
+    """The simulator's `single` scene (a small laser) scored against its truth.json."""
+    pytest.importorskip("randlidar_cli.simulate.scenes")
+    out = run("simulate", "single", "-o", tmp_path, "--format", "h5", "--duration", "200ns",
+              "--distance", "7cm", "--distance", "66cm", "--snr", "10dB", "--modes", "60",
+              "--groups", "10")
+    assert out.exit_code == 0, out.output
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    for cap in truth["captures"]:
+        got = run("range", tmp_path / cap["file"], "--json", "--min-distance", "0",
+                  "--max-distance", "1m")
+        assert got.exit_code == 0, got.output
+        result = json.loads(got.output)
+        assert result["detected"]
+        assert result["distance_m"] == pytest.approx(cap["distance_m"], abs=2e-3)
