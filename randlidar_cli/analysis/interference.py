@@ -305,12 +305,18 @@ def power_law(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.polyfit(np.log(x), np.log(y), 1)[0])
 
 
+def _costs(params: StudyParams) -> tuple[int, list[int], int]:
+    """Progress units of the fields, of each window of the T study and of the 200 ns work."""
+    fields = max(1, params.total_points() // 4000)
+    per_t = [max(1, 3 * params.points(t) // 1000) for t in params.windows_s]
+    n0 = params.points(params.window_s)
+    return fields, per_t, max(1, n0 * (4 * len(params.snr_db) + 2) // 1000)
+
+
 def work_units(params: StudyParams) -> int:
-    """Total progress units of :func:`run_study` (samples processed, in thousands)."""
-    per = sum(params.points(t) for t in params.windows_s) * 3
-    per += params.points(params.window_s) * (len(params.snr_db) * 4 + 2)
-    per += params.total_points() // 4
-    return params.realisations * params.repeats * max(1, per // 1000)
+    """Total progress units that :func:`run_study` reports (about 1 per 1000 samples)."""
+    fields, per_t, fixed = _costs(params)
+    return params.realisations * (fields + params.repeats * (sum(per_t) + fixed))
 
 
 def run_study(params: StudyParams, progress: Callable[[int], None] | None = None) -> dict:
@@ -342,15 +348,17 @@ def run_study(params: StudyParams, progress: Callable[[int], None] | None = None
     vs_m = np.zeros((r, 2, len(counts)))
     n0 = params.points(params.window_s)
     rng = np.random.default_rng([params.seed, 1_000_003])
+    c_fields, c_t, c_fixed = _costs(params)
+    c_t = dict(zip(params.windows_s, c_t, strict=True))
     for k in range(r):
         fields = channel_fields(params, k)
-        step(max(1, params.total_points() // 4000))
+        step(c_fields)
         for j, t in enumerate(t_values):
             n = params.points(t)
             for w in range(reps):
                 e = unit_fields(fields[:, w * n:(w + 1) * n])
                 vs_t[k, :, j] += np.array(pair_correlations(e, params.dt_s, params.max_lag_s))
-                step(max(1, 3 * n // 1000))
+                step(c_t[t])
         for w in range(reps):
             e = unit_fields(fields[:, w * n0:(w + 1) * n0])
             cross, inter = pair_correlations(e, params.dt_s, params.max_lag_s)
@@ -361,7 +369,7 @@ def run_study(params: StudyParams, progress: Callable[[int], None] | None = None
             inc, coh = mixing_correlations(e, params.dt_s, counts, params.max_lag_s)
             vs_m[k, 0] += inc
             vs_m[k, 1] += coh
-            step(max(1, n0 * (len(params.snr_db) * 4 + 2) // 1000))
+            step(c_fixed)
         del fields
     vs_t, vs_snr, vs_m = vs_t / reps, vs_snr / reps, vs_m / reps
 

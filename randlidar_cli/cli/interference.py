@@ -1,0 +1,184 @@
+"""``randlidar interference``: the numerical study of cross-channel interference (Fig. 7)."""
+
+from __future__ import annotations
+
+import click
+
+from randlidar_cli.cli.options import (
+    HERTZ,
+    POSITIVE_SECONDS,
+    Quantity,
+    json_option,
+    output_option,
+    plot_option,
+)
+
+POSITIVE_METRES = Quantity("m", positive=True)
+NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
+
+EPILOG = ("Maximal correlation (appendix Eq. xcorr): max over lag of <dI_a(t) dI_x(t+dt)> in "
+          "a window of T, single-channel fields scaled to unit intensity variance, mixed "
+          "traces (I_ab = 2Re[E_a* E_b], I_inc, I_coh) only mean-removed. Noise: Gaussian, "
+          "std 10^(-SNR/20) of a channel's fluctuation, on the signal trace. In --json, "
+          "snr_db starts with null: the noise-free point. Exponents: log-log fit over "
+          "M >= --fit-min-mixed; slopes: log-log fit over every T.")
+
+
+def _floats(text: str, unit: str) -> tuple[float, ...]:
+    from randlidar_cli.units import parse_quantity
+
+    try:
+        return tuple(parse_quantity(v, unit) for v in text.split(",") if v.strip())
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+
+
+@click.command("interference", epilog=EPILOG)
+@click.option("--modes", type=click.IntRange(1), default=300, show_default=True,
+              help="Transverse modes M of the laser.")
+@click.option("--groups", type=click.IntRange(1), default=40, show_default=True,
+              help="Longitudinal mode groups Q.")
+@click.option("--channels", type=click.IntRange(2), default=15, show_default=True,
+              help="Channels on the ring r/w0 = --radius.")
+@click.option("--radius", type=click.FloatRange(min=0, min_open=True), default=2.9,
+              show_default=True, help="Ring radius r/w0 of the channels.")
+@click.option("--dt", type=POSITIVE_SECONDS, default="20ps", show_default=True,
+              help="Time step.")
+@click.option("--realisations", type=click.IntRange(1), default=10, show_default=True,
+              help="Random realisations of the mode frequencies.")
+@click.option("--window", type=POSITIVE_SECONDS, default="200ns", show_default=True,
+              help="Accumulation time T of the SNR and mixing studies.")
+@click.option("--t-min", type=POSITIVE_SECONDS, default="10ns", show_default=True,
+              help="Shortest T of the study versus T.")
+@click.option("--t-max", type=POSITIVE_SECONDS, default="10us", show_default=True,
+              help="Longest T of the study versus T.")
+@click.option("--t-points", type=click.IntRange(2), default=13, show_default=True,
+              help="Log-spaced accumulation times.")
+@click.option("--snr", "snr_text", default="-5,0,5,10,15,20,25,30", show_default=True,
+              metavar="DB,...", help="SNRs of the noise study (dB).")
+@click.option("--mixed", "mixed_text", default=None, metavar="M,...",
+              help="Numbers of mixed channels; default 2 .. --channels.")
+@click.option("--fit-min-mixed", type=click.IntRange(2), default=4, show_default=True,
+              help="Smallest M in the power-law fits (M >> 1).")
+@click.option("--repeats", type=click.IntRange(1), default=1, show_default=True,
+              help="Consecutive windows per realisation.")
+@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default=None,
+              help="Largest |lag| searched; default every lag of the window.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--w0", type=POSITIVE_METRES, default="150um", show_default=True,
+              help="Fundamental beam radius at the output coupler.")
+@click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
+              help="Free spectral range.")
+@json_option
+@output_option
+@plot_option
+def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_max,
+            t_points, snr_text, mixed_text, fit_min_mixed, repeats, max_lag, seed, w0, fsr,
+            as_json, output, force, plot) -> None:
+    """Cross-channel interference on the simulated laser: I_a*I_a, I_a*I_b and
+    I_a*I_ab at T (with and without noise), I_a*I_b and I_a*I_ab against T with their
+    log-log slopes, and I_a*I_inc, I_a*I_coh against the number of mixed channels M
+    with their power-law exponents (the paper: about sqrt(M) and M)."""
+    import numpy as np
+
+    from randlidar_cli.analysis.interference import StudyParams
+    from randlidar_cli.cli.common import emit
+    from randlidar_cli.errors import DataError
+
+    if t_max <= t_min:
+        raise DataError(f"--t-max ({t_max:g} s) must exceed --t-min ({t_min:g} s)")
+    try:
+        mixed = tuple(int(v) for v in mixed_text.split(",") if v.strip()) if mixed_text else None
+    except ValueError:
+        raise click.BadParameter(f"{mixed_text!r} is not a list of integers",
+                                 param_hint="--mixed") from None
+    params = StudyParams(
+        modes=modes, groups=groups, channels=channels, radius_w0=radius, dt_s=dt,
+        realisations=realisations, window_s=window,
+        windows_s=tuple(float(t) for t in np.geomspace(t_min, t_max, t_points)),
+        snr_db=_floats(snr_text, "dB"), mixed=mixed, fit_min_mixed=fit_min_mixed,
+        repeats=repeats, max_lag_s=max_lag, seed=seed, w0_m=w0, fsr_hz=fsr)
+    try:
+        params.check()
+    except ValueError as exc:
+        raise DataError(str(exc)) from None
+    study = _run(params)
+    draw = None
+    if plot:
+        from randlidar_cli.plotting import draw
+    emit([_result(params, study)], as_json=as_json, output=output, force=force,
+         render=_render, plot=plot, draw=draw)
+
+
+def _run(params) -> dict:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from randlidar_cli.analysis.interference import run_study, work_units
+    from randlidar_cli.cli.options import stderr_console
+
+    console = stderr_console()
+    columns = (TextColumn("interference study"), BarColumn(),
+               TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=True,
+                  disable=not console.is_terminal) as bar:
+        task = bar.add_task("study", total=work_units(params))
+        return run_study(params, lambda units: bar.advance(task, units))
+
+
+KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference", "M", "inc",
+        "coh", "exponent_inc", "exponent_coh", "snr_db", "auto_vs_snr", "cross_vs_snr",
+        "interference_vs_snr")
+
+
+def _result(params, study: dict):
+    from randlidar_cli.results import Result
+
+    summary = {key: study[key] for key in KEYS}
+    tables = {
+        "vs_T": {"T_s": study["T_s"], "cross": study["cross"],
+                 "interference": study["interference"], "cross_sem": study["cross_sem"],
+                 "interference_sem": study["interference_sem"]},
+        "vs_M": {"M": study["M"], "inc": study["inc"], "coh": study["coh"],
+                 "inc_sem": study["inc_sem"], "coh_sem": study["coh_sem"]},
+        "vs_snr": {"snr_db": study["snr_db"], "auto": study["auto_vs_snr"],
+                   "cross": study["cross_vs_snr"], "interference": study["interference_vs_snr"],
+                   "auto_sem": study["auto_vs_snr_sem"], "cross_sem": study["cross_vs_snr_sem"],
+                   "interference_sem": study["interference_vs_snr_sem"]},
+    }
+    return Result("interference", summary, {}, tables, params.as_dict(), [])
+
+
+def _render(results) -> None:
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+    from randlidar_cli.units import format_quantity
+
+    console = stdout_console()
+    for r in results:
+        s, p = r.summary, r.parameters
+        t = Table(title=f"Maximal correlations at T = {format_quantity(p['window_s'], 's')} "
+                        f"(M = {p['modes']}, Q = {p['groups']}, {p['channels']} channels, "
+                        f"{p['realisations']} realisations)", title_justify="left")
+        for column in ("SNR", "I_a*I_a", "I_a*I_b", "I_a*I_ab"):
+            t.add_column(column, justify="right")
+        for snr, a, c, i in zip(s["snr_db"], s["auto_vs_snr"], s["cross_vs_snr"],
+                                s["interference_vs_snr"], strict=True):
+            t.add_row("no noise" if snr == float("inf") else f"{snr:g} dB",
+                      f"{a:.4f}", f"{c:.4f}", f"{i:.4f}")
+        console.print(t)
+        t = Table(title=f"Against accumulation time: slopes {s['slope_cross']:.3f} (cross), "
+                        f"{s['slope_interference']:.3f} (interference)", title_justify="left")
+        for column in ("T", "I_a*I_b", "I_a*I_ab"):
+            t.add_column(column, justify="right")
+        for tt, c, i in zip(s["T_s"], s["cross"], s["interference"], strict=True):
+            t.add_row(format_quantity(tt, "s"), f"{c:.4f}", f"{i:.4f}")
+        console.print(t)
+        t = Table(title=f"Against mixed channels M: exponents {s['exponent_inc']:.3f} "
+                        f"(incoherent), {s['exponent_coh']:.3f} (coherent)",
+                  title_justify="left")
+        for column in ("M", "I_a*I_inc", "I_a*I_coh"):
+            t.add_column(column, justify="right")
+        for m, a, c in zip(s["M"], s["inc"], s["coh"], strict=True):
+            t.add_row(str(int(m)), f"{a:.4f}", f"{c:.4f}")
+        console.print(t)
