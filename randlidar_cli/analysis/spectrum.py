@@ -116,8 +116,8 @@ def _check_power(psd: np.ndarray, df: float, dc: float, label: str) -> None:
 
 def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
                       nperseg: int | None = None, batch: int = 16,
-                      workers: int | None = None, progress: Progress | None = None
-                      ) -> Spectrum:
+                      precision: type = np.float32, workers: int | None = None,
+                      progress: Progress | None = None) -> Spectrum:
     """Welch-averaged PSD at resolution bandwidth ``rbw``, streamed from the waveform.
 
     Parameters
@@ -129,7 +129,11 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
     nperseg : int, optional
         Segment length in samples, instead of ``rbw``.
     batch : int
-        Segments transformed together (memory: about ``4 * batch * nperseg * 4`` bytes).
+        Segments transformed together (memory: about ``4 * batch * nperseg`` samples).
+    precision : numpy dtype
+        ``numpy.float32`` (default: what ``welch`` does with float32 samples, about 1e-6
+        relative to the strongest bin) or ``numpy.float64`` (about twice as slow, equal
+        to ``welch`` of the float64 samples to ~1e-12).
     workers : int, optional
         FFT threads (default: the CPUs this process may use).
     progress : callable, optional
@@ -157,9 +161,10 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
     step = nperseg - nperseg // 2
     per_record = (waveform.points - nperseg) // step + 1
     total = per_record * waveform.segments
-    win = get_window("hann", nperseg).astype(np.float32)
+    real = np.dtype(precision)
+    win = get_window("hann", nperseg).astype(real)
     acc = np.zeros(nperseg // 2 + 1)
-    buf = np.empty((min(batch, per_record), nperseg), np.float32)
+    buf = np.empty((min(batch, per_record), nperseg), real)
     workers, done, dc = _workers(workers), 0, 0.0
     for seg in range(waveform.segments):
         index = seg if waveform.is_segmented else None
@@ -167,13 +172,13 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
             k = min(batch, per_record - s0)
             x = waveform.block(s0 * step, (s0 + k - 1) * step + nperseg, index)
             view = np.lib.stride_tricks.sliding_window_view(
-                np.asarray(x, dtype=np.float32), nperseg)[::step]
+                np.asarray(x, dtype=real), nperseg)[::step]
             means = view.mean(axis=1, keepdims=True)
             dc = max(dc, float(np.abs(means).max()))
             block = buf[:k]
             np.subtract(view, means, out=block)
             block *= win
-            spec = sfft.rfft(block, axis=1, workers=workers).view(np.float32)
+            spec = sfft.rfft(block, axis=1, workers=workers).view(real)
             np.square(spec, out=spec)
             acc += spec.sum(axis=0).reshape(-1, 2).sum(axis=1, dtype=np.float64)
             done += k
@@ -242,8 +247,9 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
       crossings, each interpolated linearly between bins; its frequency is refined
       by a three-point log-parabola.
     * FSR: among the spacings of the 40 strongest peaks, the largest one such that the
-      most peaks lie within ``COMB_TOLERANCE * FSR`` of its multiples, refined by a
-      weighted straight-line fit of the cluster centres ``c_n = a + n * FSR``.  It is
+      most of these peaks lie within ``COMB_TOLERANCE * FSR`` of its multiples, refined by a
+      weighted straight-line fit of the cluster centres ``c_n = a + n * FSR`` (over the
+      harmonics that hold one of those peaks).  It is
       ``None`` unless at least half the peaks, over three or more harmonics, fit.
     * Comb power fraction: the band's power within ``COMB_TOLERANCE * FSR`` of a
       multiple of the FSR (0.2 for a spectrum without structure); computed for the best
@@ -329,25 +335,26 @@ def comb_spacing(band: np.ndarray, df: float, k0: int, peak_freqs: list[float],
     spacings = np.unique(np.round(spacings[spacings > 4 * rbw] / df) * df)
     if spacings.size == 0:
         return None, None
-    ratio = f[None, :] / spacings[:, None]
+    ratio = top[None, :] / spacings[:, None]
     order = np.rint(ratio)
     near = (np.abs(ratio - order) < COMB_TOLERANCE) & (order >= 1)
     score = near.mean(axis=1)
     best = int(np.flatnonzero(score >= 0.95 * score.max())[-1])
-    fsr = _refine_fsr(band, df, k0, float(spacings[best]))
+    harmonics = np.unique(order[best][near[best]]).astype(int)
+    fsr = _refine_fsr(band, df, k0, float(spacings[best]), harmonics)
     fraction = _comb_fraction(band, df, k0, fsr)
-    harmonics = np.unique(order[best][near[best]]).size
-    if score[best] < COMB_MIN_SCORE or harmonics < 3:
+    if score[best] < COMB_MIN_SCORE or harmonics.size < 3:
         return None, fraction
     return fsr, fraction
 
 
-def _refine_fsr(band: np.ndarray, df: float, k0: int, fsr: float) -> float:
-    """Fit cluster centres ``c_n = a + n * fsr`` (weights: power above the local median)."""
-    f_top = (k0 + band.size - 1) * df
+def _refine_fsr(band: np.ndarray, df: float, k0: int, fsr: float,
+                harmonics: np.ndarray) -> float:
+    """Fit cluster centres ``c_n = a + n * fsr`` over the harmonics ``n`` that hold one
+    of the strongest peaks (weights: power above the local median)."""
     for _ in range(2):
         n, centres, weights = [], [], []
-        for h in range(1, int(f_top / fsr) + 1):
+        for h in harmonics:
             lo = max(0, round((h - 0.25) * fsr / df) - k0)
             hi = min(band.size, round((h + 0.25) * fsr / df) - k0 + 1)
             if hi - lo < 3:

@@ -1,0 +1,243 @@
+"""``randlidar spectrum``: Welch equivalence, known peaks, comb FSR, streaming, errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import tracemalloc
+
+import numpy as np
+import pytest
+import scipy.signal as ss
+from click.testing import CliRunner
+
+from randlidar_cli import io
+from randlidar_cli.analysis import spectrum as sp
+from randlidar_cli.cli import cli
+from randlidar_cli.errors import DataError
+from randlidar_cli.waveform import Waveform
+
+RNG = np.random.default_rng(20240611)
+
+
+def sine(n: int, fs: float, f: float, amplitude: float = 0.3, noise: float = 0.02,
+         offset: float = 0.1) -> np.ndarray:
+    t = np.arange(n) / fs
+    x = offset + amplitude * np.sin(2 * np.pi * f * t + 0.3) + noise * RNG.standard_normal(n)
+    return x.astype(np.float32)
+
+
+def comb_intensity(n: int, fs: float, fsr: float | None, seed: int = 0) -> np.ndarray:
+    """Beat notes clustered at multiples of ``fsr`` (spread 3 MHz), or spread uniformly."""
+    rng = np.random.default_rng(seed)
+    if fsr is None:
+        freqs = rng.uniform(50e6, 0.45 * fs, 200)
+    else:
+        harmonics = np.arange(1, int(0.45 * fs / fsr) + 1)
+        freqs = (harmonics[:, None] * fsr + rng.normal(0, 3e6, (harmonics.size, 4))).ravel()
+    lines = np.zeros(n // 2 + 1, complex)  # each line on its nearest bin of the record
+    bins = np.rint(freqs * n / fs).astype(int)
+    np.add.at(lines, bins, rng.uniform(0.5, 1, bins.size) * n / 2
+              * np.exp(2j * np.pi * rng.uniform(size=bins.size)))
+    x = np.fft.irfft(lines, n) + 2.0 * rng.standard_normal(n) + 30.0
+    return x.astype(np.float32)
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def spectrum_json(*args) -> list[dict]:
+    result = run("spectrum", "--json", *args)
+    assert result.exit_code == 0, result.output + repr(result.exception)
+    return [json.loads(line) for line in result.output.splitlines()]
+
+
+# ------------------------------------------------------------------ equal to scipy
+@pytest.mark.parametrize("nperseg", [4096, 3001])
+def test_averaged_spectrum_equals_welch(nperseg):
+    x = sine(200_003, 1e9, 123.4e6)
+    spec = sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=nperseg, batch=7,
+                                precision=np.float64)
+    _, expected = ss.welch(x.astype(np.float64), 1e9, nperseg=nperseg)
+    assert spec.psd.shape == expected.shape
+    np.testing.assert_allclose(spec.psd, expected, rtol=1e-9, atol=0)
+    assert spec.rbw == pytest.approx(1.5e9 / nperseg)
+    assert spec.averages == (x.size - nperseg) // (nperseg - nperseg // 2) + 1
+    # float32 (the default, like welch of float32 samples): 1e-6 of the strongest bin
+    fast = sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=nperseg, batch=7)
+    _, welch32 = ss.welch(x, 1e9, nperseg=nperseg)
+    np.testing.assert_allclose(fast.psd, welch32, rtol=0, atol=1e-6 * welch32.max())
+
+
+def test_float32_equals_welch_per_bin_on_broadband_intensity():
+    x = (RNG.standard_normal(300_000) + 2.0).astype(np.float32)
+    spec = sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=2048)
+    _, expected = ss.welch(x, 1e9, nperseg=2048)
+    np.testing.assert_allclose(spec.psd, expected, rtol=1e-6, atol=0)
+
+
+def test_rbw_sets_the_segment_by_the_hann_noise_bandwidth():
+    assert sp.segment_length(1e6, 1 / 128e9) == 192_000
+    w = Waveform(raw=sine(500_000, 128e9, 1e9), dt=1 / 128e9)
+    spec = sp.averaged_spectrum(w, rbw=1e9)
+    assert spec.nperseg == 192 and spec.rbw == pytest.approx(1e9)
+
+
+def test_integer_samples_are_scaled_before_arithmetic():
+    codes = (RNG.standard_normal(50_000) * 12000).astype(np.int16)
+    w = Waveform(raw=codes, dt=1e-9, y_increment=1e-4, y_origin=0.5)
+    spec = sp.averaged_spectrum(w, nperseg=1024)
+    _, expected = ss.welch(codes.astype(np.float32) * np.float32(1e-4) + np.float32(0.5),
+                           1e9, nperseg=1024)
+    np.testing.assert_allclose(spec.psd, expected, rtol=1e-5)
+
+
+def test_segmented_record_averages_its_segments():
+    rows = np.stack([sine(20_000, 1e9, 50e6), sine(20_000, 1e9, 50e6, noise=0.1)])
+    spec = sp.averaged_spectrum(Waveform(raw=rows, dt=1e-9), nperseg=2000)
+    _, expected = ss.welch(rows, 1e9, nperseg=2000)
+    np.testing.assert_allclose(spec.psd, expected.mean(axis=0), rtol=1e-6)
+
+
+def test_periodogram_equals_scipy():
+    x = sine(100_000, 1e9, 10e6, noise=0.2)
+    spec = sp.periodogram(Waveform(raw=x, dt=1e-9))
+    _, expected = ss.periodogram(x.astype(np.float64), 1e9)
+    np.testing.assert_allclose(spec.psd, expected, rtol=0, atol=1e-5 * expected.max())
+    assert spec.df == pytest.approx(1e4) and spec.rbw == pytest.approx(1e4)
+
+
+def test_streaming_memory_is_bounded(tmp_path):
+    n = 1 << 23  # 32 MiB of float32 on disk, memory-mapped
+    path = tmp_path / "long.npy"
+    np.lib.format.open_memmap(path, "w+", np.float32, (n,))[:] = RNG.standard_normal(n)
+    w = Waveform(raw=np.load(path, mmap_mode="r"), dt=1e-9)
+    tracemalloc.start()
+    spec = sp.averaged_spectrum(w, nperseg=1 << 14)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 12 * 2 ** 20, f"peak {peak / 2**20:.1f} MiB"
+    assert spec.averages == 1023
+
+
+# ------------------------------------------------------------------ figures
+def test_sine_peak_linewidth_and_bandwidths():
+    fs, f0 = 1e9, 123.4e6
+    spec = sp.averaged_spectrum(Waveform(raw=sine(400_000, fs, f0), dt=1 / fs), rbw=1e6)
+    fig = sp.analyse(spec)
+    top = fig.peaks[0]
+    assert abs(top.frequency - f0) < 0.1 * spec.df
+    # Hann main lobe: half power 1.44 bins wide, about the RBW (ENBW, 1.5 bins)
+    assert top.linewidth == pytest.approx(spec.rbw, rel=0.1)
+    assert top.power_db == pytest.approx(10 * math.log10(spec.psd.max()), abs=1e-9)
+    assert fig.fsr is None and fig.round_trip is None
+    assert abs(fig.bandwidth_80pct - f0) < 2 * spec.df
+    assert fig.flatness < 0.01
+
+
+def test_white_noise_is_flat():
+    x = RNG.standard_normal(1 << 18).astype(np.float32)
+    fig = sp.analyse(sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=1024))
+    assert fig.flatness > 0.98
+    assert fig.bandwidth_80pct == pytest.approx(0.8 * 0.5e9, rel=0.02)
+    assert fig.bandwidth_3db == pytest.approx(0.5e9, rel=0.02)
+
+
+def test_comb_gives_fsr_and_round_trip():
+    fs = 40e9
+    w = Waveform(raw=comb_intensity(1 << 19, fs, 375e6), dt=1 / fs)
+    fig = sp.analyse(sp.averaged_spectrum(w, rbw=1e6))
+    assert fig.fsr == pytest.approx(375e6, abs=1e6)
+    assert fig.round_trip == pytest.approx(1 / 375e6, rel=3e-3)
+    assert fig.comb_power_fraction > 0.8
+
+
+def test_spread_beat_notes_are_no_comb():
+    fs = 40e9
+    w = Waveform(raw=comb_intensity(1 << 19, fs, None), dt=1 / fs)
+    fig = sp.analyse(sp.averaged_spectrum(w, rbw=1e6))
+    assert fig.fsr is None
+    assert fig.comb_power_fraction < 0.35
+
+
+# ------------------------------------------------------------------ command line
+@pytest.mark.parametrize("ext", [".bin", ".h5", ".csv"])
+def test_sine_peak_from_every_format(tmp_path, ext):
+    fs, f0 = 1e9, 37.5e6
+    path = io.write(Waveform(raw=sine(20_000, fs, f0), dt=1 / fs, label="Channel 1"),
+                    tmp_path / f"sine{ext}")
+    (out,) = spectrum_json(path)
+    assert set(out) == {"path", "channel", "rbw_hz", "peaks", "fsr_hz", "round_trip_s",
+                        "bandwidth_3db_hz", "bandwidth_10db_hz", "bandwidth_80pct_hz",
+                        "flatness", "comb_power_fraction"}
+    assert out["channel"] == "Channel 1" and out["rbw_hz"] == pytest.approx(fs / 20_000)
+    assert abs(out["peaks"][0]["frequency_hz"] - f0) < out["rbw_hz"]
+    assert set(out["peaks"][0]) == {"frequency_hz", "power_db", "linewidth_hz"}
+    (welch,) = spectrum_json(path, "--rbw", "1MHz")
+    assert abs(welch["peaks"][0]["frequency_hz"] - f0) < welch["rbw_hz"]
+
+
+def test_output_stores_the_spectrum(tmp_path):
+    from randlidar_cli import results
+
+    path = io.write(Waveform(raw=sine(20_000, 1e9, 50e6), dt=1e-9), tmp_path / "s.bin")
+    result = run("spectrum", path, "--rbw", "5MHz", "-o", tmp_path / "r.h5")
+    assert result.exit_code == 0, result.output
+    assert "dB re 1 V²/Hz" in result.output
+    (stored,) = results.load(tmp_path / "r.h5")
+    curve = stored.curves["psd"]
+    assert curve.unit == "V^2/Hz" and curve.axis_unit == "Hz" and curve.axis_start == 0.0
+    assert curve.axis_step == pytest.approx(1e9 / 300)
+    assert stored.summary["peaks"][0]["frequency_hz"] == pytest.approx(50e6, abs=1e6)
+
+
+@pytest.mark.parametrize("case", ["constant", "nan", "short"])
+def test_bad_channel_is_one_line_naming_it(tmp_path, case):
+    x = {"constant": np.full(5000, 0.25, np.float32), "nan": np.full(5000, np.nan, np.float32),
+         "short": sine(5000, 1e9, 50e6)}[case]
+    path = io.write([Waveform(raw=sine(5000, 1e9, 50e6), dt=1e-9, label="Channel 1"),
+                     Waveform(raw=x, dt=1e-9, label="Channel 2")], tmp_path / "bad.bin")
+    args = ["--rbw", "100kHz"] if case == "short" else ["--channel", "Channel 2"]
+    result = run("spectrum", path, *args)
+    assert result.exit_code == 1
+    assert isinstance(result.exception, DataError)
+    message = str(result.exception)
+    assert "\n" not in message and "bad.bin" in message
+    assert ("Channel 1" if case == "short" else "Channel 2") in message
+
+
+def test_error_printed_by_the_entry_point(tmp_path, capsys):
+    from randlidar_cli.cli import main
+
+    path = io.write(Waveform(raw=np.ones(4000, np.float32), dt=1e-9, label="CH3"),
+                    tmp_path / "flat.bin")
+    with pytest.raises(SystemExit) as stop:
+        main(["spectrum", str(path)])
+    assert stop.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "CH3" in err[0] and "constant" in err[0]
+
+
+# ------------------------------------------------------------------ real captures
+def _peak(path, *args, channel=None):
+    extra = ["--channel", channel] if channel else []
+    return spectrum_json(path, *extra, *args)[0]
+
+
+def test_agilent_4_is_1khz(real_captures):
+    out = _peak(real_captures / "keysight-dsox1102g" / "agilent_4.bin", channel=None)
+    assert abs(out["peaks"][0]["frequency_hz"] - 1e3) < out["rbw_hz"]
+
+
+def test_agilent_3_channel_1_is_1mhz(real_captures):
+    path = real_captures / "keysight-dsox1102g" / "agilent_3.bin"
+    label = io.read(path).labels[0]
+    out = _peak(path, channel=label)
+    assert abs(out["peaks"][0]["frequency_hz"] - 999.99e3) < out["rbw_hz"]
+
+
+@pytest.mark.parametrize("ext", [".bin", ".h5", ".csv"])
+def test_n8900a_sinusoid_is_5ghz(real_captures, ext):
+    out = _peak(real_captures / "keysight-n8900a" / f"Sinusoid_5g_125m{ext}")
+    assert abs(out["peaks"][0]["frequency_hz"] - 5e9) < max(out["rbw_hz"], 0.002 * 5e9)
