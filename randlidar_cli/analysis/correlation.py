@@ -187,7 +187,7 @@ def _blocked_spectra(s: np.ndarray, r: np.ndarray, lo: int, hi: int, block: int)
 
 
 def _batch_chunks(signals, references, dt, max_lag, dtype, chunk):
-    """``(lags_s, generator of (first row, c chunk of shape (W, rows, m)))``."""
+    """``(lags_s, generator of (first row, c chunk of shape (rows, m, W)))``."""
     from threadpoolctl import threadpool_limits
 
     s = normalise(np.atleast_2d(signals), "signal", dtype)
@@ -203,7 +203,8 @@ def _batch_chunks(signals, references, dt, max_lag, dtype, chunk):
             s_t, r_t, length, width = _blocked_spectra(s, r, lo, hi, block)
             for i0 in range(0, s.shape[0], chunk):
                 cross = np.matmul(s_t[:, i0:i0 + chunk], r_t)          # (F, c, m)
-                c = sfft.irfft(cross, length, axis=0)[:width]           # (W, c, m)
+                cross = np.ascontiguousarray(cross.transpose(1, 2, 0))  # FFT on last axis
+                c = sfft.irfft(cross, length, axis=-1)[..., :width]     # (c, m, W)
                 c /= n_points
                 yield i0, c
 
@@ -235,7 +236,7 @@ def xcorr_batch(signals: np.ndarray, references: np.ndarray, dt: float,
     lags_s, chunks = _batch_chunks(signals, references, dt, max_lag, dtype, 16)
     out = np.empty((np.shape(signals)[0], np.shape(references)[0], lags_s.size), dtype)
     for i0, c in chunks:
-        out[i0:i0 + c.shape[1]] = c.transpose(1, 2, 0)
+        out[i0:i0 + c.shape[0]] = c
     return lags_s, out
 
 
@@ -260,9 +261,9 @@ def xcorr_max(signals: np.ndarray, references: np.ndarray, dt: float,
     lag_s = np.empty((n, m), np.float64)
     lags_s, chunks = _batch_chunks(signals, references, dt, max_lag, dtype, chunk)
     for i0, c in chunks:
-        arg = c.argmax(axis=0)
-        c_max[i0:i0 + c.shape[1]] = np.take_along_axis(c, arg[None], axis=0)[0]
-        lag_s[i0:i0 + c.shape[1]] = lags_s[arg]
+        arg = c.argmax(axis=-1)
+        c_max[i0:i0 + c.shape[0]] = np.take_along_axis(c, arg[..., None], axis=-1)[..., 0]
+        lag_s[i0:i0 + c.shape[0]] = lags_s[arg]
     return c_max, lag_s
 
 
