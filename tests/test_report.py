@@ -310,3 +310,26 @@ def _touch(tmp_path: Path) -> Path:
     path = tmp_path / "c.bin"
     path.write_bytes(b"x")
     return path
+
+
+def test_trace_excerpt_and_instrument_come_from_unchanged_inputs(tmp_path):
+    from randlidar_cli import io, report
+    from randlidar_cli.waveform import Instrument, Waveform
+
+    capture = tmp_path / "cap.bin"
+    inst = Instrument(model="UXR0204A", serial="MY00000001")
+    trace = _trace(4096)
+    io.write([Waveform(trace, DT, label="R1", instrument=inst),
+              Waveform(np.roll(trace, 256), DT, label="S1", instrument=inst)], capture)
+    stored = range_result(capture)
+    stored.curves = {"xcorr": stored.curves["xcorr"]}  # as the range command stores it
+    stored.summary.update(signal="cap.bin:S1", reference="cap.bin:R1")
+    path = tmp_path / "r.h5"
+    store.append(path, stored)
+    (section,) = report.sections(path)
+    assert len(section.figures) == 2 and "SHA-256 matches" in section.captions[0]
+    assert "UXR0204A" in section.inputs[0][2]
+    with capture.open("ab") as fh:  # the capture changed since: nothing read from it
+        fh.write(b"\0")
+    (section,) = report.sections(path)
+    assert len(section.figures) == 1 and section.inputs[0][2] == "—"

@@ -37,7 +37,7 @@ def command(path: str, as_json: bool) -> None:
         return
     from rich.table import Table
 
-    from randlidar_cli.report import value_text
+    from randlidar_cli.report.numbers import value_text
 
     table = Table(title=f"{Path(path).name}: {len(stored)} result"
                   f"{'' if len(stored) == 1 else 's'}", title_justify="left")

@@ -22,9 +22,10 @@ from randlidar_cli.plotting.ranging import (
 )
 from randlidar_cli.plotting.spatial import interference_figure, spatial_figure
 
-__all__ = ["FIGURES", "autocorr_figure", "crosstalk_matrix_figure", "crosstalk_pairs_figure",
-           "draw", "figure_png", "figures", "interference_figure", "spatial_figure",
-           "spectrum_figure", "sweep_figure", "trace_figure", "xcorr_figure"]
+__all__ = ["FIGURES", "autocorr_figure", "captioned_png", "crosstalk_matrix_figure",
+           "crosstalk_pairs_figure", "draw", "figure_png", "figures", "interference_figure",
+           "spatial_figure", "spectrum_figure", "sweep_figure", "trace_figure",
+           "xcorr_figure"]
 
 #: Figures drawn for each result kind, in order (each may return None: not drawn).
 FIGURES: dict[str, tuple[Callable, ...]] = {
@@ -38,21 +39,30 @@ FIGURES: dict[str, tuple[Callable, ...]] = {
 }
 
 
-def figures(result) -> list:
-    """The matplotlib figures of one result (possibly none for an unknown kind)."""
+def figures(result) -> list[tuple[str, object]]:
+    """The figures of one result as ``(caption, matplotlib figure)`` pairs.
+
+    The caption is the first line of the figure function's docstring. An unknown kind,
+    or a result without the data a figure needs, gives fewer (possibly no) figures.
+    """
     out = []
     for make in FIGURES.get(result.kind, ()):
         fig = make(result)
         if fig is not None:
-            out.append(fig)
+            out.append(((make.__doc__ or make.__name__).strip().splitlines()[0], fig))
     return out
+
+
+def captioned_png(result) -> list[tuple[str, bytes]]:
+    """Every figure of one result as ``(caption, PNG bytes)``, in :data:`FIGURES` order."""
+    from randlidar_cli.plotting._common import to_png
+
+    return [(caption, to_png(fig)) for caption, fig in figures(result)]
 
 
 def figure_png(result) -> list[bytes]:
     """Every figure of one result as PNG bytes, in :data:`FIGURES` order."""
-    from randlidar_cli.plotting._common import to_png
-
-    return [to_png(fig) for fig in figures(result)]
+    return [png for _, png in captioned_png(result)]
 
 
 def draw(results: Sequence, path: str | Path) -> None:

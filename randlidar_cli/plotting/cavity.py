@@ -21,7 +21,7 @@ from randlidar_cli.plotting._common import (
 
 C = 299_792_458.0
 #: Longest excerpt of a trace drawn, in samples.
-EXCERPT_SAMPLES = 2048
+EXCERPT_SAMPLES = 4096
 
 
 def trace_figure(result):
@@ -74,7 +74,8 @@ def spectrum_figure(result):
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
             db = 10 * np.log10(np.maximum(p, np.finfo(float).tiny))
-        ylabel = f"power (dB re 1 {curve.unit})" if curve.unit else "power (dB)"
+        unit = curve.unit.replace("^2", "²")
+        ylabel = f"power (dB re 1 {unit})" if unit else "power (dB)"
     fscale, funit = prefix(f, "Hz")
     fig, (ax,) = new_figure()
     xs, ys = decimate(f, db, mode="max")
@@ -137,8 +138,8 @@ def autocorr_figure(result):
     if np.isfinite(fwhm):
         res = number(s.get("axial_resolution_m", C * fwhm / 2))
         text = f"FWHM = {fmt(fwhm, 's')}  (c·Δt/2 = {fmt(res, 'm')})"
-        ax.text(0.98, 0.95, text, transform=ax.transAxes, ha="right", va="top",
-                fontsize="small", bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+        zoom.text(0.97, 0.80, text.replace("  ", "\n"), transform=zoom.transAxes,
+                  ha="right", va="top", fontsize="small")
         near = np.abs(lag) <= 4 * fwhm
         if near.sum() >= 2:
             iscale, iunit = prefix(4 * fwhm, "s")

@@ -35,6 +35,17 @@ def _targets(summary: dict) -> list[tuple[float, float, float]]:
     return [t for t in out if np.isfinite(t[0])]
 
 
+def _view(lag: np.ndarray, targets: list, fwhm: float) -> np.ndarray:
+    """Mask of the lags to show: zero lag and every target, with a margin (Fig. 4(e))."""
+    if lag.size < 2:
+        return np.ones(lag.size, dtype=bool)
+    marks = [0.0] + [t[0] for t in targets]
+    pad = max(3e-9, 15 * fwhm if np.isfinite(fwhm) else 0.0)
+    lo, hi = min(marks) - pad, max(marks) + pad
+    mask = (lag >= lo) & (lag <= hi)
+    return mask if mask.sum() >= 2 else np.ones(lag.size, dtype=bool)
+
+
 def xcorr_figure(result):
     """S–R cross-correlation against lag, each detected target marked with its distance.
 
@@ -47,11 +58,18 @@ def xcorr_figure(result):
     s = result.summary
     lag = axis(curve)
     c = np.asarray(curve.values, dtype=float).reshape(-1, lag.size)[0]
+    targets = _targets(s)
+    full = (float(lag[0]), float(lag[-1])) if lag.size else (0.0, 0.0)
+    view = _view(lag, targets, number(s.get("fwhm_s")))
+    lag, c = lag[view], c[view]
     scale, unit = prefix(lag, "s")
     fig, (ax,) = new_figure()
     xs, ys = decimate(lag, c)
     ax.plot(xs / scale, ys, lw=0.8, color="C0", label="S ⋆ R")
-    targets = _targets(s)
+    if lag.size and (lag[0] > full[0] or lag[-1] < full[1]):
+        ax.text(0.98, 0.04, f"lags {fmt(full[0], 's')} to {fmt(full[1], 's')} computed; "
+                "shown near the targets", transform=ax.transAxes, ha="right",
+                fontsize="x-small", color="0.4")
     for i, (tl, dist, psl) in enumerate(targets):
         ax.axvline(tl / scale, color="C3", ls="--", lw=0.9,
                    label="detected target" if i == 0 else None)
@@ -60,8 +78,8 @@ def xcorr_figure(result):
                     xytext=(4, -4), textcoords="offset points", va="top", fontsize="x-small",
                     color="C3")
     if targets and np.isfinite(targets[0][1]):
-        n_air = number(result.parameters.get("group_index", 1.0)) \
-            if hasattr(result, "parameters") else 1.0
+        params = getattr(result, "parameters", None) or {}
+        n_air = number(params.get("n_group", params.get("group_index", 1.0)))
         n_air = n_air if np.isfinite(n_air) and n_air > 0 else 1.0
         tau0 = targets[0][0] - 2 * n_air * targets[0][1] / C
         dscale, dunit = prefix([C * (lag[-1] - tau0) / (2 * n_air)], "m")
@@ -71,7 +89,7 @@ def xcorr_figure(result):
         top.set_xlabel(label("distance D", dunit), fontsize="small")
     fwhm = number(s.get("fwhm_s"))
     if np.isfinite(fwhm):
-        ax.text(0.02, 0.04, f"peak FWHM {fmt(fwhm, 's')} → resolution "
+        ax.text(0.02, 0.10, f"peak FWHM {fmt(fwhm, 's')} → resolution "
                 f"{fmt(number(s.get('resolution_m', C * fwhm / 2)), 'm')}",
                 transform=ax.transAxes, fontsize="x-small")
     ax.set_xlabel(label("lag τ (S after R)", unit))
@@ -107,13 +125,13 @@ def crosstalk_matrix_figure(result):
     ax.set_xlabel("reference")
     ax.set_ylabel("signal")
     lo, hi = number(s.get("diagonal_min")), number(s.get("off_diagonal_max"))
-    ax.set_title(f"Crosstalk: diagonal min {lo:.3g}, off-diagonal max {hi:.3g}",
+    ax.set_title(f"Crosstalk matrix\ndiagonal min {lo:.3g}, off-diagonal max {hi:.3g}",
                  fontsize="medium")
     return fig
 
 
 def crosstalk_pairs_figure(result):
-    """The S–R correlation curves of a crosstalk result (Fig. 6(b), 7(b)), when stored."""
+    """The S–R correlation curves of a crosstalk result, offset (Figs. 6(b), 7(b))."""
     curves = {k: c for k, c in (result.curves or {}).items()
               if getattr(c, "axis_unit", "") == "s" and np.ndim(c.values) == 1}
     if not curves:

@@ -53,7 +53,7 @@ def spatial_figure(result):
     s = result.summary
     points = _map_points(result)
     profile = find_curve(result, ("radial_profile", "radial", "profile"), axis_unit="m")
-    if points is None and profile is None:
+    if points is None and profile is None and "radial" not in (result.tables or {}):
         return None
     fig, axes = new_figure(ncols=2, width=11.0, height=4.4)
     ax_map, ax_r = axes
@@ -70,11 +70,23 @@ def spatial_figure(result):
         ax_map.set_axis_off()
     ax_map.set_title("(c) maximal cross-correlation", fontsize="medium")
     hwhm = number(s.get("hwhm_m"))
-    if profile is not None:
+    radial = (getattr(result, "tables", None) or {}).get("radial") or {}
+    if "mean" in radial and ("dr_m" in radial or "centre_m" in radial):
+        r = np.asarray(radial.get("dr_m", radial.get("centre_m")), dtype=float)
+        if "centre_m" in radial:  # an empty bin has no mean distance: use its centre
+            r = np.where(np.isfinite(r), r, np.asarray(radial["centre_m"], dtype=float))
+        y = np.asarray(radial["mean"], dtype=float)
+        err = np.asarray(radial["sem"], dtype=float) if "sem" in radial else None
+    elif profile is not None:
         r = axis(profile)
         y = np.asarray(profile.values, dtype=float).reshape(-1, r.size)[0]
+        err = None
+    else:
+        r = None
+    if r is not None:
         rscale, runit = prefix(r, "m")
-        ax_r.plot(r / rscale, y, "o", ms=4, label="azimuthal average")
+        ax_r.errorbar(r / rscale, y, yerr=err, fmt="o", ms=4, capsize=2,
+                      label="azimuthal average")
         fit = find_curve(result, ("radial_fit", "fit"))
         if fit is not None:
             fr = axis(fit)
@@ -82,15 +94,16 @@ def spatial_figure(result):
                       "-", color="C3", label="Gaussian + constant fit")
         elif np.isfinite(hwhm) and hwhm > 0:
             peak, bg = number(s.get("peak")), number(s.get("background"))
-            fr = np.linspace(0, r.max() if r.size else 4 * hwhm, 200)
+            fr = np.linspace(0, np.nanmax(r) if r.size else 4 * hwhm, 200)
             if np.isfinite(peak) and np.isfinite(bg):
                 ax_r.plot(fr / rscale, bg + (peak - bg) * 2.0 ** (-(fr / hwhm) ** 2), "-",
                           color="C3", label="Gaussian + constant fit")
         if np.isfinite(hwhm):
             ax_r.axvline(hwhm / rscale, color="k", ls=":", lw=0.9)
             err = number(s.get("hwhm_err_m"))
-            text = f"HWHM = {fmt(hwhm, 'm')}" + (f" ± {fmt(err, 'm', 2)}"
-                                                  if np.isfinite(err) else "")
+            hscale, hunit = prefix([hwhm], "m")
+            text = f"HWHM = {hwhm / hscale:.3g}" + (f" ± {err / hscale:.2g}"
+                                                    if np.isfinite(err) else "") + f" {hunit}"
             width = number(s.get("channel_width_m"))
             if np.isfinite(width):
                 text += f"\nchannel width {fmt(width, 'm')}"
@@ -107,19 +120,24 @@ def spatial_figure(result):
     ax_r.set_title("(d) radial profile", fontsize="medium")
     pos = s.get("fixed_position_m")
     if pos is not None:
-        where = ", ".join(f"{number(p) / 1e-3:g}" for p in np.ravel(pos)) + " mm"
+        where = ", ".join(f"{number(p) / 1e-3:.3g}" for p in np.ravel(pos)) + " mm"
         name = str(s.get("manifest", "")).rsplit("/", 1)[-1]
         fig.suptitle(f"Spatial correlation — {name}, fixed detector at ({where})",
                      fontsize="medium")
     return fig
 
 
-def _loglog_fit(ax, x, y, slope, color, name):
-    """Draw ``y`` against ``x`` in log-log with the straight line of the stated slope."""
+def _loglog_fit(ax, x, y, slope, color, name, err=None):
+    """Draw ``y`` (± ``err``) against ``x`` in log-log with the line of the stated slope."""
+    if y.size != x.size:
+        return
     ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
     if not ok.any():
         return
-    ax.loglog(x[ok], y[ok], "o", color=color, ms=4, label=name)
+    yerr = err[ok] if err is not None and err.size == x.size else None
+    ax.errorbar(x[ok], y[ok], yerr=yerr, fmt="o", color=color, ms=4, capsize=2, label=name)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     if np.isfinite(slope):
         intercept = np.mean(np.log10(y[ok]) - slope * np.log10(x[ok]))
         xf = np.geomspace(x[ok].min(), x[ok].max(), 50)
@@ -144,9 +162,10 @@ def interference_figure(result):
                                      ("cross_vs_snr", "o:", r"$I_\alpha\star I_\beta$"),
                                      ("interference_vs_snr", "^--",
                                       r"$I_\alpha\star I_{\alpha,\beta}$")):
-                y = array(s.get(key))
+                y, err = array(s.get(key)), array(s.get(key + "_sem"))
                 if y.size == snr.size:
-                    ax.plot(snr, y, style, ms=4, label=name)
+                    ax.errorbar(snr, y, yerr=err if err.size == y.size else None, fmt=style,
+                                ms=4, capsize=2, label=name)
             ax.set_xlabel("SNR (dB)")
             ax.set_ylabel("maximal correlation")
             ax.set_ylim(-0.05, 1.1)
@@ -154,18 +173,18 @@ def interference_figure(result):
         elif panel == "T":
             tscale, tunit = prefix(t, "s")
             _loglog_fit(ax, t / tscale, array(s.get("cross")), number(s.get("slope_cross")),
-                        "C0", r"$I_\alpha\star I_\beta$")
+                        "C0", r"$I_\alpha\star I_\beta$", array(s.get("cross_sem")))
             _loglog_fit(ax, t / tscale, array(s.get("interference")),
                         number(s.get("slope_interference")), "C3",
-                        r"$I_\alpha\star I_{\alpha,\beta}$")
+                        r"$I_\alpha\star I_{\alpha,\beta}$", array(s.get("interference_sem")))
             ax.set_xlabel(label("accumulation time T", tunit))
             ax.set_ylabel("maximal correlation")
             ax.set_title("(d) decay with accumulation time", fontsize="medium")
         else:
             _loglog_fit(ax, m, array(s.get("inc")), number(s.get("exponent_inc")), "C2",
-                        r"$I_\alpha\star I_{inc}$")
+                        r"$I_\alpha\star I_{inc}$", array(s.get("inc_sem")))
             _loglog_fit(ax, m, array(s.get("coh")), number(s.get("exponent_coh")), "C4",
-                        r"$I_\alpha\star I_{coh}$")
+                        r"$I_\alpha\star I_{coh}$", array(s.get("coh_sem")))
             from matplotlib.ticker import NullFormatter
 
             ok = m[np.isfinite(m) & (m > 0)]

@@ -1,0 +1,145 @@
+"""Reports of a results file: one self-contained HTML page, or Markdown with PNGs beside it.
+
+Each result becomes one section, in the order the results were written: what was analysed
+(inputs with their SHA-256, the instrument, the dates, the command line), the analysis
+parameters, the numbers of its summary and its figures (:mod:`randlidar_cli.plotting`).
+The HTML page embeds every figure as a base64 PNG and has no external link, script or
+style sheet: it opens anywhere, offline.  Files are written to a temporary file beside the
+target and renamed, so a killed run leaves no half-written report.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import time
+from pathlib import Path
+
+from randlidar_cli import __version__
+from randlidar_cli.errors import ResultsError
+from randlidar_cli.report.inputs import FROM_INPUT, instrument_of, with_excerpts
+from randlidar_cli.report.numbers import rows, value_text
+from randlidar_cli.report.render import Section, render_html, render_markdown
+
+__all__ = ["FORMATS", "Section", "instrument_of", "render_html", "render_markdown", "rows",
+           "sections", "value_text", "with_excerpts", "write"]
+
+FORMATS = ("html", "md")
+#: Inputs listed per section (a scan has one per position; the rest are counted).
+MAX_INPUTS = 12
+
+
+def sections(results_path: str | Path) -> list[Section]:
+    """The report's sections, one per stored result, in run order.
+
+    Raises
+    ------
+    ResultsError
+        When the file is not a randlidar results file or is damaged.
+    """
+    from randlidar_cli import plotting
+    from randlidar_cli import results as store
+    from randlidar_cli.plotting._common import title
+
+    out = []
+    cache: dict = {}
+    for i, stored in enumerate(store.load(results_path), start=1):
+        name = title(stored)
+        about = [("result group", stored.group), ("run (UTC)", stored.created_utc),
+                 ("command line", stored.command_line)]
+        inputs = [(str(item.get("path", "")), str(item.get("sha256", "")),
+                   instrument_of(item, stored, cache)) for item in stored.inputs]
+        if len(inputs) > MAX_INPUTS:
+            more = len(inputs) - MAX_INPUTS
+            inputs = [*inputs[:MAX_INPUTS], (f"… and {more} more (randlidar results "
+                                             "--json lists them all)", "", "")]
+        result = with_excerpts(stored, cache)
+        drawn = [(caption + (FROM_INPUT if result is not stored and "trace" in caption
+                             else ""), png)
+                 for caption, png in plotting.captioned_png(result)]
+        out.append(Section(f"r{i}", f"{i}. {result.kind}" + (f" — {name}" if name else ""),
+                           about, inputs, rows(result.parameters), rows(result.summary),
+                           [png for _, png in drawn], [caption for caption, _ in drawn]))
+    return out
+
+
+def write(results_path: str | Path, output: str | Path, fmt: str = "html",
+          force: bool = False) -> list[Path]:
+    """Write the report of a results file.
+
+    Parameters
+    ----------
+    results_path : str or Path
+        The HDF5 results file.
+    output : str or Path
+        The report file (``.html``, or ``.md`` with the figures in ``<stem>_files/``).
+    fmt : {"html", "md"}
+        Output format.
+    force : bool
+        Replace an existing report (and its figure folder).
+
+    Returns
+    -------
+    list of Path
+        The files written, the report first.
+
+    Raises
+    ------
+    ResultsError
+        Unreadable results file, or an existing report without ``force``.
+    """
+    if fmt not in FORMATS:
+        raise ResultsError(f"unknown report format {fmt!r} (use html or md)")
+    output = Path(output)
+    figures_dir = output.with_name(output.stem + "_files")
+    if not force:
+        if output.exists():
+            raise ResultsError(f"{output.name}: exists already (use --force to replace it)")
+        if fmt == "md" and figures_dir.is_dir() and any(figures_dir.iterdir()):
+            raise ResultsError(f"{figures_dir.name}: exists already and is not empty "
+                               "(use --force to replace it)")
+    if output.is_dir():
+        raise ResultsError(f"{output.name}: is a directory")
+    secs = sections(results_path)
+    source = Path(results_path)
+    header = {"source": source.name, "generated": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                time.gmtime()),
+              "version": __version__, "count": str(len(secs))}
+    if fmt == "html":
+        _atomic_write(output, render_html(secs, header).encode())
+        return [output]
+    written = []
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    names: list[list[str]] = []
+    for sec in secs:
+        names.append([])
+        for k, png in enumerate(sec.figures, start=1):
+            png_path = figures_dir / f"{sec.anchor}-{k}.png"
+            _atomic_write(png_path, png)
+            names[-1].append(f"{figures_dir.name}/{png_path.name}")
+            written.append(png_path)
+    for stale in figures_dir.glob("r*-*.png"):  # figures of a replaced, longer report
+        if stale not in written and re.fullmatch(r"r\d+-\d+\.png", stale.name):
+            stale.unlink()
+    _atomic_write(output, render_markdown(secs, header, names).encode())
+    return [output, *written]
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a report is for sharing
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
