@@ -23,9 +23,10 @@ from randlidar_cli.errors import RandlidarError
 def small_study():
     params = study.StudyParams(realisations=2, windows_s=tuple(np.geomspace(10e-9, 1e-6, 5)),
                                snr_db=(0.0, 10.0))
-    units = []
-    result = study.run_study(params, units.append)
-    assert sum(units) == study.work_units(params)
+    calls = []
+    result = study.run_study(params, lambda done, total: calls.append((done, total)))
+    assert calls[-1] == (study.work_units(params),) * 2
+    assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
     return result
 
 

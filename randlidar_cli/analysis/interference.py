@@ -35,6 +35,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from randlidar_cli.analysis.correlation import lag_indices
+from randlidar_cli.analysis.progress import report
 
 #: Pairs correlated per chunk (bounds the memory of the inverse FFTs).
 CHUNK = 16
@@ -194,17 +195,8 @@ class _Window:
         return out
 
 
-def _pairs(p: int) -> tuple[np.ndarray, np.ndarray]:
-    a, b = np.triu_indices(p, k=1)
-    return a, b
-
-
 def _centre(x: np.ndarray) -> np.ndarray:
     return x - x.mean(axis=-1, keepdims=True, dtype=np.float64).astype(x.dtype)
-
-
-def _intensity(re: np.ndarray, im: np.ndarray) -> np.ndarray:
-    return _centre(re * re + im * im)
 
 
 def _interference(re: np.ndarray, im: np.ndarray, ia: np.ndarray, ib: np.ndarray
@@ -213,9 +205,10 @@ def _interference(re: np.ndarray, im: np.ndarray, ia: np.ndarray, ib: np.ndarray
     return _centre(2.0 * (re[ia] * re[ib] + im[ia] * im[ib]))
 
 
-def pair_correlations(e: tuple[np.ndarray, np.ndarray], dt: float,
-                      max_lag: float | None = None) -> tuple[float, float]:
-    """Mean ``I_a * I_b`` and ``I_a * I_{a,b}`` over every pair of one window.
+def window_terms(e: tuple[np.ndarray, np.ndarray], dt: float, max_lag: float | None = None,
+                 *, snr_db: float | None = None, rng: np.random.Generator | None = None,
+                 auto: bool = True) -> tuple[float, float, float]:
+    """Mean ``I_a * I_a``, ``I_a * I_b`` and ``I_a * I_{a,b}`` of one window.
 
     Parameters
     ----------
@@ -223,53 +216,45 @@ def pair_correlations(e: tuple[np.ndarray, np.ndarray], dt: float,
         Real and imaginary parts of the fields scaled by :func:`unit_fields`.
     dt : float, seconds
     max_lag : float or None, seconds
-
-    Returns
-    -------
-    (float, float)
-        Cross term over unordered pairs; interference term over ordered pairs.
-    """
-    re, im = e
-    win = _Window(_intensity(re, im), dt, max_lag)
-    a, b = _pairs(re.shape[0])
-    cross, inter = [], []
-    for i in range(0, a.size, CHUNK):
-        ia, ib = a[i:i + CHUNK], b[i:i + CHUNK]
-        cross.append(win.maxima(np.conj(win.ref[ib]), ia))
-        spec = win.spectrum(_interference(re, im, ia, ib))
-        inter.append(win.maxima(spec, ia))
-        inter.append(win.maxima(spec, ib))
-    return float(np.concatenate(cross).mean()), float(np.concatenate(inter).mean())
-
-
-def noise_correlations(e: tuple[np.ndarray, np.ndarray], dt: float, snr_db: float,
-                       rng: np.random.Generator, max_lag: float | None = None
-                       ) -> tuple[float, float, float]:
-    """Mean auto, cross and interference terms of one window with noise on the signal.
+    snr_db : float or None, dB
+        Detection noise on the signal traces (``None``: none).  Noisy single-channel
+        signals are renormalised; noisy mixed ones only mean-removed.
+    rng : numpy.random.Generator
+        Source of the noise (required with ``snr_db``).
+    auto : bool
+        Compute the auto term (otherwise NaN).
 
     Returns
     -------
     (float, float, float)
-        ``I_a * (I_a + n)``, ``I_a * (I_b + n)`` and ``I_a * (I_{a,b} + n)``; the noisy
-        single-channel signals are renormalised, the noisy mixed one only mean-removed.
+        Auto term over channels, cross term over unordered pairs (the lag range is
+        symmetric), interference term over ordered pairs.
     """
-    sigma = 10.0 ** (-snr_db / 20.0)
     re, im = e
-    d_i = _intensity(re, im)
+    p = re.shape[0]
+    d_i = _centre(re * re + im * im)
     win = _Window(d_i, dt, max_lag)
+    sigma = np.float32(0.0 if snr_db is None else 10.0 ** (-snr_db / 20.0))
 
-    def noisy(x: np.ndarray, rescale: bool) -> np.ndarray:
-        y = _centre(x + np.float32(sigma) * rng.standard_normal(x.shape, dtype=np.float32))
+    def signal(x: np.ndarray, rescale: bool) -> np.ndarray:
+        y = _centre(x + sigma * rng.standard_normal(x.shape, dtype=np.float32))
         return y / y.std(axis=-1, keepdims=True) if rescale else y
 
-    auto = win.maxima(win.spectrum(noisy(d_i, True)), np.arange(re.shape[0])).mean()
-    a, b = _pairs(re.shape[0])
+    def spectra(x: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        return np.conj(win.ref[rows]) if not sigma else win.spectrum(signal(x[rows], True))
+
+    channels = np.arange(p)
+    auto_term = win.maxima(spectra(d_i, channels), channels).mean() if auto else math.nan
+    a, b = np.triu_indices(p, k=1)
     cross, inter = [], []
     for i in range(0, a.size, CHUNK):
         ia, ib = a[i:i + CHUNK], b[i:i + CHUNK]
-        cross.append(win.maxima(win.spectrum(noisy(d_i[ib], True)), ia))
-        inter.append(win.maxima(win.spectrum(noisy(_interference(re, im, ia, ib), False)), ia))
-    return float(auto), float(np.concatenate(cross).mean()), float(np.concatenate(inter).mean())
+        cross.append(win.maxima(spectra(d_i, ib), ia))
+        mixed = _interference(re, im, ia, ib)
+        spec = win.spectrum(signal(mixed, False) if sigma else mixed)
+        inter += [win.maxima(spec, ia), win.maxima(spec, ib)]
+    return (float(auto_term), float(np.concatenate(cross).mean()),
+            float(np.concatenate(inter).mean()))
 
 
 def mixing_correlations(e: tuple[np.ndarray, np.ndarray], dt: float, counts: tuple[int, ...],
@@ -282,7 +267,7 @@ def mixing_correlations(e: tuple[np.ndarray, np.ndarray], dt: float, counts: tup
         One value per count, averaged over the ``M`` channels ``a`` of the mixture.
     """
     re, im = e
-    win = _Window(_intensity(re, im), dt, max_lag)
+    win = _Window(_centre(re * re + im * im), dt, max_lag)
     spec_i = np.conj(win.ref)  # spectra of dI (linear: spec(sum) = sum of spectra)
     inc, coh = np.empty(len(counts)), np.empty(len(counts))
     for k, m in enumerate(counts):
@@ -319,14 +304,15 @@ def work_units(params: StudyParams) -> int:
     return params.realisations * (fields + params.repeats * (sum(per_t) + fixed))
 
 
-def run_study(params: StudyParams, progress: Callable[[int], None] | None = None) -> dict:
+def run_study(params: StudyParams, progress: Callable[[int, int], None] | None = None
+              ) -> dict:
     """Run the whole study.
 
     Parameters
     ----------
     params : StudyParams
     progress : callable, optional
-        Called with a number of completed work units (see :func:`work_units`).
+        Called as ``progress(done, total)`` in work units (:func:`work_units`).
 
     Returns
     -------
@@ -338,7 +324,13 @@ def run_study(params: StudyParams, progress: Callable[[int], None] | None = None
         noise-free).
     """
     params.check()
-    step = progress or (lambda units: None)
+    total, done = work_units(params), 0
+
+    def step(units: int) -> None:
+        nonlocal done
+        done += units
+        report(progress, done, total)
+
     t_values = np.asarray(sorted(params.windows_s), dtype=float)
     counts = params.mixed_counts()
     snrs = np.asarray([math.inf, *params.snr_db], dtype=float)
@@ -357,15 +349,13 @@ def run_study(params: StudyParams, progress: Callable[[int], None] | None = None
             n = params.points(t)
             for w in range(reps):
                 e = unit_fields(fields[:, w * n:(w + 1) * n])
-                vs_t[k, :, j] += np.array(pair_correlations(e, params.dt_s, params.max_lag_s))
+                vs_t[k, :, j] += window_terms(e, params.dt_s, params.max_lag_s, auto=False)[1:]
                 step(c_t[t])
         for w in range(reps):
             e = unit_fields(fields[:, w * n0:(w + 1) * n0])
-            cross, inter = pair_correlations(e, params.dt_s, params.max_lag_s)
-            vs_snr[k, :, 0] += (1.0, cross, inter)
-            for s, snr in enumerate(snrs[1:], start=1):
-                vs_snr[k, :, s] += noise_correlations(e, params.dt_s, snr, rng,
-                                                      params.max_lag_s)
+            for s, snr in enumerate(snrs):
+                vs_snr[k, :, s] += window_terms(e, params.dt_s, params.max_lag_s, rng=rng,
+                                                snr_db=None if math.isinf(snr) else snr)
             inc, coh = mixing_correlations(e, params.dt_s, counts, params.max_lag_s)
             vs_m[k, 0] += inc
             vs_m[k, 1] += coh

@@ -122,7 +122,8 @@ def _run(params) -> dict:
     with Progress(*columns, console=console, transient=True,
                   disable=not console.is_terminal) as bar:
         task = bar.add_task("study", total=work_units(params))
-        return run_study(params, lambda units: bar.advance(task, units))
+        return run_study(params, lambda done, total: bar.update(task, completed=done,
+                                                                 total=total))
 
 
 KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference", "M", "inc",
