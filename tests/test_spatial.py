@@ -178,3 +178,13 @@ def test_manifest_errors_are_one_line(tmp_path):
 
     line = error_line(run("spatial", tmp_path / "absent.csv"))
     assert "absent.csv: no such file" in line
+
+
+def test_long_traces_are_correlated_window_by_window():
+    rng = np.random.default_rng(11)
+    f, s = smoothed_field_pair(rng, 0.1e-3, 40_000)
+    s = np.roll(s, 3)
+    whole = spatial.max_abs_correlation(f, s, 1e-10, 1e-9)
+    blocks = spatial.max_abs_correlation(f, s, 1e-10, 1e-9, block=4096)
+    assert blocks[1] == whole[1] == pytest.approx(3e-10)
+    assert blocks[0] == pytest.approx(whole[0], abs=0.01)

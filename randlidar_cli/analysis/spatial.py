@@ -158,8 +158,12 @@ def _check_repeats(xy: np.ndarray, lines: list[int], name: str) -> None:
 
 # ------------------------------------------------------------------ per-position values
 def max_abs_correlation(fixed: np.ndarray, scanned: np.ndarray, dt: float,
-                        max_lag: float | None) -> tuple[float, float]:
+                        max_lag: float | None, block: int = 1 << 21) -> tuple[float, float]:
     """``max |C_s|`` over the lag range of two normalised traces, and its lag.
+
+    Traces longer than ``block`` samples (with a lag range) are cut into windows of
+    ``block`` samples whose normalised correlations are averaged (a stationary trace's
+    correlation to ``max_lag / (block dt)``), so memory stays bounded.
 
     Parameters
     ----------
@@ -168,15 +172,29 @@ def max_abs_correlation(fixed: np.ndarray, scanned: np.ndarray, dt: float,
     dt : float, seconds
     max_lag : float or None, seconds
         Lags ``-max_lag .. max_lag`` (``None``: every lag).
+    block : int
+        Window length for long traces (samples).
 
     Returns
     -------
     (float, float)
         Maximal magnitude and its lag (seconds; positive: scanned after fixed).
     """
-    from randlidar_cli.analysis.correlation import xcorr
+    from randlidar_cli.analysis.correlation import xcorr, xcorr_pairs
 
-    lags, c = xcorr(scanned, fixed, dt, max_lag)
+    n = min(len(fixed), len(scanned))
+    if max_lag is None or n < 2 * block:
+        lags, c = xcorr(scanned, fixed, dt, max_lag)
+    else:
+        windows = n // block
+        total = None
+        for w0 in range(0, windows, 8):
+            w1 = min(windows, w0 + 8)
+            f = np.asarray(fixed[w0 * block:w1 * block]).reshape(w1 - w0, block)
+            s = np.asarray(scanned[w0 * block:w1 * block]).reshape(w1 - w0, block)
+            lags, c = xcorr_pairs(s, f, dt, max_lag, dtype=np.float64)
+            total = c.sum(axis=0) if total is None else total + c.sum(axis=0)
+        c = total / windows
     k = int(np.argmax(np.abs(c)))
     return float(abs(c[k])), float(lags[k])
 
