@@ -46,7 +46,9 @@ def command(path: str, as_json: bool) -> None:
     table.add_column("inputs", overflow="fold")
     table.add_column("figures", overflow="fold")
     for r in stored:
-        inputs = ", ".join(Path(i.get("path", "")).name for i in r.inputs) or "—"
+        names = [Path(i.get("path", "")).name for i in r.inputs]
+        inputs = ", ".join(names[:3]) + (f" (+{len(names) - 3} more)" if len(names) > 3
+                                         else "") or "—"
         shown = [k for k in HEADLINE
                  if isinstance(r.summary.get(k), int | float)][:3]
         if not shown:  # a sweep or a study: its first curve's extent

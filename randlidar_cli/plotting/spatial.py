@@ -127,7 +127,7 @@ def spatial_figure(result):
     return fig
 
 
-def _loglog_fit(ax, x, y, slope, color, name, err=None):
+def _loglog_fit(ax, x, y, slope, color, name, err=None, word="slope"):
     """Draw ``y`` (± ``err``) against ``x`` in log-log with the line of the stated slope."""
     if y.size != x.size:
         return
@@ -142,12 +142,17 @@ def _loglog_fit(ax, x, y, slope, color, name, err=None):
         intercept = np.mean(np.log10(y[ok]) - slope * np.log10(x[ok]))
         xf = np.geomspace(x[ok].min(), x[ok].max(), 50)
         ax.loglog(xf, 10 ** intercept * xf ** slope, "-", color=color, lw=1,
-                  label=f"fit, slope {slope:.2f}")
+                  label=f"fit, {word} {slope:.2f}")
 
 
 def interference_figure(result):
     """The interference study: correlations against SNR, against T, and against M."""
-    s = result.summary
+    s = dict(result.summary)
+    tables = getattr(result, "tables", None) or {}
+    for table, prefix_ in (("vs_T", ""), ("vs_M", ""), ("vs_snr", "_vs_snr")):
+        for col, values in (tables.get(table) or {}).items():  # uncertainties live there
+            if col.endswith("_sem"):
+                s.setdefault(col.removesuffix("_sem") + prefix_ + "_sem", values)
     snr = array(s.get("snr_db"))
     t = array(s.get("T_s"))
     m = array(s.get("M"))
@@ -182,9 +187,9 @@ def interference_figure(result):
             ax.set_title("(d) decay with accumulation time", fontsize="medium")
         else:
             _loglog_fit(ax, m, array(s.get("inc")), number(s.get("exponent_inc")), "C2",
-                        r"$I_\alpha\star I_{inc}$", array(s.get("inc_sem")))
+                        r"$I_\alpha\star I_{inc}$", array(s.get("inc_sem")), "exponent")
             _loglog_fit(ax, m, array(s.get("coh")), number(s.get("exponent_coh")), "C4",
-                        r"$I_\alpha\star I_{coh}$", array(s.get("coh_sem")))
+                        r"$I_\alpha\star I_{coh}$", array(s.get("coh_sem")), "exponent")
             from matplotlib.ticker import NullFormatter
 
             ok = m[np.isfinite(m) & (m > 0)]
