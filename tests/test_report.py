@@ -55,7 +55,7 @@ def spectrum_result(path: Path) -> Result:
                "bandwidth_10db_hz": 2.1e9, "bandwidth_80pct_hz": 2.6e9, "flatness": 0.02,
                "comb_power_fraction": 0.93}
     return Result("spectrum", summary,
-                  {"spectrum": Curve(psd, "V²/Hz", "frequency", "Hz", 0.0, 1e6),
+                  {"psd": Curve(psd, "V^2/Hz", "frequency", "Hz", 0.0, 1e6),
                    "trace": _trace_curve()},
                   parameters={"rbw_hz": 1e6, "window": "hann", "overlap": 0.5},
                   inputs=[path])
@@ -63,16 +63,16 @@ def spectrum_result(path: Path) -> Result:
 
 def autocorr_result(path: Path, with_trace: bool = True) -> Result:
     """A Gaussian central peak of FWHM 45 ps with side peaks at multiples of 2.67 ns."""
-    lag = -10e-9 + DT * np.arange(2561)
+    lag = DT * np.arange(1281)  # non-negative lags, as the autocorr command stores them
     sigma = 45e-12 / (2 * np.sqrt(2 * np.log(2)))
     rt = 1 / 375e6
-    c = sum(0.3 ** abs(k) * np.exp(-0.5 * ((lag - k * rt) / (4 * sigma if k else sigma)) ** 2)
-            for k in range(-3, 4))
+    c = sum(0.3 ** k * np.exp(-0.5 * ((lag - k * rt) / (4 * sigma if k else sigma)) ** 2)
+            for k in range(4))
     side = [{"lag_s": k * rt, "height": 0.3 ** k} for k in (1, 2, 3)]
     summary = {"path": str(path), "channel": "Channel 1", "fwhm_s": 45e-12,
                "axial_resolution_m": C * 45e-12 / 2, "side_peaks": side, "tds": 0.3,
                "tds_lag_s": rt}
-    curves = {"autocorr": Curve(c, "", "lag", "s", float(lag[0]), DT)}
+    curves = {"autocorrelation": Curve(c, "", "lag", "s", 0.0, DT)}
     if with_trace:
         curves["trace"] = _trace_curve()
     return Result("autocorr", summary, curves, parameters={"max_lag_s": 10e-9},
@@ -95,7 +95,7 @@ def range_result(path: Path) -> Result:
                "detection_probability": 1.0}
     shift = int(round(tau / DT))
     return Result("range", summary,
-                  {"xcorr": Curve(c, "", "lag", "s", float(lag[0]), DT),
+                  {"correlation": Curve(c, "", "lag", "s", float(lag[0]), DT),
                    "trace_reference": _trace_curve(), "trace_signal": _trace_curve(shift)},
                   tables={"windows": {"distance_m": distances,
                                       "psl_db": 9 + RNG.standard_normal(windows),
@@ -109,8 +109,8 @@ def crosstalk_result(path: Path) -> Result:
     m = [[0.81, 0.04], [0.05, 0.78]]
     lags = [[2 * 0.16 / C, 1e-9], [-2e-9, 2 * 0.53 / C]]
     lag = -5e-9 + DT * np.arange(1921)
-    curves = {}
-    for i, s in enumerate(("S1", "S2")):
+    curves = {"max_correlation": np.array(m), "lag_s": np.array(lags)}  # as stored now
+    for i, s in enumerate(("S1", "S2")):  # pair curves: optional, drawn when present
         for j, r in enumerate(("R1", "R2")):
             sigma = 0.15e-9
             peak = m[i][j] * np.exp(-0.5 * ((lag - lags[i][j]) / sigma) ** 2)
@@ -150,7 +150,10 @@ def spatial_result(path: Path) -> Result:
                   {"radial_profile": Curve(model(r) + 0.01 * RNG.standard_normal(r.size), "",
                                            "radius", "m", 0.0, 0.05e-3),
                    "radial_fit": Curve(model(fr), "", "radius", "m", 0.0, 0.0075e-3)},
-                  tables={"map": {"dx_m": dx, "dy_m": dy, "max_correlation": value}},
+                  tables={"positions": {"x_m": dx, "y_m": dy, "dx_m": dx, "dy_m": dy,
+                                        "dr_m": np.hypot(dx, dy), "max_correlation": value},
+                          "radial": {"centre_m": r, "dr_m": r, "mean": model(r),
+                                     "sem": np.full(r.size, 0.01), "count": np.full(r.size, 8)}},
                   inputs=[path])
 
 
@@ -167,8 +170,10 @@ def interference_result(path: Path) -> Result:
                "exponent_inc": 0.5, "exponent_coh": 1.0, "snr_db": snr.tolist(),
                "auto_vs_snr": (lin / (1 + lin)).tolist(),
                "cross_vs_snr": [0.04] * snr.size, "interference_vs_snr": [0.05] * snr.size}
-    return Result("interference", summary, parameters={"modes": 300, "channels": 15},
-                  inputs=[path])
+    tables = {"vs_T": {"T_s": t, "cross_sem": 0.1 * np.asarray(summary["cross"])},
+              "vs_M": {"M": m, "inc_sem": 0.1 * np.asarray(summary["inc"])}}
+    return Result("interference", summary, tables=tables,
+                  parameters={"modes": 300, "channels": 15})
 
 
 #: Figures each fabricated result must give (trace + main figure where a trace is stored;
@@ -322,7 +327,7 @@ def test_trace_excerpt_and_instrument_come_from_unchanged_inputs(tmp_path):
     io.write([Waveform(trace, DT, label="R1", instrument=inst),
               Waveform(np.roll(trace, 256), DT, label="S1", instrument=inst)], capture)
     stored = range_result(capture)
-    stored.curves = {"xcorr": stored.curves["xcorr"]}  # as the range command stores it
+    stored.curves = {"correlation": stored.curves["correlation"]}  # as `range` stores it
     stored.summary.update(signal="cap.bin:S1", reference="cap.bin:R1")
     path = tmp_path / "r.h5"
     store.append(path, stored)
@@ -333,3 +338,26 @@ def test_trace_excerpt_and_instrument_come_from_unchanged_inputs(tmp_path):
         fh.write(b"\0")
     (section,) = report.sections(path)
     assert len(section.figures) == 1 and section.inputs[0][2] == "—"
+
+
+SAMPLE = Path(__file__).parents[1] / "sample_data"
+
+
+def test_report_of_real_command_results(tmp_path):
+    """The figures follow what the commands store (run on the bundled sample captures)."""
+    single, degenerate = SAMPLE / "single/single.bin", SAMPLE / "degenerate/degenerate.bin"
+    if not (single.is_file() and degenerate.is_file()):
+        pytest.skip("sample_data/ not present")
+    from randlidar_cli import report
+
+    path = tmp_path / "lab.h5"
+    for args in (["range", str(single)], ["spectrum", str(degenerate)]):
+        run = CliRunner().invoke(cli, [*args, "-o", str(path), "--json"])
+        assert run.exit_code == 0, run.output
+    ranged, spectrum = report.sections(path)
+    assert len(ranged.figures) == 2 and "SHA-256 matches" in ranged.captions[0]
+    assert "cross-correlation" in ranged.captions[1]
+    assert len(spectrum.figures) == 2 and "RF power spectrum" in spectrum.captions[1]
+    assert any(k == "fsr_hz" and v.endswith(" MHz") for k, v in spectrum.numbers)
+    for png in ranged.figures + spectrum.figures:
+        assert min(png_size(png)) > 100
