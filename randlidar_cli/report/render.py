@@ -37,7 +37,8 @@ nav ol{columns:2}
 
 def _table(head: tuple[str, ...], body: list[tuple[str, ...]], mono: int = 1) -> str:
     e = html.escape
-    out = ["<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in head) + "</tr>"]
+    out = ["<table>" + ("<tr>" + "".join(f"<th>{e(h)}</th>" for h in head) + "</tr>"
+                        if any(head) else "")]
     for row in body:
         cells = [f'<td class="num">{e(c)}</td>' if i >= mono else f"<td>{e(c)}</td>"
                  for i, c in enumerate(row)]
