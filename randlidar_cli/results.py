@@ -34,6 +34,7 @@ import numpy as np
 
 from randlidar_cli import __version__
 from randlidar_cli.errors import ResultsError
+from randlidar_cli.io import set_default_mode
 
 SCHEMA = "1"
 
@@ -161,6 +162,7 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
+    set_default_mode(tmp)
     command_line = " ".join(argv if argv is not None else ["randlidar", *sys.argv[1:]])
     hashes: dict[Path, str] = {}
     try:

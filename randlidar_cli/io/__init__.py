@@ -121,6 +121,13 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
     return path
 
 
+def set_default_mode(path: Path) -> None:
+    """Give a file made by :func:`tempfile.mkstemp` (mode 0600) the usual ``0666 & ~umask``."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 class atomic_path:
     """Context manager giving a temporary path beside ``target``, renamed on success.
 
@@ -140,6 +147,7 @@ class atomic_path:
                                     + self.target.suffix, dir=self.target.parent)
         os.close(fd)
         self.tmp = Path(name)
+        set_default_mode(self.tmp)
         return self.tmp
 
     def __exit__(self, exc_type, exc, tb) -> None:
