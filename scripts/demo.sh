@@ -1,12 +1,38 @@
 #!/usr/bin/env bash
-# `make demo`: the lab's main path on the bundled sample_data/ (run with .venv on PATH).
+# `make demo`: the lab's main path on the bundled sample_data/ (run with .venv on PATH):
+# info on the captures, ranging on the single- and two-channel captures (distances next
+# to the simulator's truth), cavity diagnostics, all into one results file, then a report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-shopt -s nullglob
-captures=(sample_data/*/*.bin sample_data/*/*.h5)
-if [ ${#captures[@]} -eq 0 ]; then
-    echo "sample_data/ holds no captures" >&2
-    exit 1
-fi
-echo "== randlidar info on the bundled captures" >&2
-randlidar info "${captures[@]}"
+out=demo_output
+mkdir -p "$out"
+results="$out/results.h5"
+rm -f "$results"   # the demo's own output from a previous run, nothing of the user's
+
+step() { printf '\n== %s\n' "$*" >&2; }
+
+step "randlidar info: the bundled captures"
+randlidar info sample_data/*/*.bin
+
+step "randlidar range: single channel at 30 cm (sample_data/single)"
+randlidar range sample_data/single/single.bin -o "$results" --json \
+    | python scripts/demo_truth.py sample_data/single/truth.json
+
+step "randlidar range: two parallel channels at 16 and 53 cm (sample_data/parallel)"
+randlidar range sample_data/parallel/parallel.bin -o "$results" --json \
+    | python scripts/demo_truth.py sample_data/parallel/truth.json
+
+step "randlidar crosstalk: the two parallel channels"
+randlidar crosstalk sample_data/parallel/parallel.bin -o "$results"
+
+for cavity in degenerate detuned; do
+    step "randlidar spectrum and autocorr: $cavity cavity"
+    randlidar spectrum "sample_data/$cavity/$cavity.bin" --rbw 10MHz -o "$results"
+    randlidar autocorr "sample_data/$cavity/$cavity.bin" -o "$results"
+done
+
+step "randlidar results: what the results file holds"
+randlidar results "$results"
+
+step "randlidar report"
+randlidar report "$results" -o "$out/report.html" --force
