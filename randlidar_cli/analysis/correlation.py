@@ -25,7 +25,11 @@ import math
 import numpy as np
 import scipy.fft as sfft
 
+from randlidar_cli.analysis.peakshape import central_lobe, fwhm, peak_offset
 from randlidar_cli.errors import DataError
+
+__all__ = ["LagRange", "central_lobe", "fwhm", "lag_indices", "normalise", "peak_offset",
+           "xcorr", "xcorr_batch", "xcorr_max", "xcorr_pairs"]
 
 LagRange = float | tuple[float, float] | None
 
@@ -57,15 +61,45 @@ def normalise(x: np.ndarray, name: str = "trace", dtype: type = np.float64) -> n
         raise DataError(f"{name}: no samples")
     mean = a.mean(axis=-1, keepdims=True, dtype=np.float64)
     a -= mean.astype(dtype)
-    std = np.sqrt(np.einsum("...i,...i->...", a, a, dtype=np.float64)
-                  / a.shape[-1])[..., np.newaxis]
+    std = _checked_std(a, mean, name)
+    a /= std.astype(dtype)
+    return a
+
+
+def _checked_std(centred: np.ndarray, mean: np.ndarray, name: str) -> np.ndarray:
+    """Population std (float64, keepdims) of mean-removed rows; DataError if constant."""
+    std = np.sqrt(np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
+                  / centred.shape[-1])[..., np.newaxis]
     # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
     bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
     if bad.any():
-        where = f" (row {int(np.flatnonzero(bad.reshape(-1))[0])})" if a.ndim > 1 else ""
+        where = (f" (row {int(np.flatnonzero(bad.reshape(-1))[0])})"
+                 if centred.ndim > 1 else "")
         raise DataError(f"{name}{where} has no variance (constant samples)")
-    a /= std.astype(dtype)
-    return a
+    return std
+
+
+def _centre_into(x: np.ndarray, out: np.ndarray, name: str) -> np.ndarray:
+    """Write the rows of ``x`` minus their means into ``out``; return their std.
+
+    Same arithmetic as :func:`normalise` (``x`` cast to ``out.dtype`` first, float64
+    sums) but without the division: callers scale the few correlation values they keep.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 1), float64
+        Population standard deviation of each row (input units).
+    """
+    if x.shape[-1] == 0:
+        raise DataError(f"{name}: no samples")
+    mean = x.mean(axis=-1, keepdims=True, dtype=np.float64)
+    if x.dtype == out.dtype:
+        np.subtract(x, mean.astype(out.dtype), out=out)
+    else:
+        out[...] = x                      # ints -> float first (no wrap-around)
+        mean = out.mean(axis=-1, keepdims=True, dtype=np.float64)
+        out -= mean.astype(out.dtype)
+    return _checked_std(out, mean, name)
 
 
 def lag_indices(max_lag: LagRange, dt: float, n_signal: int, n_reference: int
@@ -130,33 +164,61 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
                 workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Correlate row ``i`` of ``signals`` with row ``i`` of ``references`` (windows).
 
+    All rows go through one batched real FFT (signals and references together, length
+    ``next_fast_len(N + K)`` for lags up to ``K`` samples), one product and one batched
+    inverse FFT; the normalisation (means, standard deviations) is one vectorised pass
+    and the division by ``N * std_s * std_r`` touches only the lags kept.
+
     Parameters
     ----------
     signals, references : array_like, shape (n, N)
-        Paired traces (e.g. consecutive windows of S and R).
+        Paired traces (e.g. consecutive windows of S and R; any unit).
     dt : float, seconds
+        Sample interval.
     max_lag : float or (float, float), seconds, optional
+        Lag range (module convention); default every lag ``-(N-1)..N-1``.
     dtype : numpy dtype
-        Working precision (float32 default: twice as fast, ample for peak positions).
+        Working precision (float32 default: twice as fast, ample for peak positions,
+        ~1e-7 relative; float64 for 1e-12).
+    workers : int
+        Threads of :mod:`scipy.fft` (1 default: machines are shared; -1 all cores).
 
     Returns
     -------
     lags_s : numpy.ndarray, shape (L,), seconds
-    c : numpy.ndarray, shape (n, L)
+        Lags ``k * dt``, positive when the signal arrives after the reference.
+    c : numpy.ndarray, shape (n, L), ``dtype``
+        Correlation of each pair (1 at zero lag for identical rows).
     """
-    s = normalise(np.atleast_2d(signals), "signal", dtype)
-    r = normalise(np.atleast_2d(references), "reference", dtype)
-    if s.shape != r.shape:
+    s = np.atleast_2d(np.asarray(signals))
+    r = np.atleast_2d(np.asarray(references))
+    if s.shape != r.shape or s.ndim != 2:
+        normalise(s, "signal", dtype)
+        normalise(r, "reference", dtype)
         raise DataError(f"signal windows {s.shape} and reference windows {r.shape} differ")
-    n_points = s.shape[1]
+    n_rows, n_points = s.shape
+    if n_points == 0:
+        raise DataError("signal: no samples")
     lo, hi = lag_indices(max_lag, dt, n_points, n_points)
     length = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
-    spec = sfft.rfft(s, length, axis=-1, workers=workers)
-    spec *= np.conj(sfft.rfft(r, length, axis=-1, workers=workers))
-    full = sfft.irfft(spec, length, axis=-1, workers=workers)
-    lags = np.arange(lo, hi + 1)
-    c = full[:, lo:hi + 1] if lo >= 0 else full[:, lags % length]
-    return lags * dt, c / n_points
+    buf = np.empty((2, n_rows, length), dtype)
+    buf[:, :, n_points:] = 0
+    std_s = _centre_into(s, buf[0, :, :n_points], "signal")
+    std_r = _centre_into(r, buf[1, :, :n_points], "reference")
+    spec = sfft.rfft(buf, axis=-1, workers=workers, overwrite_x=True)   # (2, n, F)
+    del buf
+    cross = spec[0]
+    cross *= np.conjugate(spec[1], out=spec[1])
+    full = sfft.irfft(cross, length, axis=-1, workers=workers, overwrite_x=True)
+    if lo >= 0:
+        c = full[:, lo:hi + 1]
+    elif hi < 0:
+        c = full[:, length + lo:length + hi + 1]
+    else:
+        c = np.concatenate([full[:, length + lo:], full[:, :hi + 1]], axis=1)
+    scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
+    c = np.multiply(c, scale, out=c if c.base is None else None)
+    return np.arange(lo, hi + 1) * dt, c
 
 
 def _blocked_spectra(s: np.ndarray, r: np.ndarray, lo: int, hi: int, block: int):
@@ -265,108 +327,3 @@ def xcorr_max(signals: np.ndarray, references: np.ndarray, dt: float,
         c_max[i0:i0 + c.shape[0]] = np.take_along_axis(c, arg[..., None], axis=-1)[..., 0]
         lag_s[i0:i0 + c.shape[0]] = lags_s[arg]
     return c_max, lag_s
-
-
-def peak_offset(c: np.ndarray, i: int, method: str = "gaussian") -> float:
-    """Sub-sample position of the peak at index ``i``, in samples from ``i``.
-
-    Parameters
-    ----------
-    c : numpy.ndarray
-        Correlation curve.
-    i : int
-        Index of a local maximum.
-    method : {"gaussian", "parabolic", "fft"}
-        Three-point Gaussian (log-parabola; default, nearly unbiased on band-limited
-        peaks), three-point parabola (biased by a few hundredths of a sample), or FFT
-        (trigonometric) upsampling by 64 around the peak.
-
-    Returns
-    -------
-    float
-        Offset in samples, within (-1, 1); 0 at the ends of ``c``.
-    """
-    if i <= 0 or i >= len(c) - 1:
-        return 0.0
-    a, b, d = float(c[i - 1]), float(c[i]), float(c[i + 1])
-    if method == "fft":
-        return _fft_offset(np.asarray(c, dtype=np.float64), i)
-    if method == "gaussian" and min(a, b, d) > 0:
-        a, b, d = math.log(a), math.log(b), math.log(d)
-    elif method not in ("gaussian", "parabolic"):
-        raise ValueError(f"unknown peak method {method!r} (gaussian, parabolic, fft)")
-    denominator = a - 2 * b + d
-    if denominator >= 0:
-        return 0.0
-    return float(np.clip(0.5 * (a - d) / denominator, -1.0, 1.0))
-
-
-def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> float:
-    lo, hi = max(0, i - half), min(len(c), i + half + 1)
-    seg = c[lo:hi]
-    n = seg.size
-    # remove the line through the end points: the periodic extension becomes continuous
-    # and the trigonometric interpolant does not ring (Gibbs) at the peak
-    trend = seg[0] + (seg[-1] - seg[0]) * np.arange(n) / (n - 1)
-    spec = np.fft.rfft(seg - trend)
-    k = np.arange(spec.size)
-    weight = np.full(spec.size, 2.0)
-    weight[0] = 1.0
-    if n % 2 == 0:
-        weight[-1] = 1.0
-    positions = (i - lo) + np.linspace(-1.0, 1.0, 2 * factor + 1)
-    phase = np.exp(2j * np.pi * np.outer(positions, k) / n)
-    values = (phase @ (spec * weight)).real / n
-    values += seg[0] + (seg[-1] - seg[0]) * positions / (n - 1)
-    j = int(np.argmax(values))
-    step = 1.0 / factor
-    if 0 < j < values.size - 1:
-        a, b, d = values[j - 1], values[j], values[j + 1]
-        den = a - 2 * b + d
-        frac = 0.5 * (a - d) / den if den < 0 else 0.0
-    else:
-        frac = 0.0
-    return float(positions[j] + frac * step - (i - lo))
-
-
-def fwhm(c: np.ndarray, i: int, dt: float) -> float:
-    """Full width at half maximum of the peak at ``i`` (not ``scipy.signal.peak_widths``).
-
-    The half-maximum level is ``c[i] / 2`` (the correlation baseline is zero); each
-    crossing is interpolated linearly between the two samples around it.
-
-    Returns
-    -------
-    float, seconds
-        NaN when the curve does not fall to half maximum on both sides.
-    """
-    c = np.asarray(c, dtype=np.float64)
-    half = c[i] / 2.0
-    below = np.flatnonzero(c[:i] < half)
-    above = np.flatnonzero(c[i + 1:] < half)
-    if below.size == 0 or above.size == 0 or c[i] <= 0:
-        return math.nan
-    j = int(below[-1])            # c[j] < half <= c[j + 1]
-    left = j + (half - c[j]) / (c[j + 1] - c[j])
-    k = i + 1 + int(above[0])     # c[k - 1] >= half > c[k]
-    right = k - 1 + (c[k - 1] - half) / (c[k - 1] - c[k])
-    return float((right - left) * dt)
-
-
-def central_lobe(c: np.ndarray, i: int) -> tuple[int, int]:
-    """The peak's own lobe: ``c[lo:hi]`` runs from the first minimum or zero crossing
-    left of ``i`` to the first one right of it (both included).
-
-    Returns
-    -------
-    (int, int)
-        Slice bounds ``lo <= i < hi``; the background is ``c[:lo]`` and ``c[hi:]``.
-    """
-    n = len(c)
-    lo = i
-    while lo > 0 and c[lo] > 0 and c[lo - 1] < c[lo]:
-        lo -= 1
-    hi = i
-    while hi < n - 1 and c[hi] > 0 and c[hi + 1] < c[hi]:
-        hi += 1
-    return lo, hi + 1

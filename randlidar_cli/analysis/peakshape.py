@@ -1,0 +1,190 @@
+"""Shape of one correlation peak: sub-sample position, FWHM and the peak's own lobe.
+
+Split out of :mod:`~randlidar_cli.analysis.correlation` (which re-exports every name
+here).  Each function looks only near the peak: the searches start at the peak and widen
+(doubling) until they find what they look for, so a 51,199-lag curve costs the same as a
+short one, with exactly the result of a search over the whole curve.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_FIRST_REACH = 64  # samples searched on each side of the peak before widening
+
+
+def _last_index(c: np.ndarray, stop: int, test) -> int:
+    """Largest ``j < stop`` where ``test`` holds (-1: none).
+
+    ``test(a, b)`` returns a boolean array over indices ``a..b-1`` of ``c``; the block
+    ``[a, stop)`` grows by doubling from ``stop`` towards 0.
+    """
+    reach = _FIRST_REACH
+    while True:
+        a = max(0, stop - reach)
+        hits = np.flatnonzero(test(a, stop))
+        if hits.size:
+            return a + int(hits[-1])
+        if a == 0:
+            return -1
+        reach *= 2
+
+
+def _first_index(c: np.ndarray, start: int, test) -> int:
+    """Smallest ``j >= start`` with ``test`` true (``len(c)``: none); blocks double."""
+    n = len(c)
+    reach = _FIRST_REACH
+    while True:
+        b = min(n, start + reach)
+        hits = np.flatnonzero(test(start, b))
+        if hits.size:
+            return start + int(hits[0])
+        if b == n:
+            return n
+        reach *= 2
+
+
+def peak_offset(c: np.ndarray, i: int, method: str = "gaussian") -> float:
+    """Sub-sample position of the peak at index ``i``, in samples from ``i``.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Correlation curve (any float dtype; values are read as float64).
+    i : int
+        Index of a local maximum.
+    method : {"gaussian", "parabolic", "fft"}
+        Three-point Gaussian (log-parabola; default, nearly unbiased on band-limited
+        peaks), three-point parabola (biased by a few hundredths of a sample), or FFT
+        (trigonometric) upsampling by 64 around the peak (±128 samples).
+
+    Returns
+    -------
+    float
+        Offset in samples, within (-1, 1); 0 at the ends of ``c``.
+    """
+    if i <= 0 or i >= len(c) - 1:
+        return 0.0
+    a, b, d = float(c[i - 1]), float(c[i]), float(c[i + 1])
+    if method == "fft":
+        lo = max(0, i - 128)
+        return _fft_offset(np.asarray(c[lo:i + 129], dtype=np.float64), i - lo)
+    if method == "gaussian" and min(a, b, d) > 0:
+        a, b, d = math.log(a), math.log(b), math.log(d)
+    elif method not in ("gaussian", "parabolic"):
+        raise ValueError(f"unknown peak method {method!r} (gaussian, parabolic, fft)")
+    denominator = a - 2 * b + d
+    if denominator >= 0:
+        return 0.0
+    return float(np.clip(0.5 * (a - d) / denominator, -1.0, 1.0))
+
+
+def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> float:
+    lo, hi = max(0, i - half), min(len(c), i + half + 1)
+    seg = c[lo:hi]
+    n = seg.size
+    # remove the line through the end points: the periodic extension becomes continuous
+    # and the trigonometric interpolant does not ring (Gibbs) at the peak
+    trend = seg[0] + (seg[-1] - seg[0]) * np.arange(n) / (n - 1)
+    spec = np.fft.rfft(seg - trend)
+    k = np.arange(spec.size)
+    weight = np.full(spec.size, 2.0)
+    weight[0] = 1.0
+    if n % 2 == 0:
+        weight[-1] = 1.0
+    positions = (i - lo) + np.linspace(-1.0, 1.0, 2 * factor + 1)
+    phase = np.exp(2j * np.pi * np.outer(positions, k) / n)
+    values = (phase @ (spec * weight)).real / n
+    values += seg[0] + (seg[-1] - seg[0]) * positions / (n - 1)
+    j = int(np.argmax(values))
+    step = 1.0 / factor
+    if 0 < j < values.size - 1:
+        a, b, d = values[j - 1], values[j], values[j + 1]
+        den = a - 2 * b + d
+        frac = 0.5 * (a - d) / den if den < 0 else 0.0
+    else:
+        frac = 0.0
+    return float(positions[j] + frac * step - (i - lo))
+
+
+def fwhm(c: np.ndarray, i: int, dt: float) -> float:
+    """Full width at half maximum of the peak at ``i`` (not ``scipy.signal.peak_widths``).
+
+    The half-maximum level is ``c[i] / 2`` (the correlation baseline is zero); each
+    crossing is the nearest one to the peak, interpolated linearly between the two
+    samples around it (values read as float64).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Correlation curve.
+    i : int
+        Index of the peak.
+    dt : float, seconds
+        Lag step.
+
+    Returns
+    -------
+    float, seconds
+        NaN when the curve does not fall to half maximum on both sides.
+    """
+    peak = float(c[i])
+    half = peak / 2.0
+    n = len(c)
+
+    def below(a, b):
+        return np.asarray(c[a:b], dtype=np.float64) < half
+
+    j = _last_index(c, i, below) if i > 0 else -1            # c[j] < half <= c[j + 1]
+    k = _first_index(c, i + 1, below) if i + 1 < n else n    # c[k - 1] >= half > c[k]
+    if j < 0 or k >= n or peak <= 0:
+        return math.nan
+    cj, cj1 = float(c[j]), float(c[j + 1])
+    ck1, ck = float(c[k - 1]), float(c[k])
+    left = j + (half - cj) / (cj1 - cj)
+    right = k - 1 + (ck1 - half) / (ck1 - ck)
+    return float((right - left) * dt)
+
+
+def central_lobe(c: np.ndarray, i: int) -> tuple[int, int]:
+    """The peak's own lobe: ``c[lo:hi]`` runs from the first minimum or zero crossing
+    left of ``i`` to the first one right of it (both included).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Correlation curve.
+    i : int
+        Index of the peak.
+
+    Returns
+    -------
+    (int, int)
+        Slice bounds ``lo <= i < hi``; the background is ``c[:lo]`` and ``c[hi:]``.
+    """
+    n = len(c)
+
+    # walking left from i stops at the first j where j == 0, c[j] <= 0 or c[j-1] >= c[j]
+    # (tested with negations, as the walk did: NaN stops it)
+    def stop_left(a, b):  # over j in [a, b)
+        out = np.ones(b - a, bool)
+        start = max(a, 1)
+        if b > start:
+            x = np.asarray(c[start - 1:b])
+            out[start - a:] = ~(x[1:] > 0) | ~(x[:-1] < x[1:])
+        return out
+
+    # walking right stops at the first j where j == n-1, c[j] <= 0 or c[j+1] >= c[j]
+    def stop_right(a, b):  # over j in [a, b)
+        out = np.ones(b - a, bool)
+        end = min(b, n - 1)
+        if end > a:
+            x = np.asarray(c[a:end + 1])
+            out[:end - a] = ~(x[:-1] > 0) | ~(x[1:] < x[:-1])
+        return out
+
+    lo = _last_index(c, i + 1, stop_left)
+    hi = _first_index(c, i, stop_right)
+    return lo, hi + 1
