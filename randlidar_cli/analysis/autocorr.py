@@ -100,7 +100,8 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
         Largest lag.
     window : float, seconds, optional
         Window length; default the whole segment, or :data:`DEFAULT_WINDOW_POINTS` samples
-        when the segment is longer.
+        when the segment is longer.  Windows are consecutive, not overlapping; the
+        samples after the last whole window are not used.
     batch : int
         Windows correlated together.
     progress : callable, optional

@@ -132,10 +132,11 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
         Segments transformed together (memory: about ``4 * batch * nperseg`` samples).
     precision : numpy dtype
         ``numpy.float32`` (default: what ``welch`` does with float32 samples, about 1e-6
-        relative to the strongest bin) or ``numpy.float64`` (about twice as slow, equal
-        to ``welch`` of the float64 samples to ~1e-12).
+        relative to the strongest bin) or ``numpy.float64`` (1.3 to 2 times slower,
+        equal to ``welch`` of the float64 samples to ~1e-12).
     workers : int, optional
-        FFT threads (default: the CPUs this process may use).
+        Threads, each transforming its own batches (default: the CPUs this process
+        may use); numpy and the FFT release the GIL.
     progress : callable, optional
         Called as ``progress(segments_done, segments_total)``.
 
@@ -153,8 +154,8 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
             raise ValueError("give rbw (Hz) or nperseg")
         nperseg = segment_length(rbw, waveform.dt)
     if nperseg < 4:
-        raise DataError(f"{label}: RBW {rbw:.4g} Hz is too wide for the sample rate "
-                        f"{waveform.sample_rate:.4g} Sa/s")
+        raise DataError(f"{label}: a {nperseg}-sample segment (RBW {rbw or 0:.4g} Hz) is too "
+                        f"short for the sample rate {waveform.sample_rate:.4g} Sa/s")
     if waveform.points < nperseg:
         raise DataError(f"{label}: {waveform.points} samples ({waveform.duration:.4g} s) are "
                         f"fewer than one {nperseg}-sample segment for this RBW")
@@ -163,13 +164,16 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
     total = per_record * waveform.segments
     real = np.dtype(precision)
     win = get_window("hann", nperseg).astype(real)
-    acc = np.zeros(nperseg // 2 + 1)
-    buf = np.empty((min(batch, per_record), nperseg), real)
-    workers, done, dc = _workers(workers), 0, 0.0
-    for seg in range(waveform.segments):
-        index = seg if waveform.is_segmented else None
-        for s0 in range(0, per_record, batch):
-            k = min(batch, per_record - s0)
+    jobs = [(seg if waveform.is_segmented else None, s0, min(batch, per_record - s0))
+            for seg in range(waveform.segments) for s0 in range(0, per_record, batch)]
+    threads = max(1, min(_workers(workers), len(jobs)))
+    done = [0]
+
+    def run(first: int) -> tuple[np.ndarray, float]:
+        """Jobs ``first, first + threads, ...``: each thread runs the whole pipeline."""
+        acc, dc = np.zeros(nperseg // 2 + 1), 0.0
+        buf = np.empty((min(batch, per_record), nperseg), real)
+        for index, s0, k in jobs[first::threads]:
             x = waveform.block(s0 * step, (s0 + k - 1) * step + nperseg, index)
             view = np.lib.stride_tricks.sliding_window_view(
                 np.asarray(x, dtype=real), nperseg)[::step]
@@ -178,11 +182,24 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
             block = buf[:k]
             np.subtract(view, means, out=block)
             block *= win
-            spec = sfft.rfft(block, axis=1, workers=workers).view(real)
+            spec = sfft.rfft(block, axis=1, workers=1).view(real)
             np.square(spec, out=spec)
             acc += spec.sum(axis=0).reshape(-1, 2).sum(axis=1, dtype=np.float64)
-            done += k
-            report(progress, done, total)
+            done[0] += k
+            if first == 0:
+                report(progress, done[0], total)
+        return acc, dc
+
+    if threads == 1:
+        parts = [run(0)]
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(threads) as pool:
+            parts = list(pool.map(run, range(threads)))
+    acc = np.sum([a for a, _ in parts], axis=0)  # fixed order: deterministic
+    dc = max(d for _, d in parts)
+    report(progress, total, total)
     fs = 1.0 / waveform.dt
     acc *= 1.0 / (fs * float(np.sum(win.astype(np.float64) ** 2)) * total)
     acc[1:-1 if nperseg % 2 == 0 else None] *= 2.0
