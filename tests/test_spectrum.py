@@ -241,3 +241,16 @@ def test_agilent_3_channel_1_is_1mhz(real_captures):
 def test_n8900a_sinusoid_is_5ghz(real_captures, ext):
     out = _peak(real_captures / "keysight-n8900a" / f"Sinusoid_5g_125m{ext}")
     assert abs(out["peaks"][0]["frequency_hz"] - 5e9) < max(out["rbw_hz"], 0.002 * 5e9)
+
+
+def test_progress_bar_callback_draws_on_stderr_only_when_slow():
+    from randlidar_cli.cli.spectrum import progress_bar
+
+    calls = []
+    w = Waveform(raw=sine(50_000, 1e9, 50e6), dt=1e-9)
+    sp.averaged_spectrum(w, nperseg=1000, batch=4, workers=1,
+                         progress=lambda done, total: calls.append((done, total)))
+    assert calls[-1] == (99, 99) and all(d <= t for d, t in calls)
+    with progress_bar("test", delay=0.0) as update:
+        for done in range(0, 11):
+            update(done, 10)
