@@ -135,3 +135,31 @@ def test_fwhm_of_a_gaussian_and_lobe_of_a_sinc():
     lo, hi = C.central_lobe(sinc, 200)
     assert (lo, hi) == (190, 212)     # c[190] and c[211]: first samples past the zeros
     assert np.isnan(C.fwhm(np.ones(9), 4, 1.0))
+
+
+@pytest.mark.parametrize("gate", [None, (0.0, 40e-9), (-30e-9, -5e-9), (-9e-9, 25e-9)])
+def test_float32_pairs_match_scipy_per_row(gate):
+    """Batched float32 windows against ``scipy.signal.correlate`` row by row (float64)."""
+    rng = np.random.default_rng(9)
+    sig = rng.standard_normal((5, 300)).astype(np.float32) * 40 + 1000  # DC offset
+    ref = rng.standard_normal((5, 300)).astype(np.float32)
+    sig[:, 20:] += 30 * ref[:, :-20]
+    lags, c = C.xcorr_pairs(sig, ref, 1e-9, gate)
+    assert c.dtype == np.float32 and c.shape == (5, lags.size)
+    k = np.rint(lags / 1e-9).astype(int)
+    for i in range(5):
+        full = scipy.signal.correlate(C.normalise(sig[i]), C.normalise(ref[i])) / 300
+        np.testing.assert_allclose(c[i], full[k + 299], atol=2e-6)
+    same = C.xcorr_pairs(ref, ref, 1e-9, gate)[1]
+    if gate is None or gate[0] <= 0 <= gate[1]:
+        np.testing.assert_allclose(same[:, k == 0], 1.0, atol=1e-6)
+
+
+def test_pairs_refuse_constant_rows_and_mismatched_shapes():
+    rows = np.random.default_rng(10).standard_normal((3, 50))
+    bad = rows.copy()
+    bad[1] = 2.5
+    with pytest.raises(DataError, match=r"reference \(row 1\) has no variance"):
+        C.xcorr_pairs(rows, bad, 1e-9)
+    with pytest.raises(DataError, match="differ"):
+        C.xcorr_pairs(rows, rows[:2], 1e-9)

@@ -197,3 +197,26 @@ def test_simulator_single_scene_truth(tmp_path):
         result = json.loads(got.output)
         assert result["detected"]
         assert result["distance_m"] == pytest.approx(cap["distance_m"], abs=2e-3)
+
+
+@pytest.mark.parametrize("gate", [(0.0, 1.0), (-0.05, 0.4), (None, None)])
+def test_window_peaks_equal_find_targets_row_by_row(gate):
+    """The vectorised per-window analysis is ``find_targets(row, max_targets=1)[0]``."""
+    rng = np.random.default_rng(11)
+    n_win, points = 6, 4096
+    r, s = traces(points * n_win, [0, delay(0.21)], rng)
+    s = with_noise(s, 0, rng)
+    lo, hi = (None if g is None else R.lag_from_distance(g) for g in gate)
+    lags, c = R.corr.xcorr_pairs(s.reshape(n_win, points), r.reshape(n_win, points), DT,
+                                 (-np.inf if lo is None else lo, np.inf if hi is None else hi))
+    c[3] = -np.abs(c[3])              # a row with no positive peak: PSL -inf
+    for method in ("gaussian", "fft"):
+        got = R.window_peaks(c, lags, DT, offset_s=1e-11, method=method)
+        for row in range(n_win):
+            (t,) = R.find_targets(c[row], lags, DT, offset_s=1e-11, method=method,
+                                  max_targets=1)
+            assert got["lag_s"][row] == t.lag_s and got["distance_m"][row] == t.distance_m
+            assert got["height"][row] == t.height
+            assert got["fwhm_s"][row] == t.fwhm_s or (np.isnan(t.fwhm_s)
+                                                      and np.isnan(got["fwhm_s"][row]))
+            assert got["psl_db"][row] == pytest.approx(t.psl_db, rel=1e-9, abs=1e-9)

@@ -109,6 +109,74 @@ def _psl(c: np.ndarray, i: int, excluded: np.ndarray) -> float:
     return 10.0 * math.log10(c[i] / (3.0 * spread)) if spread > 0 else math.inf
 
 
+def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: float = 0.0,
+                 n_group: float = 1.0, method: str = "gaussian") -> dict[str, np.ndarray]:
+    """The strongest peak of every row of ``c``: ``find_targets(row, ...)[0]`` for all.
+
+    Same peak sample, lobe, sub-sample lag and FWHM as :func:`find_targets` with
+    ``max_targets=1``; the background standard deviation of the PSL comes from row sums
+    (float64) minus the lobe's own sums, so the rows are never copied or masked (equal to
+    the direct ``std`` to ~1e-12 relative).
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (n, L)
+        One correlation curve per window, over the range gate.
+    lags_s : numpy.ndarray, shape (L,), seconds
+        Lag of each column (regular, step ``dt``).
+    dt : float, seconds
+    offset_s, n_group, method
+        As for :func:`find_targets`.
+
+    Returns
+    -------
+    dict of numpy.ndarray, shape (n,)
+        ``lag_s`` (s), ``distance_m`` (m), ``psl_db`` (dB), ``height``, ``fwhm_s`` (s).
+    """
+    c = np.atleast_2d(c)
+    n, width = c.shape
+    if width < 3:
+        raise DataError("the range gate leaves fewer than 3 lags")
+    peak = c.argmax(axis=1)
+    total1 = c.sum(axis=1, dtype=np.float64)
+    total2 = np.einsum("ij,ij->i", c, c, dtype=np.float64)
+    out = {k: np.empty(n) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
+    for row, i in enumerate(peak.tolist()):
+        curve = c[row]
+        height = float(curve[i])
+        if not math.isfinite(height):     # NaN rows: the general path (and its error)
+            t = find_targets(curve, lags_s, dt, offset_s=offset_s, n_group=n_group,
+                             method=method, max_targets=1)[0]
+            out["lag_s"][row], out["psl_db"][row] = t.lag_s, t.psl_db
+            out["height"][row], out["fwhm_s"][row] = t.height, t.fwhm_s
+            continue
+        lo, hi = corr.central_lobe(curve, i)
+        out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row])
+        out["height"][row] = height
+        out["fwhm_s"][row] = corr.fwhm(curve, i, dt)
+        out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
+    out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
+                                   dtype=np.float64)
+    return out
+
+
+def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,
+                   total2: float) -> float:
+    """:func:`_psl` with the lobe ``lo:hi`` excluded, from the row's sum and sum of squares."""
+    height = float(curve[i])
+    count = curve.size - (hi - lo)
+    if count < 2 or height <= 0:
+        return -math.inf if height <= 0 else math.inf
+    lobe = np.asarray(curve[lo:hi], dtype=np.float64)
+    mean = (total1 - lobe.sum()) / count
+    var = (total2 - lobe @ lobe) / count - mean * mean
+    if not var > 1e-6 * (mean * mean + 1e-300):   # (near-)constant background: direct
+        mask = np.zeros(curve.size, bool)
+        mask[lo:hi] = True
+        return _psl(np.asarray(curve, dtype=np.float64), i, mask)
+    return 10.0 * math.log10(height / (3.0 * math.sqrt(var)))
+
+
 def psl_db(c: np.ndarray, i: int) -> float:
     """Peak-sidelobe ratio (dB) of the peak at ``i``: background outside its own lobe."""
     lo, hi = corr.central_lobe(c, i)
@@ -247,18 +315,14 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                                                                    n_group) - residual
     lags, c = corr.xcorr_pairs(sw, rw, dt, (float(lo), float(hi)))
     lags = lags + residual
-    per = [find_targets(row, lags, dt, offset_s=offset_s, n_group=n_group,
-                        threshold_db=threshold_db, method=method, max_targets=1)[0]
-           for row in c]
-    lag_w = np.array([t.lag_s for t in per])
-    dist_w = np.array([t.distance_m for t in per])
-    psl_w = np.array([t.psl_db for t in per])
-    fwhm_w = np.array([t.fwhm_s for t in per])
+    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method)
+    lag_w, dist_w = per["lag_s"], per["distance_m"]
+    psl_w, fwhm_w = per["psl_db"], per["fwhm_s"]
     det_w = psl_w > threshold_db
     mean_c = c.mean(axis=0)
     targets = find_targets(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
                            threshold_db=threshold_db, method=method, max_targets=max_targets)
-    n = len(per)
+    n = len(lag_w)
     centre = truth_m if truth_m is not None else float(np.median(dist_w))
     hits = det_w & (np.abs(dist_w - centre) <= tolerance_m)
     fwhm_mean = float(np.nanmean(fwhm_w)) if np.isfinite(fwhm_w).any() else math.nan
