@@ -12,6 +12,7 @@ import scipy.signal as ss
 from click.testing import CliRunner
 
 from randlidar_cli import io
+from randlidar_cli.analysis import spectral_features as sf
 from randlidar_cli.analysis import spectrum as sp
 from randlidar_cli.cli import cli
 from randlidar_cli.errors import DataError
@@ -125,7 +126,7 @@ def test_streaming_memory_is_bounded(tmp_path):
 def test_sine_peak_linewidth_and_bandwidths():
     fs, f0 = 1e9, 123.4e6
     spec = sp.averaged_spectrum(Waveform(raw=sine(400_000, fs, f0), dt=1 / fs), rbw=1e6)
-    fig = sp.analyse(spec)
+    fig = sf.analyse(spec)
     top = fig.peaks[0]
     assert abs(top.frequency - f0) < 0.1 * spec.df
     # Hann main lobe: half power 1.44 bins wide, about the RBW (ENBW, 1.5 bins)
@@ -138,7 +139,7 @@ def test_sine_peak_linewidth_and_bandwidths():
 
 def test_white_noise_is_flat():
     x = RNG.standard_normal(1 << 18).astype(np.float32)
-    fig = sp.analyse(sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=1024))
+    fig = sf.analyse(sp.averaged_spectrum(Waveform(raw=x, dt=1e-9), nperseg=1024))
     assert fig.flatness > 0.98
     assert fig.bandwidth_80pct == pytest.approx(0.8 * 0.5e9, rel=0.02)
     assert fig.bandwidth_3db == pytest.approx(0.5e9, rel=0.02)
@@ -147,7 +148,7 @@ def test_white_noise_is_flat():
 def test_comb_gives_fsr_and_round_trip():
     fs = 40e9
     w = Waveform(raw=comb_intensity(1 << 19, fs, 375e6), dt=1 / fs)
-    fig = sp.analyse(sp.averaged_spectrum(w, rbw=1e6))
+    fig = sf.analyse(sp.averaged_spectrum(w, rbw=1e6))
     assert fig.fsr == pytest.approx(375e6, abs=1e6)
     assert fig.round_trip == pytest.approx(1 / 375e6, rel=3e-3)
     assert fig.comb_power_fraction > 0.8
@@ -156,7 +157,7 @@ def test_comb_gives_fsr_and_round_trip():
 def test_spread_beat_notes_are_no_comb():
     fs = 40e9
     w = Waveform(raw=comb_intensity(1 << 19, fs, None), dt=1 / fs)
-    fig = sp.analyse(sp.averaged_spectrum(w, rbw=1e6))
+    fig = sf.analyse(sp.averaged_spectrum(w, rbw=1e6))
     assert fig.fsr is None
     assert fig.comb_power_fraction < 0.35
 

@@ -11,4 +11,10 @@ crosstalk
     Maximal correlation of every signal with every reference (parallel channels).
 sweep
     Precision, peak-sidelobe ratio and detection probability against SNR.
+spectrum
+    Power spectral density of an intensity trace: streamed Welch average, periodogram.
+spectral_features
+    Measurements on a spectrum: peaks, linewidths, FSR comb, bandwidths, flatness.
+autocorr
+    Intensity autocorrelation: FWHM, side peaks, time-delay signature.
 """

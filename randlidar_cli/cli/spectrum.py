@@ -83,6 +83,7 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     With --json, one JSON line per channel; -o FILE.h5 stores the spectrum (frequency
     axis as start/step) with those figures and provenance."""
     from randlidar_cli.analysis import spectrum as sp
+    from randlidar_cli.analysis.spectral_features import analyse
     from randlidar_cli.cli.common import emit, load_capture, select
     from randlidar_cli.cli.options import SECONDS
     from randlidar_cli.errors import DataError
@@ -98,7 +99,7 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
                         spec = sp.periodogram(w, progress=progress)
                     else:
                         spec = sp.averaged_spectrum(w, rbw, progress=progress)
-                fig = sp.analyse(spec, n_peaks=n_peaks, fmin=fmin or 0.0, fmax=fmax,
+                fig = analyse(spec, n_peaks=n_peaks, fmin=fmin or 0.0, fmax=fmax,
                                  smooth=smooth)
             except DataError as exc:
                 raise DataError(with_context(path, w.label, exc)) from None
