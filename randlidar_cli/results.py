@@ -63,6 +63,33 @@ class Curve:
     axis_step: float | None = None
 
 
+#: Length of the trace excerpt a result stores (or a report reads), seconds (Fig. 2(a)).
+TRACE_EXCERPT_S = 20e-9
+
+
+def trace_excerpt(waveform, duration: float = TRACE_EXCERPT_S) -> Curve:
+    """The first ``duration`` of a record (first segment) as a curve on its time axis.
+
+    Parameters
+    ----------
+    waveform : randlidar_cli.waveform.Waveform
+        The record; only the excerpt is read from its (possibly memory-mapped) samples.
+    duration : float, s
+        Length of the excerpt; at least 16 samples, at most the whole record.
+
+    Returns
+    -------
+    Curve
+        Float32 values in the record's units (V), axis ``time`` (s) from ``t0`` in steps
+        of ``dt``.
+    """
+    n = min(waveform.points, max(16, round(duration / waveform.dt)))
+    values = np.asarray(waveform.block(0, n, 0 if waveform.is_segmented else None),
+                        dtype=np.float32)
+    return Curve(values, waveform.y_units, "time", "s", float(waveform.t0),
+                 float(waveform.dt))
+
+
 @dataclass
 class Result:
     """One analysis result, ready for JSON and for an HDF5 group.

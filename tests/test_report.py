@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import base64
 import re
-import struct
 import subprocess
 import sys
 from html.parser import HTMLParser
@@ -109,7 +108,7 @@ def crosstalk_result(path: Path) -> Result:
     m = [[0.81, 0.04], [0.05, 0.78]]
     lags = [[2 * 0.16 / C, 1e-9], [-2e-9, 2 * 0.53 / C]]
     lag = -5e-9 + DT * np.arange(1921)
-    curves = {"max_correlation": np.array(m), "lag_s": np.array(lags)}  # as stored now
+    curves = {"max_correlation": np.array(m), "lag_s": Curve(np.array(lags), "s")}
     for i, s in enumerate(("S1", "S2")):  # pair curves: optional, drawn when present
         for j, r in enumerate(("R1", "R2")):
             sigma = 0.15e-9
@@ -194,14 +193,6 @@ def every_kind(tmp_path: Path) -> list[Result]:
             Result("calibration", {"offset_s": 1.2e-9, "at_m": 0.16}, inputs=[capture])]
 
 
-def png_size(data: bytes) -> tuple[int, int]:
-    """Width and height in pixels from a PNG's IHDR chunk (checks the signature)."""
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
-    length, chunk = struct.unpack(">I4s", data[8:16])
-    assert chunk == b"IHDR" and length == 13
-    return struct.unpack(">II", data[16:24])
-
-
 class ReportParser(HTMLParser):
     """Collects the sections, the embedded images and every outside reference."""
 
@@ -238,7 +229,7 @@ def results_file(tmp_path_factory) -> Path:
     return path
 
 
-def test_html_report_embeds_every_figure(results_file, tmp_path):
+def test_html_report_embeds_every_figure(results_file, tmp_path, png_size):
     out = tmp_path / "report.html"
     run = CliRunner().invoke(cli, ["report", str(results_file), "-o", str(out)])
     assert run.exit_code == 0, run.output
@@ -263,7 +254,7 @@ def test_html_report_embeds_every_figure(results_file, tmp_path):
     assert "1.2 ns" in text  # a kind without figures still reports its numbers
 
 
-def test_markdown_report_writes_the_pngs_beside_it(tmp_path):
+def test_markdown_report_writes_the_pngs_beside_it(tmp_path, png_size):
     path = tmp_path / "two.h5"
     capture = tmp_path / "c.bin"
     capture.write_bytes(b"x")
@@ -282,7 +273,7 @@ def test_markdown_report_writes_the_pngs_beside_it(tmp_path):
     assert again.exit_code == 1 and "exists already" in str(again.exception)
 
 
-def test_plot_option_draws_one_png(tmp_path):
+def test_plot_option_draws_one_png(tmp_path, png_size):
     capture = _touch(tmp_path)
     one = tmp_path / "one.png"
     plotting.draw([sweep_result(capture)], one)
@@ -343,7 +334,7 @@ def test_trace_excerpt_and_instrument_come_from_unchanged_inputs(tmp_path):
 SAMPLE = Path(__file__).parents[1] / "sample_data"
 
 
-def test_report_of_real_command_results(tmp_path):
+def test_report_of_real_command_results(tmp_path, png_size):
     """The figures follow what the commands store (run on the bundled sample captures)."""
     single, degenerate = SAMPLE / "single/single.bin", SAMPLE / "degenerate/degenerate.bin"
     if not (single.is_file() and degenerate.is_file()):
@@ -355,9 +346,11 @@ def test_report_of_real_command_results(tmp_path):
         run = CliRunner().invoke(cli, [*args, "-o", str(path), "--json"])
         assert run.exit_code == 0, run.output
     ranged, spectrum = report.sections(path)
-    assert len(ranged.figures) == 2 and "SHA-256 matches" in ranged.captions[0]
+    assert len(ranged.figures) == 2 and "trace" in ranged.captions[0]
+    assert "SHA-256 matches" not in ranged.captions[0]  # stored: not read again
     assert "cross-correlation" in ranged.captions[1]
     assert len(spectrum.figures) == 2 and "RF power spectrum" in spectrum.captions[1]
+    assert "trace" in spectrum.captions[0] and "SHA-256" not in spectrum.captions[0]
     assert any(k == "fsr_hz" and v.endswith(" MHz") for k, v in spectrum.numbers)
     for png in ranged.figures + spectrum.figures:
         assert min(png_size(png)) > 100

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from randlidar_cli.cli.options import POSITIVE_SECONDS, channel_option, json_option, output_option
+from randlidar_cli.cli.options import (
+    POSITIVE_SECONDS,
+    channel_option,
+    json_option,
+    npy_dt_option,
+    output_option,
+    plot_option,
+)
 
 
 @click.command("autocorr")
@@ -20,13 +25,13 @@ from randlidar_cli.cli.options import POSITIVE_SECONDS, channel_option, json_opt
 @channel_option
 @click.option("--side-threshold", type=click.FloatRange(0, 1), default=0.1,
               show_default=True, help="Least height of a reported side peak.")
-@click.option("--dt", type=str, default=None, metavar="TIME",
-              help="Sample interval for a .npy file without its sidecar.")
+@npy_dt_option
 @json_option
 @output_option
+@plot_option
 def command(files: tuple[str, ...], max_lag: float, window: float | None,
             channels: tuple[str, ...], side_threshold: float, dt: str | None,
-            as_json: bool, output: str | None, force: bool) -> None:
+            as_json: bool, output: str | None, force: bool, plot: str | None) -> None:
     """Autocorrelation C_t of the mean-removed, variance-normalised intensity
     (C_t(0) = 1), by FFT, for lags 0 to --max-lag: the FWHM of the central peak
     (interpolated half-maximum crossings) and the axial resolution c·FWHM/2, the side
@@ -34,34 +39,27 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     the lobe) with its lag.
 
     With --json, one JSON line per channel; -o FILE.h5 stores the correlation curve
-    (lag axis as start/step) with those figures and provenance."""
+    (lag axis as start/step) and a 20 ns trace excerpt with those figures and
+    provenance; --plot FILE.png draws the trace excerpt and the correlation."""
     from randlidar_cli.analysis.autocorr import autocorrelation
-    from randlidar_cli.cli.common import emit, load_capture, select
-    from randlidar_cli.cli.options import SECONDS
-    from randlidar_cli.cli.spectrum import progress_bar, with_context
-    from randlidar_cli.errors import DataError
+    from randlidar_cli.cli.common import each_channel, emit, plotter
 
-    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
-    results = []
-    for path in files:
-        capture = load_capture(path, **options)
-        for w in select(capture, channels):
-            try:
-                with progress_bar(f"{capture.path.name} {w.label}") as progress:
-                    ac = autocorrelation(w, max_lag, window, side_threshold=side_threshold,
-                                         progress=progress)
-            except DataError as exc:
-                raise DataError(with_context(path, w.label, exc)) from None
-            results.append(_result(path, w, ac, max_lag, window))
-    emit(results, as_json=as_json, output=output, force=force, render=_render)
+    def one(path: str, w, progress) -> object:
+        ac = autocorrelation(w, max_lag, window, side_threshold=side_threshold,
+                             progress=progress)
+        return _result(path, w, ac, max_lag, window)
+
+    results = each_channel(files, channels, dt, one)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
 
 
 def _result(path, w, ac, max_lag: float, window: float | None):
-    from randlidar_cli.results import Curve, Result
+    from randlidar_cli.cli.common import channel_result
+    from randlidar_cli.results import Curve
 
-    summary = {
-        "path": str(path), "channel": w.label, "fwhm_s": ac.fwhm,
-        "axial_resolution_m": ac.axial_resolution,
+    figures = {
+        "fwhm_s": ac.fwhm, "axial_resolution_m": ac.axial_resolution,
         "side_peaks": [{"lag_s": p.lag, "height": p.height} for p in ac.side_peaks],
         "tds": ac.tds, "tds_lag_s": ac.tds_lag,
     }
@@ -69,22 +67,19 @@ def _result(path, w, ac, max_lag: float, window: float | None):
                   "window_points": ac.window_points, "windows": ac.windows,
                   "estimator": "biased, per-window mean and variance removed, averaged"}
     curve = Curve(ac.c, "", "lag", "s", 0.0, ac.dt)
-    return Result("autocorr", summary, {"autocorrelation": curve}, parameters=parameters,
-                  inputs=[Path(path)])
+    return channel_result("autocorr", path, w, figures, {"autocorrelation": curve},
+                          parameters)
 
 
 def _render(results: list) -> None:
-    from rich.table import Table
-
+    from randlidar_cli.cli.common import channel_table
     from randlidar_cli.cli.options import stdout_console
     from randlidar_cli.units import format_quantity as q
 
     console = stdout_console()
     for r in results:
         s, p = r.summary, r.parameters
-        table = Table(title=f"{Path(s['path']).name}  {s['channel']}  ({p['windows']} "
-                            f"window(s) of {p['window_points']} samples)",
-                      title_justify="left")
+        table = channel_table(s, f"{p['windows']} window(s) of {p['window_points']} samples")
         table.add_column("figure")
         table.add_column("value", justify="right")
         table.add_row("FWHM Δt_c", q(s["fwhm_s"], "s"))

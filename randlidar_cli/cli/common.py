@@ -1,13 +1,16 @@
-"""What every analysis command does after its analysis: print, store, plot.
+"""What every analysis command does around its analysis: read, report progress, deliver.
 
-Commands call :func:`load_capture` to read inputs (one-line errors for bad files) and
-:func:`emit` to deliver results, so ``--json``, ``-o/--output`` and ``--plot`` behave the
-same everywhere.
+Commands call :func:`load_capture` to read inputs (one-line errors for bad files),
+:func:`each_channel` to run a per-channel analysis with a progress bar, and :func:`emit`
+(with :func:`plotter` for ``--plot``) to deliver results, so ``--json``, ``-o/--output``
+and ``--plot`` behave the same everywhere.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from randlidar_cli.errors import DataError
@@ -49,6 +52,146 @@ def select(capture, labels: Sequence[str] = ()) -> list:
             where = f"segment {bad[0]}, sample {bad[1]}" if len(bad) == 2 else f"sample {bad[0]}"
             raise DataError(f"{capture.path.name}: {w.label}: non-finite value at {where}")
     return chosen
+
+
+@contextmanager
+def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int, int], None]]:
+    """A ``progress(done, total)`` callback drawing a rich bar on stderr.
+
+    Parameters
+    ----------
+    description : str
+        Text shown left of the bar (e.g. the file and channel).
+    delay : float, s
+        The bar appears only once the task has run this long (quick runs print nothing).
+
+    Yields
+    ------
+    callable
+        ``progress(done, total)``, for an analysis's ``progress`` argument.
+    """
+    start = time.monotonic()
+    state: dict = {}
+
+    def update(done: int, total: int) -> None:
+        if "bar" not in state:
+            if time.monotonic() - start < delay or done >= total:
+                return
+            from rich.progress import Progress
+
+            from randlidar_cli.cli.options import stderr_console
+
+            state["bar"] = Progress(console=stderr_console(), transient=True)
+            state["bar"].start()
+            state["task"] = state["bar"].add_task(description, total=total)
+        state["bar"].update(state["task"], completed=done, total=total)
+
+    try:
+        yield update
+    finally:
+        if "bar" in state:
+            state["bar"].stop()
+
+
+def with_context(path: str | Path, label: str, exc: Exception) -> str:
+    """A one-line message naming the file and the channel."""
+    message = str(exc)
+    if not message.startswith(f"{label}:"):
+        message = f"{label}: {message}"
+    return f"{Path(path).name}: {message}"
+
+
+def each_channel(files: Sequence[str], channels: Sequence[str], dt: str | None,
+                 analyse: Callable[[str, object, Callable[[int, int], None]], object]
+                 ) -> list:
+    """Run a per-channel analysis over every selected channel of every file.
+
+    Parameters
+    ----------
+    files : sequence of str
+        Capture paths.
+    channels : sequence of str
+        Labels from ``--channel`` (empty: every analog record).
+    dt : str or None
+        ``--dt`` as typed (sample interval of a ``.npy`` file without its sidecar).
+    analyse : callable
+        ``analyse(path, waveform, progress)``, returning one result; run with a
+        :func:`progress_bar` naming the file and channel.
+
+    Returns
+    -------
+    list
+        What ``analyse`` returned, file by file, channel by channel.
+
+    Raises
+    ------
+    DataError
+        From ``analyse``, with the file and channel named in its one-line message.
+    """
+    from randlidar_cli.cli.options import SECONDS
+
+    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
+    results = []
+    for path in files:
+        capture = load_capture(path, **options)
+        for w in select(capture, channels):
+            try:
+                with progress_bar(f"{capture.path.name} {w.label}") as progress:
+                    results.append(analyse(path, w, progress))
+            except DataError as exc:
+                raise DataError(with_context(path, w.label, exc)) from None
+    return results
+
+
+def channel_result(kind: str, path: str | Path, waveform, figures: dict, curves: dict,
+                   parameters: dict):
+    """The result of a per-channel analysis (``spectrum``, ``autocorr``).
+
+    Parameters
+    ----------
+    kind : str
+        Result kind (the HDF5 group's parent).
+    path : str or Path
+        The capture analysed (the result's one input).
+    waveform : randlidar_cli.waveform.Waveform
+        The channel analysed.
+    figures : dict
+        The summary's figures; ``path`` and ``channel`` are put first.
+    curves : dict
+        The result's curves; the channel's 20 ns excerpt is added as ``trace``.
+    parameters : dict
+        How the analysis ran.
+
+    Returns
+    -------
+    randlidar_cli.results.Result
+    """
+    from randlidar_cli.results import Result, trace_excerpt
+
+    summary = {"path": str(path), "channel": waveform.label, **figures}
+    return Result(kind, summary, {**curves, "trace": trace_excerpt(waveform)},
+                  parameters=parameters, inputs=[Path(path)])
+
+
+def channel_table(summary: dict, detail: str):
+    """A rich table titled with the file, the channel and ``detail`` (in brackets)."""
+    from rich.table import Table
+
+    return Table(title=f"{Path(summary['path']).name}  {summary['channel']}  ({detail})",
+                 title_justify="left")
+
+
+def plotter(plot: str | None) -> Callable[[list, str], None] | None:
+    """The figure writer :func:`emit` needs for ``--plot``, or ``None`` without one.
+
+    :mod:`randlidar_cli.plotting` (numpy; matplotlib when drawing) is imported only when
+    a figure is asked for.
+    """
+    if not plot:
+        return None
+    from randlidar_cli.plotting import draw
+
+    return draw
 
 
 def is_analog(waveform) -> bool:

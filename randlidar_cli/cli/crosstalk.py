@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import click
 
-from randlidar_cli.cli.options import METRES, POSITIVE_SECONDS, SECONDS, json_option, output_option
+from randlidar_cli.cli.options import (
+    METRES,
+    POSITIVE_SECONDS,
+    SECONDS,
+    json_option,
+    output_option,
+    plot_option,
+)
 from randlidar_cli.cli.range import pairing_options
 
 
@@ -23,21 +30,22 @@ from randlidar_cli.cli.range import pairing_options
               help="Group index n_g of air for the distance gate.")
 @json_option
 @output_option
+@plot_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
-            max_lag, offset, group_index, as_json, output, force):
+            max_lag, offset, group_index, as_json, output, force, plot):
     """Maximal cross-correlation (over the range gate) of every signal with every reference.
 
     Pairs as for `range` (--pair S1:R1 --pair S2:R2, or S<k>/R<k> labels); the listed pairs
     are the diagonal of the matrix, which must stand far above the rest.  Computed from
-    each trace's FFT taken once (300 channels welcome).
+    each trace's FFT taken once (300 channels welcome).  --plot FILE.png draws the matrix.
     """
     import numpy as np
 
     from randlidar_cli.analysis.crosstalk import crosstalk, gate_from_distances
-    from randlidar_cli.cli.common import emit
+    from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.range import name, resolve_pairs
     from randlidar_cli.errors import DataError
-    from randlidar_cli.results import Result
+    from randlidar_cli.results import Curve, Result
 
     gate = gate_from_distances(min_distance, max_distance, max_lag, offset, group_index)
     results = []
@@ -66,10 +74,12 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
                    "max_correlation": res.max_correlation, "lag_s": res.lag_s,
                    "diagonal_min": res.diagonal_min, "off_diagonal_max": res.off_diagonal_max}
         results.append(Result("crosstalk", summary,
-                              {"max_correlation": res.max_correlation, "lag_s": res.lag_s},
+                              {"max_correlation": res.max_correlation,
+                               "lag_s": Curve(res.lag_s, "s")},
                               {}, {"gate_s": list(gate), "window_s": window,
                                    "resample": resample}, sorted(set(paths))))
-    emit(results, as_json=as_json, output=output, force=force, render=_render)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
 
 
 def _on_grid(w, dt: float, resample: bool):

@@ -68,6 +68,12 @@ def channel_option(f: Callable) -> Callable:
                         help="Analyse only this channel (repeatable); default: all.")(f)
 
 
+def npy_dt_option(f: Callable) -> Callable:
+    """``--dt TIME``: the sample interval of a ``.npy`` capture without its sidecar."""
+    return click.option("--dt", type=str, default=None, metavar="TIME",
+                        help="Sample interval for a .npy file without its sidecar.")(f)
+
+
 def plot_option(f: Callable) -> Callable:
     """``--plot FILE.png``: a quick-look figure of the result."""
     return click.option("--plot", type=click.Path(dir_okay=False),

@@ -20,6 +20,7 @@ from randlidar_cli.cli.options import (
     SECONDS,
     json_option,
     output_option,
+    plot_option,
 )
 
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
@@ -155,20 +156,22 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
               show_default=True, help="At most this many targets per pair.")
 @json_option
 @output_option
+@plot_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
             offset, calibrate, at_distance, group_index, method, threshold, tolerance, truth,
-            max_targets, as_json, output, force):
+            max_targets, as_json, output, force, plot):
     """Distance from signal and reference traces by cross-correlation.
 
     INPUTS: SIGNAL REFERENCE files, or captures (globs welcome) with --signal/--reference,
     --pair S:R, or S<k>/R<k> labels.  Positive lag: the signal arrives after the
     reference; D = c (tau - tau0) / (2 n_g); resolution c FWHM / 2.  With --window (or
     segments): mean distance, precision (std), mean PSL and detection probability over
-    windows.
+    windows.  -o stores the correlation and 20 ns excerpts of both traces; --plot FILE.png
+    draws them.
     """
     from randlidar_cli.analysis.ranging import range_pair
-    from randlidar_cli.cli.common import emit
-    from randlidar_cli.results import Curve, Result
+    from randlidar_cli.cli.common import emit, plotter
+    from randlidar_cli.results import Curve, Result, trace_excerpt
 
     options = dict(resample=resample, window_s=window, min_distance_m=min_distance,
                    max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
@@ -184,14 +187,17 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
             s_path, r_path = paths[0], paths[-1]
             summary = {"signal": name(s_path, s), "reference": name(r_path, r),
                        **res.summary()}
-            curve = Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
-                          float(res.lags_s[1] - res.lags_s[0]))
-            results.append(Result("range", summary, {"correlation": curve},
+            curves = {"correlation": Curve(res.correlation, "", "lag", "s",
+                                           float(res.lags_s[0]),
+                                           float(res.lags_s[1] - res.lags_s[0])),
+                      "trace_reference": trace_excerpt(r), "trace_signal": trace_excerpt(s)}
+            results.append(Result("range", summary, curves,
                                   {"windows": res.window_table},
                                   {**options, "offset_s": tau0, "truth_m": truth,
                                    "calibrate": calibrate, "at_m": at_distance},
                                   sorted(set(paths))))
-    emit(results, as_json=as_json, output=output, force=force, render=_render)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
 
 
 def _render(results: list) -> None:

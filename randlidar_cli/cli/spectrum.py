@@ -2,54 +2,16 @@
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from pathlib import Path
-
 import click
 
 from randlidar_cli.cli.options import (
     HERTZ,
     channel_option,
     json_option,
+    npy_dt_option,
     output_option,
+    plot_option,
 )
-
-
-@contextmanager
-def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a rich bar on stderr, shown only once
-    the task has run for ``delay`` seconds (quick runs print nothing)."""
-    start = time.monotonic()
-    state: dict = {}
-
-    def update(done: int, total: int) -> None:
-        if "bar" not in state:
-            if time.monotonic() - start < delay or done >= total:
-                return
-            from rich.progress import Progress
-
-            from randlidar_cli.cli.options import stderr_console
-
-            state["bar"] = Progress(console=stderr_console(), transient=True)
-            state["bar"].start()
-            state["task"] = state["bar"].add_task(description, total=total)
-        state["bar"].update(state["task"], completed=done, total=total)
-
-    try:
-        yield update
-    finally:
-        if "bar" in state:
-            state["bar"].stop()
-
-
-def with_context(path: str | Path, label: str, exc: Exception) -> str:
-    """A one-line message naming the file and the channel."""
-    message = str(exc)
-    if not message.startswith(f"{label}:"):
-        message = f"{label}: {message}"
-    return f"{Path(path).name}: {message}"
 
 
 @click.command("spectrum")
@@ -67,13 +29,14 @@ def with_context(path: str | Path, label: str, exc: Exception) -> str:
               help="Upper edge of the analysed band [default: Nyquist].")
 @click.option("--smooth", type=HERTZ, default=None, metavar="FREQ",
               help="Smoothing for the -3/-10 dB bandwidths [default: band/200].")
-@click.option("--dt", type=str, default=None, metavar="TIME",
-              help="Sample interval for a .npy file without its sidecar.")
+@npy_dt_option
 @json_option
 @output_option
+@plot_option
 def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...],
             n_peaks: int, fmin: float | None, fmax: float | None, smooth: float | None,
-            dt: str | None, as_json: bool, output: str | None, force: bool) -> None:
+            dt: str | None, as_json: bool, output: str | None, force: bool,
+            plot: str | None) -> None:
     """Power spectral density of the mean-removed intensity, in V²/Hz (peaks in dB re
     1 V²/Hz), with its strongest peaks and half-power linewidths, the free spectral
     range of a comb and the round-trip time 1/FSR, the -3 dB, -10 dB and 80%-power
@@ -81,37 +44,31 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     FSR. Captures of any length are read block by block (bounded memory with --rbw).
 
     With --json, one JSON line per channel; -o FILE.h5 stores the spectrum (frequency
-    axis as start/step) with those figures and provenance."""
+    axis as start/step) and a 20 ns trace excerpt with those figures and provenance;
+    --plot FILE.png draws the trace excerpt and the spectrum."""
     from randlidar_cli.analysis import spectrum as sp
     from randlidar_cli.analysis.spectral_features import analyse
-    from randlidar_cli.cli.common import emit, load_capture, select
-    from randlidar_cli.cli.options import SECONDS
-    from randlidar_cli.errors import DataError
+    from randlidar_cli.cli.common import each_channel, emit, plotter
 
-    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
-    results = []
-    for path in files:
-        capture = load_capture(path, **options)
-        for w in select(capture, channels):
-            try:
-                with progress_bar(f"{capture.path.name} {w.label}") as progress:
-                    if rbw is None:
-                        spec = sp.periodogram(w, progress=progress)
-                    else:
-                        spec = sp.averaged_spectrum(w, rbw, progress=progress)
-                fig = analyse(spec, n_peaks=n_peaks, fmin=fmin or 0.0, fmax=fmax,
-                                 smooth=smooth)
-            except DataError as exc:
-                raise DataError(with_context(path, w.label, exc)) from None
-            results.append(_result(path, w, spec, fig))
-    emit(results, as_json=as_json, output=output, force=force, render=_render)
+    def one(path: str, w, progress) -> object:
+        if rbw is None:
+            spec = sp.periodogram(w, progress=progress)
+        else:
+            spec = sp.averaged_spectrum(w, rbw, progress=progress)
+        fig = analyse(spec, n_peaks=n_peaks, fmin=fmin or 0.0, fmax=fmax, smooth=smooth)
+        return _result(path, w, spec, fig)
+
+    results = each_channel(files, channels, dt, one)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
 
 
 def _result(path, w, spec, fig):
-    from randlidar_cli.results import Curve, Result
+    from randlidar_cli.cli.common import channel_result
+    from randlidar_cli.results import Curve
 
-    summary = {
-        "path": str(path), "channel": w.label, "rbw_hz": spec.rbw,
+    figures = {
+        "rbw_hz": spec.rbw,
         "peaks": [{"frequency_hz": p.frequency, "power_db": p.power_db,
                    "linewidth_hz": p.linewidth} for p in fig.peaks],
         "fsr_hz": fig.fsr, "round_trip_s": fig.round_trip,
@@ -123,14 +80,12 @@ def _result(path, w, spec, fig):
                   "noverlap": spec.nperseg // 2 if spec.window == "hann" else 0,
                   "averages": spec.averages, "bin_hz": spec.df, "rbw_hz": spec.rbw,
                   "psd_unit": spec.unit, "power_db_reference": f"1 {spec.unit}"}
-    curve = Curve(spec.psd, spec.unit, "frequency", "Hz", 0.0, spec.df)
-    return Result("spectrum", summary, {"psd": curve}, parameters=parameters,
-                  inputs=[Path(path)])
+    psd = Curve(spec.psd, spec.unit, "frequency", "Hz", 0.0, spec.df)
+    return channel_result("spectrum", path, w, figures, {"psd": psd}, parameters)
 
 
 def _render(results: list) -> None:
-    from rich.table import Table
-
+    from randlidar_cli.cli.common import channel_table
     from randlidar_cli.cli.options import stdout_console
     from randlidar_cli.units import format_quantity as q
 
@@ -138,9 +93,8 @@ def _render(results: list) -> None:
     for r in results:
         s, p = r.summary, r.parameters
         unit = p["psd_unit"].replace("^2", "²")
-        table = Table(title=f"{Path(s['path']).name}  {s['channel']}  ({p['window']}, "
-                            f"RBW {q(s['rbw_hz'], 'Hz')}, {p['averages']} average(s))",
-                      title_justify="left")
+        table = channel_table(s, f"{p['window']}, RBW {q(s['rbw_hz'], 'Hz')}, "
+                                 f"{p['averages']} average(s)")
         for column in ("frequency", f"density (dB re 1 {unit})", "linewidth"):
             table.add_column(column, justify="right")
         for peak in s["peaks"]:

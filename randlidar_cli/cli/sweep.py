@@ -7,7 +7,13 @@ from pathlib import Path
 
 import click
 
-from randlidar_cli.cli.options import METRES, POSITIVE_SECONDS, json_option, output_option
+from randlidar_cli.cli.options import (
+    METRES,
+    POSITIVE_SECONDS,
+    json_option,
+    output_option,
+    plot_option,
+)
 from randlidar_cli.cli.range import PSL_HELP, pairing_options
 
 
@@ -66,18 +72,20 @@ def truth_for(path: Path, label: str) -> dict:
 @click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
 @json_option
 @output_option
+@plot_option
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_shape,
             windows, window, min_distance, max_distance, tolerance, truth, seed, as_json,
-            output, force):
+            output, force, plot):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
 
     Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
     captures at several attenuations whose SNR comes from truth.json beside them or is
-    measured against a noise-only capture (--noise FILE).
+    measured against a noise-only capture (--noise FILE).  --plot FILE.png draws the
+    three curves (Fig. 5).
     """
     from randlidar_cli.analysis.ranging import range_pair
     from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
-    from randlidar_cli.cli.common import emit, load_capture
+    from randlidar_cli.cli.common import emit, load_capture, plotter
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Result
 
@@ -120,7 +128,8 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
                  {**options, "windows": windows, "window_s": window, "seed": seed,
                   "noise_shape": noise_shape, "snr_db": snr_text, "truth_m": truth},
                  inputs_used)],
-         as_json=as_json, output=output, force=force, render=_render)
+         as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
 
 
 def resolve(inputs, signal, reference, pairs):

@@ -9,10 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from randlidar_cli.results import TRACE_EXCERPT_S
+
 #: Largest input read again (SHA-256 checked) for its instrument and a trace excerpt, bytes.
 INPUT_READ_LIMIT = 256 << 20
 #: Length of the trace excerpt read from an input when the result stores none, seconds.
-EXCERPT_S = 20e-9
+EXCERPT_S = TRACE_EXCERPT_S
 FROM_INPUT = " (read from the input file, whose SHA-256 matches the stored one)"
 
 
@@ -62,7 +64,7 @@ def with_excerpts(result, cache: dict | None = None):
     import dataclasses
 
     from randlidar_cli.plotting._common import trace_curves
-    from randlidar_cli.results import Curve
+    from randlidar_cli.results import trace_excerpt
 
     if result.kind not in ("spectrum", "autocorr", "range") or trace_curves(result):
         return result
@@ -80,10 +82,7 @@ def with_excerpts(result, cache: dict | None = None):
             capture = _capture(item, {} if cache is None else cache)
             if capture is None:
                 return result
-            w = capture.get(label)
-            n = min(w.points, max(16, round(EXCERPT_S / w.dt)))
-            values = w.block(0, n, 0 if w.is_segmented else None)
-            curves[name] = Curve(values, w.y_units, "time", "s", w.t0, w.dt)
+            curves[name] = trace_excerpt(capture.get(label), EXCERPT_S)
     except (KeyError, ValueError):
         return result
     return dataclasses.replace(result, curves={**result.curves, **curves})
