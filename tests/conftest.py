@@ -16,3 +16,57 @@ def real_captures() -> Path:
     if not REAL.is_dir():
         pytest.skip(f"real captures not found at {REAL} (present in CI, absent in a clone)")
     return REAL
+
+
+#: Sample interval of the synthetic traces of :func:`delayed_traces` (128 GS/s).
+SYNTH_DT = 1 / 128e9
+
+
+@pytest.fixture(scope="session")
+def delayed_traces():
+    """A maker of band-limited Gaussian noise and delayed copies of it.
+
+    ``traces(n, delays_s, rng, band=1.5e9, pad=2048, dt=SYNTH_DT)`` returns one float64
+    array of ``n`` samples per delay: the same noise (Gaussian spectrum of half-width
+    ``band``) shifted by each delay (seconds), by a phase ramp, so sub-sample delays
+    are exact.
+    """
+    import numpy as np
+
+    def traces(n: int, delays_s, rng, band: float = 1.5e9, pad: int = 2048,
+               dt: float = SYNTH_DT) -> list:
+        w = rng.standard_normal(n + 2 * pad)
+        f = np.fft.rfftfreq(w.size, dt)
+        spec = np.fft.rfft(w) * np.exp(-0.5 * np.log(2) * (f / band) ** 2)
+        return [np.fft.irfft(spec * np.exp(-2j * np.pi * f * d), w.size)[pad:pad + n]
+                for d in delays_s]
+
+    return traces
+
+
+@pytest.fixture(scope="session")
+def run_cli():
+    """``run_cli(*args)``: the ``randlidar`` command run by click's CliRunner (args str-ed)."""
+    from click.testing import CliRunner
+
+    from randlidar_cli.cli import cli
+
+    def run(*args):
+        return CliRunner().invoke(cli, [str(a) for a in args])
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def png_size():
+    """``png_size(data)``: width and height in pixels from a PNG's IHDR chunk (checks the
+    signature)."""
+    import struct
+
+    def size(data: bytes) -> tuple[int, int]:
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", "not a PNG"
+        length, chunk = struct.unpack(">I4s", data[8:16])
+        assert chunk == b"IHDR" and length == 13
+        return struct.unpack(">II", data[16:24])
+
+    return size

@@ -4,12 +4,10 @@ import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from randlidar_cli import io
 from randlidar_cli.analysis import correlation as C
 from randlidar_cli.analysis.crosstalk import crosstalk
-from randlidar_cli.cli import cli
 from randlidar_cli.errors import RandlidarError
 from randlidar_cli.waveform import Waveform
 
@@ -18,20 +16,12 @@ N = 25_600
 LIGHT = 299_792_458.0
 
 
-def traces(n, delays_s, rng, band=1.5e9, pad=2048):
-    w = rng.standard_normal(n + 2 * pad)
-    f = np.fft.rfftfreq(w.size, DT)
-    spec = np.fft.rfft(w) * np.exp(-0.5 * np.log(2) * (f / band) ** 2)
-    return [np.fft.irfft(spec * np.exp(-2j * np.pi * f * d), w.size)[pad:pad + n]
-            for d in delays_s]
-
-
 @pytest.fixture(scope="module")
-def parallel(tmp_path_factory):
+def parallel(tmp_path_factory, delayed_traces):
     rng = np.random.default_rng(1)
-    r1, s1 = traces(N, [0, 2 * 0.16 / LIGHT], rng)
-    r2, s2 = traces(N, [0, 2 * 0.53 / LIGHT], rng)
-    noise = [traces(N, [0], rng)[0] * 0.3 for _ in range(3)]
+    r1, s1 = delayed_traces(N, [0, 2 * 0.16 / LIGHT], rng)
+    r2, s2 = delayed_traces(N, [0, 2 * 0.53 / LIGHT], rng)
+    noise = [delayed_traces(N, [0], rng)[0] * 0.3 for _ in range(3)]
     path = tmp_path_factory.mktemp("xt") / "parallel.h5"
     records = [("R1", r1), ("S1", s1 + noise[0]), ("R2", r2), ("S2", s2 + noise[1]),
                ("Smix", s1 + s2 + noise[2])]
@@ -39,12 +29,8 @@ def parallel(tmp_path_factory):
     return path
 
 
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
-
-
-def test_two_channels_found_and_matrix_diagonal(parallel):
-    out = run("crosstalk", parallel, "--pair", "S1:R1", "--pair", "S2:R2", "--json",
+def test_two_channels_found_and_matrix_diagonal(parallel, run_cli):
+    out = run_cli("crosstalk", parallel, "--pair", "S1:R1", "--pair", "S2:R2", "--json",
               "--min-distance", "0", "--max-distance", "1m")
     assert out.exit_code == 0, out.output
     got = json.loads(out.output)
@@ -55,25 +41,25 @@ def test_two_channels_found_and_matrix_diagonal(parallel):
     lag = np.array(got["lag_s"])
     assert LIGHT * lag[0, 0] / 2 == pytest.approx(0.16, abs=4e-3)   # whole samples
     assert LIGHT * lag[1, 1] / 2 == pytest.approx(0.53, abs=4e-3)
-    ranged = run("range", parallel, "--json", "--min-distance", "0", "--max-distance", "1m")
+    ranged = run_cli("range", parallel, "--json", "--min-distance", "0", "--max-distance", "1m")
     lines = [json.loads(line) for line in ranged.output.splitlines()]
     assert [round(x["distance_m"], 2) for x in lines] == [0.16, 0.53]   # auto S<k>:R<k>
 
 
-def test_mixed_signal_correlates_with_both_references(parallel):
-    out = run("crosstalk", parallel, "--pair", "Smix:R1", "--pair", "Smix:R2", "--json",
+def test_mixed_signal_correlates_with_both_references(parallel, run_cli):
+    out = run_cli("crosstalk", parallel, "--pair", "Smix:R1", "--pair", "Smix:R2", "--json",
               "--max-lag", "5ns")
     got = json.loads(out.output)
     assert got["signals"] == ["parallel.h5:Smix"] and got["off_diagonal_max"] is None
     assert got["diagonal_min"] > 0.4
     lag = np.array(got["lag_s"])[0]
     np.testing.assert_allclose(LIGHT * lag / 2, [0.16, 0.53], atol=4e-3)
-    assert "0.9" in run("crosstalk", parallel, "--pair", "S1:R1").output  # rich table
+    assert "0.9" in run_cli("crosstalk", parallel, "--pair", "S1:R1").output  # rich table
 
 
-def test_library_matrix_equals_pairwise_correlations():
+def test_library_matrix_equals_pairwise_correlations(delayed_traces):
     rng = np.random.default_rng(2)
-    refs = C.normalise(np.array([traces(4096, [0], rng)[0] for _ in range(3)]))
+    refs = C.normalise(np.array([delayed_traces(4096, [0], rng)[0] for _ in range(3)]))
     sigs = np.roll(refs, 40, axis=1) + 0.2 * rng.standard_normal(refs.shape)
     res = crosstalk(sigs, refs, DT, (-1e-9, 1e-9))
     for i in range(3):
@@ -84,11 +70,11 @@ def test_library_matrix_equals_pairwise_correlations():
     assert res.diagonal_min > 0.9 > 0.2 > res.off_diagonal_max
 
 
-def test_bad_inputs(parallel, tmp_path):
+def test_bad_inputs(parallel, tmp_path, run_cli):
     for args, message in [(("--pair", "S1:R1", "--window", "1us"), "longer than the trace"),
                           (("--pair", "S1", ), "SIGNAL:REFERENCE"),
                           (("--pair", "S9:R1",), "no waveform labelled")]:
-        out = run("crosstalk", parallel, *args)
+        out = run_cli("crosstalk", parallel, *args)
         assert out.exit_code == 1, out.output
         assert message in str(out.exception)
         assert isinstance(out.exception, RandlidarError | KeyError)

@@ -4,11 +4,9 @@ import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from randlidar_cli import io
 from randlidar_cli.analysis import sweep as S
-from randlidar_cli.cli import cli
 from randlidar_cli.waveform import Waveform
 
 DT = 1 / 128e9
@@ -16,21 +14,9 @@ WINDOW = 25_600
 LIGHT = 299_792_458.0
 
 
-def traces(n, delays_s, rng, band=1.5e9, pad=2048):
-    w = rng.standard_normal(n + 2 * pad)
-    f = np.fft.rfftfreq(w.size, DT)
-    spec = np.fft.rfft(w) * np.exp(-0.5 * np.log(2) * (f / band) ** 2)
-    return [np.fft.irfft(spec * np.exp(-2j * np.pi * f * d), w.size)[pad:pad + n]
-            for d in delays_s]
-
-
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
-
-
-def test_added_noise_has_the_asked_snr():
+def test_added_noise_has_the_asked_snr(delayed_traces):
     rng = np.random.default_rng(0)
-    (x,) = traces(8 * WINDOW, [0], rng)
+    (x,) = delayed_traces(8 * WINDOW, [0], rng)
     for shape in ("shaped", "white"):
         noisy = S.add_noise(x, 4.0, rng, shape)
         noise = noisy - (x - x.mean()) / x.std()
@@ -40,13 +26,13 @@ def test_added_noise_has_the_asked_snr():
                                  10 * np.log10(4), abs=0.1)
 
 
-def test_sweep_falls_at_low_snr_as_in_fig5(tmp_path):
+def test_sweep_falls_at_low_snr_as_in_fig5(tmp_path, delayed_traces, run_cli):
     rng = np.random.default_rng(1)
-    r, s = traces(20 * WINDOW, [0, 2 * 0.30 / LIGHT], rng)
+    r, s = delayed_traces(20 * WINDOW, [0, 2 * 0.30 / LIGHT], rng)
     path = tmp_path / "clean.h5"
     io.write([Waveform(r.astype(np.float32), DT, label="R1"),
               Waveform(s.astype(np.float32), DT, label="S1")], path)
-    out = run("sweep", path, "--snr-db", "-16,4,10", "--windows", "20", "--truth", "30cm",
+    out = run_cli("sweep", path, "--snr-db", "-16,4,10", "--windows", "20", "--truth", "30cm",
               "--min-distance", "0", "--max-distance", "1m", "--json", "-o", tmp_path / "o.h5")
     assert out.exit_code == 0, out.output
     got = json.loads(out.output)
@@ -59,9 +45,9 @@ def test_sweep_falls_at_low_snr_as_in_fig5(tmp_path):
     assert (tmp_path / "o.h5").exists()
 
 
-def test_snr_from_truth_json(tmp_path):
+def test_snr_from_truth_json(tmp_path, delayed_traces, run_cli):
     rng = np.random.default_rng(2)
-    r, s = traces(4 * WINDOW, [0, 2 * 0.2 / LIGHT], rng)
+    r, s = delayed_traces(4 * WINDOW, [0, 2 * 0.2 / LIGHT], rng)
     captures = []
     for snr in (0.0, 8.0):
         name = f"c{snr:g}.h5"
@@ -71,9 +57,9 @@ def test_snr_from_truth_json(tmp_path):
         captures.append({"file": name, "traces": [{"label": "S1", "snr_db": snr,
                                                    "distance_m": 0.2}]})
     (tmp_path / "truth.json").write_text(json.dumps({"captures": captures}))
-    out = run("sweep", tmp_path / "c*.h5", "--windows", "4", "--json", "--max-distance", "1m")
+    out = run_cli("sweep", tmp_path / "c*.h5", "--windows", "4", "--json", "--max-distance", "1m")
     assert out.exit_code == 0, out.output
     got = json.loads(out.output)
     assert got["snr_db"] == [0.0, 8.0] and got["detection_probability"] == [1.0, 1.0]
-    bad = run("sweep", tmp_path / "c0.h5", "--snr-db", "1:0:1")
+    bad = run_cli("sweep", tmp_path / "c0.h5", "--snr-db", "1:0:1")
     assert bad.exit_code == 1 and "start:stop:step" in str(bad.exception)
