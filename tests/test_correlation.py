@@ -137,20 +137,22 @@ def test_fwhm_of_a_gaussian_and_lobe_of_a_sinc():
     assert np.isnan(C.fwhm(np.ones(9), 4, 1.0))
 
 
+@pytest.mark.parametrize("block", [None, 0, 64, 150])
 @pytest.mark.parametrize("gate", [None, (0.0, 40e-9), (-30e-9, -5e-9), (-9e-9, 25e-9)])
-def test_float32_pairs_match_scipy_per_row(gate):
-    """Batched float32 windows against ``scipy.signal.correlate`` row by row (float64)."""
+def test_float32_pairs_match_scipy_per_row(gate, block):
+    """Batched float32 windows (one long FFT, or overlap-save blocks; rows in chunks of
+    2) against ``scipy.signal.correlate`` row by row (float64)."""
     rng = np.random.default_rng(9)
     sig = rng.standard_normal((5, 300)).astype(np.float32) * 40 + 1000  # DC offset
     ref = rng.standard_normal((5, 300)).astype(np.float32)
     sig[:, 20:] += 30 * ref[:, :-20]
-    lags, c = C.xcorr_pairs(sig, ref, 1e-9, gate)
+    lags, c = C.xcorr_pairs(sig, ref, 1e-9, gate, chunk=2, block=block)
     assert c.dtype == np.float32 and c.shape == (5, lags.size)
     k = np.rint(lags / 1e-9).astype(int)
     for i in range(5):
         full = scipy.signal.correlate(C.normalise(sig[i]), C.normalise(ref[i])) / 300
         np.testing.assert_allclose(c[i], full[k + 299], atol=2e-6)
-    same = C.xcorr_pairs(ref, ref, 1e-9, gate)[1]
+    same = C.xcorr_pairs(ref, ref, 1e-9, gate, block=block)[1]
     if gate is None or gate[0] <= 0 <= gate[1]:
         np.testing.assert_allclose(same[:, k == 0], 1.0, atol=1e-6)
 
@@ -159,7 +161,16 @@ def test_pairs_refuse_constant_rows_and_mismatched_shapes():
     rows = np.random.default_rng(10).standard_normal((3, 50))
     bad = rows.copy()
     bad[1] = 2.5
-    with pytest.raises(DataError, match=r"reference \(row 1\) has no variance"):
-        C.xcorr_pairs(rows, bad, 1e-9)
+    for block in (0, 16):
+        with pytest.raises(DataError, match=r"reference \(row 1\) has no variance"):
+            C.xcorr_pairs(rows, bad, 1e-9, 5e-9, block=block, chunk=1)
     with pytest.raises(DataError, match="differ"):
         C.xcorr_pairs(rows, rows[:2], 1e-9)
+
+
+def test_block_choice_narrow_gates_only():
+    from randlidar_cli.analysis._fftpairs import choose_block
+
+    assert choose_block(25_600, 0, 853) > 0            # 0-1 m at 128 GS/s: blocks
+    assert choose_block(25_600, -25_599, 25_599) == 0  # every lag: one long FFT
+    assert choose_block(100, -99, 99) == 0

@@ -25,6 +25,7 @@ import math
 import numpy as np
 import scipy.fft as sfft
 
+from randlidar_cli.analysis._fftpairs import checked_std, correlate_rows
 from randlidar_cli.analysis.peakshape import central_lobe, fwhm, peak_offset
 from randlidar_cli.errors import DataError
 
@@ -32,6 +33,7 @@ __all__ = ["LagRange", "central_lobe", "fwhm", "lag_indices", "normalise", "peak
            "xcorr", "xcorr_batch", "xcorr_max", "xcorr_pairs"]
 
 LagRange = float | tuple[float, float] | None
+
 
 
 def normalise(x: np.ndarray, name: str = "trace", dtype: type = np.float64) -> np.ndarray:
@@ -61,45 +63,9 @@ def normalise(x: np.ndarray, name: str = "trace", dtype: type = np.float64) -> n
         raise DataError(f"{name}: no samples")
     mean = a.mean(axis=-1, keepdims=True, dtype=np.float64)
     a -= mean.astype(dtype)
-    std = _checked_std(a, mean, name)
+    std = checked_std(a, mean, name)
     a /= std.astype(dtype)
     return a
-
-
-def _checked_std(centred: np.ndarray, mean: np.ndarray, name: str) -> np.ndarray:
-    """Population std (float64, keepdims) of mean-removed rows; DataError if constant."""
-    std = np.sqrt(np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
-                  / centred.shape[-1])[..., np.newaxis]
-    # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
-    bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
-    if bad.any():
-        where = (f" (row {int(np.flatnonzero(bad.reshape(-1))[0])})"
-                 if centred.ndim > 1 else "")
-        raise DataError(f"{name}{where} has no variance (constant samples)")
-    return std
-
-
-def _centre_into(x: np.ndarray, out: np.ndarray, name: str) -> np.ndarray:
-    """Write the rows of ``x`` minus their means into ``out``; return their std.
-
-    Same arithmetic as :func:`normalise` (``x`` cast to ``out.dtype`` first, float64
-    sums) but without the division: callers scale the few correlation values they keep.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, 1), float64
-        Population standard deviation of each row (input units).
-    """
-    if x.shape[-1] == 0:
-        raise DataError(f"{name}: no samples")
-    mean = x.mean(axis=-1, keepdims=True, dtype=np.float64)
-    if x.dtype == out.dtype:
-        np.subtract(x, mean.astype(out.dtype), out=out)
-    else:
-        out[...] = x                      # ints -> float first (no wrap-around)
-        mean = out.mean(axis=-1, keepdims=True, dtype=np.float64)
-        out -= mean.astype(out.dtype)
-    return _checked_std(out, mean, name)
 
 
 def lag_indices(max_lag: LagRange, dt: float, n_signal: int, n_reference: int
@@ -161,13 +127,15 @@ def xcorr(signal: np.ndarray, reference: np.ndarray, dt: float, max_lag: LagRang
 
 def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
                 max_lag: LagRange = None, *, dtype: type = np.float32,
-                workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+                workers: int = 1, chunk: int | None = None, block: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Correlate row ``i`` of ``signals`` with row ``i`` of ``references`` (windows).
 
-    All rows go through one batched real FFT (signals and references together, length
-    ``next_fast_len(N + K)`` for lags up to ``K`` samples), one product and one batched
-    inverse FFT; the normalisation (means, standard deviations) is one vectorised pass
-    and the division by ``N * std_s * std_r`` touches only the lags kept.
+    Rows are batched, a few at a time (:mod:`~randlidar_cli.analysis._fftpairs`): one
+    real FFT of length ``next_fast_len(N + K)`` per row for lags up to ``K`` samples, or,
+    for a gate narrow against ``N``, overlap-save blocks whose cross-spectra are summed
+    before one short inverse FFT.  Means are removed while copying into the padded FFT
+    input; the division by ``N * std_s * std_r`` touches only the lags kept.
 
     Parameters
     ----------
@@ -182,6 +150,11 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
         ~1e-7 relative; float64 for 1e-12).
     workers : int
         Threads of :mod:`scipy.fft` (1 default: machines are shared; -1 all cores).
+    chunk : int, optional
+        Rows transformed at a time (default: about 2 MiB of FFT input).
+    block : int, optional
+        Overlap-save FFT length in samples (default: chosen by operation count; 0: one
+        long FFT per row).  Same result either way, to float rounding.
 
     Returns
     -------
@@ -196,28 +169,10 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
         normalise(s, "signal", dtype)
         normalise(r, "reference", dtype)
         raise DataError(f"signal windows {s.shape} and reference windows {r.shape} differ")
-    n_rows, n_points = s.shape
-    if n_points == 0:
+    if s.shape[1] == 0:
         raise DataError("signal: no samples")
-    lo, hi = lag_indices(max_lag, dt, n_points, n_points)
-    length = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
-    buf = np.empty((2, n_rows, length), dtype)
-    buf[:, :, n_points:] = 0
-    std_s = _centre_into(s, buf[0, :, :n_points], "signal")
-    std_r = _centre_into(r, buf[1, :, :n_points], "reference")
-    spec = sfft.rfft(buf, axis=-1, workers=workers, overwrite_x=True)   # (2, n, F)
-    del buf
-    cross = spec[0]
-    cross *= np.conjugate(spec[1], out=spec[1])
-    full = sfft.irfft(cross, length, axis=-1, workers=workers, overwrite_x=True)
-    if lo >= 0:
-        c = full[:, lo:hi + 1]
-    elif hi < 0:
-        c = full[:, length + lo:length + hi + 1]
-    else:
-        c = np.concatenate([full[:, length + lo:], full[:, :hi + 1]], axis=1)
-    scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
-    c = np.multiply(c, scale, out=c if c.base is None else None)
+    lo, hi = lag_indices(max_lag, dt, s.shape[1], s.shape[1])
+    c = correlate_rows(s, r, lo, hi, np.dtype(dtype), workers, chunk, block)
     return np.arange(lo, hi + 1) * dt, c
 
 

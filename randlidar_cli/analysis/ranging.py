@@ -276,7 +276,7 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                max_distance_m: float | None = None, offset_s: float = 0.0,
                n_group: float = 1.0, threshold_db: float = 3.0, method: str = "gaussian",
                tolerance_m: float = 0.01, truth_m: float | None = None,
-               max_targets: int = 8) -> RangeResult:
+               max_targets: int = 8, workers: int = 1) -> RangeResult:
     """Range one signal/reference pair, window by window.
 
     Parameters
@@ -296,6 +296,8 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     tolerance_m : float, metres
         A window counts as a detection when detected and within this of ``truth_m`` (or
         of the median distance when no truth is given).
+    workers : int
+        FFT threads (:func:`~randlidar_cli.analysis.correlation.xcorr_pairs`; 1 default).
 
     Returns
     -------
@@ -313,7 +315,7 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                                                                     n_group) - residual
     hi = math.inf if max_distance_m is None else lag_from_distance(max_distance_m, offset_s,
                                                                    n_group) - residual
-    lags, c = corr.xcorr_pairs(sw, rw, dt, (float(lo), float(hi)))
+    lags, c = corr.xcorr_pairs(sw, rw, dt, (float(lo), float(hi)), workers=workers)
     lags = lags + residual
     per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method)
     lag_w, dist_w = per["lag_s"], per["distance_m"]

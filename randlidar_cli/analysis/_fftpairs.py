@@ -1,0 +1,169 @@
+"""Engine of :func:`~randlidar_cli.analysis.correlation.xcorr_pairs`: many windows at once.
+
+Row ``i`` of ``s`` is correlated with row ``i`` of ``r`` over the lags ``lo..hi`` (whole
+samples) with the convention of :mod:`~randlidar_cli.analysis.correlation`::
+
+    c[i, k] = sum_t s_i[t + k] r_i[t] / (N * std(s_i) * std(r_i))    (means removed)
+
+Two FFT schemes, both batched over rows (pocketfft then transforms several rows at once
+with SIMD) and run a few rows at a time (``_CHUNK_BYTES``) so that the working set stays
+in the cache of a shared machine:
+
+* one FFT per row of length ``next_fast_len(N + max(|lo|, |hi|))``;
+* overlap-save blocks for a narrow gate: the reference is cut into blocks of ``B``
+  samples, each paired with the stretch of signal it reaches,
+  ``s[b*B + lo : b*B + B + hi]``, and the block cross-spectra are summed before a single
+  short inverse FFT of length ``M >= B + W - 1`` (``W = hi - lo + 1``).  Fewer operations
+  than the long FFT when ``W`` is a small part of ``N`` (e.g. the 854 lags of a 0-1 m
+  gate in 25,600 samples).
+
+The means are removed in the time domain (float64 sums) while the rows are copied into
+the zero-padded FFT input; the division by ``N * std_s * std_r`` is applied to the lags
+kept only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft as sfft
+from numpy.lib.stride_tricks import sliding_window_view
+
+from randlidar_cli.errors import DataError
+
+# FFT input handled at a time (S and R of a few windows): fits the caches of a shared
+# machine, yet batches enough rows for pocketfft's SIMD
+_CHUNK_BYTES = 2 << 20
+
+
+def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0
+                ) -> np.ndarray:
+    """Population std (float64, keepdims) of mean-removed rows; DataError if constant.
+
+    ``row0`` is the index of the first row in the caller's array (for the message).
+    """
+    std = np.sqrt(np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
+                  / centred.shape[-1])[..., np.newaxis]
+    # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
+    bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
+    if bad.any():
+        where = (f" (row {row0 + int(np.flatnonzero(bad.reshape(-1))[0])})"
+                 if centred.ndim > 1 else "")
+        raise DataError(f"{name}{where} has no variance (constant samples)")
+    return std
+
+
+def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.ndarray:
+    """Write the rows of ``x`` minus their means into ``out``; return their std.
+
+    Same arithmetic as :func:`~randlidar_cli.analysis.correlation.normalise` (``x`` cast
+    to ``out.dtype`` first, float64 sums) without the division.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 1), float64
+        Population standard deviation of each row (input units).
+    """
+    mean = x.mean(axis=-1, keepdims=True, dtype=np.float64)
+    if x.dtype == out.dtype:
+        np.subtract(x, mean.astype(out.dtype), out=out)
+    else:
+        out[...] = x                      # ints -> float first (no wrap-around)
+        mean = out.mean(axis=-1, keepdims=True, dtype=np.float64)
+        out -= mean.astype(out.dtype)
+    return checked_std(out, mean, name, row0)
+
+
+def choose_block(n_points: int, lo: int, hi: int) -> int:
+    """Overlap-save block FFT length ``M`` for lags ``lo..hi``, or 0 (one long FFT).
+
+    Operation counts ``n log2 n`` per real FFT: blocks are used when they save at least
+    15 % over ``3 L log2 L`` (two forward, one inverse transform of length ``L``).
+    """
+    width = hi - lo + 1
+    long_fft = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    best, best_cost = 0, 0.85 * 3 * long_fft * math.log2(long_fft)
+    for factor in (2, 3, 4, 6, 8, 12, 16):
+        m = sfft.next_fast_len(factor * width, real=True)
+        if m >= n_points:
+            break
+        blocks = -(-n_points // (m - width + 1))
+        cost = (2 * blocks + 1) * m * math.log2(m) + blocks * m  # + the segment copies
+        if cost < best_cost:
+            best, best_cost = m, cost
+    return best
+
+
+def correlate_rows(s: np.ndarray, r: np.ndarray, lo: int, hi: int, dtype, workers: int,
+                   chunk: int | None = None, block: int | None = None) -> np.ndarray:
+    """``c`` of shape ``(n, hi - lo + 1)`` (module convention), ``dtype``.
+
+    ``block``: overlap-save FFT length (``None``: :func:`choose_block`; 0: one long FFT;
+    a length below ``hi - lo + 1`` is raised to it).
+    """
+    n_rows, n_points = s.shape
+    if block is None:
+        block = choose_block(n_points, lo, hi)
+    out = np.empty((n_rows, hi - lo + 1), dtype)
+    run = _long_fft if not block else _overlap_save
+    run(s, r, lo, hi, out, workers, chunk, block)
+    return out
+
+
+def _rows_per_chunk(chunk: int | None, bytes_per_row: int, n_rows: int) -> int:
+    return max(1, min(n_rows, chunk or _CHUNK_BYTES // bytes_per_row))
+
+
+def _long_fft(s, r, lo, hi, out, workers, chunk, block):
+    n_rows, n_points = s.shape
+    dtype = out.dtype
+    length = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    chunk = _rows_per_chunk(chunk, 2 * length * dtype.itemsize, n_rows)
+    buf = np.zeros((2, chunk, length), dtype)    # the tail [n_points:] stays zero
+    for i0 in range(0, n_rows, chunk):
+        rows = min(chunk, n_rows - i0)
+        part = buf[:, :rows]
+        std_s = centre_into(s[i0:i0 + rows], part[0, :, :n_points], "signal", i0)
+        std_r = centre_into(r[i0:i0 + rows], part[1, :, :n_points], "reference", i0)
+        spec = sfft.rfft(part, axis=-1, workers=workers)                # (2, rows, F)
+        cross = spec[0]
+        cross *= np.conjugate(spec[1], out=spec[1])
+        full = sfft.irfft(cross, length, axis=-1, workers=workers, overwrite_x=True)
+        scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
+        dest = out[i0:i0 + rows]
+        if lo >= 0 or hi < 0:   # one stretch (negative lags wrap to the end of the circle)
+            start = lo if lo >= 0 else length + lo
+            np.multiply(full[:, start:start + hi - lo + 1], scale, out=dest)
+        else:
+            np.multiply(full[:, length + lo:], scale, out=dest[:, :-lo])
+            np.multiply(full[:, :hi + 1], scale, out=dest[:, -lo:])
+
+
+def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
+    n_rows, n_points = s.shape
+    dtype = out.dtype
+    width = hi - lo + 1
+    length = max(int(block), width)
+    step = length - width + 1                      # reference samples per block
+    blocks = -(-n_points // step)
+    left = max(0, -lo)                             # signal zeros before t = 0
+    padded_len = left + blocks * step + max(0, hi) + length
+    chunk = _rows_per_chunk(chunk, 2 * blocks * length * dtype.itemsize, n_rows)
+    s_pad = np.zeros((chunk, padded_len), dtype)   # zero outside the window
+    r_pad = np.zeros((chunk, blocks * step), dtype)
+    starts = left + lo + np.arange(blocks) * step  # >= 0
+    for i0 in range(0, n_rows, chunk):
+        rows = min(chunk, n_rows - i0)
+        std_s = centre_into(s[i0:i0 + rows], s_pad[:rows, left:left + n_points], "signal",
+                            i0)
+        std_r = centre_into(r[i0:i0 + rows], r_pad[:rows, :n_points], "reference", i0)
+        segments = sliding_window_view(s_pad[:rows], length, axis=-1)[:, starts]
+        spec = sfft.rfft(segments, axis=-1, workers=workers)          # (rows, nb, F)
+        r_spec = sfft.rfft(r_pad[:rows].reshape(rows, blocks, step), length, axis=-1,
+                           workers=workers)
+        spec *= np.conjugate(r_spec, out=r_spec)
+        full = sfft.irfft(spec.sum(axis=1), length, axis=-1, workers=workers,
+                          overwrite_x=True)
+        scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
+        np.multiply(full[:, :width], scale, out=out[i0:i0 + rows])
