@@ -101,7 +101,7 @@ def with_context(path: str | Path, label: str, exc: Exception) -> str:
     return f"{Path(path).name}: {message}"
 
 
-def each_channel(files: Sequence[str], channels: Sequence[str], dt: str | None,
+def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None,
                  analyse: Callable[[str, object, Callable[[int, int], None]], object]
                  ) -> list:
     """Run a per-channel analysis over every selected channel of every file.
@@ -112,8 +112,8 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: str | None,
         Capture paths.
     channels : sequence of str
         Labels from ``--channel`` (empty: every analog record).
-    dt : str or None
-        ``--dt`` as typed (sample interval of a ``.npy`` file without its sidecar).
+    dt : float or None, seconds
+        ``--dt``: sample interval of a ``.npy`` file without its sidecar.
     analyse : callable
         ``analyse(path, waveform, progress)``, returning one result; run with a
         :func:`progress_bar` naming the file and channel.
@@ -128,9 +128,8 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: str | None,
     DataError
         From ``analyse``, with the file and channel named in its one-line message.
     """
-    from randlidar_cli.cli.options import SECONDS
 
-    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
+    options = {"dt": dt} if dt else {}
     results = []
     for path in files:
         capture = load_capture(path, **options)

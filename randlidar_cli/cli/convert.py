@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import click
 
+from randlidar_cli.cli.options import npy_dt_option
+
 
 @click.command("convert")
 @click.argument("source", type=click.Path(dir_okay=False))
 @click.argument("target", type=click.Path(dir_okay=False))
 @click.option("--channel", "channels", multiple=True, metavar="LABEL",
               help="Convert only this channel (repeatable); .npy output needs exactly one.")
-@click.option("--dt", type=str, default=None, metavar="TIME",
-              help="Sample interval when SOURCE is a .npy file without its sidecar.")
+@npy_dt_option
 @click.option("--force", is_flag=True, help="Replace TARGET if it exists.")
-def command(source: str, target: str, channels: tuple[str, ...], dt: str | None,
+def command(source: str, target: str, channels: tuple[str, ...], dt: float | None,
             force: bool) -> None:
     """Convert SOURCE to the format named by TARGET's extension (.bin, .h5, .csv,
     .tsv, .npy). Samples are kept exactly (float32 volts); dt, t0, labels and the
@@ -22,7 +23,6 @@ def command(source: str, target: str, channels: tuple[str, ...], dt: str | None,
 
     from randlidar_cli import io
     from randlidar_cli.cli.common import load_capture
-    from randlidar_cli.cli.options import SECONDS
     from randlidar_cli.errors import FormatError
 
     if Path(source).resolve() == Path(target).resolve():
@@ -30,7 +30,7 @@ def command(source: str, target: str, channels: tuple[str, ...], dt: str | None,
     io.writer_for(target)  # unknown extension: fail before reading anything
     if Path(target).exists() and not force:
         raise FormatError(target, "exists already (use --force to replace it)")
-    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
+    options = {"dt": dt} if dt else {}
     capture = load_capture(source, **options)
     waveforms = [capture.get(c) for c in channels] if channels else list(capture.waveforms)
     io.write(waveforms, target, force=force)

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import click
 
-from randlidar_cli.cli.options import json_option
+from randlidar_cli.cli.options import json_option, npy_dt_option
 
 
 @click.command("info")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @json_option
-@click.option("--dt", type=str, default=None, metavar="TIME",
-              help="Sample interval for a .npy file without its sidecar.")
+@npy_dt_option
 @click.option("--check", is_flag=True,
               help="Also scan every sample (block by block) for NaN or infinite values; "
                    "the first one is reported with its position and the exit status is 1.")
-def command(files: tuple[str, ...], as_json: bool, dt: str | None, check: bool) -> None:
+def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool) -> None:
     """Show each file's waveform records: label, points, segments, sample rate, duration,
     y units, instrument and date. With --json, one JSON object per file.
 
@@ -23,9 +22,9 @@ def command(files: tuple[str, ...], as_json: bool, dt: str | None, check: bool) 
     opens at once; --check reads every sample."""
     from randlidar_cli.capture_info import describe
     from randlidar_cli.cli.common import load_capture, select
-    from randlidar_cli.cli.options import SECONDS, echo_json
+    from randlidar_cli.cli.options import echo_json
 
-    options = {"dt": SECONDS.convert(dt, None, None)} if dt else {}
+    options = {"dt": dt} if dt else {}
     for path in files:
         capture = load_capture(path, **options)
         if check:

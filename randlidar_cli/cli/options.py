@@ -70,7 +70,7 @@ def channel_option(f: Callable) -> Callable:
 
 def npy_dt_option(f: Callable) -> Callable:
     """``--dt TIME``: the sample interval of a ``.npy`` capture without its sidecar."""
-    return click.option("--dt", type=str, default=None, metavar="TIME",
+    return click.option("--dt", type=POSITIVE_SECONDS, default=None,
                         help="Sample interval for a .npy file without its sidecar.")(f)
 
 

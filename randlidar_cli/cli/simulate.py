@@ -49,6 +49,14 @@ class Position(click.ParamType):
 @click.option("--reference-snr", type=DECIBELS, help="SNR of the reference traces "
               "[default: as --snr].")
 @click.option("--no-noise", is_flag=True, help="No detection noise.")
+@click.option("--noise-band", type=click.Choice(["detector", "scope", "white"]),
+              default="detector", show_default=True,
+              help="Spectrum of the detection noise: 'detector' shapes Gaussian noise by "
+                   "the photodetector response then the scope filter (an amplified "
+                   "detector's own noise, band-limited like the signal); 'scope' passes "
+                   "white noise through the scope filter only; 'white' is white up to "
+                   "the ADC's Nyquist frequency (the paper's simulation). The SNR "
+                   "definition is the same for all three.")
 @click.option("--distance", "distances", type=METRES, multiple=True,
               help="Target distance (repeatable: a D series for 'single', one per channel "
                    "for 'parallel'/'mixed').")
@@ -98,12 +106,20 @@ class Position(click.ParamType):
 @click.option("--scan-step", type=METRES, default="0.2mm", show_default=True)
 @click.option("--scan-extent", type=METRES, default="0.6mm", show_default=True,
               help="Half-width of the scan grid around the fixed detector.")
+@click.option("--beam-profile", is_flag=True,
+              help="scan: keep the physical mean-intensity profile (Channel 2's mean is "
+                   "I(r)/I(fixed), so the scan measures the beam) instead of scaling "
+                   "every position to mean intensity 1.")
 def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opts) -> None:
     """Write synthetic random-LiDAR captures with a known answer.
 
     SCENE is single (Fig. 4), parallel (Fig. 6), mixed (Fig. 7), degenerate or detuned
     (Fig. 1) or scan (Fig. 3).  Every parameter, the seed and the true delay and
     distance of every channel go to DIR/truth.json.
+
+    scan writes DIR/scan.csv with columns file, x_m, y_m (the scanned detector) and
+    fixed_x_m, fixed_y_m (the fixed detector, the same on every row), detector plane,
+    metres; --beam-profile keeps the beam's mean-intensity profile across positions.
     """
     import sys
 
@@ -124,7 +140,7 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         gain_v_per_a=None if (o["no_gain"] or ideal) else o["gain"],
         power_w=o["power"],
         bits=None if (o["no_quantisation"] or ideal) else o["bits"],
-        full_scale_v=o["full_scale"])
+        full_scale_v=o["full_scale"], noise_band=o["noise_band"])
     if o["detector_order"] < 1:
         raise SimulationError("--detector-order must be at least 1")
     cfg = SceneConfig(
@@ -139,7 +155,7 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         radius_w0=o["radius"], attenuation_db=o["attenuation"],
         group_index=o["group_index"], isolation=not o["no_isolation"],
         coherent=not o["incoherent"], scan_step_m=o["scan_step"],
-        scan_extent_m=o["scan_extent"], fmt=fmt)
+        scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"], fmt=fmt)
 
     def progress(done: int, total: int) -> None:
         if total > 1:
