@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -181,16 +183,88 @@ def test_unisolated_echo_no_longer_correlates(tmp_path):
     assert peak < 0.3
 
 
-@pytest.mark.parametrize("snr", [3.0, 10.0, 25.0])
-def test_written_trace_has_the_requested_snr(tmp_path, snr):
+@pytest.mark.parametrize("snr,band", [(3.0, "detector"), (10.0, "detector"),
+                                      (25.0, "detector"), (3.0, "scope"), (3.0, "white")])
+def test_written_trace_has_the_requested_snr(tmp_path, snr, band):
     from randlidar_cli import io
 
-    truth, out = _run(tmp_path, "detuned", name="noisy", snr_db=(snr,), seed=4)
+    det = DetectionParams(noise_band=band)
+    truth, out = _run(tmp_path, "detuned", name="noisy", snr_db=(snr,), seed=4, detection=det)
     clean_truth, clean_out = _run(tmp_path, "detuned", name="clean", snr_db=(None,), seed=4)
+    assert truth["detection"]["noise_band"] == band
+    assert truth["detection"]["noise_band_definition"]
     noisy = io.read(out / "detuned.bin")["Channel 1"].samples.astype(np.float64)
     clean = io.read(clean_out / "detuned.bin")["Channel 1"].samples.astype(np.float64)
     measured = 10 * np.log10(np.var(clean) / np.var(noisy - clean))
     assert abs(measured - snr) < 0.5
+
+
+def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
+    from randlidar_cli.simulate.noise import NoiseSource
+
+    det = DetectionParams()  # 1.5 GHz detector, 20 GHz scope, noise_band="detector"
+    whole = NoiseSource(det, 128e9, 1, np.random.default_rng(5)).draw(200_000)
+    pieces = NoiseSource(det, 128e9, 1, np.random.default_rng(5))
+    joined = np.concatenate([pieces.draw(1234), pieces.draw(200_000 - 1234)])
+    np.testing.assert_array_equal(joined, whole)
+    assert np.var(whole) == pytest.approx(1.0, rel=0.03)
+    # single pole: correlation exp(-2 pi 1.5 GHz * 10 / 128 GS/s) = 0.479 at 10 samples
+    # (measured 0.506: the scope's filter adds a little); scope band: 0 by then
+    assert np.corrcoef(whole[:-10], whole[10:])[0, 1] == pytest.approx(0.49, abs=0.04)
+    scope = NoiseSource(replace(det, noise_band="scope"), 128e9, 1,
+                        np.random.default_rng(5)).draw(200_000)
+    assert abs(np.corrcoef(scope[:-10], scope[10:])[0, 1]) < 0.02
+    white = NoiseSource(replace(det, noise_band="white"), 128e9, 1,
+                        np.random.default_rng(5)).draw(200_000)
+    np.testing.assert_array_equal(white, np.random.default_rng(5).standard_normal(200_000))
+    slow = NoiseSource(det, 20e9, 3, np.random.default_rng(5)).draw(100_000)  # oversampled
+    assert np.var(slow) == pytest.approx(1.0, rel=0.03)
+
+
+def test_digitise_in_blocks_equals_at_once():
+    from randlidar_cli.simulate.detection import digitise
+    from randlidar_cli.simulate.noise import NoiseSource
+
+    det = DetectionParams()
+    clean = np.random.default_rng(1).standard_normal(50_000).astype(np.float32)
+    runs = [digitise(clean, det, 5.0, None, block,
+                     noise=NoiseSource(det, 128e9, 1, np.random.default_rng(9)))
+            for block in (4096, 1 << 22)]
+    np.testing.assert_array_equal(runs[0].raw, runs[1].raw)
+
+
+def _xcorr_peak_and_background(out) -> tuple[float, float]:
+    from randlidar_cli import io
+
+    cap = io.read(out / "single.bin")
+    c = normalised_correlation(cap["R1"].samples.astype(float),
+                               cap["S1"].samples.astype(float), 800)
+    lag = np.arange(-800, 801)
+    k = 256  # 2.001 ns echo of 30 cm at 128 GS/s
+    return float(c[800 + k - 3:800 + k + 4].max()), float(np.sqrt(np.mean(
+        c[np.abs(lag - k) > 128] ** 2)))
+
+
+def test_detector_band_noise_lowers_the_correlation_contrast(tmp_path):
+    """At 0 dB the peak halves for every band (1/sqrt(2) per noisy trace), but white noise
+    spread to 64 GHz also halves the background, so only band-limited noise lowers the
+    peak-to-background ratio.  Measured, seed 0, 200 ns: peak/clean 0.50 (white) and 0.50
+    (detector); background/clean 0.58 (white), 0.97 (detector); seeds 1, 2, 5 give
+    background ratios detector/white of 1.46, 2.02, 1.47."""
+    results = {}
+    for band, snr in (("white", None), ("white", 0.0), ("detector", 0.0)):
+        _, out = _run(tmp_path, "single", name=f"{band}{snr}", snr_db=(snr,),
+                      detection=DetectionParams(noise_band=band))
+        results[band if snr is not None else "clean"] = _xcorr_peak_and_background(out)
+    (peak0, bg0), (peak_w, bg_w), (peak_d, bg_d) = (results[k] for k in
+                                                    ("clean", "white", "detector"))
+    assert peak0 > 0.98
+    assert peak_w / peak0 == pytest.approx(0.5, abs=0.04)
+    assert peak_d / peak0 == pytest.approx(0.5, abs=0.04)
+    assert bg_w / bg0 == pytest.approx(0.58, abs=0.1)
+    assert bg_d / bg0 == pytest.approx(0.97, abs=0.2)
+    assert bg_d / bg_w > 1.35
+    assert (peak_d / bg_d) < 0.7 * (peak_w / bg_w)
 
 
 def test_parallel_files_read_back_with_labels_and_dt(tmp_path):
@@ -227,8 +301,50 @@ def test_scan_manifest(tmp_path):
                       duration_s=50e-9, sample_rate_hz=32e9)
     with (out / "scan.csv").open() as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 9 and set(rows[0]) == {"file", "x_m", "y_m"}
+    assert len(rows) == 9
+    assert list(rows[0]) == ["file", "x_m", "y_m", "fixed_x_m", "fixed_y_m"]
     assert all((out / r["file"]).exists() for r in rows)
+    fixed = ring_positions(1, 2.9, 150e-6 * 6.7)[0]
+    for row in rows:
+        assert float(row["fixed_x_m"]) == pytest.approx(fixed[0], rel=1e-8)
+        assert float(row["fixed_y_m"]) == pytest.approx(fixed[1], abs=1e-12)
+    assert truth["scan"]["fixed_x_m"] == pytest.approx(fixed[0])
+    assert truth["scan"]["beam_profile"] is False
+    assert {t["mean_intensity"] for c in truth["captures"] for t in c["traces"]} == {1.0}
+
+
+def test_scan_beam_profile_keeps_the_mean_intensity(tmp_path):
+    from randlidar_cli import io
+
+    truth, out = _run(tmp_path, "scan", scan_extent_m=1.5e-3, scan_step_m=1.5e-3,
+                      duration_s=50e-9, sample_rate_hz=32e9, snr_db=(None,),
+                      beam_profile=True)
+    assert truth["scan"]["beam_profile"] is True
+    levels, measured = [], []
+    for capture in truth["captures"]:
+        cap = io.read(out / capture["file"])
+        fixed, scanned = capture["traces"]
+        assert fixed["mean_intensity"] == 1.0
+        levels.append(scanned["mean_intensity"])
+        measured.append(cap["Channel 2"].samples.mean() / cap["Channel 1"].samples.mean())
+    levels, measured = np.array(levels), np.array(measured)
+    assert levels.min() < 0.2 and levels.max() > 1.3  # r from 1.4 to 4.4 mm, W = 4.06 mm
+    np.testing.assert_allclose(measured, levels, rtol=0.15)  # 50 ns speckle: ~5 % rms
+
+
+def test_scan_beam_radius_is_the_second_moment_of_the_mean_intensity():
+    from randlidar_cli.simulate.scan import mean_intensity, scan_truth
+    from randlidar_cli.simulate.scenes import SceneConfig
+
+    laser = Laser(LaserParams(), np.random.default_rng(0))
+    r = np.linspace(0.0, 12 * 150e-6, 4000)
+    intensity = mean_intensity(laser, np.column_stack([r, np.zeros_like(r)]))
+    power = np.trapezoid(2 * np.pi * r * intensity, r)
+    assert power == pytest.approx(300 * 40, rel=1e-6)  # unit power per mode
+    second = np.trapezoid(2 * np.pi * r ** 3 * intensity, r) / power
+    truth = scan_truth(SceneConfig(scene="scan"), laser)
+    assert truth["beam_second_moment_radius_m"] == pytest.approx(
+        6.7 * np.sqrt(2 * second), rel=1e-6)
 
 
 def test_same_seed_same_bytes(tmp_path):
@@ -282,3 +398,18 @@ def test_cli_bad_options_one_line_error(tmp_path, args, fragment):
     with pytest.raises(SystemExit) as exit_info:
         run(cli, ["simulate", *args, "-o", str(tmp_path / "x")])
     assert exit_info.value.code == 1
+
+
+def test_cli_noise_band_and_beam_profile(tmp_path):
+    import json
+
+    result = _cli("simulate", "scan", "-o", str(tmp_path), "--duration", "20ns",
+                  "--sample-rate", "32GS/s", "--scan-extent", "0mm", "--beam-profile",
+                  "--noise-band", "white")
+    assert result.exit_code == 0, result.output
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    assert truth["detection"]["noise_band"] == "white" and truth["scan"]["beam_profile"]
+    assert "white" in truth["detection"]["noise_band_definition"]
+    help_text = _cli("simulate", "--help").output
+    assert "--noise-band" in help_text and "--beam-profile" in help_text
+    assert "fixed_x_m" in help_text

@@ -192,6 +192,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     from randlidar_cli import __version__, io
     from randlidar_cli.simulate import scenes
     from randlidar_cli.simulate.detection import digitise
+    from randlidar_cli.simulate.noise import NoiseSource
     from randlidar_cli.waveform import Instrument, Waveform
 
     laser, jobs = scenes.build(cfg)
@@ -211,12 +212,14 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     total = sum(len(job.outputs) for job in jobs)
     for ji, job in enumerate(jobs):
         clean = render(laser, job.traces, detection, fs, points, job.t_start_s)
+        k = render_plan(laser, job.traces, detection, fs, points).oversample
         for oi, output in enumerate(job.outputs):
             waves, infos = [], []
             for ti, (index, snr) in enumerate(zip(output.traces, output.snr_db, strict=True)):
                 spec = job.traces[index]
                 rng = np.random.default_rng([cfg.seed, 1, ji, oi, ti])
-                dig = digitise(clean[index], detection, snr, rng)
+                noise = NoiseSource(detection, fs, k, rng) if snr is not None else None
+                dig = digitise(clean[index], detection, snr, rng, noise=noise)
                 waves.append(Waveform(raw=dig.raw, dt=1.0 / fs, t0=0.0, label=spec.label,
                                       y_units="V", y_increment=dig.y_increment,
                                       y_origin=dig.y_origin, instrument=instrument))
@@ -233,10 +236,10 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     with io.atomic_path(out_dir / "truth.json") as tmp:
         tmp.write_text(json.dumps(truth, indent=2, default=_json_default) + "\n")
     if cfg.scene == "scan":
+        from randlidar_cli.simulate.scan import manifest
+
         with io.atomic_path(out_dir / "scan.csv") as tmp:
-            rows = ["file,x_m,y_m"] + [f"{c['file']},{c['x_m']:.9g},{c['y_m']:.9g}"
-                                       for c in captures]
-            tmp.write_text("\n".join(rows) + "\n")
+            tmp.write_text(manifest(captures))
     return truth
 
 
@@ -266,8 +269,15 @@ def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dic
                      "attenuation_db": cfg.attenuation_db, "isolation": cfg.isolation,
                      "coherent_mixing": cfg.coherent},
         "channels": [channels[k] for k in sorted(channels)],
+        **({"scan": _scan_truth(cfg, laser)} if cfg.scene == "scan" else {}),
         "captures": captures,
     }
+
+
+def _scan_truth(cfg, laser: Laser) -> dict:
+    from randlidar_cli.simulate.scan import scan_truth
+
+    return scan_truth(cfg, laser)
 
 
 def _json_default(obj):

@@ -9,10 +9,14 @@ the normalised intensity itself):
 2. **Responsivity and gain**: volts = ``responsivity [A/W] * gain [V/A] * P [W]``, where
    ``P = power * I`` and the intensity ``I`` of a channel has a mean of 1.
 3. **Oscilloscope** analog bandwidth: a 4-pole Butterworth (UXR: 20 GHz).
-4. **Detection noise**: white Gaussian noise at the ADC of standard deviation
+4. **Detection noise**: Gaussian noise at the ADC of standard deviation
    ``10**(-snr/20)`` times the standard deviation of the trace's fluctuation after steps
    1-3 (the paper's definition, applied to the band-limited trace so that the SNR of the
-   written trace is the SNR asked for).
+   written trace is the SNR asked for).  Its spectrum is set by ``noise_band`` (see
+   :mod:`.noise`): ``"detector"`` (default; the amplified photodetector's own noise,
+   shaped by the detector response and then the scope), ``"scope"`` (white noise through
+   the scope only) or ``"white"`` (white up to the ADC's Nyquist frequency, the paper's
+   simulation).
 5. **Quantisation**: ``bits`` (UXR: 10) over a full scale that is either given (centred on
    the trace mean) or chosen to hold the trace with a 4-sigma noise margin; samples
    beyond it clip and are counted.
@@ -58,6 +62,9 @@ class DetectionParams:
         ADC resolution.
     full_scale_v : float or None, volts
         ADC full scale (peak to peak); ``None`` chooses it from the trace.
+    noise_band : str
+        Spectrum of the detection noise: ``"detector"``, ``"scope"`` or ``"white"``
+        (:data:`randlidar_cli.simulate.noise.NOISE_BANDS`).
     """
 
     detector_bandwidth_hz: float | None = 1.5e9
@@ -68,6 +75,7 @@ class DetectionParams:
     power_w: float = 0.18e-3
     bits: int | None = 10
     full_scale_v: float | None = None
+    noise_band: str = "detector"
 
     @property
     def volts_per_intensity(self) -> float:
@@ -84,6 +92,9 @@ class DetectionParams:
         out["scope_response"] = (f"Butterworth low-pass, order {SCOPE_ORDER}"
                                  if self.scope_bandwidth_hz else "off")
         out["volts_per_unit_intensity"] = self.volts_per_intensity
+        from randlidar_cli.simulate.noise import NOISE_BAND_DEFINITIONS
+
+        out["noise_band_definition"] = NOISE_BAND_DEFINITIONS.get(self.noise_band, "")
         return out
 
     def filters(self) -> list[tuple[float, int]]:
@@ -113,11 +124,29 @@ def oversampling(params: DetectionParams, sample_rate: float, intensity_bandwidt
 
 def settle_samples(params: DetectionParams, internal_rate: float) -> int:
     """Pre-roll samples (internal rate) for the filters to forget their start."""
-    bands = [b for b, _ in params.filters()]
-    if not bands:
+    return settle_filters(params.filters(), internal_rate)
+
+
+def settle_filters(filters: list[tuple[float, int]], internal_rate: float) -> int:
+    """Pre-roll samples: 40 time constants (times the order) of the slowest filter.
+
+    Parameters
+    ----------
+    filters : list of (float, int)
+        ``(bandwidth_hz, order)`` of each filter.
+    internal_rate : float, Hz
+        Rate of the samples.
+
+    Returns
+    -------
+    int
+        Samples; 0 without filters.
+    """
+    if not filters:
         return 0
-    order = max(o for _, o in params.filters())
-    return math.ceil(40.0 * order / (2.0 * np.pi * min(bands)) * internal_rate)
+    order = max(o for _, o in filters)
+    slowest = min(b for b, _ in filters)
+    return math.ceil(40.0 * order / (2.0 * np.pi * slowest) * internal_rate)
 
 
 class AnalogChain:
@@ -195,9 +224,31 @@ def noise_sigma(clean: np.ndarray, snr_db: float | None) -> float:
 
 
 def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
-             rng: np.random.Generator, block: int = 1 << 22) -> Digitised:
-    """Add detection noise and quantise one clean trace (volts, float32), block by block."""
+             rng: np.random.Generator, block: int = 1 << 22, *,
+             noise=None) -> Digitised:
+    """Add detection noise and quantise one clean trace (volts, float32), block by block.
+
+    Parameters
+    ----------
+    clean : numpy.ndarray, float32, volts
+        The band-limited noise-free trace at the ADC rate.
+    params : DetectionParams
+        The chain (ADC settings).
+    snr_db : float or None, dB
+        SNR of the written trace (:func:`noise_sigma`); ``None``: no noise.
+    rng : numpy.random.Generator
+        Source of white noise when ``noise`` is not given.
+    block : int
+        Samples processed at once.
+    noise : randlidar_cli.simulate.noise.NoiseSource, optional
+        Unit-variance noise samples (band-shaped); default white noise from ``rng``.
+
+    Returns
+    -------
+    Digitised
+    """
     sigma = noise_sigma(clean, snr_db)
+    draw = rng.standard_normal if noise is None else noise.draw
     n = clean.size
     if params.bits:
         levels = 1 << params.bits
@@ -215,7 +266,7 @@ def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
     for start in range(0, n, block):
         chunk = clean[start:start + block].astype(np.float64)
         if sigma:
-            chunk += sigma * rng.standard_normal(chunk.size)
+            chunk += sigma * draw(chunk.size)
         if params.bits:
             codes = np.rint((chunk - centre) / lsb)
             low, high = -(levels // 2), levels // 2 - 1

@@ -14,7 +14,9 @@ mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes' field sum ``|sum E_b(
 degenerate  Fig. 1(b,c): ``Channel 1`` of a nearly degenerate cavity (spread 0.02 FSR).
 detuned     Fig. 1(d,e): ``Channel 1`` of the detuned cavity (spread 1 FSR).
 scan        Fig. 3: ``Channel 1`` fixed, ``Channel 2`` on a grid around it; one capture per
-            position (consecutive acquisition windows) and ``scan.csv`` (file, x_m, y_m).
+            position (consecutive acquisition windows) and ``scan.csv`` (file, x_m, y_m,
+            fixed_x_m, fixed_y_m); ``beam_profile`` keeps the mean-intensity profile
+            (:mod:`.scan`).
 =========== ==============================================================================
 
 Channel positions are given at the detector plane (metres); the laser sees them divided
@@ -35,6 +37,7 @@ from randlidar_cli.simulate import TraceSpec, available_memory, render_plan
 from randlidar_cli.simulate.detection import DetectionParams
 from randlidar_cli.simulate.laser import Laser, LaserParams, Term
 from randlidar_cli.simulate.modes import grid_positions, ring_positions
+from randlidar_cli.simulate.noise import NOISE_BANDS
 
 SPEED_OF_LIGHT = 299_792_458.0
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
@@ -72,6 +75,7 @@ class SceneConfig:
     coherent: bool = True
     scan_step_m: float = 0.2e-3
     scan_extent_m: float = 0.6e-3
+    beam_profile: bool = False
     fmt: str = "bin"
 
     @property
@@ -136,6 +140,8 @@ def validate(cfg: SceneConfig) -> None:
         (det.bits is None or 1 <= det.bits <= 16, "--bits must be between 1 and 16"),
         (cfg.scan_step_m > 0 and cfg.scan_extent_m >= 0, "--scan-step must be positive"),
         (cfg.fmt in ("bin", "h5", "npy"), f"unknown format {cfg.fmt!r}"),
+        (det.noise_band in NOISE_BANDS,
+         f"unknown noise band {det.noise_band!r} (known: {', '.join(NOISE_BANDS)})"),
     ]
     for ok, message in checks:
         if not ok:
@@ -176,6 +182,12 @@ def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
                               f"{have / 1e9:.3g} GB is available: shorten --duration, lower "
                               "--sample-rate or use fewer channels")
     return laser, jobs
+
+
+def _scan(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    from randlidar_cli.simulate.scan import scan_jobs
+
+    return scan_jobs(cfg, laser)
 
 
 # ----------------------------------------------------------------------- helpers
@@ -286,29 +298,6 @@ def _cavity(cfg: SceneConfig, laser: Laser) -> list[Job]:
     outputs = [Output(f"{cfg.scene}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0], [snr])
                for snr in cfg.snr_db]
     return [Job(0.0, traces, outputs)]
-
-
-def _scan(cfg: SceneConfig, laser: Laser) -> list[Job]:
-    fixed = channel_positions(cfg, 1)[0]
-    steps = np.arange(-cfg.scan_extent_m, cfg.scan_extent_m + 0.5 * cfg.scan_step_m,
-                      cfg.scan_step_m)
-    jobs = []
-    for k, (dx, dy) in enumerate((dx, dy) for dx in steps for dy in steps):
-        positions = np.array([fixed, fixed + np.array([dx, dy])])
-        weights = laser.weights_at(positions / cfg.magnification)
-        traces = []
-        for i, label in enumerate(("Channel 1", "Channel 2")):
-            info = {**_channel(cfg, laser, positions, i), "channel": i + 1,
-                    "role": "fixed" if i == 0 else "scanned", "delay_s": 0.0}
-            traces.append(TraceSpec(label, [[Term(weights[i])]], info))
-        t_start = k * cfg.points / cfg.sample_rate_hz
-        outputs = [Output(f"scan_{k:03d}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0, 1], [snr, snr],
-                          {"offset_m": [float(dx), float(dy)],
-                           "x_m": float(positions[1, 0]), "y_m": float(positions[1, 1]),
-                           "t_start_s": t_start})
-                   for snr in cfg.snr_db]
-        jobs.append(Job(t_start, traces, outputs))
-    return jobs
 
 
 def _distances(cfg: SceneConfig, n: int, first: float, last: float) -> tuple[float, ...]:
