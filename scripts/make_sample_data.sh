@@ -2,7 +2,9 @@
 # Regenerate the bundled sample captures in sample_data/ with `randlidar simulate`.
 # Every file below is made by exactly the command printed beside it (also written to
 # sample_data/README.md); each directory holds a truth.json with every parameter, the
-# seed and the true delay and distance of every channel.  Total: about 6 MB.
+# seed and the true delay and distance of every channel.  Total: about 6 MB.  Detection
+# noise is the default --noise-band detector (shaped by the detector response, then the
+# scope), so the SNRs below act on the correlation as in the paper's Fig. 5.
 #
 #   sample_data/single/single.bin          Fig. 4: R1, S1; target at 30 cm (2.001 ns),
 #                                          2 us at 128 GS/s, 1.5 GHz detector, 10 dB SNR
