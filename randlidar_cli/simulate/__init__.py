@@ -2,8 +2,9 @@
 
 Layers: :mod:`.modes` (Laguerre-Gaussian profiles) -> :mod:`.laser` (random mode
 frequencies and phases, exact NUFFT mode sum) -> :mod:`.detection` (photodetector,
-gain, scope, noise, ADC) -> this module's :func:`render` (intensity traces through the
-analog chain, block by block) -> :mod:`.scenes` (the paper's experiments, written through
+gain, scope, noise, ADC; :mod:`.noise` gives the noise its band) -> this module's
+:func:`render` (intensity traces through the analog chain, block by block) ->
+:mod:`.scenes` and :mod:`.scan` (the paper's experiments, written through
 :func:`randlidar_cli.io.write` with a ``truth.json``).
 """
 

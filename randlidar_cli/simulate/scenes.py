@@ -168,10 +168,12 @@ def channel_positions(cfg: SceneConfig, count: int) -> np.ndarray:
 
 def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
     """The laser realisation and the render jobs of a scene (no rendering yet)."""
+    from randlidar_cli.simulate.scan import scan_jobs
+
     validate(cfg)
     laser = Laser(cfg.effective_laser(), np.random.default_rng([cfg.seed, 0]))
     builder = {"single": _single, "parallel": _parallel, "mixed": _mixed,
-               "degenerate": _cavity, "detuned": _cavity, "scan": _scan}[cfg.scene]
+               "degenerate": _cavity, "detuned": _cavity, "scan": scan_jobs}[cfg.scene]
     jobs = builder(cfg, laser)
     det = cfg.effective_detection()
     need = max(render_plan(laser, job.traces, det, cfg.sample_rate_hz, cfg.points)
@@ -182,12 +184,6 @@ def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
                               f"{have / 1e9:.3g} GB is available: shorten --duration, lower "
                               "--sample-rate or use fewer channels")
     return laser, jobs
-
-
-def _scan(cfg: SceneConfig, laser: Laser) -> list[Job]:
-    from randlidar_cli.simulate.scan import scan_jobs
-
-    return scan_jobs(cfg, laser)
 
 
 # ----------------------------------------------------------------------- helpers
