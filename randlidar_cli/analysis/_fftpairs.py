@@ -35,6 +35,7 @@ from randlidar_cli.errors import DataError
 # FFT input handled at a time (S and R of a few windows): fits the caches of a shared
 # machine, yet batches enough rows for pocketfft's SIMD
 _CHUNK_BYTES = 2 << 20
+_MIN_BLOCK = 1024
 
 
 def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0
@@ -78,14 +79,16 @@ def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.
 def choose_block(n_points: int, lo: int, hi: int) -> int:
     """Overlap-save block FFT length ``M`` for lags ``lo..hi``, or 0 (one long FFT).
 
-    Operation counts ``n log2 n`` per real FFT: blocks are used when they save at least
-    15 % over ``3 L log2 L`` (two forward, one inverse transform of length ``L``).
+    Operation counts ``n log2 n`` per real FFT: blocks (at least 1024 samples) are used
+    when they save at least 15 % over ``3 L log2 L`` (two forward, one inverse transform
+    of length ``L``).
     """
     width = hi - lo + 1
     long_fft = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
     best, best_cost = 0, 0.85 * 3 * long_fft * math.log2(long_fft)
     for factor in (2, 3, 4, 6, 8, 12, 16):
-        m = sfft.next_fast_len(factor * width, real=True)
+        # below ~1024 samples the per-transform overhead dominates (measured)
+        m = sfft.next_fast_len(max(_MIN_BLOCK, factor * width), real=True)
         if m >= n_points:
             break
         blocks = -(-n_points // (m - width + 1))
@@ -100,7 +103,8 @@ def correlate_rows(s: np.ndarray, r: np.ndarray, lo: int, hi: int, dtype, worker
     """``c`` of shape ``(n, hi - lo + 1)`` (module convention), ``dtype``.
 
     ``block``: overlap-save FFT length (``None``: :func:`choose_block`; 0: one long FFT;
-    a length below ``hi - lo + 1`` is raised to it).
+    raised to at least ``2 * (hi - lo + 1)`` so that a block holds as many new reference
+    samples as lags).
     """
     n_rows, n_points = s.shape
     if block is None:
@@ -144,7 +148,7 @@ def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
     n_rows, n_points = s.shape
     dtype = out.dtype
     width = hi - lo + 1
-    length = max(int(block), width)
+    length = sfft.next_fast_len(max(int(block), 2 * width), real=True)
     step = length - width + 1                      # reference samples per block
     blocks = -(-n_points // step)
     left = max(0, -lo)                             # signal zeros before t = 0

@@ -16,6 +16,11 @@ A lag range (``max_lag``) is either a float ``K`` (lags ``-K..K`` seconds) or a 
 ``(lo, hi)`` of seconds; it is rounded inwards to whole samples and clipped to the lags
 that exist.  FFT lengths come from :func:`scipy.fft.next_fast_len` and are only as long
 as the lag range needs (``N + K``, not ``2N``).
+
+Layout: the batched window engine of :func:`xcorr_pairs` (chunks, overlap-save blocks)
+is in :mod:`~randlidar_cli.analysis._fftpairs`; the peak-shape helpers
+(:func:`peak_offset`, :func:`fwhm`, :func:`central_lobe`) are in
+:mod:`~randlidar_cli.analysis.peakshape` and re-exported here.
 """
 
 from __future__ import annotations

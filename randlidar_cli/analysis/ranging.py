@@ -277,7 +277,12 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                n_group: float = 1.0, threshold_db: float = 3.0, method: str = "gaussian",
                tolerance_m: float = 0.01, truth_m: float | None = None,
                max_targets: int = 8, workers: int = 1) -> RangeResult:
-    """Range one signal/reference pair, window by window.
+    """Range one signal/reference pair, window by window (all windows batched).
+
+    The windows are correlated together (float32,
+    :func:`randlidar_cli.analysis.correlation.xcorr_pairs`) and analysed together
+    (:func:`window_peaks`); the targets come from the window-averaged correlation
+    (:func:`find_targets`).
 
     Parameters
     ----------
