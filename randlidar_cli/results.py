@@ -175,23 +175,57 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
     list of str
         The HDF5 paths of the new groups.
     """
-    import h5py
-
     path = Path(path)
     results = [results] if isinstance(results, Result) else list(results)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    hashes = {Path(p): sha256(p) for result in results for p in result.inputs}
+    with _exclusive(path):  # concurrent appends to one file wait for each other
+        return _append_locked(path, results, force, argv, hashes)
+
+
+class _exclusive:
+    """An advisory lock on ``.<name>.lock`` beside ``path`` (POSIX ``flock``).
+
+    The results file itself is replaced by a rename, so its own inode cannot carry the
+    lock; a small hidden lock file beside it does.  Where ``fcntl`` does not exist the
+    lock is a no-op (appends are then atomic but not serialised).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.lock_path = path.with_name(f".{path.name}.lock")
+        self.fh = None
+
+    def __enter__(self) -> None:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            return
+        self.fh = self.lock_path.open("a")
+        fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX)
+
+    def __exit__(self, *exc) -> None:
+        if self.fh is not None:
+            import fcntl
+
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+            self.fh.close()
+
+
+def _append_locked(path: Path, results: list[Result], force: bool, argv: list[str] | None,
+                   hashes: dict[Path, str]) -> list[str]:
+    import h5py
+
     existing = path.exists()
     if existing and not is_results_file(path):
         if not force:
             raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
                                "(use --force to replace it)")
         existing = False
-    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     set_default_mode(tmp)
     command_line = " ".join(argv if argv is not None else ["randlidar", *sys.argv[1:]])
-    hashes: dict[Path, str] = {}
     try:
         if existing:
             shutil.copy2(path, tmp)
@@ -199,9 +233,6 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
             fh.attrs["randlidar_results"] = SCHEMA
             names = []
             for result in results:
-                for p in result.inputs:
-                    if Path(p) not in hashes:
-                        hashes[Path(p)] = sha256(p)
                 names.append(_write_group(fh, result, command_line, hashes))
         os.replace(tmp, path)
     except BaseException:

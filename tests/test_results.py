@@ -228,3 +228,28 @@ def test_force_semantics(tmp_path):
     assert report.stat().st_mtime_ns == stamp
     again = CliRunner().invoke(cli, ["report", str(quick), "-o", str(report), "--force"])
     assert again.exit_code == 0 and again.output.strip().endswith("report.html")
+
+
+def test_concurrent_appends_keep_every_result(tmp_path):
+    """Several processes appending to one file at once: none of their results is lost."""
+    import subprocess
+    import sys
+
+    target = tmp_path / "shared.h5"
+    code = (
+        "import sys, numpy as np\n"
+        "from randlidar_cli.results import Result, append\n"
+        "for k in range(3):\n"
+        "    append(sys.argv[1], Result('spectrum', {'n': k, 'who': sys.argv[2]},\n"
+        "           curves={'psd': np.random.default_rng(k).normal(size=20000)}))\n"
+    )
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(target), f"p{i}"])
+             for i in range(4)]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0, 0, 0]
+    from randlidar_cli.results import load
+
+    stored = load(target)
+    assert len(stored) == 12
+    assert sorted((r.summary["who"], r.summary["n"]) for r in stored) == sorted(
+        (f"p{i}", k) for i in range(4) for k in range(3))
+    assert sorted(r.sequence for r in stored) == list(range(12))
