@@ -302,3 +302,15 @@ def test_records_keep_the_order_they_were_written(tmp_path):
     back = io.read(tmp_path / "order.h5")
     assert back.labels == labels
     assert [float(w.samples[0]) for w in back.waveforms] == list(range(len(labels)))
+
+
+def test_long_instrument_strings_are_not_cut(tmp_path):
+    from randlidar_cli import io
+    from randlidar_cli.waveform import Instrument, Waveform
+
+    inst = Instrument(model="DHO824-EXTENDED-MODEL", serial="DHO8A250000363",
+                      date="26 AUG 2025", time="08:49:12.125")
+    io.write(Waveform(np.zeros(8, np.float32), dt=1e-9, instrument=inst), tmp_path / "long.h5")
+    back = io.read(tmp_path / "long.h5").waveforms[0].instrument
+    assert (back.model, back.serial) == (inst.model, inst.serial)
+    assert (back.date, back.time) == (inst.date, inst.time)

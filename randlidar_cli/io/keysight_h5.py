@@ -284,10 +284,13 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
     if any(w.minimum is not None for w in waveforms):
         raise FormatError(path, "peak-detect (min/max) records cannot be stored in Keysight HDF5")
     first = waveforms[0].instrument
-    frame_type = np.dtype([("Model", "S12"), ("Serial", "S12"), ("Date", "S22")])
-    date = f"{first.date} {first.time}".strip()
-    frame = np.array((first.model.encode("latin-1")[:12], first.serial.encode("latin-1")[:12],
-                      date.encode("latin-1")[:22]), dtype=frame_type)
+    # Infiniium writes S12/S12/S22 fields; longer values get wider fields rather than
+    # being cut (readers take the field names, not the widths).
+    fields = {"Model": first.model.encode("latin-1"), "Serial": first.serial.encode("latin-1"),
+              "Date": f"{first.date} {first.time}".strip().encode("latin-1")}
+    widths = {"Model": 12, "Serial": 12, "Date": 22}
+    frame_type = np.dtype([(k, f"S{max(widths[k], len(v))}") for k, v in fields.items()])
+    frame = np.array(tuple(fields.values()), dtype=frame_type)
     with h5py.File(path, "w") as fh:
         fh.create_dataset("FileType/KeysightH5FileType",
                           data=np.array(b"Keysight Waveform", dtype="S40"))
