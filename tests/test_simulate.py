@@ -174,13 +174,54 @@ def test_single_echo_delay_is_2d_over_c(tmp_path):
         assert peak > 0.9
 
 
-def test_unisolated_echo_no_longer_correlates(tmp_path):
+UNISOLATED_D = (0.10, 0.30, 0.50, 1.00)
+
+
+def _range_json(path, *gate: str) -> dict:
+    import json
+
+    result = _cli("range", str(path), "--json", *gate)
+    assert result.exit_code == 0, result.output
+    return json.loads(result.output.splitlines()[0])
+
+
+def test_unisolated_echo_correlates_at_no_lag(tmp_path):
+    """Fig. 4(e): without isolation the S-R correlation has no peak at ANY lag.
+
+    The whole lag range (+-200 ns) is searched.  Background: the maximum |correlation| of
+    two independent traces of length N is ~3.5-4 / sqrt(N_eff), N_eff = N / sum_k
+    rho_R(k) rho_S(k) (Bartlett); here 1/sqrt(N_eff) ~ 0.028 and the maximum over
+    independent lasers 0.075-0.11.  The old Gouy-phase-only model gave 0.32 at -8.7 ns.
+    """
     from randlidar_cli import io
 
-    truth, out = _run(tmp_path, "single", isolation=False, snr_db=(None,))
-    cap = io.read(out / truth["captures"][0]["file"])
-    _, peak = _lag(cap["R1"].samples, cap["S1"].samples, cap["R1"].dt, 800)
-    assert peak < 0.3
+    caps = {}
+    for seed in (0, 1):
+        truth, out = _run(tmp_path, "single", name=f"s{seed}", isolation=False, seed=seed,
+                          distances_m=UNISOLATED_D, snr_db=(None,))
+        assert "random coherent mix" in truth["geometry"]["isolation_model"]
+        caps[seed] = [(out / c["file"], io.read(out / c["file"])) for c in truth["captures"]]
+    for seed, other in ((0, 1), (1, 0)):
+        for (path, cap), d in zip(caps[seed], UNISOLATED_D, strict=True):
+            ref, sig = cap["R1"].samples, cap["S1"].samples
+            n = ref.size
+            c = normalised_correlation(ref, sig, n - 1)
+            rho = normalised_correlation(ref, ref, n - 1) * normalised_correlation(sig, sig,
+                                                                                     n - 1)
+            floor = 1.0 / np.sqrt(n / np.sum(rho))
+            background = np.max(np.abs(normalised_correlation(caps[other][0][1]["R1"].samples,
+                                                              sig, n - 1)))
+            peak = np.max(np.abs(c))
+            assert 0.02 < floor < 0.04
+            assert peak < 4.5 * floor, (seed, d, peak, floor)
+            assert peak < 1.5 * background, (seed, d, peak, background)
+            true_lag = n - 1 + round(2 * d / 299792458.0 / cap["R1"].dt)
+            assert np.max(np.abs(c[true_lag - 5:true_lag + 6])) < 3 * floor
+            # and the ranging command finds nothing, with its default gate and over 0-2 m
+            for gate in ((), ("--min-distance", "0", "--max-distance", "2m")):
+                result = _range_json(path, *gate)
+                assert result["detected"] is False, (seed, d, gate, result["psl_db"])
+                assert result["psl_db"] < 3.0
 
 
 @pytest.mark.parametrize("snr,band", [(3.0, "detector"), (10.0, "detector"),

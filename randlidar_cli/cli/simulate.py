@@ -65,8 +65,9 @@ class Position(click.ParamType):
               help="Channel position X,Y at the detector plane (repeatable).")
 @click.option("--radius", type=float, default=2.9, show_default=True,
               help="r/w0 of the default channel ring.")
-@click.option("--no-isolation", is_flag=True, help="single/parallel: unisolated channel "
-              "(propagation scrambles the echo).")
+@click.option("--no-isolation", is_flag=True, help="single/parallel/mixed: unisolated channel "
+              "(diffraction mixes the beam: the echo is a random coherent mix of the "
+              "modes and does not correlate with the reference).")
 @click.option("--incoherent", is_flag=True, help="mixed: add echo intensities, not fields.")
 @click.option("--attenuation", type=DECIBELS, default="0.7dB", show_default=True,
               help="Echo power loss relative to the reference.")

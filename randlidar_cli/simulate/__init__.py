@@ -268,11 +268,18 @@ def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dic
         "geometry": {"magnification": cfg.magnification, "radius_w0": cfg.radius_w0,
                      "w0_detector_m": laser.params.w0_m * cfg.magnification,
                      "attenuation_db": cfg.attenuation_db, "isolation": cfg.isolation,
+                     "isolation_model": _isolation_model(cfg.isolation),
                      "coherent_mixing": cfg.coherent},
         "channels": [channels[k] for k in sorted(channels)],
         **({"scan": _scan_truth(cfg, laser)} if cfg.scene == "scan" else {}),
         "captures": captures,
     }
+
+
+def _isolation_model(isolated: bool) -> str:
+    from randlidar_cli.simulate.propagation import ISOLATION_MODEL
+
+    return ISOLATION_MODEL["isolated" if isolated else "unisolated"]
 
 
 def _scan_truth(cfg, laser: Laser) -> dict:

@@ -4,10 +4,9 @@
 scene       captures (labels)
 =========== ==============================================================================
 single      Fig. 4: ``R1`` and ``S1`` (echo of a target at D, delayed 2D/c); one capture
-            per distance.  Without isolation the echo is the propagated multimode beam:
-            every Laguerre-Gaussian mode gains its Gouy phase ``(2p+|l|) atan(2D/z_R)``
-            (z_R = pi w0^2 / lambda), evaluated at the same normalised position; the
-            common curvature phase drops out of the intensity.
+            per distance.  Without isolation the echo is a random coherent mix of the
+            diffracted beam (other mode weights, plus the Gouy phase): no correlation
+            with ``R1`` at any lag (:mod:`.propagation`).
 parallel    Fig. 6: ``R1, S1, R2, S2, ...`` for N channels (default 2 at 16 and 53 cm).
 mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes' field sum ``|sum E_b(t-tau_b)|^2``
             (or, with ``coherent=False``, the intensity sum) on one detector.
@@ -38,6 +37,7 @@ from randlidar_cli.simulate.detection import DetectionParams
 from randlidar_cli.simulate.laser import Laser, LaserParams, Term
 from randlidar_cli.simulate.modes import grid_positions, ring_positions
 from randlidar_cli.simulate.noise import NOISE_BANDS
+from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
 
 SPEED_OF_LIGHT = 299_792_458.0
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
@@ -222,8 +222,9 @@ def _reference_and_echo(cfg: SceneConfig, laser: Laser, positions: np.ndarray, i
     base = _channel(cfg, laser, positions, i)
     tau = _delay(cfg, distance)
     echo_w = _echo_amplitude(cfg) * weights[i]
-    if not cfg.isolation:
-        echo_w = echo_w * np.exp(1j * laser.gouy_phases(2.0 * distance))
+    if not cfg.isolation:  # a different mix of the same modes (see .propagation)
+        rng = scramble_rng(cfg.seed, i + 1, distance)
+        echo_w = _echo_amplitude(cfg) * unisolated_weights(laser, distance, rng)
     ref = TraceSpec(f"R{i + 1}", [[Term(weights[i])]],
                     {**base, "role": "reference", "delay_s": 0.0})
     echo = TraceSpec(f"S{i + 1}", [[Term(echo_w, tau)]],
