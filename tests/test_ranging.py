@@ -207,16 +207,23 @@ def test_window_peaks_equal_find_targets_row_by_row(gate):
     r, s = traces(points * n_win, [0, delay(0.21)], rng)
     s = with_noise(s, 0, rng)
     lo, hi = (None if g is None else R.lag_from_distance(g) for g in gate)
+    margin = 64 * DT
     lags, c = R.corr.xcorr_pairs(s.reshape(n_win, points), r.reshape(n_win, points), DT,
-                                 (-np.inf if lo is None else lo, np.inf if hi is None else hi))
-    c[3] = -np.abs(c[3])              # a row with no positive peak: PSL -inf
+                                 (-np.inf if lo is None else lo - margin,
+                                  np.inf if hi is None else hi + margin))
+    g = (0, lags.size) if lo is None else (64, lags.size - 64)
+    c[3] = -np.abs(c[3])              # a row with no positive peak: no target, PSL -inf
     for method in ("gaussian", "fft"):
-        got = R.window_peaks(c, lags, DT, offset_s=1e-11, method=method)
+        got = R.window_peaks(c, lags, DT, offset_s=1e-11, method=method, gate=g)
         for row in range(n_win):
-            (t,) = R.find_targets(c[row], lags, DT, offset_s=1e-11, method=method,
-                                  max_targets=1)
+            found = R.find_targets(c[row], lags, DT, offset_s=1e-11, method=method,
+                                   max_targets=1, gate=g)
+            if row == 3:
+                assert found == [] and got["psl_db"][row] == -np.inf
+                assert np.isnan(got["lag_s"][row]) and np.isnan(got["distance_m"][row])
+                continue
+            (t,) = found
             assert got["lag_s"][row] == t.lag_s and got["distance_m"][row] == t.distance_m
             assert got["height"][row] == t.height
-            assert got["fwhm_s"][row] == t.fwhm_s or (np.isnan(t.fwhm_s)
-                                                      and np.isnan(got["fwhm_s"][row]))
+            assert got["fwhm_s"][row] == t.fwhm_s
             assert got["psl_db"][row] == pytest.approx(t.psl_db, rel=1e-9, abs=1e-9)

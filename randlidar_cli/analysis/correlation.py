@@ -263,27 +263,54 @@ def xcorr_batch(signals: np.ndarray, references: np.ndarray, dt: float,
 
 
 def xcorr_max(signals: np.ndarray, references: np.ndarray, dt: float,
-              max_lag: LagRange = None, *, dtype: type = np.float32, chunk: int = 16
-              ) -> tuple[np.ndarray, np.ndarray]:
+              max_lag: LagRange = None, *, dtype: type = np.float32, chunk: int = 16,
+              lag_shift_s: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Maximal correlation over the lag range for every (signal, reference) pair.
 
     Same computation as :func:`xcorr_batch` but reduced chunk by chunk, so 300 x 300
     pairs never hold the full correlation in memory.
+
+    Parameters
+    ----------
+    lag_shift_s : numpy.ndarray, shape (n, m), seconds, optional
+        Added to the sample lags of each pair (its records' sub-sample time offset);
+        the lag range then applies to the shifted lags, pair by pair.
 
     Returns
     -------
     c_max : numpy.ndarray, shape (n, m)
         ``max_k c[i, j, k]``.
     lag_s : numpy.ndarray, shape (n, m), seconds
-        The lag of that maximum (whole samples).
+        The lag of that maximum (whole samples, plus ``lag_shift_s``).
     """
     n = np.shape(signals)[0]
     m = np.shape(references)[0]
     c_max = np.empty((n, m), np.float64)
     lag_s = np.empty((n, m), np.float64)
-    lags_s, chunks = _batch_chunks(signals, references, dt, max_lag, dtype, chunk)
+    gate, bounds = max_lag, None
+    shift = np.zeros((n, m))
+    if lag_shift_s is not None:
+        shift = np.broadcast_to(np.asarray(lag_shift_s, np.float64), (n, m))
+        if max_lag is None:
+            lo_s, hi_s = -math.inf, math.inf
+        elif isinstance(max_lag, tuple | list):
+            lo_s, hi_s = float(max_lag[0]), float(max_lag[1])
+        else:
+            lo_s, hi_s = -abs(float(max_lag)), abs(float(max_lag))
+        gate = (lo_s - float(shift.max()), hi_s - float(shift.min()))
+        if np.ptp(shift) > 0:    # pairs' own gates differ by a sample at the ends
+            with np.errstate(invalid="ignore"):
+                bounds = (np.ceil((lo_s - shift) / dt - 1e-9),
+                          np.floor((hi_s - shift) / dt + 1e-9))
+    lags_s, chunks = _batch_chunks(signals, references, dt, gate, dtype, chunk)
+    k = np.rint(lags_s / dt)
     for i0, c in chunks:
+        rows = slice(i0, i0 + c.shape[0])
+        if bounds is not None:
+            inside = ((k[None, None, :] >= bounds[0][rows, :, None])
+                      & (k[None, None, :] <= bounds[1][rows, :, None]))
+            c = np.where(inside, c, -np.inf)
         arg = c.argmax(axis=-1)
-        c_max[i0:i0 + c.shape[0]] = np.take_along_axis(c, arg[..., None], axis=-1)[..., 0]
-        lag_s[i0:i0 + c.shape[0]] = lags_s[arg]
+        c_max[rows] = np.take_along_axis(c, arg[..., None], axis=-1)[..., 0]
+        lag_s[rows] = lags_s[arg] + shift[rows]
     return c_max, lag_s

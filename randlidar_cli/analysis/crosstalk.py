@@ -43,7 +43,10 @@ def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
         The (signal, reference) entries that are channels: the "diagonal".  Default
         ``(i, i)``.
     lag_shift_s : numpy.ndarray, shape (n, m), seconds, optional
-        Added to the lags (``t0`` of signal minus ``t0`` of reference).
+        Added to the sample lags (time of the signal's first sample minus the
+        reference's, e.g. ``residual_s`` of
+        :func:`~randlidar_cli.analysis.alignment.align_records`); the gate applies to the
+        shifted (true) lags.
 
     Returns
     -------
@@ -55,9 +58,8 @@ def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
     if signals.shape[1] != references.shape[1]:
         raise DataError(f"signals have {signals.shape[1]} samples and references "
                         f"{references.shape[1]}: records must have equal lengths")
-    c_max, lag = corr.xcorr_max(signals, references, dt, lag_range_s)
-    if lag_shift_s is not None:
-        lag = lag + lag_shift_s
+    c_max, lag = corr.xcorr_max(signals, references, dt, lag_range_s,
+                                lag_shift_s=lag_shift_s)
     n, m = c_max.shape
     if pairs is None:
         pairs = [(i, i) for i in range(min(n, m))]
@@ -71,8 +73,9 @@ def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
 def gate_from_distances(min_distance_m: float | None, max_distance_m: float | None,
                         max_lag_s: float, offset_s: float = 0.0, n_group: float = 1.0
                         ) -> tuple[float, float]:
-    """Lag gate (s) from a distance gate, or ``+-max_lag_s`` when neither is given."""
-    from randlidar_cli.analysis.ranging import lag_from_distance
+    """Gate on the true lag (s) from a distance gate, or ``+-max_lag_s`` when neither is
+    given."""
+    from randlidar_cli.analysis.alignment import lag_from_distance
 
     if min_distance_m is None and max_distance_m is None:
         return -max_lag_s, max_lag_s

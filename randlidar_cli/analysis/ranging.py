@@ -15,8 +15,14 @@ Peak-sidelobe ratio (the paper's definition)::
 
 ``c_peak`` is the correlation at the peak sample and the background is every correlation
 value inside the range gate outside the peak's own lobe (first minima / zero crossings on
-both sides; with several targets, outside every target's lobe).  A target is detected when
-PSL exceeds 3 dB (``threshold_db``).
+both sides) and outside the lobes of every other detected target.  A target is detected
+when PSL exceeds 3 dB (``threshold_db``).  Without a distance gate the gate is
+``0 <= D`` and ``tau <= N dt / 2`` (:func:`~randlidar_cli.analysis.alignment.lag_gate`).
+
+Layout: this module windows the pair, correlates and gathers the statistics
+(:func:`range_pair`); the records' common grid and the gate are in
+:mod:`~randlidar_cli.analysis.alignment`, the single-peak analysis (peaks, PSL, targets)
+in :mod:`~randlidar_cli.analysis.peaks`; their names are re-exported here.
 """
 
 from __future__ import annotations
@@ -27,203 +33,30 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from randlidar_cli.analysis import correlation as corr
+from randlidar_cli.analysis.alignment import (
+    C_LIGHT,
+    align,
+    align_records,
+    distance_from_lag,
+    lag_from_distance,
+    lag_gate,
+)
+from randlidar_cli.analysis.peaks import (
+    Target,
+    find_targets,
+    psl_db,
+    targets_and_lobes,
+    window_peaks,
+)
 from randlidar_cli.errors import DataError
 
-C_LIGHT = 299_792_458.0  # m/s
+__all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_offset", "corr",
+           "distance_from_lag", "find_targets", "lag_from_distance", "psl_db", "range_pair",
+           "split_windows", "window_peaks"]
 
-
-def distance_from_lag(lag_s, offset_s: float = 0.0, n_group: float = 1.0):
-    """``D = c (tau - tau0) / (2 n_g)`` in metres (arrays welcome)."""
-    return C_LIGHT * (np.asarray(lag_s) - offset_s) / (2.0 * n_group)
-
-
-def lag_from_distance(distance_m, offset_s: float = 0.0, n_group: float = 1.0):
-    """Inverse of :func:`distance_from_lag`, seconds."""
-    return offset_s + 2.0 * n_group * np.asarray(distance_m) / C_LIGHT
-
-
-@dataclass
-class Target:
-    """One correlation peak: lag (s), distance (m), PSL (dB), height, FWHM (s)."""
-
-    lag_s: float
-    distance_m: float
-    psl_db: float
-    height: float
-    fwhm_s: float
-
-
-def find_targets(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: float = 0.0,
-                 n_group: float = 1.0, threshold_db: float = 3.0, method: str = "gaussian",
-                 max_targets: int = 8) -> list[Target]:
-    """Peaks of one correlation curve, strongest first.
-
-    The strongest sample is always returned first (detected or not); further peaks are
-    kept while their PSL exceeds ``threshold_db`` and they lie more than the resolution
-    (the first peak's FWHM) from every kept peak.  The first PSL is exactly the paper's
-    (background: the gate outside the peak's own lobe, :func:`psl_db`); each further
-    peak's background also leaves out the lobes of the stronger peaks before it.
-
-    Parameters
-    ----------
-    c : numpy.ndarray
-        Correlation over the range gate.
-    lags_s : numpy.ndarray, seconds
-        Lag of each value of ``c`` (regular, step ``dt``), time offsets included.
-    """
-    c = np.asarray(c, dtype=np.float64)
-    if c.size < 3:
-        raise DataError("the range gate leaves fewer than 3 lags")
-    excluded = np.zeros(c.size, bool)
-    kept: list[Target] = []
-    resolution = math.nan
-    for _ in range(4 * max_targets):
-        if len(kept) == max_targets:
-            break
-        masked = np.where(excluded, -np.inf, c)
-        i = int(np.argmax(masked))
-        if not np.isfinite(masked[i]):
-            break
-        lo, hi = corr.central_lobe(c, i)
-        trial = excluded.copy()
-        trial[lo:hi] = True
-        psl = _psl(c, i, trial)
-        if kept and (psl <= threshold_db or c[i] <= 0):
-            break
-        if not kept:
-            resolution = corr.fwhm(c, i, dt)
-        gap = resolution if np.isfinite(resolution) else 0.0
-        if all(abs(lags_s[i] - t.lag_s) > gap for t in kept):
-            lag = float(lags_s[i] + corr.peak_offset(c, i, method) * dt)
-            kept.append(Target(lag, float(distance_from_lag(lag, offset_s, n_group)), psl,
-                               float(c[i]), corr.fwhm(c, i, dt)))
-        excluded = trial
-    return kept
-
-
-def _psl(c: np.ndarray, i: int, excluded: np.ndarray) -> float:
-    background = c[~excluded]
-    if background.size < 2 or c[i] <= 0:
-        return -math.inf if c[i] <= 0 else math.inf
-    spread = float(background.std())
-    return 10.0 * math.log10(c[i] / (3.0 * spread)) if spread > 0 else math.inf
-
-
-def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: float = 0.0,
-                 n_group: float = 1.0, method: str = "gaussian") -> dict[str, np.ndarray]:
-    """The strongest peak of every row of ``c``: ``find_targets(row, ...)[0]`` for all.
-
-    Same peak sample, lobe, sub-sample lag and FWHM as :func:`find_targets` with
-    ``max_targets=1``; the background standard deviation of the PSL comes from row sums
-    (float64) minus the lobe's own sums, so the rows are never copied or masked (equal to
-    the direct ``std`` to ~1e-12 relative).
-
-    Parameters
-    ----------
-    c : numpy.ndarray, shape (n, L)
-        One correlation curve per window, over the range gate.
-    lags_s : numpy.ndarray, shape (L,), seconds
-        Lag of each column (regular, step ``dt``).
-    dt : float, seconds
-    offset_s, n_group, method
-        As for :func:`find_targets`.
-
-    Returns
-    -------
-    dict of numpy.ndarray, shape (n,)
-        ``lag_s`` (s), ``distance_m`` (m), ``psl_db`` (dB), ``height``, ``fwhm_s`` (s).
-    """
-    c = np.atleast_2d(c)
-    n, width = c.shape
-    if width < 3:
-        raise DataError("the range gate leaves fewer than 3 lags")
-    peak = c.argmax(axis=1)
-    total1 = c.sum(axis=1, dtype=np.float64)
-    total2 = np.einsum("ij,ij->i", c, c, dtype=np.float64)
-    out = {k: np.empty(n) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
-    for row, i in enumerate(peak.tolist()):
-        curve = c[row]
-        height = float(curve[i])
-        if not math.isfinite(height):     # NaN rows: the general path (and its error)
-            t = find_targets(curve, lags_s, dt, offset_s=offset_s, n_group=n_group,
-                             method=method, max_targets=1)[0]
-            out["lag_s"][row], out["psl_db"][row] = t.lag_s, t.psl_db
-            out["height"][row], out["fwhm_s"][row] = t.height, t.fwhm_s
-            continue
-        lo, hi = corr.central_lobe(curve, i)
-        out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row])
-        out["height"][row] = height
-        out["fwhm_s"][row] = corr.fwhm(curve, i, dt)
-        out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
-    out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
-                                   dtype=np.float64)
-    return out
-
-
-def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,
-                   total2: float) -> float:
-    """:func:`_psl` with the lobe ``lo:hi`` excluded, from the row's sum and sum of squares."""
-    height = float(curve[i])
-    count = curve.size - (hi - lo)
-    if count < 2 or height <= 0:
-        return -math.inf if height <= 0 else math.inf
-    lobe = np.asarray(curve[lo:hi], dtype=np.float64)
-    mean = (total1 - lobe.sum()) / count
-    var = (total2 - lobe @ lobe) / count - mean * mean
-    if not var > 1e-6 * (mean * mean + 1e-300):   # (near-)constant background: direct
-        mask = np.zeros(curve.size, bool)
-        mask[lo:hi] = True
-        return _psl(np.asarray(curve, dtype=np.float64), i, mask)
-    return 10.0 * math.log10(height / (3.0 * math.sqrt(var)))
-
-
-def psl_db(c: np.ndarray, i: int) -> float:
-    """Peak-sidelobe ratio (dB) of the peak at ``i``: background outside its own lobe."""
-    lo, hi = corr.central_lobe(c, i)
-    mask = np.zeros(len(c), bool)
-    mask[lo:hi] = True
-    return _psl(np.asarray(c, dtype=np.float64), i, mask)
-
-
-def align(signal: np.ndarray, reference: np.ndarray, dt_signal: float, dt_reference: float,
-          t0_signal: float = 0.0, t0_reference: float = 0.0, resample: bool = False
-          ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Put two records (1-D, or 2-D segments) on one sample grid over their common span.
-
-    Returns
-    -------
-    signal, reference : numpy.ndarray
-        Cropped (and, with ``resample``, FFT-resampled to the finer interval) samples.
-    dt : float, seconds
-    residual_s : float, seconds
-        Time of the signal's first sample minus the reference's (less than ``dt``): add
-        it to every lag.
-    """
-    if not math.isclose(dt_signal, dt_reference, rel_tol=1e-9):
-        if not resample:
-            raise DataError(f"sample intervals differ ({dt_signal:.6g} s vs "
-                            f"{dt_reference:.6g} s): use --resample")
-        import scipy.signal
-
-        dt = min(dt_signal, dt_reference)
-        if dt_signal > dt:
-            n = round(signal.shape[-1] * dt_signal / dt)
-            signal = scipy.signal.resample(signal, n, axis=-1)
-        else:
-            n = round(reference.shape[-1] * dt_reference / dt)
-            reference = scipy.signal.resample(reference, n, axis=-1)
-    else:
-        dt = dt_signal
-    shift = round((t0_signal - t0_reference) / dt)
-    residual = (t0_signal - t0_reference) - shift * dt
-    if shift > 0:
-        reference = reference[..., shift:]
-    elif shift < 0:
-        signal = signal[..., -shift:]
-    n = min(signal.shape[-1], reference.shape[-1])
-    if n < 3:
-        raise DataError("signal and reference records do not overlap in time")
-    return signal[..., :n], reference[..., :n], dt, residual
+#: Lags (samples) correlated beyond each end of the gate: a peak must be a local maximum
+#: of the ungated curve, and its FWHM and lobe are measured there.
+MARGIN = 256
 
 
 @dataclass
@@ -276,13 +109,17 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                max_distance_m: float | None = None, offset_s: float = 0.0,
                n_group: float = 1.0, threshold_db: float = 3.0, method: str = "gaussian",
                tolerance_m: float = 0.01, truth_m: float | None = None,
-               max_targets: int = 8, workers: int = 1) -> RangeResult:
+               max_targets: int = 8, workers: int = 1, max_windows: int | None = None,
+               time_tags: np.ndarray | None = None, segment_t0: np.ndarray | None = None,
+               lag_range_s: tuple[float, float] | None = None) -> RangeResult:
     """Range one signal/reference pair, window by window (all windows batched).
 
-    The windows are correlated together (float32,
-    :func:`randlidar_cli.analysis.correlation.xcorr_pairs`) and analysed together
-    (:func:`window_peaks`); the targets come from the window-averaged correlation
-    (:func:`find_targets`).
+    The records are put on one grid (:func:`~randlidar_cli.analysis.alignment.align`),
+    the windows correlated together (float32,
+    :func:`randlidar_cli.analysis.correlation.xcorr_pairs`) over the gate and
+    :data:`MARGIN` lags beyond it, and analysed together (:func:`window_peaks`); the
+    targets come from the window-averaged correlation (:func:`find_targets`), and each
+    window's PSL background also leaves out the lobes of those detected targets.
 
     Parameters
     ----------
@@ -292,10 +129,13 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         Sample interval of the signal (and of the reference unless ``dt_reference``).
     t0_signal, t0_reference : float, seconds
         Time of each record's first sample.
+    resample : bool
+        FFT-resample to the finer interval when they differ (else an error).
     window_s : float, seconds, optional
         Window length; default one window per record/segment.
     min_distance_m, max_distance_m : float, metres, optional
-        Range gate.
+        Range gate; defaults ``D >= 0`` and ``tau <= N dt / 2`` (``N`` samples per window,
+        :func:`~randlidar_cli.analysis.alignment.lag_gate`).
     offset_s : float, seconds
         Zero offset ``tau0``.
     tolerance_m : float, metres
@@ -303,53 +143,104 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         of the median distance when no truth is given).
     workers : int
         FFT threads (:func:`~randlidar_cli.analysis.correlation.xcorr_pairs`; 1 default).
+    max_windows : int, optional
+        Use only the first this many windows.
+    time_tags, segment_t0 : numpy.ndarray, seconds, optional
+        The signal's per-segment trigger times and own ``t0`` (segmented records): the
+        window table's ``start_s``.
+    lag_range_s : (float, float), seconds, optional
+        Gate on the true lag instead of distances (calibration: ``(-inf, inf)``).
 
     Returns
     -------
     RangeResult
-        Mean lag, distance, PSL and FWHM over windows; precision is the standard
-        deviation (ddof 1) of the window distances (None for one window); targets come
-        from the window-averaged correlation.
+        Mean lag, distance, PSL and FWHM over windows (windows without any peak in the
+        gate count as undetected and are left out of the means); precision is the
+        standard deviation (ddof 1) of the window distances (None for one window);
+        ``targets`` are the detected peaks of the window-averaged correlation.
     """
-    s, r, dt, residual = align(np.asarray(signal), np.asarray(reference), dt,
-                               dt if dt_reference is None else dt_reference,
-                               t0_signal, t0_reference, resample)
+    a = align_records([np.asarray(signal), np.asarray(reference)],
+                      [dt, dt if dt_reference is None else dt_reference],
+                      [t0_signal, t0_reference], resample=resample,
+                      names=["signal", "reference"])
+    s, r, dt = a.samples[0], a.samples[1], a.dt
+    residual = float(a.residual_s[0] - a.residual_s[1])
     points = None if window_s is None else round(window_s / dt)
     sw, rw = split_windows(s, points), split_windows(r, points)
-    lo = -math.inf if min_distance_m is None else lag_from_distance(min_distance_m, offset_s,
-                                                                    n_group) - residual
-    hi = math.inf if max_distance_m is None else lag_from_distance(max_distance_m, offset_s,
-                                                                   n_group) - residual
-    lags, c = corr.xcorr_pairs(sw, rw, dt, (float(lo), float(hi)), workers=workers)
+    per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
+    if max_windows is not None:
+        sw, rw = sw[:max_windows], rw[:max_windows]
+    lo, hi = lag_gate(min_distance_m, max_distance_m, sw.shape[1], dt, offset_s=offset_s,
+                      n_group=n_group, lag_range_s=lag_range_s)
+    margin = MARGIN * dt
+    lags, c = corr.xcorr_pairs(sw, rw, dt, (lo - residual - margin, hi - residual + margin),
+                               workers=workers)
     lags = lags + residual
-    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method)
+    tol = 1e-6 * dt
+    gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
+    if gate[1] - gate[0] < 3:
+        raise DataError(f"the range gate {lo:.4g} s to {hi:.4g} s excludes every lag (or "
+                        "leaves fewer than 3)")
+    mean_c = c.mean(axis=0)
+    found, lobes = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
+                                     threshold_db=threshold_db, method=method,
+                                     max_targets=max_targets, gate=gate)
+    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
+                       gate=gate, exclude=lobes)
     lag_w, dist_w = per["lag_s"], per["distance_m"]
     psl_w, fwhm_w = per["psl_db"], per["fwhm_s"]
     det_w = psl_w > threshold_db
-    mean_c = c.mean(axis=0)
-    targets = find_targets(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
-                           threshold_db=threshold_db, method=method, max_targets=max_targets)
     n = len(lag_w)
-    centre = truth_m if truth_m is not None else float(np.median(dist_w))
-    hits = det_w & (np.abs(dist_w - centre) <= tolerance_m)
+    has = np.isfinite(dist_w)
+    centre = truth_m if truth_m is not None else (
+        float(np.median(dist_w[has])) if has.any() else math.nan)
+    hits = det_w & has & (np.abs(np.where(has, dist_w, 0.0) - centre) <= tolerance_m)
     fwhm_mean = float(np.nanmean(fwhm_w)) if np.isfinite(fwhm_w).any() else math.nan
     psl_mean = float(np.mean(psl_w))
-    table = {"index": np.arange(n), "start_s": np.arange(n) * sw.shape[1] * dt,
+    table = {"index": np.arange(n), "start_s": _window_starts(
+                 n, sw.shape[1], per_segment, dt, float(a.start_s[0]) - t0_signal,
+                 t0_signal, time_tags, segment_t0),
              "lag_s": lag_w, "distance_m": dist_w, "psl_db": psl_w,
              "detected": det_w, "fwhm_s": fwhm_w}
+    precision = float(np.std(dist_w[has], ddof=1)) if n > 1 and has.sum() > 1 else None
     return RangeResult(
-        lag_s=float(lag_w.mean()), distance_m=float(dist_w.mean()), psl_db=psl_mean,
+        lag_s=float(lag_w[has].mean()) if has.any() else math.nan,
+        distance_m=float(dist_w[has].mean()) if has.any() else math.nan, psl_db=psl_mean,
         detected=bool(psl_mean > threshold_db), fwhm_s=fwhm_mean,
-        resolution_m=C_LIGHT * fwhm_mean / (2 * n_group), targets=targets, windows=n,
-        precision_m=float(np.std(dist_w, ddof=1)) if n > 1 else None,
+        resolution_m=C_LIGHT * fwhm_mean / (2 * n_group),
+        targets=[t for t in found if t.psl_db > threshold_db], windows=n,
+        precision_m=None if n == 1 else (math.nan if precision is None else precision),
         detection_probability=float(hits.mean()) if n > 1 else None,
         window_table=table, lags_s=lags, correlation=mean_c.astype(np.float32))
 
 
+def _window_starts(n: int, points: int, per_segment: int, dt: float, skipped_s: float,
+                   t0: float, time_tags: np.ndarray | None,
+                   segment_t0: np.ndarray | None) -> np.ndarray:
+    """Time (s) of each window's first signal sample: segment time tag + segment t0 +
+    the samples cropped by the alignment + the window's place in its segment."""
+    index = np.arange(n)
+    segment, within = index // per_segment, index % per_segment
+    start = skipped_s + within * points * dt
+    if time_tags is None and segment_t0 is None:
+        return t0 + start + segment * per_segment * points * dt
+    tags = np.zeros(segment.max() + 1) if time_tags is None else np.asarray(time_tags)
+    own = np.full(tags.size, t0) if segment_t0 is None else np.asarray(segment_t0)
+    return tags[segment] + own[segment] + start
+
+
 def calibrate_offset(signal: np.ndarray, reference: np.ndarray, dt: float,
                      distance_m: float, *, n_group: float = 1.0, **options) -> float:
-    """Zero offset ``tau0`` (s) from a capture of a target at a known distance (m)."""
-    result = range_pair(signal, reference, dt, n_group=n_group, offset_s=0.0, **options)
+    """Zero offset ``tau0`` (s) from a capture of a target at a known distance (m).
+
+    The capture is searched over the symmetric gate ``|tau| <= N dt / 2`` (``tau0`` is
+    what is unknown, so no distance gate applies; ``min_distance_m`` /
+    ``max_distance_m`` in ``options`` are ignored).
+    """
+    options = {k: v for k, v in options.items()
+               if k not in ("min_distance_m", "max_distance_m", "offset_s", "lag_range_s")}
+    result = range_pair(signal, reference, dt, n_group=n_group, offset_s=0.0,
+                        lag_range_s=(-math.inf, math.inf), **options)
     if not result.detected:
         raise DataError(f"calibration: no target detected (PSL {result.psl_db:.2f} dB)")
     return float(result.lag_s - lag_from_distance(distance_m, 0.0, n_group))

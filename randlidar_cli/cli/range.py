@@ -1,14 +1,17 @@
 """``randlidar range``: distance from signal and reference traces by cross-correlation.
 
 Also the pairing shared by ``crosstalk`` and ``sweep``: :func:`pairing_options`,
-:func:`ranging_options` and :func:`resolve_pairs`.
+:func:`ranging_options`, :func:`resolve_pairs`, :func:`range_waveforms` (one pair of
+Waveforms ranged: time axes, sample intervals, segments) and :func:`pair_errors` (errors
+naming the file and the channel).
 """
 
 from __future__ import annotations
 
 import glob
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -26,7 +29,13 @@ from randlidar_cli.cli.options import (
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
             "std(background))) dB, c_peak the correlation at the peak and the background "
             "every value in the range gate outside the peak's own lobe (first minima or "
-            "zero crossings on both sides); detected when PSL > --threshold (3 dB).")
+            "zero crossings on both sides) and outside the lobes of the other detected "
+            "targets; detected when PSL > --threshold (3 dB).  A peak is a local maximum "
+            "inside the gate (both neighbours lower, ungated) with a defined FWHM: a curve "
+            "still rising at the gate's edge is no target.  Default range gate: D >= 0 "
+            "(an echo cannot precede its reference) and lag <= N*dt/2 (N samples per "
+            "window), where the correlation's taper 1 - |lag|/(N dt) is mild; "
+            "--min-distance/--max-distance replace either end.")
 
 
 def pairing_options(f: Callable) -> Callable:
@@ -45,12 +54,15 @@ def ranging_options(f: Callable) -> Callable:
         click.option("--window", type=POSITIVE_SECONDS,
                      help="Window length (e.g. 200ns); default one window per record or "
                           "segment (segments are always separate windows)."),
-        click.option("--min-distance", type=METRES, help="Range gate: nearest distance."),
-        click.option("--max-distance", type=METRES, help="Range gate: farthest distance."),
+        click.option("--min-distance", type=METRES,
+                     help="Range gate: nearest distance (default 0)."),
+        click.option("--max-distance", type=METRES,
+                     help="Range gate: farthest distance (default: lag N*dt/2)."),
         click.option("--offset", type=SECONDS, default=0.0, show_default=True,
                      help="Zero offset tau0 in D = c (tau - tau0) / (2 n_g)."),
         click.option("--calibrate", type=click.Path(dir_okay=False),
-                     help="Capture of a target at a known distance (--at): sets tau0."),
+                     help="Capture of a target at a known distance (--at): sets tau0.  "
+                          "Searched over lags +-N*dt/2 (not the range gate)."),
         click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
         click.option("--group-index", type=float, default=1.0, show_default=True,
                      help="Group index n_g of air (1.000273 at 1064 nm, 15 C)."),
@@ -129,9 +141,49 @@ def name(path: Path, waveform) -> str:
     return f"{path.name}:{waveform.label}"
 
 
+@contextmanager
+def pair_errors(s_path: Path, s, r_path: Path, r, prefix: str = "") -> Iterator[None]:
+    """Re-raise a DataError as ``[prefix ]FILE: LABEL: message``.
+
+    The label is the signal's or the reference's when the message is about one of them
+    ("signal ...", "reference ..."), else both (``S1/R1``; ``a.npy:S / b.npy:R`` for two
+    files).
+    """
+    from randlidar_cli.cli.common import with_context
+    from randlidar_cli.errors import DataError
+
+    try:
+        yield
+    except DataError as exc:
+        text = str(exc)
+        if text.startswith("signal"):
+            message = with_context(s_path, s.label, exc)
+        elif text.startswith("reference"):
+            message = with_context(r_path, r.label, exc)
+        elif s_path == r_path:
+            message = with_context(s_path, f"{s.label}/{r.label}", exc)
+        else:
+            message = f"{s_path.name}: {s.label} / {r_path.name}: {r.label}: {text}"
+        raise DataError(f"{prefix}{message}") from None
+
+
+def range_waveforms(s, r, **options):
+    """:func:`~randlidar_cli.analysis.ranging.range_pair` of two Waveforms: their
+    samples, sample intervals, ``t0`` and the signal's segment time tags."""
+    from randlidar_cli.analysis.ranging import range_pair
+
+    return range_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
+                      t0_reference=r.t0, time_tags=s.time_tags, segment_t0=s.segment_t0,
+                      **options)
+
+
 def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
                 options: dict, pairing: tuple) -> float:
-    """The zero offset: ``--offset``, or measured on ``--calibrate`` at ``--at``."""
+    """The zero offset: ``--offset``, or measured on ``--calibrate`` at ``--at``.
+
+    The calibration capture is searched over lags ``+-N dt / 2``, not the measurement's
+    range gate (which assumes a known ``tau0``); errors name the calibration file.
+    """
     from randlidar_cli.errors import DataError
 
     if calibrate is None:
@@ -142,9 +194,14 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
         raise DataError("--calibrate needs --at DISTANCE (the target's known distance)")
     from randlidar_cli.analysis.ranging import calibrate_offset
 
-    (_, [(s, r), *_]), *_ = resolve_pairs((calibrate,), *pairing)
-    return calibrate_offset(s.samples, r.samples, s.dt, at_distance, dt_reference=r.dt,
-                            t0_signal=s.t0, t0_reference=r.t0, **options)
+    try:
+        (paths, [(s, r), *_]), *_ = resolve_pairs((calibrate,), *pairing)
+    except (DataError, KeyError) as exc:
+        raise DataError(f"calibration: {Path(calibrate).name}: "
+                        f"{exc.args[0] if exc.args else exc}") from None
+    with pair_errors(paths[0], s, paths[-1], r, "calibration: "):
+        return calibrate_offset(s.samples, r.samples, s.dt, at_distance, dt_reference=r.dt,
+                                t0_signal=s.t0, t0_reference=r.t0, **options)
 
 
 @click.command("range", epilog=PSL_HELP)
@@ -169,7 +226,6 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     windows.  -o stores the correlation and 20 ns excerpts of both traces; --plot FILE.png
     draws them.
     """
-    from randlidar_cli.analysis.ranging import range_pair
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.results import Curve, Result, trace_excerpt
 
@@ -178,13 +234,14 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
                    method=method, tolerance_m=tolerance)
     pairing = (signal, reference, pairs)
     tau0 = offset_from(calibrate, at_distance, offset, options, pairing)
+    extra = {Path(calibrate)} if calibrate else set()
     results = []
     for paths, channel_pairs in resolve_pairs(inputs, *pairing):
         for s, r in channel_pairs:
-            res = range_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
-                             t0_reference=r.t0, offset_s=tau0, truth_m=truth,
-                             max_targets=max_targets, **options)
             s_path, r_path = paths[0], paths[-1]
+            with pair_errors(s_path, s, r_path, r):
+                res = range_waveforms(s, r, offset_s=tau0, truth_m=truth,
+                                      max_targets=max_targets, **options)
             summary = {"signal": name(s_path, s), "reference": name(r_path, r),
                        **res.summary()}
             curves = {"correlation": Curve(res.correlation, "", "lag", "s",
@@ -195,7 +252,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
                                   {"windows": res.window_table},
                                   {**options, "offset_s": tau0, "truth_m": truth,
                                    "calibrate": calibrate, "at_m": at_distance},
-                                  sorted(set(paths))))
+                                  sorted(set(paths) | extra)))
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
 

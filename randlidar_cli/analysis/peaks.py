@@ -1,0 +1,278 @@
+"""Peaks of correlation curves: targets, their PSL, and the strongest peak of each window.
+
+A peak is a true interior local maximum of the *ungated* curve (both neighbours lower)
+with a defined FWHM inside its own lobe (the lobe's minima on both sides fall below half
+the peak: a bump on another peak's flank is no peak), lying inside the range gate; the
+curves passed here extend a margin beyond the gate (``gate`` gives the gated slice) so
+that a curve still rising at the gate's edge is not taken for a peak.
+
+Peak-sidelobe ratio (the paper's definition)::
+
+    PSL = 10 * log10( c_peak / (3 * std(background)) )   [dB]
+
+``c_peak`` is the correlation at the peak sample; the background is the gated correlation
+outside the peak's own lobe (first minima / zero crossings on both sides,
+:func:`~randlidar_cli.analysis.peakshape.central_lobe`) and outside the lobes of every
+other detected target.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from randlidar_cli.analysis import correlation as corr
+from randlidar_cli.analysis.alignment import distance_from_lag
+from randlidar_cli.errors import DataError
+
+Gate = tuple[int, int]
+
+
+@dataclass
+class Target:
+    """One correlation peak: lag (s), distance (m), PSL (dB), height, FWHM (s)."""
+
+    lag_s: float
+    distance_m: float
+    psl_db: float
+    height: float
+    fwhm_s: float
+
+
+def _gate(gate: Gate | None, size: int) -> Gate:
+    g0, g1 = (0, size) if gate is None else (max(0, gate[0]), min(size, gate[1]))
+    if g1 - g0 < 3:
+        raise DataError("the range gate leaves fewer than 3 lags")
+    return g0, g1
+
+
+def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
+    """Indices of interior local maxima (``c[i-1] < c[i] > c[i+1]``) inside the gate,
+    strongest first."""
+    g0, g1 = _gate(gate, c.size)
+    a, b = max(g0, 1), min(g1, c.size - 1)
+    mid = c[a:b]
+    idx = np.flatnonzero((mid > c[a - 1:b - 1]) & (mid > c[a + 1:b + 1])) + a
+    return idx[np.argsort(-c[idx], kind="stable")]
+
+
+def _resolved(c: np.ndarray, i: int, lo: int, hi: int) -> bool:
+    """True when the lobe ``c[lo:hi]`` of the peak at ``i`` falls below half of it on
+    both sides (the FWHM lies inside its own lobe)."""
+    half = float(c[i]) / 2.0
+    return half > 0 and float(c[lo]) < half and float(c[hi - 1]) < half
+
+
+def _psl(c: np.ndarray, i: int, background: np.ndarray) -> float:
+    values = c[background]
+    if values.size < 2 or c[i] <= 0:
+        return -math.inf if c[i] <= 0 else math.inf
+    spread = float(values.std())
+    return 10.0 * math.log10(c[i] / (3.0 * spread)) if spread > 0 else math.inf
+
+
+def find_targets(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: float = 0.0,
+                 n_group: float = 1.0, threshold_db: float = 3.0, method: str = "gaussian",
+                 max_targets: int = 8, gate: Gate | None = None) -> list[Target]:
+    """Peaks of one correlation curve, strongest first.
+
+    The strongest peak (interior local maximum with a defined FWHM, inside the gate) is
+    returned first whether detected or not; further peaks are kept while their PSL
+    exceeds ``threshold_db`` and they lie more than the resolution (the first peak's
+    FWHM) from every kept peak.  Then every PSL is recomputed with the lobes of *all*
+    kept peaks left out of the background (the paper's single peak against the
+    background), and peaks after the first falling to the threshold are dropped
+    (repeated until none does).  No peak at all: an empty list.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Correlation over the range gate and a margin beyond it.
+    lags_s : numpy.ndarray, seconds
+        Lag of each value of ``c`` (regular, step ``dt``), time offsets included.
+    dt : float, seconds
+    offset_s, n_group : float
+        Zero offset (s) and group index for the distances.
+    threshold_db : float, dB
+    method : {"gaussian", "parabolic", "fft"}
+        Sub-sample peak method.
+    max_targets : int
+    gate : (int, int), optional
+        Slice of ``c`` inside the range gate (default all of ``c``).
+
+    Returns
+    -------
+    list of Target
+    """
+    targets, _ = targets_and_lobes(c, lags_s, dt, offset_s=offset_s, n_group=n_group,
+                                   threshold_db=threshold_db, method=method,
+                                   max_targets=max_targets, gate=gate)
+    return targets
+
+
+def targets_and_lobes(c: np.ndarray, lags_s: np.ndarray, dt: float, *,
+                      offset_s: float = 0.0, n_group: float = 1.0,
+                      threshold_db: float = 3.0, method: str = "gaussian",
+                      max_targets: int = 8, gate: Gate | None = None
+                      ) -> tuple[list[Target], np.ndarray]:
+    """:func:`find_targets` and the boolean mask (over ``c``) of the *detected* targets'
+    lobes (PSL above ``threshold_db``)."""
+    c = np.asarray(c, dtype=np.float64)
+    found = _find(c, dt, threshold_db, max_targets, _gate(gate, c.size))
+    mask = np.zeros(c.size, bool)
+    out = []
+    for i, lo, hi, width, psl in found:
+        if psl > threshold_db:
+            mask[lo:hi] = True
+        lag = float(lags_s[i] + corr.peak_offset(c, i, method) * dt)
+        out.append(Target(lag, float(distance_from_lag(lag, offset_s, n_group)), psl,
+                          float(c[i]), width))
+    return out, mask
+
+
+def _find(c: np.ndarray, dt: float, threshold_db: float, max_targets: int, gate: Gate
+          ) -> list[tuple[int, int, int, float, float]]:
+    """``(index, lobe lo, lobe hi, fwhm, psl)`` of the kept peaks (see find_targets)."""
+    g0, g1 = gate
+    in_gate = np.zeros(c.size, bool)
+    in_gate[g0:g1] = True
+    lobes = np.zeros(c.size, bool)
+    kept: list[tuple[int, int, int, float]] = []     # (i, lo, hi, fwhm)
+    for i in local_maxima(c, gate).tolist():
+        if len(kept) == max_targets:
+            break
+        if lobes[i]:
+            continue
+        lo, hi = corr.central_lobe(c, i)
+        if not _resolved(c, i, lo, hi):
+            continue
+        width = corr.fwhm(c, i, dt)
+        if kept and any(abs(i - k[0]) * dt <= kept[0][3] for k in kept):
+            continue
+        trial = lobes.copy()
+        trial[lo:hi] = True
+        if kept and (c[i] <= 0 or _psl(c, i, in_gate & ~trial) <= threshold_db):
+            break
+        kept.append((i, lo, hi, width))
+        lobes = trial
+    psls: list[float] = []
+    for _ in range(len(kept) + 1):
+        lobes[:] = False
+        for _, lo, hi, _ in kept:
+            lobes[lo:hi] = True
+        psls = [_psl(c, i, in_gate & ~lobes) for i, *_ in kept]
+        keep = [k == 0 or p > threshold_db for k, p in enumerate(psls)]
+        if all(keep):
+            break
+        kept = [t for t, ok in zip(kept, keep, strict=True) if ok]
+    return [(*t, p) for t, p in zip(kept, psls, strict=True)]
+
+
+def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: float = 0.0,
+                 n_group: float = 1.0, method: str = "gaussian", gate: Gate | None = None,
+                 exclude: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The strongest peak of every row of ``c``: ``find_targets(row, ...)[0]`` for all.
+
+    Same peak sample, lobe, sub-sample lag and FWHM as :func:`find_targets` with
+    ``max_targets=1``; the background standard deviation of the PSL comes from row sums
+    (float64) minus the lobe's own sums, so the rows are never copied or masked (equal to
+    the direct ``std`` to ~1e-12 relative).  A row without any peak in the gate gives NaN
+    lag, distance, height and FWHM and a PSL of ``-inf`` (not detected).
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (n, L)
+        One correlation curve per window, over the range gate and a margin.
+    lags_s : numpy.ndarray, shape (L,), seconds
+        Lag of each column (regular, step ``dt``).
+    dt : float, seconds
+    offset_s, n_group, method
+        As for :func:`find_targets`.
+    gate : (int, int), optional
+        Columns inside the range gate (default all).
+    exclude : numpy.ndarray of bool, shape (L,), optional
+        Columns also left out of every background (the other targets' lobes).
+
+    Returns
+    -------
+    dict of numpy.ndarray, shape (n,)
+        ``lag_s`` (s), ``distance_m`` (m), ``psl_db`` (dB), ``height``, ``fwhm_s`` (s).
+    """
+    c = np.atleast_2d(c)
+    n, width = c.shape
+    g0, g1 = _gate(gate, width)
+    a, b = max(g0, 1), min(g1, width - 1)
+    mid = c[:, a:b]
+    peak = np.where((mid > c[:, a - 1:b - 1]) & (mid > c[:, a + 1:b + 1]), mid,
+                    -np.inf).argmax(axis=1) + a
+    background = np.zeros(width, bool)
+    background[g0:g1] = True
+    if exclude is not None:
+        background &= ~np.asarray(exclude, bool)
+    cols = np.flatnonzero(~background[g0:g1]) + g0
+    gated = c[:, g0:g1]
+    total1 = gated.sum(axis=1, dtype=np.float64)
+    total2 = np.einsum("ij,ij->i", gated, gated, dtype=np.float64)
+    if cols.size:
+        out_cols = np.asarray(c[:, cols], dtype=np.float64)
+        total1 -= out_cols.sum(axis=1)
+        total2 -= np.einsum("ij,ij->i", out_cols, out_cols)
+    out = {k: np.full(n, math.nan) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
+    for row, i in enumerate(peak.tolist()):
+        curve = c[row]
+        height = float(curve[i])
+        local = a <= i < b and curve[i - 1] < height > curve[i + 1]
+        lo, hi = corr.central_lobe(curve, i)
+        if not (local and math.isfinite(height) and _resolved(curve, i, lo, hi)):
+            # not the strongest peak's shape: the general path (next peaks, or none)
+            curve64 = np.asarray(curve, np.float64)
+            found = _find(curve64, dt, math.inf, 1, (g0, g1))
+            if found:
+                j, lo, hi, fw, _ = found[0]
+                mask = background.copy()
+                mask[lo:hi] = False
+                out["psl_db"][row] = _psl(curve64, j, mask)
+                out["height"][row], out["fwhm_s"][row] = curve64[j], fw
+                out["lag_s"][row] = lags_s[j] + corr.peak_offset(curve64, j, method) * dt
+            else:
+                out["psl_db"][row] = -math.inf
+            continue
+        out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
+                                            background)
+        out["height"][row] = height
+        out["fwhm_s"][row] = corr.fwhm(curve, i, dt)
+        out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
+    out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
+                                   dtype=np.float64)
+    return out
+
+
+def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,
+                   total2: float, background: np.ndarray) -> float:
+    """:func:`_psl` with the lobe ``lo:hi`` also excluded, from the background's sums."""
+    height = float(curve[i])
+    inside = background[lo:hi]
+    count = int(background.sum()) - int(inside.sum())
+    if count < 2 or height <= 0:
+        return -math.inf if height <= 0 else math.inf
+    lobe = np.asarray(curve[lo:hi], dtype=np.float64)[inside]
+    mean = (total1 - lobe.sum()) / count
+    var = (total2 - lobe @ lobe) / count - mean * mean
+    if not var > 1e-6 * (mean * mean + 1e-300):   # (near-)constant background: direct
+        mask = background.copy()
+        mask[lo:hi] = False
+        return _psl(np.asarray(curve, dtype=np.float64), i, mask)
+    return 10.0 * math.log10(height / (3.0 * math.sqrt(var)))
+
+
+def psl_db(c: np.ndarray, i: int, gate: Gate | None = None) -> float:
+    """Peak-sidelobe ratio (dB) of the peak at ``i``: gated background outside its lobe."""
+    c = np.asarray(c, dtype=np.float64)
+    g0, g1 = _gate(gate, c.size)
+    lo, hi = corr.central_lobe(c, i)
+    mask = np.zeros(c.size, bool)
+    mask[g0:g1] = True
+    mask[lo:hi] = False
+    return _psl(c, i, mask)
