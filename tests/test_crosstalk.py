@@ -78,3 +78,41 @@ def test_bad_inputs(parallel, tmp_path, run_cli):
         assert out.exit_code == 1, out.output
         assert message in str(out.exception)
         assert isinstance(out.exception, RandlidarError | KeyError)
+
+
+def test_gate_applies_to_true_lags_with_t0(tmp_path, delayed_traces, run_cli):
+    """Records with different t0: the distance gate and the +-max-lag gate are on the true
+    lag (as `range` gives), not on the raw sample lag."""
+    rng = np.random.default_rng(3)
+    cut_s, cut_r = 64, 0                       # S starts 64 samples (0.5 ns) later
+    r, s = delayed_traces(N + 200, [0, 2 * 0.2054 / LIGHT], rng)
+    path = tmp_path / "t0.h5"
+    io.write([Waveform(r[cut_r:cut_r + N].astype(np.float32), DT, label="R1",
+                       t0=-cut_r * DT),
+              Waveform(s[cut_s:cut_s + N].astype(np.float32), DT, label="S1",
+                       t0=cut_s * DT)], path)
+    out = run_cli("crosstalk", path, "--pair", "S1:R1", "--min-distance", "18cm",
+                  "--max-distance", "25cm", "--json")
+    got = json.loads(out.output)
+    ranged = json.loads(run_cli("range", path, "--min-distance", "18cm", "--max-distance",
+                                "25cm", "--json").output)
+    assert got["max_correlation"][0][0] > 0.9
+    assert got["lag_s"][0][0] == pytest.approx(ranged["lag_s"], abs=DT)
+    # raw lag 1.37 - 0.5 = 0.87 ns; true 1.37 ns: a 1-1.5 ns lag gate must find it
+    out = run_cli("crosstalk", path, "--pair", "S1:R1", "--max-lag", "1.5ns", "--json")
+    assert json.loads(out.output)["lag_s"][0][0] == pytest.approx(2 * 0.2054 / LIGHT, abs=DT)
+
+
+def test_library_gate_on_shifted_lags_pair_by_pair(delayed_traces):
+    rng = np.random.default_rng(4)
+    refs = C.normalise(np.array([delayed_traces(4096, [0], rng)[0] for _ in range(2)]))
+    sigs = np.roll(refs, 40, axis=1)
+    shift = np.array([[0.0, 0.4 * DT], [-0.4 * DT, 0.0]])
+    gate = (39.5 * DT, 41 * DT)
+    res = crosstalk(sigs, refs, DT, gate, lag_shift_s=shift)
+    assert res.lag_s[0, 0] == pytest.approx(40 * DT) and res.lag_s[1, 1] == pytest.approx(40 * DT)
+    for i, j in [(0, 1), (1, 0)]:
+        lags = (np.arange(-100, 101) * DT) + shift[i, j]
+        keep = (lags >= gate[0] - 1e-20) & (lags <= gate[1] + 1e-20)
+        _, c = C.xcorr(sigs[i], refs[j], DT, (-100 * DT, 100 * DT))
+        assert res.max_correlation[i, j] == pytest.approx(c[keep].max(), abs=1e-5)

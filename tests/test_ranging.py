@@ -1,6 +1,7 @@
 """Ranging with known answers: synthetic band-limited traces written as real captures."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -227,3 +228,110 @@ def test_window_peaks_equal_find_targets_row_by_row(gate):
             assert got["height"][row] == t.height
             assert got["fwhm_s"][row] == t.fwhm_s
             assert got["psl_db"][row] == pytest.approx(t.psl_db, rel=1e-9, abs=1e-9)
+
+
+# ---------------------------------------------------------------- review regressions
+
+
+def test_peak_on_the_gate_edge_is_no_target(tmp_path):
+    """A gate starting just past the true peak: the curve falls from the gate's first lag
+    (no interior local maximum of the ungated curve there) -- not a target at the edge."""
+    rng = np.random.default_rng(20)
+    r, s = traces(WINDOW, [0, delay(0.2054)], rng)
+    s = with_noise(s, 10, rng)
+    res = R.range_pair(s, r, DT, min_distance_m=0.215, max_distance_m=0.50)
+    assert not res.detected and res.targets == []
+    assert abs(res.distance_m - 0.215) > 0.003        # not the gate's first sample
+    inside = R.range_pair(s, r, DT, min_distance_m=0.18, max_distance_m=0.50)
+    assert inside.detected and inside.distance_m == pytest.approx(0.2054, abs=2e-3)
+    assert np.isfinite(inside.fwhm_s)
+
+
+def test_default_gate_is_non_negative_distances_up_to_half_the_window():
+    rng = np.random.default_rng(21)
+    # the echo leads the reference by 0.3 m (impossible): outside the default gate
+    r, s = traces(WINDOW, [0, -delay(0.30)], rng)
+    s = with_noise(s, 10, rng)
+    res = R.range_pair(s, r, DT)
+    assert not res.detected and res.targets == []
+    assert res.lags_s[0] < 0 < R.MARGIN * DT + res.lags_s[0] + 1e-15   # margin below 0
+    assert res.lags_s[-1] == pytest.approx(WINDOW * DT / 2 + R.MARGIN * DT)
+    ungated = R.range_pair(s, r, DT, min_distance_m=-1.0)
+    assert ungated.detected and ungated.distance_m == pytest.approx(-0.30, abs=2e-3)
+
+
+def test_every_target_background_leaves_out_all_target_lobes():
+    rng = np.random.default_rng(22)
+    r, s1, s2 = traces(WINDOW, [0, delay(0.15), delay(0.60)], rng)
+    s = with_noise(s1 + 0.7 * s2, 10, rng)
+    res = R.range_pair(s, r, DT, min_distance_m=0, max_distance_m=1.0)
+    first, second = res.targets
+    assert first.distance_m == pytest.approx(0.15, abs=2e-3)
+    assert second.distance_m == pytest.approx(0.60, abs=2e-3)
+    c = res.correlation.astype(np.float64)
+    lags = res.lags_s
+    gate = (lags >= -1e-15) & (lags <= R.lag_from_distance(1.0) + 1e-15)
+    lobes = np.zeros(c.size, bool)
+    for t in (first, second):
+        i = int(np.argmin(np.abs(lags - t.lag_s)))
+        lo, hi = R.corr.central_lobe(c, i)
+        lobes[lo:hi] = True
+    for t in (first, second):
+        expected = 10 * np.log10(t.height / (3 * c[gate & ~lobes].std()))
+        assert t.psl_db == pytest.approx(expected, abs=1e-4)
+    # the single window's PSL is the first target's
+    assert res.psl_db == pytest.approx(first.psl_db, abs=1e-6)
+    own = gate.copy()
+    i = int(np.argmin(np.abs(lags - first.lag_s)))
+    lo, hi = R.corr.central_lobe(c, i)
+    own[lo:hi] = False
+    assert first.psl_db > 10 * np.log10(first.height / (3 * c[own].std())) + 0.5
+
+
+def test_calibration_ignores_the_measurement_gate_and_names_its_file(tmp_path):
+    from randlidar_cli import results
+
+    rng = np.random.default_rng(23)
+    tau0 = 1.2e-9
+    r, s16, s40 = traces(WINDOW, [0, tau0 + delay(0.16), tau0 + delay(0.40)], rng)
+    cal = capture(tmp_path / "cal.h5", [("R1", r, 0.0), ("S1", s16, 0.0)])
+    meas = capture(tmp_path / "meas.h5", [("R1", r, 0.0), ("S1", s40, 0.0)])
+    out = run("range", meas, "--calibrate", cal, "--at", "16cm", "--min-distance", "30cm",
+              "--max-distance", "50cm", "--json", "-o", tmp_path / "res.h5")
+    assert out.exit_code == 0, out.output
+    assert json.loads(out.output)["distance_m"] == pytest.approx(0.40, abs=1e-3)
+    (stored,) = results.load(tmp_path / "res.h5")
+    names = sorted(Path(i["path"]).name for i in stored.inputs)
+    assert names == ["cal.h5", "meas.h5"]
+    flat = capture(tmp_path / "flat.h5", [("R1", np.ones(WINDOW), 0.0), ("S1", s16, 0.0)])
+    bad = run("range", meas, "--calibrate", flat, "--at", "16cm")
+    assert bad.exit_code == 1
+    assert str(bad.exception).startswith("calibration: flat.h5: R1: ")
+
+
+def test_errors_name_file_and_channel(tmp_path):
+    rng = np.random.default_rng(24)
+    r, s = traces(WINDOW, [0, delay(0.3)], rng)
+    flat = capture(tmp_path / "flat.h5", [("R1", np.ones(WINDOW), 0.0), ("S1", s, 0.0)])
+    out = run("range", flat)
+    assert str(out.exception).startswith("flat.h5: R1: reference")
+    io.write(Waveform(s[::2].astype(np.float32), 2 * DT, label="S"), tmp_path / "slow.npy")
+    io.write(Waveform(r.astype(np.float32), DT, label="R"), tmp_path / "r.npy")
+    out = run("range", tmp_path / "slow.npy", tmp_path / "r.npy")
+    assert str(out.exception).startswith("slow.npy: S / r.npy: R: sample intervals differ")
+
+
+def test_window_start_times_follow_segment_time_tags(tmp_path):
+    rng = np.random.default_rng(25)
+    points = 4096
+    r, s = traces(3 * points, [0, delay(0.2)], rng)
+    tags = np.array([0.0, 1e-3, 2.5e-3])
+    res = R.range_pair(s.reshape(3, points), r.reshape(3, points), DT, t0_signal=-5e-9,
+                       t0_reference=-5e-9, time_tags=tags, window_s=points * DT / 2,
+                       min_distance_m=0, max_distance_m=1)
+    half = points // 2 * DT
+    expected = np.repeat(tags, 2) - 5e-9 + np.tile([0.0, half], 3)
+    np.testing.assert_allclose(res.window_table["start_s"], expected, rtol=0, atol=1e-15)
+    flat = R.range_pair(s, r, DT, t0_signal=2e-9, t0_reference=2e-9, window_s=half,
+                        min_distance_m=0, max_distance_m=1)
+    np.testing.assert_allclose(flat.window_table["start_s"], 2e-9 + np.arange(6) * half)

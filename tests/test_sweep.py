@@ -63,3 +63,57 @@ def test_snr_from_truth_json(tmp_path, delayed_traces, run_cli):
     assert got["snr_db"] == [0.0, 8.0] and got["detection_probability"] == [1.0, 1.0]
     bad = run_cli("sweep", tmp_path / "c0.h5", "--snr-db", "1:0:1")
     assert bad.exit_code == 1 and "start:stop:step" in str(bad.exception)
+
+
+def _pair_files(tmp_path, delayed_traces, *, t0s=0.0, t0r=0.0, coarse_ref=False):
+    rng = np.random.default_rng(5)
+    n = 8 * 4096
+    r, s = delayed_traces(n + 512, [0, 2 * 0.2054 / LIGHT], rng)
+    ks, kr = round(t0s / DT), round(t0r / DT)
+    s = s[256 + ks:256 + ks + n]
+    r = r[256 + kr:256 + kr + n]
+    if coarse_ref:
+        io.write(Waveform(s.astype(np.float32), DT, label="S1", t0=t0s), tmp_path / "s.h5")
+        io.write(Waveform(r[::2].astype(np.float32), 2 * DT, label="R1", t0=t0r),
+                 tmp_path / "r.h5")
+        return [tmp_path / "s.h5", tmp_path / "r.h5"]
+    io.write([Waveform(r.astype(np.float32), DT, label="R1", t0=t0r),
+              Waveform(s.astype(np.float32), DT, label="S1", t0=t0s)], tmp_path / "p.h5")
+    return [tmp_path / "p.h5"]
+
+
+def test_sweep_uses_t0_and_resample_like_range(tmp_path, delayed_traces, run_cli):
+    args = ["--snr-db", "10,20", "--windows", "4", "--window", f"{4096 * DT}",
+            "--truth", "0.2054m", "--json"]
+    shifted = _pair_files(tmp_path, delayed_traces, t0s=0.5e-9, t0r=-0.3e-9)
+    got = json.loads(run_cli("sweep", *shifted, *args).output)
+    assert got["detection_probability"] == [1.0, 1.0]
+    (tmp_path / "res").mkdir()
+    two = _pair_files(tmp_path / "res", delayed_traces, coarse_ref=True)
+    out = run_cli("sweep", *two, *args)
+    assert out.exit_code == 1 and "use --resample" in str(out.exception)
+    got = json.loads(run_cli("sweep", *two, *args, "--resample").output)
+    assert got["detection_probability"] == [1.0, 1.0] and got["precision_m"][1] < 2e-3
+
+
+def test_noise_capture_waveform_follows_the_signal_label(tmp_path, delayed_traces, run_cli):
+    rng = np.random.default_rng(6)
+    r, s = delayed_traces(4 * WINDOW, [0, 2 * 0.2 / LIGHT], rng)
+    noisy = S.add_noise(s, 6.0, rng)
+    io.write([Waveform(r.astype(np.float32), DT, label="R1"),
+              Waveform(noisy.astype(np.float32), DT, label="S1")], tmp_path / "c.h5")
+    quiet = rng.standard_normal(s.size) * 0.5
+    loud = rng.standard_normal(s.size) * 5.0
+    io.write([Waveform(loud.astype(np.float32), DT, label="R1"),
+              Waveform(quiet.astype(np.float32), DT, label="S1")], tmp_path / "n.h5")
+    io.write([Waveform(loud.astype(np.float32), DT, label="A"),
+              Waveform(quiet.astype(np.float32), DT, label="B")], tmp_path / "n2.h5")
+    base = ["sweep", tmp_path / "c.h5", "--windows", "4", "--json", "--max-distance", "1m"]
+    expected = S.measured_snr_db(noisy, quiet)
+    got = json.loads(run_cli(*base, "--noise", tmp_path / "n.h5").output)
+    assert got["snr_db"] == [pytest.approx(expected)]          # S1, not the first (R1)
+    out = run_cli(*base, "--noise", tmp_path / "n2.h5")
+    assert out.exit_code == 1 and "--noise-channel" in str(out.exception)
+    got = json.loads(run_cli(*base, "--noise", tmp_path / "n2.h5", "--noise-channel",
+                             "B").output)
+    assert got["snr_db"] == [pytest.approx(expected)]

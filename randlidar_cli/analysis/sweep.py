@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from randlidar_cli.analysis.alignment import align
 from randlidar_cli.analysis.correlation import normalise
 from randlidar_cli.analysis.ranging import RangeResult, range_pair
 from randlidar_cli.errors import DataError
@@ -87,16 +88,29 @@ def _row(results: list[tuple[float, RangeResult]]) -> SweepResult:
 
 
 def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
-                      snrs_db: list[float], *, windows: int = 100, window_s: float = 200e-9,
+                      snrs_db: list[float], *, dt_reference: float | None = None,
+                      t0_signal: float = 0.0, t0_reference: float = 0.0,
+                      resample: bool = False, windows: int = 100, window_s: float = 200e-9,
                       noise: str = "shaped", seed: int = 0, **options) -> SweepResult:
     """Add noise at each SNR to a clean pair and range it window by window.
 
+    The pair is first put on one grid exactly as
+    :func:`~randlidar_cli.analysis.ranging.range_pair` does
+    (:func:`~randlidar_cli.analysis.alignment.align`: time axes, ``resample``), so the
+    lags, gate and distances are those of ``randlidar range``.
+
     Parameters
     ----------
-    signal, reference : numpy.ndarray, shape (N,)
-        The clean pair (noise is added to the signal only).
+    signal, reference : numpy.ndarray, shape (N,) or (segments, N)
+        The clean pair (noise is added to the signal only; segments are joined).
     dt : float, seconds
+        Sample interval of the signal (and of the reference unless ``dt_reference``).
     snrs_db : list of float, dB
+    dt_reference : float, seconds, optional
+    t0_signal, t0_reference : float, seconds
+        Time of each record's first sample.
+    resample : bool
+        FFT-resample to the finer interval when the intervals differ (else an error).
     windows : int
         Windows per SNR (the first ``windows * window_s`` of the pair; fewer when the
         pair is shorter, at least 2).
@@ -107,17 +121,20 @@ def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
     **options
         Passed to :func:`~randlidar_cli.analysis.ranging.range_pair` (gate, truth, ...).
     """
+    s, r, dt, residual = align(np.asarray(signal), np.asarray(reference), dt,
+                               dt if dt_reference is None else dt_reference, t0_signal,
+                               t0_reference, resample)
     points = round(window_s / dt)
-    available = min(np.size(signal), np.size(reference)) // max(points, 1)
+    available = min(np.size(s), np.size(r)) // max(points, 1)
     use = min(windows, available)
     if use < 2:
         raise DataError(f"the pair holds {available} window(s) of {window_s:.4g} s: "
                         "need at least 2")
-    s = np.asarray(signal).reshape(-1)[:use * points]
-    r = np.asarray(reference).reshape(-1)[:use * points]
+    s = s.reshape(-1)[:use * points]
+    r = r.reshape(-1)[:use * points]
     rng = np.random.default_rng(seed)
     rows = [(float(snr), range_pair(add_noise(s, snr, rng, noise), r, dt, window_s=window_s,
-                                    **options)) for snr in snrs_db]
+                                    t0_signal=residual, **options)) for snr in snrs_db]
     return _row(rows)
 
 

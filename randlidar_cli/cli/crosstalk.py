@@ -23,7 +23,8 @@ from randlidar_cli.cli.range import pairing_options
 @click.option("--min-distance", type=METRES, help="Range gate: nearest distance.")
 @click.option("--max-distance", type=METRES, help="Range gate: farthest distance.")
 @click.option("--max-lag", type=POSITIVE_SECONDS, default=10e-9, show_default=True,
-              help="Gate +-max-lag when no distance gate is given (seconds).")
+              help="Gate +-max-lag on the true lag (t0 included) when no distance gate "
+                   "is given (seconds).")
 @click.option("--offset", type=SECONDS, default=0.0, show_default=True,
               help="Zero offset tau0 for the distance gate.")
 @click.option("--group-index", type=float, default=1.0, show_default=True,
@@ -38,9 +39,12 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     Pairs as for `range` (--pair S1:R1 --pair S2:R2, or S<k>/R<k> labels); the listed pairs
     are the diagonal of the matrix, which must stand far above the rest.  Computed from
     each trace's FFT taken once (300 channels welcome).  --plot FILE.png draws the matrix.
+    Records are put on one grid as for `range` (--resample; cropped to their common time
+    span) and the gate applies to the true lag, t0 of each record included.
     """
     import numpy as np
 
+    from randlidar_cli.analysis.alignment import align_records
     from randlidar_cli.analysis.crosstalk import crosstalk, gate_from_distances
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.range import name, resolve_pairs
@@ -57,18 +61,32 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
             if r not in refs:
                 refs.append(r)
             index.append((sigs.index(s), refs.index(r)))
-        dt = min(w.dt for w in sigs + refs)
-        traces = [_on_grid(w, dt, resample) for w in sigs + refs]
-        n_points = min(t.size for t in traces)
+        records = sigs + refs
+        where = [paths[0]] * len(sigs) + [paths[-1]] * len(refs)
+        try:
+            grid = align_records([np.asarray(w.samples, np.float32) for w in records],
+                                 [w.dt for w in records], [w.t0 for w in records],
+                                 resample=resample,
+                                 names=[f"{p.name}:{w.label}" for p, w in
+                                        zip(where, records, strict=True)])
+        except DataError as exc:
+            raise DataError(f"{paths[0].name}: {exc}") from None
+        dt = grid.dt
+        traces = [x.reshape(-1) for x in grid.samples]
+        n_points = traces[0].size
         if window is not None:
             if round(window / dt) > n_points:
                 raise DataError(f"the window ({round(window / dt)} samples) is longer than "
                                 f"the trace ({n_points} samples)")
             n_points = round(window / dt)
         stack = np.stack([t[:n_points] for t in traces])
-        shifts = np.array([[s.t0 - r.t0 for r in refs] for s in sigs])
+        res_s, res_r = grid.residual_s[:len(sigs)], grid.residual_s[len(sigs):]
+        for k, w in enumerate(records):
+            if np.ptp(stack[k]) == 0:
+                raise DataError(f"{where[k].name}: {w.label}: has no variance "
+                                "(constant samples)")
         res = crosstalk(stack[:len(sigs)], stack[len(sigs):], dt, gate, pairs=index,
-                        lag_shift_s=shifts)
+                        lag_shift_s=res_s[:, None] - res_r[None, :])
         summary = {"signals": [name(paths[0], s) for s in sigs],
                    "references": [name(paths[-1], r) for r in refs],
                    "max_correlation": res.max_correlation, "lag_s": res.lag_s,
@@ -80,25 +98,6 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
                                    "resample": resample}, sorted(set(paths))))
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
-
-
-def _on_grid(w, dt: float, resample: bool):
-    """One record's samples (segments joined) at interval ``dt`` as float32."""
-    import math
-
-    import numpy as np
-
-    from randlidar_cli.errors import DataError
-
-    x = np.asarray(w.samples, dtype=np.float32).reshape(-1)
-    if math.isclose(w.dt, dt, rel_tol=1e-9):
-        return x
-    if not resample:
-        raise DataError(f"{w.label}: sample interval {w.dt:.6g} s differs from {dt:.6g} s: "
-                        "use --resample")
-    import scipy.signal
-
-    return scipy.signal.resample(x, round(x.size * w.dt / dt)).astype(np.float32)
 
 
 def _render(results: list) -> None:

@@ -58,6 +58,9 @@ def truth_for(path: Path, label: str) -> dict:
               "start:stop:step (dB, stop included) or a comma list.")
 @click.option("--noise", "noise_file", type=click.Path(dir_okay=False),
               help="Noise-only capture: each capture's SNR measured against it.")
+@click.option("--noise-channel", metavar="LABEL",
+              help="Waveform of --noise to use (default: the signal's label, else its only "
+                   "waveform).")
 @click.option("--noise-shape", type=click.Choice(["shaped", "white"]), default="shaped",
               show_default=True, help="Added noise: the signal's own spectrum, or white.")
 @click.option("--windows", type=click.IntRange(2), default=100, show_default=True,
@@ -73,7 +76,8 @@ def truth_for(path: Path, label: str) -> dict:
 @json_option
 @output_option
 @plot_option
-def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_shape,
+def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
+            noise_shape,
             windows, window, min_distance, max_distance, tolerance, truth, seed, as_json,
             output, force, plot):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
@@ -81,11 +85,12 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
     captures at several attenuations whose SNR comes from truth.json beside them or is
     measured against a noise-only capture (--noise FILE).  --plot FILE.png draws the
-    three curves (Fig. 5).
+    three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
+    `range`.
     """
-    from randlidar_cli.analysis.ranging import range_pair
     from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
-    from randlidar_cli.cli.common import emit, load_capture, plotter
+    from randlidar_cli.cli.common import emit, plotter
+    from randlidar_cli.cli.range import pair_errors, range_waveforms
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Result
 
@@ -97,39 +102,70 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
         if len(groups) != 1:
             raise DataError(f"--snr-db needs one clean pair, got {len(groups)}")
         paths, (s, r) = groups[0]
-        if s.dt != r.dt and not resample:
-            raise DataError("sample intervals of signal and reference differ: use --resample")
-        result = sweep_added_noise(s.samples, r.samples, s.dt, parse_snr_list(snr_text),
-                                   windows=windows, window_s=window, noise=noise_shape,
-                                   seed=seed, truth_m=truth, **options)
+        with pair_errors(paths[0], s, paths[-1], r):
+            result = sweep_added_noise(s.samples, r.samples, s.dt, parse_snr_list(snr_text),
+                                       dt_reference=r.dt, t0_signal=s.t0, t0_reference=r.t0,
+                                       resample=resample, windows=windows, window_s=window,
+                                       noise=noise_shape, seed=seed, truth_m=truth,
+                                       **options)
         inputs_used = sorted(set(paths))
     else:
-        noise = None
-        if noise_file is not None:
-            capture = load_capture(noise_file)
-            noise = capture.waveforms[0].samples
+        noise_of = None if noise_file is None else noise_records(noise_file, noise_channel)
         snrs, ranged = [], []
         for paths, (s, r) in groups:
-            info = truth_for(paths[0], s.label) if noise is None else {}
-            snr = info.get("snr_db") if noise is None else measured_snr_db(s.samples, noise)
-            if snr is None:
-                raise DataError(f"{paths[0].name}:{s.label}: truth.json gives no SNR")
-            samples = s.samples.reshape(-1)[:windows * round(window / s.dt)]
-            ref = r.samples.reshape(-1)[:samples.size]
-            ranged.append(range_pair(samples, ref, s.dt, dt_reference=r.dt, t0_signal=s.t0,
-                                     t0_reference=r.t0, resample=resample, window_s=window,
-                                     truth_m=truth if truth is not None
-                                     else info.get("distance_m"), **options))
+            info = truth_for(paths[0], s.label) if noise_of is None else {}
+            with pair_errors(paths[0], s, paths[-1], r):
+                snr = info.get("snr_db") if noise_of is None else measured_snr_db(
+                    s.samples, noise_of(s.label))
+                if snr is None:
+                    raise DataError("truth.json gives no SNR")
+                ranged.append(range_waveforms(
+                    s, r, resample=resample, window_s=window, max_windows=windows,
+                    truth_m=truth if truth is not None else info.get("distance_m"),
+                    **options))
             snrs.append(float(snr))
         result = sweep_results(snrs, ranged)
         inputs_used = sorted({p for paths, _ in groups for p in paths}
                              | ({Path(noise_file)} if noise_file else set()))
     emit([Result("sweep", result.summary(), {}, {"sweep": result.table()},
                  {**options, "windows": windows, "window_s": window, "seed": seed,
-                  "noise_shape": noise_shape, "snr_db": snr_text, "truth_m": truth},
+                  "noise_shape": noise_shape, "snr_db": snr_text, "truth_m": truth,
+                  "resample": resample, "noise_channel": noise_channel},
                  inputs_used)],
          as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
+
+
+def noise_records(noise_file: str, channel: str | None):
+    """``noise_of(signal_label)``: the samples of the noise capture's matching waveform.
+
+    ``--noise-channel`` when given; else the waveform with the signal's label; else the
+    capture's only analog waveform (several and none matching: an error naming them).
+    """
+    from randlidar_cli.cli.common import is_analog, load_capture, select
+    from randlidar_cli.errors import DataError
+
+    capture = load_capture(noise_file)
+    name = Path(noise_file).name
+    analog = [w.label for w in capture.waveforms if is_analog(w)]
+    if channel is not None and channel not in capture.labels:
+        raise DataError(f"{name}: no waveform labelled {channel!r} (labels: "
+                        f"{', '.join(capture.labels)})")
+
+    def noise_of(label: str):
+        if channel is not None:
+            wanted = channel
+        elif label in capture.labels:
+            wanted = label
+        elif len(analog) == 1:
+            wanted = analog[0]
+        else:
+            raise DataError(f"{name}: no waveform labelled {label!r} and "
+                            f"{len(analog)} to choose from ({', '.join(analog)}): "
+                            "use --noise-channel LABEL")
+        return select(capture, [wanted])[0].samples
+
+    return noise_of
 
 
 def resolve(inputs, signal, reference, pairs):
