@@ -55,8 +55,9 @@ __all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_off
            "split_windows", "window_peaks"]
 
 #: Lags (samples) correlated beyond each end of the gate: a peak must be a local maximum
-#: of the ungated curve, and its FWHM and lobe are measured there.
-MARGIN = 256
+#: of the ungated curve, and its FWHM and lobe are measured there (a peak within MARGIN of
+#: the gate edge whose lobe runs past the margin counts as unresolved).
+MARGIN = 64
 
 
 @dataclass
