@@ -258,21 +258,47 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
 
 
 def _render(results: list) -> None:
+    """One row per pair; columns that say nothing for these results are left out."""
+    from rich import box
     from rich.table import Table
 
     from randlidar_cli.cli.options import stdout_console
     from randlidar_cli.units import format_quantity as q
 
-    table = Table(title="Ranging", caption="PSL = 10 log10(peak / (3 std background))")
-    for col in ("signal", "reference", "distance", "lag", "PSL", "detected", "resolution",
-                "windows", "precision", "P(detect)", "targets"):
-        table.add_column(col)
-    for r in results:
-        s = r.summary
-        prob = s["detection_probability"]
-        table.add_row(s["signal"], s["reference"], q(s["distance_m"], "m"), q(s["lag_s"], "s"),
-                      f"{s['psl_db']:.2f} dB", "yes" if s["detected"] else "no",
-                      q(s["resolution_m"], "m"), str(s["windows"]), q(s["precision_m"], "m"),
-                      "—" if prob is None else f"{prob:.2f}",
-                      ", ".join(q(t["distance_m"], "m") for t in s["targets"]))
+    summaries = [r.summary for r in results]
+    files = {part for s in summaries for part in
+             (s["signal"].rsplit(":", 1)[0], s["reference"].rsplit(":", 1)[0])}
+    one_file = len(files) == 1
+
+    def name(text: str) -> str:
+        return text.rsplit(":", 1)[-1] if one_file else text
+
+    windowed = any(s["windows"] > 1 for s in summaries)
+    several = any(len(s["targets"]) > 1 for s in summaries)
+    columns = ["signal", "reference", "distance", "lag", "PSL", "detected", "resolution"]
+    if windowed:
+        # lag and resolution stay in --json; the window statistics matter more here
+        columns = ["S", "R", "distance", "PSL", "det.", "windows", "precision", "P(det.)"]
+    columns += ["targets"] if several else []
+    title = f"Ranging: {next(iter(files))}" if one_file else "Ranging"
+    table = Table(title=title, title_justify="left", caption_justify="left",
+                  box=box.SIMPLE_HEAD,
+                  caption="PSL = 10 log10(peak / (3 std background)); detected above the "
+                          "threshold")
+    for col in columns:
+        table.add_column(col, no_wrap=True)
+    for s in summaries:
+        detected = "yes" if s["detected"] else "no"
+        if windowed:
+            prob = s["detection_probability"]
+            row = [name(s["signal"]), name(s["reference"]), q(s["distance_m"], "m"),
+                   f"{s['psl_db']:.2f} dB", detected, str(s["windows"]),
+                   q(s["precision_m"], "m"), "—" if prob is None else f"{prob:.2f}"]
+        else:
+            row = [name(s["signal"]), name(s["reference"]), q(s["distance_m"], "m"),
+                   q(s["lag_s"], "s"), f"{s['psl_db']:.2f} dB", detected,
+                   q(s["resolution_m"], "m")]
+        if several:
+            row += [", ".join(q(t["distance_m"], "m") for t in s["targets"])]
+        table.add_row(*row)
     stdout_console().print(table)
