@@ -145,6 +145,36 @@ def test_white_noise_is_flat():
     assert fig.bandwidth_3db == pytest.approx(0.5e9, rel=0.02)
 
 
+@pytest.mark.parametrize("estimate", ["periodogram", "rbw 10MHz", "rbw 500kHz"])
+def test_white_noise_flatness_is_one_under_either_estimator(estimate):
+    # the raw periodogram's geometric mean alone is e^-gamma = 0.561 of the mean
+    w = Waveform(raw=RNG.standard_normal(1 << 18).astype(np.float32), dt=1e-9)
+    spec = sp.periodogram(w) if estimate == "periodogram" else \
+        sp.averaged_spectrum(w, 10e6 if "10" in estimate else 0.5e6)
+    assert sf.analyse(spec).flatness == pytest.approx(1.0, abs=0.01)
+
+
+def butterworth_noise(n: int, fs: float, fc: float, order: int, seed: int) -> np.ndarray:
+    """Gaussian noise whose spectrum is ``1 / (1 + (f/fc)^(2 order))``, plus an offset."""
+    rng = np.random.default_rng(seed)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    lines = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) \
+        / np.sqrt(1 + (f / fc) ** (2 * order))
+    lines[0] = 0
+    return (np.fft.irfft(lines, n) * 30 + 0.05).astype(np.float32)
+
+
+@pytest.mark.parametrize(("order", "n"), [(2, 1 << 21), (4, 1 << 20)])
+def test_butterworth_noise_has_the_analytic_3db_and_10db_bandwidths(order, n):
+    fs, fc = 1e9, 0.2e9
+    w = Waveform(raw=butterworth_noise(n, fs, fc, order, seed=order), dt=1 / fs)
+    at = {db: fc * (10 ** (db / 10) - 1) ** (1 / (2 * order)) for db in (3, 10)}
+    for spec in (sp.periodogram(w), sp.averaged_spectrum(w, 1e6)):
+        fig = sf.analyse(spec)
+        assert fig.bandwidth_3db == pytest.approx(at[3], rel=0.01), spec.window
+        assert fig.bandwidth_10db == pytest.approx(at[10], rel=0.01), spec.window
+
+
 def test_comb_gives_fsr_and_round_trip():
     fs = 40e9
     w = Waveform(raw=comb_intensity(1 << 19, fs, 375e6), dt=1 / fs)
@@ -152,6 +182,46 @@ def test_comb_gives_fsr_and_round_trip():
     assert fig.fsr == pytest.approx(375e6, abs=1e6)
     assert fig.round_trip == pytest.approx(1 / 375e6, rel=3e-3)
     assert fig.comb_power_fraction > 0.8
+
+
+@pytest.fixture(scope="module")
+def cavity(tmp_path_factory):
+    """Simulated captures: a 1 GHz comb of few lines (2 us), 375 MHz at 0 dB SNR,
+    500 MHz (seed 2) and a detuned cavity (seed 1), all at 128 GS/s."""
+    import dataclasses
+
+    from randlidar_cli.simulate import run_scene
+    from randlidar_cli.simulate.scenes import LaserParams, SceneConfig
+
+    root, paths = tmp_path_factory.mktemp("cavity"), {}
+    for name, scene, fsr, kw in [("1GHz", "degenerate", 1e9, {"duration_s": 2e-6}),
+                                 ("snr0", "degenerate", 375e6, {"snr_db": (0.0,)}),
+                                 ("500MHz", "degenerate", 500e6, {"seed": 2}),
+                                 ("detuned", "detuned", 375e6, {"seed": 1})]:
+        cfg = SceneConfig(scene=scene, laser=dataclasses.replace(LaserParams(), fsr_hz=fsr),
+                          **kw)
+        truth = run_scene(cfg, root / name)
+        paths[name] = io.read(root / name / truth["captures"][0]["file"]).waveforms[0]
+    return paths
+
+
+@pytest.mark.parametrize(("name", "rbw", "fsr"), [
+    ("1GHz", None, 1e9), ("1GHz", 2e6, 1e9), ("1GHz", 5e6, 1e9),  # was 166.7 MHz at 5 MHz
+    ("snr0", None, 375e6), ("snr0", 5e6, 375e6),  # was null at 5 MHz
+    ("500MHz", None, 500e6), ("500MHz", 5e6, 500e6)])
+def test_simulated_comb_gives_its_fsr_not_a_subharmonic(cavity, name, rbw, fsr):
+    w = cavity[name]
+    spec = sp.periodogram(w) if rbw is None else sp.averaged_spectrum(w, rbw)
+    fig = sf.analyse(spec)
+    assert fig.fsr == pytest.approx(fsr, abs=1e6)
+    assert fig.comb_power_fraction > 0.5
+
+
+@pytest.mark.parametrize("rbw", [None, 2e6, 5e6])
+def test_simulated_detuned_cavity_is_no_comb(cavity, rbw):
+    w = cavity["detuned"]
+    fig = sf.analyse(sp.periodogram(w) if rbw is None else sp.averaged_spectrum(w, rbw))
+    assert fig.fsr is None and fig.comb_power_fraction < 0.3
 
 
 def test_spread_beat_notes_are_no_comb():

@@ -19,7 +19,9 @@ from randlidar_cli.analysis.spectrum import Spectrum
 from randlidar_cli.errors import DataError
 
 COMB_TOLERANCE = 0.1  #: "near a multiple of the FSR": within this fraction of the FSR
-COMB_MIN_SCORE = 0.5  #: least fraction of the peaks near multiples to call it a comb
+COMB_MIN_EXCESS = 0.25  #: least excess power fraction near the multiples to call it a comb
+COMB_SLACK = 0.15  #: a larger spacing wins if its excess is within this share of the best
+FLATNESS_AVERAGES = 64  #: least periodograms per value the flatness is computed on
 _CHUNK = 1 << 22
 
 
@@ -69,18 +71,32 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
       anything higher; its linewidth is the distance between the two half-power
       crossings, each interpolated linearly between bins; its frequency is refined
       by a three-point log-parabola.
-    * FSR: among the spacings of the 40 strongest peaks, the largest one such that the
-      most of these peaks lie within ``COMB_TOLERANCE * FSR`` of its multiples, refined by a
-      weighted straight-line fit of the cluster centres ``c_n = a + n * FSR`` (over the
-      harmonics that hold one of those peaks).  It is
-      ``None`` unless at least half the peaks, over three or more harmonics, fit.
+    * FSR: candidate spacings are the peak frequencies and their differences (60
+      strongest peaks, above ``4 * rbw`` and 1/4096 of the band, at least three
+      multiples in the band).  Each is scored by its excess: the fraction of the band's
+      POWER within ``COMB_TOLERANCE`` of a spacing of its multiples, minus the same
+      windows shifted by half a spacing (what lands there by chance).  A sub-harmonic
+      ``f/k`` has no more excess than ``f`` (its extra windows hold noise), so the largest
+      spacing whose excess is within ``COMB_SLACK`` of the best is taken, then the best
+      one within 5% of it, refined by a weighted straight-line fit of the cluster
+      centres ``c_n = a + n * FSR``.  It is ``None`` unless the excess is at least
+      ``COMB_MIN_EXCESS`` and three or more harmonics hold twice the power of their
+      shifted windows.
     * Comb power fraction: the band's power within ``COMB_TOLERANCE * FSR`` of a
       multiple of the FSR (0.2 for a spectrum without structure); computed for the best
       spacing even when it is too weak to be called a comb, ``None`` without peaks.
     * Bandwidths: the -X dB bandwidth spans the lowest to the highest frequency where
-      the smoothed spectrum is within X dB of its maximum; the 80% bandwidth is the
-      width from ``fmin`` (0 by default) holding 80% of the band's power.
-    * Flatness: geometric over arithmetic mean of the density over the band.
+      the smoothed spectrum is within X dB of a reference: the top of a parabola fitted
+      where the spectrum lies within 0.25 dB of its top (not the noisy maximum, biased
+      high), or the smoothed maximum for a spectrum of lines; each crossing is refined
+      by a cubic fitted over ×/÷1.3 around it, and a band whose first bin is above the
+      level starts at ``fmin`` (0 by default, not the first analysed bin).  The 80%
+      bandwidth is the width from ``fmin`` holding 80% of the band's power.
+    * Flatness: geometric over arithmetic mean of the density, computed on the spectrum
+      averaged over blocks of ``ceil(FLATNESS_AVERAGES / averages)`` bins (at least 64
+      periodograms per value) with the known bias of the log of such an average removed
+      (``psi(N) - ln N`` for ``N`` averaged periodograms), so white noise gives 1 under
+      the periodogram and under Welch alike; at most 1.
     """
     psd, df = spectrum.psd, spectrum.df
     lobe = 2 if spectrum.window == "hann" else 1
@@ -96,10 +112,10 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
     width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
     return SpectrumFigures(
         peaks=peaks[:n_peaks], fsr=fsr, round_trip=None if fsr is None else 1.0 / fsr,
-        bandwidth_3db=_level_bandwidth(band, df, k_lo, width, 3.0, base),
-        bandwidth_10db=_level_bandwidth(band, df, k_lo, width, 10.0, base),
+        bandwidth_3db=_level_bandwidth(band, df, k_lo, width, 3.0, base, spectrum.averages),
+        bandwidth_10db=_level_bandwidth(band, df, k_lo, width, 10.0, base, spectrum.averages),
         bandwidth_80pct=_power_bandwidth(band, df, k_lo, 0.8, base),
-        flatness=_flatness(band), comb_power_fraction=fraction)
+        flatness=_flatness(band, spectrum.averages), comb_power_fraction=fraction)
 
 
 def find_peaks(band: np.ndarray, df: float, k0: int, count: int,
@@ -149,26 +165,77 @@ def _half_crossing(p: np.ndarray, i: int, direction: int) -> float | None:
 
 def comb_spacing(band: np.ndarray, df: float, k0: int, peak_freqs: list[float],
                  rbw: float) -> tuple[float | None, float | None]:
-    """``(fsr, comb_power_fraction)`` from the peak frequencies (see :func:`analyse`)."""
-    f = np.asarray(peak_freqs, dtype=np.float64)
+    """``(fsr, comb_power_fraction)`` of ``band`` (bin 0 at ``k0 * df`` Hz).
+
+    Parameters
+    ----------
+    band : numpy.ndarray
+        Power spectral density over the analysed band, unit²/Hz.
+    df : float, Hz
+        Bin spacing.
+    k0 : int
+        Index of the band's first bin in the full spectrum.
+    peak_freqs : list of float, Hz
+        Peak frequencies, strongest first (from :func:`find_peaks`).
+    rbw : float, Hz
+        Resolution bandwidth; spacings below ``4 * rbw`` are not considered.
+
+    Returns
+    -------
+    fsr : float or None, Hz
+        The comb's spacing, ``None`` when the spectrum is not a comb.
+    comb_power_fraction : float or None
+        Band power within ``COMB_TOLERANCE * s`` of the multiples of the best spacing
+        ``s`` (the FSR when there is one); ``None`` without candidate spacings.
+    """
+    f = np.asarray(peak_freqs[:60], dtype=np.float64)
     if f.size < 3:
         return None, None
-    top = f[:40]
-    spacings = np.abs(top[:, None] - top[None, :])[np.triu_indices(top.size, 1)]
-    spacings = np.unique(np.round(spacings[spacings > 4 * rbw] / df) * df)
+    cum = _Cumulative(band, df, k0)
+    spacings = np.concatenate([np.abs(f[:, None] - f[None, :])[np.triu_indices(f.size, 1)], f])
+    spacings = np.unique(np.round(spacings / df) * df)
+    smin = max(4 * rbw, (cum.top - cum.bottom) / 4096)
+    spacings = spacings[(spacings > smin) & (spacings <= cum.top / 3)]
     if spacings.size == 0:
         return None, None
-    ratio = top[None, :] / spacings[:, None]
-    order = np.rint(ratio)
-    near = (np.abs(ratio - order) < COMB_TOLERANCE) & (order >= 1)
-    score = near.mean(axis=1)
-    best = int(np.flatnonzero(score >= 0.95 * score.max())[-1])
-    harmonics = np.unique(order[best][near[best]]).astype(int)
-    fsr = _refine_fsr(band, df, k0, float(spacings[best]), harmonics)
+    excess = np.array([cum.excess(s)[0] for s in spacings])
+    # a sub-harmonic f/k has no more excess than f: take the largest spacing whose excess
+    # is close to the best, then the best spacing within 5% of that one
+    chosen = float(spacings[excess >= (1 - COMB_SLACK) * excess.max()][-1])
+    near = np.flatnonzero(np.abs(spacings - chosen) <= 0.05 * chosen)
+    s = float(spacings[near[np.argmax(excess[near])]])
+    fsr = _refine_fsr(band, df, k0, s, cum.excess(s)[1])
+    value, harmonics = cum.excess(fsr)
     fraction = _comb_fraction(band, df, k0, fsr)
-    if score[best] < COMB_MIN_SCORE or harmonics.size < 3:
+    if value < COMB_MIN_EXCESS or harmonics.size < 3:
         return None, fraction
     return fsr, fraction
+
+
+class _Cumulative:
+    """Cumulative band power on a grid of at most 2**20 blocks, interpolated linearly."""
+
+    def __init__(self, band: np.ndarray, df: float, k0: int) -> None:
+        g = max(1, -(-band.size // (1 << 20)))
+        sums = np.add.reduceat(band, np.arange(0, band.size, g), dtype=np.float64)
+        self.edges = (k0 - 0.5 + np.minimum(np.arange(sums.size + 1) * g, band.size)) * df
+        self.cum = np.concatenate([[0.0], np.cumsum(sums)])
+        self.bottom, self.top = float(self.edges[0]), float(self.edges[-1])
+
+    def window(self, centres: np.ndarray, half: float) -> np.ndarray:
+        """Power fraction within ``centres ± half`` (Hz), each window."""
+        hi = np.interp(centres + half, self.edges, self.cum)
+        return (hi - np.interp(centres - half, self.edges, self.cum)) / self.cum[-1]
+
+    def excess(self, s: float) -> tuple[float, np.ndarray]:
+        """Power fraction near the multiples of ``s`` (Hz) minus the mean of the same
+        windows shifted by ±s/2 (the chance coverage), and the harmonics whose window
+        holds at least twice the power of its shifted neighbours."""
+        n = np.arange(1, int(self.top / s + COMB_TOLERANCE) + 1, dtype=np.float64)
+        on = self.window(n * s, COMB_TOLERANCE * s)
+        off = 0.5 * (self.window((n - 0.5) * s, COMB_TOLERANCE * s)
+                     + self.window((n + 0.5) * s, COMB_TOLERANCE * s))
+        return float(on.sum() - off.sum()), n[on > 2 * off].astype(int)
 
 
 def _refine_fsr(band: np.ndarray, df: float, k0: int, fsr: float,
@@ -190,14 +257,10 @@ def _refine_fsr(band: np.ndarray, df: float, k0: int, fsr: float,
                 weights.append(q.sum())
         if len(n) < 2:
             return fsr
-        fsr = _weighted_slope(np.array(n, float), np.array(centres), np.array(weights))
+        x, y, w = np.array(n, float), np.array(centres), np.array(weights)
+        xm, ym = np.average(x, weights=w), np.average(y, weights=w)  # weighted slope
+        fsr = float(np.sum(w * (x - xm) * (y - ym)) / np.sum(w * (x - xm) ** 2))
     return fsr
-
-
-def _weighted_slope(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
-    """Slope of the weighted least-squares line ``y = a + b x`` (closed form, no BLAS)."""
-    xm, ym = np.average(x, weights=w), np.average(y, weights=w)
-    return float(np.sum(w * (x - xm) * (y - ym)) / np.sum(w * (x - xm) ** 2))
 
 
 def _comb_fraction(band: np.ndarray, df: float, k0: int, fsr: float) -> float:
@@ -212,21 +275,93 @@ def _comb_fraction(band: np.ndarray, df: float, k0: int, fsr: float) -> float:
 
 
 def _level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
-                     base: float) -> float:
-    m = band.size // width
-    coarse = band[:m * width].reshape(m, width).mean(axis=1, dtype=np.float64)
-    centres = (k0 + width * np.arange(m) + (width - 1) / 2) * df
-    level = coarse.max() * 10 ** (-db / 10)
-    above = np.flatnonzero(coarse >= level)
+                     base: float, averages: int) -> float:
+    """Width (Hz) from the lowest to the highest frequency where the smoothed band is
+    within ``db`` of the reference (:func:`_reference_level`, at most the smoothed
+    maximum; the maximum itself when the two differ by more than 5 noise standard
+    deviations: a spectrum of lines rather than a noisy continuum, whose crossings are
+    then not refined); from ``base`` when the band starts there."""
+    g = max(1, width // 8)
+    coarse = np.add.reduceat(band, np.arange(0, band.size, g), dtype=np.float64)
+    counts = np.diff(np.append(np.arange(0, band.size, g), band.size))
+    r, j = max(1, round(width / g)) // 2, np.arange(coarse.size)  # mean over 2r+1 blocks
+    c, k = np.concatenate([[0.0], np.cumsum(coarse)]), np.concatenate([[0], np.cumsum(counts)])
+    lo, hi = np.maximum(j - r, 0), np.minimum(j + r + 1, coarse.size)
+    smooth = (c[hi] - c[lo]) / (k[hi] - k[lo])
+    centres = (k0 + 0.5 * (k[:-1] + k[1:]) - 0.5) * df
+    fine = coarse / counts
+    top, sigma = float(smooth.max()), math.sqrt(1.6 / (max(1, averages) * width))
+    level = _reference_level(fine, smooth, centres)
+    lines = not top / (1 + 5 * sigma) <= level <= top * (1 + 5 * sigma)
+    level = (top if lines else min(level, top)) * 10 ** (-db / 10)
+    above = np.flatnonzero(smooth >= level)
     first, last = int(above[0]), int(above[-1])
 
     def edge(j_in: int, j_out: int) -> float:
-        t = (coarse[j_in] - level) / (coarse[j_in] - coarse[j_out])
-        return float(centres[j_in] + t * (centres[j_out] - centres[j_in]))
+        t = (smooth[j_in] - level) / (smooth[j_in] - smooth[j_out])
+        guess = float(centres[j_in] + t * (centres[j_out] - centres[j_in]))
+        if lines:
+            return guess
+        refined = _refine_edge(fine, centres, level, guess, 10 * width * df)
+        return float(np.clip(refined, (k0 - 0.5) * df, (k0 + band.size - 0.5) * df))
 
-    low = max(base, k0 * df) if first == 0 else edge(first, first - 1)
-    high = centres[last] + width * df / 2 if last == m - 1 else edge(last, last + 1)
-    return float(high - low)
+    low = base if first == 0 else edge(first, first - 1)
+    high = (k0 + band.size - 0.5) * df if last == coarse.size - 1 else edge(last, last + 1)
+    return float(max(high - low, 0.0))
+
+
+def _refine_edge(fine: np.ndarray, x: np.ndarray, level: float, guess: float,
+                 reach: float) -> float:
+    """Where a cubic fitted to ``fine`` against ``ln x`` over ``guess`` ×/÷ 1.3 reaches
+    ``level`` (the real root nearest ``guess``); ``guess`` if none is within ``reach``
+    (Hz) and 20% of it."""
+    inside = np.flatnonzero((x > guess / 1.3) & (x < guess * 1.3))
+    if inside.size < 9:
+        return guess
+    u = np.log(x[inside] / guess)
+    a = np.vander(u, 4)
+    c = np.linalg.solve(a.T @ a, a.T @ (fine[inside] / level - 1.0))
+    roots = np.roots(c)
+    limit = min(0.2, math.log1p(reach / guess))
+    roots = roots[(np.abs(roots.imag) < 1e-9) & (np.abs(roots.real) < limit)].real
+    return guess if roots.size == 0 else float(guess * math.exp(roots[np.argmin(np.abs(roots))]))
+
+
+def _reference_level(fine: np.ndarray, smooth: np.ndarray, x: np.ndarray) -> float:
+    """Top of a parabola fitted to ``fine`` against frequency ``x`` where it lies within
+    0.25 dB of its top: first over the run found on a 50-times coarser spectrum, then
+    (three times) over the run where the last fit is (growing by at most half its width
+    each side), so that the noise does not choose the points; the mean over the run when
+    the fit is not concave (a flat spectrum)."""
+    k = max(1, smooth.size // 50)
+    wide = np.repeat(np.add.reduceat(smooth, np.arange(0, smooth.size, k)) / k, k)[:smooth.size]
+    top = float(wide.max())
+    lo, hi = _run(wide >= top * 10 ** -0.025, int(np.argmax(wide)))
+    for _ in range(4):
+        if hi - lo < 5:
+            return top
+        mid, scale = float(x[lo:hi].mean()), float(np.ptp(x[lo:hi]))
+        u = (x - mid) / scale
+        a = np.vander(u[lo:hi], 3)
+        c = np.linalg.solve(a.T @ a, a.T @ fine[lo:hi])
+        if c[0] >= 0:
+            return float(fine[lo:hi].mean())
+        vertex = float(np.clip(-c[1] / (2 * c[0]), u[lo], u[hi - 1]))
+        top = float(np.polyval(c, vertex))
+        span = (hi - lo) // 2
+        a_, b_ = max(0, lo - span), min(x.size, hi + span)
+        ok = np.polyval(c, u[a_:b_]) >= top * 10 ** -0.025
+        centre = int(np.clip(np.searchsorted(u, vertex), lo, hi - 1)) - a_
+        lo, hi = (v + a_ for v in _run(ok, centre))
+    return top
+
+
+def _run(mask: np.ndarray, i: int) -> tuple[int, int]:
+    """``(lo, hi)``: the run of true values of ``mask`` around index ``i`` (at least i)."""
+    left, right = mask[i::-1], mask[i:]
+    lo = i + 1 - int(np.argmin(left)) if not left.all() else 0
+    hi = i + int(np.argmin(right)) if not right.all() else mask.size
+    return lo, max(hi, lo + 1)
 
 
 def _power_bandwidth(band: np.ndarray, df: float, k0: int, share: float,
@@ -244,11 +379,21 @@ def _power_bandwidth(band: np.ndarray, df: float, k0: int, share: float,
     return float((k0 + j * width + i - 0.5 + frac) * df - base)
 
 
-def _flatness(band: np.ndarray) -> float:
+def _flatness(band: np.ndarray, averages: int) -> float:
+    """Geometric over arithmetic mean of the band averaged in blocks of
+    ``ceil(FLATNESS_AVERAGES / averages)`` bins, corrected for the log-bias of a mean of
+    ``N = averages * block`` exponential variables (``E ln = ln mean + psi(N) - ln N``),
+    at most 1."""
+    block = min(band.size, max(1, math.ceil(FLATNESS_AVERAGES / max(1, averages))))
+    m = band.size // block
     floor = float(band.max()) * 1e-30
     logs = mean = 0.0
-    for i in range(0, band.size, _CHUNK):
-        p = np.maximum(band[i:i + _CHUNK].astype(np.float64), floor)
-        logs += float(np.log(p).sum())
-        mean += float(p.sum())
-    return math.exp(logs / band.size) / (mean / band.size)
+    step = max(1, _CHUNK // block) * block
+    for i in range(0, m * block, step):
+        q = band[i:min(i + step, m * block)].astype(np.float64).reshape(-1, block).mean(axis=1)
+        q = np.maximum(q, floor)
+        logs += float(np.log(q).sum())
+        mean += float(q.sum())
+    n = float(averages * block)  # psi(n) - ln(n), asymptotic series (n >= 64: 1e-12)
+    bias = -1 / (2 * n) - 1 / (12 * n**2) + 1 / (120 * n**4) - 1 / (252 * n**6)
+    return min(1.0, math.exp(logs / m - bias) / (mean / m))
