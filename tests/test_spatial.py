@@ -11,6 +11,7 @@ from randlidar_cli import io
 from randlidar_cli.analysis import spatial
 from randlidar_cli.cli import cli
 from randlidar_cli.errors import FormatError, RandlidarError
+from randlidar_cli.io.manifest import parse_manifest
 from randlidar_cli.waveform import Waveform
 
 HWHM = 0.15e-3  # the paper's value at the beam centre
@@ -68,7 +69,7 @@ def test_channel_count_and_beam_fwhm():
                                            ("path,x (um),y (um)", 1e-6), ("file,x/cm,y/cm", 1e-2)])
 def test_manifest_units_in_header(tmp_path, header, scale):
     rows = [header] + [f"c{i}.bin,{i % 3},{i // 3}" for i in range(9)]
-    m = spatial.parse_manifest("\n".join(rows), "scan.csv", tmp_path)
+    m = parse_manifest("\n".join(rows), "scan.csv", tmp_path)
     assert m.files[4] == tmp_path / "c4.bin"
     assert m.xy_m[5] == pytest.approx([2 * scale, 1 * scale])
 
@@ -76,12 +77,12 @@ def test_manifest_units_in_header(tmp_path, header, scale):
 def test_manifest_units_in_values_and_fixed_columns(tmp_path):
     rows = ["# a comment", "file,x,y,fixed_x_mm,fixed_y_mm"]
     rows += [f"c{i}.bin,{i % 3}mm,{i // 3}mm,1,1" for i in range(9)]
-    m = spatial.parse_manifest("\n".join(rows), "scan.csv", tmp_path)
+    m = parse_manifest("\n".join(rows), "scan.csv", tmp_path)
     assert m.xy_m[-1] == pytest.approx([2e-3, 2e-3])
     assert m.fixed_m == pytest.approx((1e-3, 1e-3))
     with pytest.raises(FormatError, match="no unit"):
-        spatial.parse_manifest("file,x,y\n" + "\n".join(f"c{i},{i},0" for i in range(9)),
-                               "scan.csv", tmp_path)
+        parse_manifest("file,x,y\n" + "\n".join(f"c{i},{i},0" for i in range(9)),
+                       "scan.csv", tmp_path)
 
 
 def write_scan(folder, xy, rng, n=3000, dt=1e-10, name="scan.csv"):

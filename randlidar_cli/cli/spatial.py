@@ -85,23 +85,6 @@ def _noise_variance(path: str, label: str) -> float:
     return float(np.var(record.samples, dtype=np.float64))
 
 
-def _read_manifest(path: Path):
-    from randlidar_cli.analysis.spatial import parse_manifest
-    from randlidar_cli.errors import FormatError
-
-    if not path.exists():
-        raise FormatError(path, "no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(path, f"cannot be read as a text manifest ({exc})") from None
-    manifest = parse_manifest(text, path.name, path.parent)
-    for file, line in zip(manifest.files, manifest.lines, strict=True):
-        if not file.is_file():
-            raise FormatError(path, f"line {line}: {file.name}: no such file")
-    return manifest
-
-
 def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
           spacing_factor, spacing, beam_diameter, fixed_position, extra_inputs):
     import numpy as np
@@ -110,8 +93,9 @@ def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
     from randlidar_cli.cli.common import load_capture, select
     from randlidar_cli.cli.options import stderr_console
     from randlidar_cli.errors import DataError
+    from randlidar_cli.io.manifest import read_manifest
 
-    manifest = _read_manifest(path)
+    manifest = read_manifest(path)
     n = len(manifest.files)
     corr, lag, mean_v, snr = (np.full(n, np.nan) for _ in range(4))
     console = stderr_console()

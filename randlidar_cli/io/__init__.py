@@ -15,6 +15,9 @@ Readers raise :class:`~randlidar_cli.errors.FormatError` (message starts with th
 name) for anything damaged; writers are called through :func:`write`, which writes to a
 temporary file beside the target and renames it, so a killed run leaves nothing half
 written and an existing file is never replaced without ``force``.
+
+:mod:`randlidar_cli.io.manifest` reads scan manifests (CSV lists of captures and
+positions); it is not a capture format, so the dispatcher does not try it.
 """
 
 from __future__ import annotations
