@@ -15,6 +15,8 @@ spectrum
     Power spectral density of an intensity trace: streamed Welch average, periodogram.
 spectral_features
     Measurements on a spectrum: peaks, linewidths, FSR comb, bandwidths, flatness.
+bandwidth
+    The -X dB and power-share bandwidths and the flatness of a spectrum band.
 autocorr
     Intensity autocorrelation: FWHM, side peaks, time-delay signature.
 """
