@@ -14,6 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from randlidar_cli.analysis import interference as study
+from randlidar_cli.analysis import interference_terms as terms
 from randlidar_cli.analysis.correlation import xcorr
 from randlidar_cli.cli import cli
 from randlidar_cli.errors import RandlidarError
@@ -68,12 +69,12 @@ def test_batched_maxima_match_the_shared_xcorr():
     refs = (refs - refs.mean(1, keepdims=True)) / refs.std(1, keepdims=True)
     signal = 0.6 * np.roll(refs[1], 5) + rng.standard_normal(n)
     signal -= signal.mean()
-    win = study._Window(refs, 1e-11, None)
+    win = terms._Window(refs, 1e-11, None)
     got = win.maxima(win.spectrum(np.repeat(signal[None], 3, 0)), np.arange(3))
     for k in range(3):
         _, c = xcorr(signal, refs[k], 1e-11)
         assert got[k] == pytest.approx(c.max() * signal.std(), abs=2e-5)  # not rescaled
-    limited = study._Window(refs, 1e-11, 3e-11)
+    limited = terms._Window(refs, 1e-11, 3e-11)
     got = limited.maxima(limited.spectrum(signal[None]), np.array([1]))
     _, c = xcorr(signal, refs[1], 1e-11, 3e-11)
     assert got[0] == pytest.approx(c.max() * signal.std(), abs=2e-5)
