@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
-from randlidar_cli.io._binary import read_head
+from randlidar_cli.io._binary import read_head, single_record
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "keysight-csv"
@@ -206,12 +206,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
         More than one record (choose one with ``--channel``), or a peak-detect record.
     """
     path = Path(path)
-    if len(waveforms) != 1:
-        raise FormatError(path, f"a CSV file holds one waveform, got {len(waveforms)}: "
-                                "choose one with --channel")
-    w = waveforms[0]
-    if w.minimum is not None:
-        raise FormatError(path, "peak-detect (min/max) records cannot be stored in CSV")
+    w = single_record(waveforms, path, "CSV")
     delimiter = "\t" if path.suffix.lower() == ".tsv" else ","
     frame = f"{w.instrument.model}:{w.instrument.serial}" if w.instrument.serial \
         else w.instrument.model

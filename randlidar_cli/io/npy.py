@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
-from randlidar_cli.io._binary import read_head
+from randlidar_cli.io._binary import read_head, single_record
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "npy"
@@ -128,12 +128,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
         More than one record (choose one with ``--channel``), or a peak-detect record.
     """
     path = Path(path)
-    if len(waveforms) != 1:
-        raise FormatError(path, f"a .npy file holds one waveform, got {len(waveforms)}: "
-                                "choose one with --channel")
-    w = waveforms[0]
-    if w.minimum is not None:
-        raise FormatError(path, "peak-detect (min/max) records cannot be stored in .npy")
+    w = single_record(waveforms, path, ".npy")
     first = np.asarray(w.block(0, 1, 0 if w.is_segmented else None))
     dtype = first.dtype if first.dtype.kind in "iu" else np.dtype(np.float32)
     out = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=w.raw.shape)
