@@ -6,15 +6,13 @@ import click
 
 from randlidar_cli.cli.options import (
     HERTZ,
+    NONNEGATIVE_SECONDS,
+    POSITIVE_METRES,
     POSITIVE_SECONDS,
-    Quantity,
     json_option,
     output_option,
     plot_option,
 )
-
-POSITIVE_METRES = Quantity("m", positive=True)
-NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
 
 EPILOG = ("Maximal correlation (appendix Eq. xcorr): max over lag of <dI_a(t) dI_x(t+dt)> in "
           "a window of T, single-channel fields scaled to unit intensity variance, mixed "

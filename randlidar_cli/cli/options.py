@@ -41,7 +41,9 @@ class Quantity(click.ParamType):
 
 SECONDS = Quantity("s")
 POSITIVE_SECONDS = Quantity("s", positive=True)
+NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
 METRES = Quantity("m")
+POSITIVE_METRES = Quantity("m", positive=True)
 HERTZ = Quantity("Hz", positive=True)
 DECIBELS = Quantity("dB")
 VOLTS = Quantity("V", positive=True)

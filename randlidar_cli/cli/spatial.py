@@ -8,14 +8,12 @@ import click
 
 from randlidar_cli.cli.options import (
     METRES,
-    Quantity,
+    NONNEGATIVE_SECONDS,
+    POSITIVE_METRES,
     json_option,
     output_option,
     plot_option,
 )
-
-NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
-POSITIVE_METRES = Quantity("m", positive=True)
 
 EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x, y of the "
           "scanned detector (units in the header: x_m, x_mm, 'x [mm]'; optional fixed_x, "
