@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 import re
 
+#: Speed of light in vacuum, m/s (exact).
+SPEED_OF_LIGHT = 299_792_458.0
+
 PREFIXES: dict[str, float] = {
     "f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "µ": 1e-6, "μ": 1e-6, "m": 1e-3,
     "c": 1e-2, "": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "T": 1e12,

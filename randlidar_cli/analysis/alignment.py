@@ -20,8 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from randlidar_cli.errors import DataError
-
-C_LIGHT = 299_792_458.0  # m/s
+from randlidar_cli.units import SPEED_OF_LIGHT as C_LIGHT  # m/s
 
 
 def distance_from_lag(lag_s, offset_s: float = 0.0, n_group: float = 1.0):

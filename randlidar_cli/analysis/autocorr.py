@@ -28,9 +28,9 @@ import numpy as np
 from randlidar_cli.analysis.correlation import central_lobe, fwhm, peak_offset, xcorr_pairs
 from randlidar_cli.analysis.progress import Progress, report
 from randlidar_cli.errors import DataError
+from randlidar_cli.units import SPEED_OF_LIGHT  # m/s (the paper's Delta D = c * Delta t_c / 2)
 from randlidar_cli.waveform import Waveform
 
-SPEED_OF_LIGHT = 299_792_458.0  #: m/s (vacuum; the paper's Delta D = c * Delta t_c / 2)
 DEFAULT_MAX_LAG = 10e-9  #: s, several round trips of the paper's 2.67 ns cavity
 DEFAULT_WINDOW_POINTS = 1 << 22  #: longest window used when none is asked for
 SIDE_THRESHOLD = 0.1  #: least height of a reported side peak

@@ -18,8 +18,8 @@ from randlidar_cli.plotting._common import (
     title,
     trace_curves,
 )
+from randlidar_cli.units import SPEED_OF_LIGHT as C
 
-C = 299_792_458.0
 #: Longest excerpt of a trace drawn, in samples.
 EXCERPT_SAMPLES = 4096
 

@@ -18,8 +18,8 @@ from randlidar_cli.plotting._common import (
     prefix,
     title,
 )
+from randlidar_cli.units import SPEED_OF_LIGHT as C
 
-C = 299_792_458.0
 #: Most pair correlations overlaid on one crosstalk figure.
 MAX_PAIRS = 16
 

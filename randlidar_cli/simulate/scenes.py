@@ -38,8 +38,8 @@ from randlidar_cli.simulate.laser import Laser, LaserParams, Term
 from randlidar_cli.simulate.modes import grid_positions, ring_positions
 from randlidar_cli.simulate.noise import NOISE_BANDS
 from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
+from randlidar_cli.units import SPEED_OF_LIGHT
 
-SPEED_OF_LIGHT = 299_792_458.0
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
 DEGENERATE_SPREAD = 0.02
 MAX_CHANNELS = 300
