@@ -236,8 +236,7 @@ def _reference_and_echo(cfg: SceneConfig, laser: Laser, positions: np.ndarray, i
 # ------------------------------------------------------------------------ scenes
 def _single(cfg: SceneConfig, laser: Laser) -> list[Job]:
     distances = cfg.distances_m or (0.30,)
-    positions = channel_positions(cfg, 1)
-    weights = laser.weights_at(positions / cfg.magnification)
+    positions, weights = _placed(cfg, laser, 1)
     traces: list[TraceSpec] = []
     outputs: list[Output] = []
     for k, d in enumerate(distances):
@@ -254,10 +253,7 @@ def _single(cfg: SceneConfig, laser: Laser) -> list[Job]:
 
 
 def _parallel(cfg: SceneConfig, laser: Laser) -> list[Job]:
-    n = cfg.channels or max(2, len(cfg.distances_m))
-    distances = _distances(cfg, n, 0.16, 0.53)
-    positions = channel_positions(cfg, n)
-    weights = laser.weights_at(positions / cfg.magnification)
+    n, distances, positions, weights = _channel_set(cfg, laser, 0.16, 0.53)
     traces: list[TraceSpec] = []
     for i in range(n):
         traces.extend(_reference_and_echo(cfg, laser, positions, i, weights, distances[i]))
@@ -267,10 +263,7 @@ def _parallel(cfg: SceneConfig, laser: Laser) -> list[Job]:
 
 
 def _mixed(cfg: SceneConfig, laser: Laser) -> list[Job]:
-    n = cfg.channels or max(2, len(cfg.distances_m))
-    distances = _distances(cfg, n, 0.17, 0.26)
-    positions = channel_positions(cfg, n)
-    weights = laser.weights_at(positions / cfg.magnification)
+    n, distances, positions, weights = _channel_set(cfg, laser, 0.17, 0.26)
     traces, terms, members = [], [], []
     for i in range(n):
         ref, echo = _reference_and_echo(cfg, laser, positions, i, weights, distances[i])
@@ -287,14 +280,27 @@ def _mixed(cfg: SceneConfig, laser: Laser) -> list[Job]:
 
 
 def _cavity(cfg: SceneConfig, laser: Laser) -> list[Job]:
-    positions = channel_positions(cfg, 1)
-    weights = laser.weights_at(positions / cfg.magnification)
+    positions, weights = _placed(cfg, laser, 1)
     info = {**_channel(cfg, laser, positions, 0), "role": "emission",
             "delay_s": 0.0}
     traces = [TraceSpec("Channel 1", [[Term(weights[0])]], info)]
     outputs = [Output(f"{cfg.scene}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0], [snr])
                for snr in cfg.snr_db]
     return [Job(0.0, traces, outputs)]
+
+
+def _placed(cfg: SceneConfig, laser: Laser, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Detector-plane positions of ``n`` channels and the laser's mode weights there."""
+    positions = channel_positions(cfg, n)
+    return positions, laser.weights_at(positions / cfg.magnification)
+
+
+def _channel_set(cfg: SceneConfig, laser: Laser, first: float, last: float
+                 ) -> tuple[int, tuple[float, ...], np.ndarray, np.ndarray]:
+    """Channel count, distances (default ``first`` .. ``last`` metres), positions and
+    mode weights of a multi-channel scene."""
+    n = cfg.channels or max(2, len(cfg.distances_m))
+    return (n, _distances(cfg, n, first, last), *_placed(cfg, laser, n))
 
 
 def _distances(cfg: SceneConfig, n: int, first: float, last: float) -> tuple[float, ...]:
