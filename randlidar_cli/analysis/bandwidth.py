@@ -27,12 +27,8 @@ def level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
 
     Parameters
     ----------
-    band : numpy.ndarray
-        Power spectral density over the analysed band, unit²/Hz.
-    df : float, Hz
-        Bin spacing.
-    k0 : int
-        Index of the band's first bin in the full spectrum.
+    band, df, k0 : numpy.ndarray, float, int
+        The band's density (unit²/Hz), bin spacing (Hz) and first bin's index.
     width : int
         Smoothing width, bins.
     db : float, dB
@@ -132,12 +128,8 @@ def power_bandwidth(band: np.ndarray, df: float, k0: int, share: float,
 
     Parameters
     ----------
-    band : numpy.ndarray
-        Power spectral density over the analysed band, unit²/Hz.
-    df : float, Hz
-        Bin spacing.
-    k0 : int
-        Index of the band's first bin in the full spectrum.
+    band, df, k0 : numpy.ndarray, float, int
+        The band's density (unit²/Hz), bin spacing (Hz) and first bin's index.
     share : float
         Power share, 0..1 (0.8 for the 80% bandwidth).
     base : float, Hz
@@ -165,7 +157,7 @@ def flatness(band: np.ndarray, averages: int) -> float:
     Parameters
     ----------
     band : numpy.ndarray
-        Power spectral density over the analysed band, unit²/Hz.
+        The band's density, unit²/Hz.
     averages : int
         Periodograms averaged per bin of ``band``.
     """
