@@ -49,8 +49,9 @@ def trace_figure(result):
                 label=shown + (" (offset)" if offset else ""))
         offset -= 1.2 * spread
     ax.set_xlabel(label("time", tunit))
-    ax.set_ylabel(label("intensity" + (", offset for clarity" if len(values) > 1 else ""),
-                        vunit))
+    # The excerpt's own mean is removed for display: the axis shows the fluctuation.
+    ax.set_ylabel(label("intensity − mean" + (", offset for clarity" if len(values) > 1
+                                              else ""), vunit))
     if len(values) > 1:
         ax.legend(loc="upper right", fontsize="small")
     ax.set_title(f"Intensity trace excerpt — {title(result)}".rstrip(" —"), fontsize="medium")
