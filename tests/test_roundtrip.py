@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -119,6 +119,8 @@ _floats = st.floats(width=32, allow_nan=True, allow_infinity=True)
 @settings(max_examples=25, deadline=None)
 @given(samples=hnp.arrays(np.float32, st.integers(1, 40), elements=_floats),
        dt=st.floats(1e-15, 1e-2), t0=st.floats(-1.0, 1.0))
+# found by hypothesis: a range (max - min) beyond float32 once overflowed YDispRange
+@example(samples=np.array([-1.0851089e33, 3.4028127e38], np.float32), dt=1e-9, t0=0.0)
 def test_property_any_float32_dt_t0(suffix: str, samples: np.ndarray, dt: float,
                                     t0: float) -> None:
     w = Waveform(raw=samples, dt=dt, t0=t0, label="Channel 3")

@@ -265,6 +265,9 @@ def _first_line(exc: BaseException) -> str:
 
 
 # ------------------------------------------------------------------------- writer
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
 def write(waveforms: Sequence[Waveform], path: Path) -> None:
     """Write records in the Keysight HDF5 schema: float32 volts (uint8 for logic).
 
@@ -330,8 +333,10 @@ def _write_group(group: h5py.Group, w: Waveform) -> None:
         "NumSegments": i32(w.segments if w.is_segmented else 0),
         "WaveformType": np.int16(WAVEFORM_TYPES.index(w.waveform_type)),
         "XInc": f64(w.dt), "XOrg": f64(w.t0), "XUnits": np.bytes_(b"Second"),
-        "XDispRange": np.float32(w.points * w.dt), "XDispOrigin": f64(w.t0),
+        "XDispRange": np.float32(min(w.points * w.dt, _F32_MAX)), "XDispOrigin": f64(w.t0),
         "YInc": f64(w.y_increment), "YOrg": f64(w.y_origin), "YUnits": np.bytes_(units),
-        "YReference": i32(0), "YDispRange": np.float32(hi - lo), "YDispOrigin": f64((hi + lo) / 2),
+        # display range is a float32 attribute: clip it (samples near ±3.4e38 overflow)
+        "YReference": i32(0), "YDispRange": np.float32(min(hi - lo, _F32_MAX)),
+        "YDispOrigin": f64((hi + lo) / 2),
         "MaxBandwidth": f64(w.instrument.bandwidth_hz or 0.0), "MinBandwidth": f64(0.0),
         "SavedInterpFactor": i32(1)})
