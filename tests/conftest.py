@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -12,8 +13,14 @@ REAL = Path(__file__).parents[1].parent / "shared" / "real_captures"
 
 @pytest.fixture
 def real_captures() -> Path:
-    """The real-captures folder; skips the test when it is absent (a fresh clone)."""
+    """The real-captures folder; skips the test when it is absent (a user's fresh clone).
+
+    ``.ci/run`` sets ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``: there a missing folder fails
+    the test, so a misconfigured CI cannot pass by skipping every real-capture test.
+    """
     if not REAL.is_dir():
+        if os.environ.get("RANDLIDAR_REQUIRE_REAL_CAPTURES") == "1":
+            pytest.fail(f"real captures required but not found at {REAL}")
         pytest.skip(f"real captures not found at {REAL} (present in CI, absent in a clone)")
     return REAL
 

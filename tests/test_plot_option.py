@@ -41,8 +41,9 @@ def clean_pair(tmp_path_factory, delayed_traces) -> Path:
 
 
 def _needs_samples() -> None:
-    if not all(p.is_file() for p in (DEGENERATE, SINGLE, PARALLEL)):
-        pytest.skip("sample_data/ not present")
+    # sample_data/ is tracked in git: missing files are a failure, not a reason to skip
+    missing = [str(p) for p in (DEGENERATE, SINGLE, PARALLEL) if not p.is_file()]
+    assert not missing, f"sample_data/ files missing: {missing}"
 
 
 @pytest.mark.parametrize("kind", list(CASES))

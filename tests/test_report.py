@@ -337,8 +337,7 @@ SAMPLE = Path(__file__).parents[1] / "sample_data"
 def test_report_of_real_command_results(tmp_path, png_size):
     """The figures follow what the commands store (run on the bundled sample captures)."""
     single, degenerate = SAMPLE / "single/single.bin", SAMPLE / "degenerate/degenerate.bin"
-    if not (single.is_file() and degenerate.is_file()):
-        pytest.skip("sample_data/ not present")
+    assert single.is_file() and degenerate.is_file(), "sample_data/ is tracked: files missing"
     from randlidar_cli import report
 
     path = tmp_path / "lab.h5"

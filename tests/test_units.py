@@ -2,7 +2,7 @@ import math
 
 import click
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from randlidar_cli.cli.options import Quantity
@@ -48,6 +48,7 @@ def test_click_type_gives_usage_error():
         q.convert("-1ns", None, None)
 
 
+@settings(deadline=None)  # no timing assertions on a shared, loaded machine
 @given(st.floats(min_value=1e-14, max_value=1e12, allow_nan=False))
 def test_format_then_parse_round_trips(value):
     text = format_quantity(value, "s", digits=12).replace(" ", "")
