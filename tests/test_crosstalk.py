@@ -51,10 +51,29 @@ def test_mixed_signal_correlates_with_both_references(parallel, run_cli):
               "--max-lag", "5ns")
     got = json.loads(out.output)
     assert got["signals"] == ["parallel.h5:Smix"] and got["off_diagonal_max"] is None
-    assert got["diagonal_min"] > 0.4
     lag = np.array(got["lag_s"])[0]
     np.testing.assert_allclose(LIGHT * lag / 2, [0.16, 0.53], atol=4e-3)
-    assert "0.9" in run_cli("crosstalk", parallel, "--pair", "S1:R1").output  # rich table
+    # Expected peaks.  Every trace is band-limited noise of one variance v; S1 = s1 + 0.3 n
+    # and Smix = s1 + s2 + 0.3 n with s1, s2, n independent and s_k the delayed r_k, so
+    # cov(S, R_k) = v and var(S1) = 1.09 v, var(Smix) = 2.09 v: rho = 1 / sqrt(1.09) and
+    # 1 / sqrt(2.09) (= sqrt(1.09 / 2.09), 0.72, times the single echo's: the second echo
+    # only adds variance).  The correlation is summed over the overlap and divided by N
+    # (biased): times 1 - k / N at a lag of k samples.
+    k = 2 * np.array([0.16, 0.53]) / LIGHT / DT
+    single = (1 - k[0] / N) / np.sqrt(1.09)                            # 0.953
+    mixed = (1 - k / N) / np.sqrt(2.09)                                # 0.688, 0.679
+    # Tolerance: 200 ns of noise with Gaussian spectrum (-3 dB at B = 1.5 GHz) holds
+    # N_eff = T / int(rho^2 dt) = T B sqrt(2 pi / ln2) ~ 900 independent samples, so a
+    # sample cross term cov(s2, r1) / v has std ~ 1 / sqrt(900) = 0.033, ~0.023 in rho for
+    # Smix (and 0.3 * 0.033 = 0.01 for S1); the bounds are ~2 sigma.  No dilution (0.95)
+    # or dividing by the variance instead of the std (1 / 2.09 = 0.48) is far outside.
+    np.testing.assert_allclose(got["max_correlation"][0], mixed, atol=0.05)
+    assert got["diagonal_min"] == pytest.approx(min(got["max_correlation"][0]))
+    text = run_cli("crosstalk", parallel, "--pair", "S1:R1").output   # the rich table
+    (row,) = [line for line in text.splitlines() if " S1 " in line]
+    (cell,) = [float(v) for v in row.replace("│", " ").split()[1:]]
+    assert cell == pytest.approx(single, abs=0.02)
+    assert f"diagonal min {cell:.3f}" in " ".join(text.split())        # caption, same value
 
 
 def test_library_matrix_equals_pairwise_correlations(delayed_traces):

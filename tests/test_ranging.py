@@ -65,8 +65,14 @@ def test_distances_7_to_66_cm_within_2_mm_at_10_db(distance, tmp_path):
     assert got["detected"] and got["psl_db"] > 3
     assert got["targets"][0]["distance_m"] == pytest.approx(distance, abs=2e-3)
     assert got["precision_m"] is None and got["detection_probability"] is None
-    # resolution c FWHM / 2: a 1.5 GHz detector gives some centimetres (paper: 5.3 cm)
-    assert 0.02 < got["resolution_m"] < 0.08
+    # resolution c FWHM / 2.  Light and in-band noise have amplitude spectra
+    # exp(-ln2 f^2 / (2 B^2)), so power spectra exp(-ln2 f^2 / B^2) (-3 dB at B); the noise
+    # of S and of R is independent and adds no mean correlation.  The correlation peak is
+    # the transform of the power spectrum, exp(-pi^2 B^2 t^2 / ln2): half maximum at
+    # t = ln2 / (pi B), FWHM 2 ln2 / (pi B) = 0.294 ns, resolution c ln2 / (pi B) = 4.41 cm
+    expected = 299_792_458.0 * np.log(2) / (np.pi * BAND)
+    assert expected == pytest.approx(0.0441, abs=1e-4)
+    assert got["resolution_m"] == pytest.approx(expected, rel=0.05)
 
 
 def test_uncorrelated_trace_is_not_detected():
@@ -86,7 +92,7 @@ def test_mixed_signal_gives_both_targets_strongest_first():
     assert one.distance_m == pytest.approx(0.16, abs=2e-3) and one.detected
     assert two.distance_m == pytest.approx(0.53, abs=2e-3) and two.detected
     # one reference correlated with the sum of two delayed copies of itself: two targets
-    both = R.range_pair(with_noise(r1 + 0.7 * s1, 10, rng) + 0 * r1, r1, DT,
+    both = R.range_pair(with_noise(r1 + 0.7 * s1, 10, rng), r1, DT,
                         min_distance_m=-0.05, max_distance_m=1.0)
     found = [t.distance_m for t in both.targets]
     assert found[0] == pytest.approx(0.0, abs=2e-3) and found[1] == pytest.approx(0.16, abs=2e-3)
@@ -139,8 +145,18 @@ def test_offset_group_index_and_calibration(tmp_path):
     out = run("range", meas, "--calibrate", cal, "--at", "16cm", "--json")
     assert out.exit_code == 0, out.output
     assert json.loads(out.output)["distance_m"] == pytest.approx(0.40, abs=1e-3)
-    out = run("range", meas, "--offset", "1.2ns", "--json", "--group-index", "1.0003")
-    assert json.loads(out.output)["distance_m"] == pytest.approx(0.40 / 1.0003, abs=1e-3)
+    # the delays were made for n_g = 1 (tau = tau0 + 2 D / c): read with n_g = 1.5 the same
+    # lag is D = c (tau - tau0) / (2 n_g) = 0.40 m / 1.5 = 26.7 cm (13 cm from 40 cm)
+    plain = run("range", meas, "--offset", "1.2ns", "--json")
+    assert plain.exit_code == 0, plain.output
+    out = run("range", meas, "--offset", "1.2ns", "--json", "--group-index", "1.5")
+    assert out.exit_code == 0, out.output
+    plain, slow = json.loads(plain.output), json.loads(out.output)
+    assert plain["distance_m"] == pytest.approx(0.40, abs=1e-3)
+    assert slow["distance_m"] == pytest.approx(0.40 / 1.5, abs=1e-3)
+    # the same correlation FWHM (seconds) is c FWHM / (2 n_g) metres: 1.5 times finer
+    assert slow["fwhm_s"] == pytest.approx(plain["fwhm_s"], rel=1e-6)
+    assert plain["resolution_m"] / slow["resolution_m"] == pytest.approx(1.5, rel=0.01)
 
 
 def test_output_file_stores_curve_and_window_table(tmp_path):
@@ -185,7 +201,9 @@ def test_bad_input_is_one_line_exit_1(tmp_path):
 
 def test_simulator_single_scene_truth(tmp_path):
     """The simulator's `single` scene (a small laser) scored against its truth.json."""
-    pytest.importorskip("randlidar_cli.simulate.scenes")
+    from randlidar_cli.simulate import scenes  # our own module: a plain import, no skip
+
+    assert "single" in scenes.SCENES
     out = run("simulate", "single", "-o", tmp_path, "--format", "h5", "--duration", "200ns",
               "--distance", "7cm", "--distance", "66cm", "--snr", "10dB", "--modes", "60",
               "--groups", "10")
