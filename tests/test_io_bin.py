@@ -164,11 +164,27 @@ def test_real_metadata_and_digital_channel(real_captures):
     ("keysight-n8900a/Sinusoid_5g_125m.bin", "Channel 1", 5e9),  # the file's name
 ])
 def test_real_spectral_peak_matches_the_scope(real_captures, name, label, hz):
+    """The records hold 2-31 cycles, so the FFT resolves only its bin: the peak must be the
+    bin nearest the scope's value (within half a bin; one bin would pass the neighbour,
+    500 kHz for agilent_3).  A least-squares sine fit to the samples must match the scope
+    within 1% (it gives 0.3% or better for all four)."""
+    from scipy.optimize import curve_fit
+
     w = kb.read(real_captures / name)[label]
     x = np.asarray(w.samples, np.float64)
-    spectrum = np.abs(np.fft.rfft(x - x.mean()))
+    line = np.fft.rfft(x - x.mean())
     resolution = 1 / (w.points * w.dt)
-    assert abs(np.argmax(spectrum) * resolution - hz) <= resolution
+    k = int(np.argmax(np.abs(line)))
+    assert k == round(hz / resolution)
+    assert abs(k * resolution - hz) < resolution / 2
+    t = np.arange(x.size) * w.dt
+
+    def model(t, amplitude, f, phase, offset):
+        return amplitude * np.cos(2 * np.pi * f * t + phase) + offset
+
+    start = [2 * abs(line[k]) / x.size, k * resolution, np.angle(line[k]), x.mean()]
+    fitted = curve_fit(model, t, x, p0=start)[0][1]
+    assert fitted == pytest.approx(hz, rel=0.01)
 
 
 def test_damaged_rigol_file_is_refused_with_sizes(real_captures):

@@ -244,20 +244,32 @@ def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
     from randlidar_cli.simulate.noise import NoiseSource
 
     det = DetectionParams()  # 1.5 GHz detector, 20 GHz scope, noise_band="detector"
-    whole = NoiseSource(det, 128e9, 1, np.random.default_rng(5)).draw(200_000)
+    n = 200_000
+    whole = NoiseSource(det, 128e9, 1, np.random.default_rng(5)).draw(n)
     pieces = NoiseSource(det, 128e9, 1, np.random.default_rng(5))
-    joined = np.concatenate([pieces.draw(1234), pieces.draw(200_000 - 1234)])
+    joined = np.concatenate([pieces.draw(1234), pieces.draw(n - 1234)])
     np.testing.assert_array_equal(joined, whole)
     assert np.var(whole) == pytest.approx(1.0, rel=0.03)
-    # single pole: correlation exp(-2 pi 1.5 GHz * 10 / 128 GS/s) = 0.479 at 10 samples
-    # (measured 0.506: the scope's filter adds a little); scope band: 0 by then
-    assert np.corrcoef(whole[:-10], whole[10:])[0, 1] == pytest.approx(0.49, abs=0.04)
+    # Expected lag-10 correlation from the filter chain's |H|^2 (0.5078; the single pole
+    # alone would give exp(-2 pi 1.5 GHz 10 / 128 GS/s) = 0.479).  Tolerance: 3 sigma of
+    # the sample autocorrelation of n points, Bartlett's formula with the same rho
+    # (sigma = 0.0055; seeds 0-5 give 0.504-0.513).
+    rho = _noise_autocorrelation(4096, 128e9)[4095:]
+    k, m = 10, np.arange(-4000, 4001)
+
+    def r(j):
+        return rho[np.abs(j)]
+
+    sigma = np.sqrt(np.sum(r(m) ** 2 + r(m + k) * r(m - k) - 4 * r(k) * r(m) * r(m - k)
+                           + 2 * r(m) ** 2 * r(k) ** 2) / n)
+    assert 0.004 < sigma < 0.007
+    assert np.corrcoef(whole[:-k], whole[k:])[0, 1] == pytest.approx(rho[k], abs=3 * sigma)
     scope = NoiseSource(replace(det, noise_band="scope"), 128e9, 1,
-                        np.random.default_rng(5)).draw(200_000)
+                        np.random.default_rng(5)).draw(n)
     assert abs(np.corrcoef(scope[:-10], scope[10:])[0, 1]) < 0.02
     white = NoiseSource(replace(det, noise_band="white"), 128e9, 1,
-                        np.random.default_rng(5)).draw(200_000)
-    np.testing.assert_array_equal(white, np.random.default_rng(5).standard_normal(200_000))
+                        np.random.default_rng(5)).draw(n)
+    np.testing.assert_array_equal(white, np.random.default_rng(5).standard_normal(n))
     slow = NoiseSource(det, 20e9, 3, np.random.default_rng(5)).draw(100_000)  # oversampled
     assert np.var(slow) == pytest.approx(1.0, rel=0.03)
 
@@ -274,38 +286,77 @@ def test_digitise_in_blocks_equals_at_once():
     np.testing.assert_array_equal(runs[0].raw, runs[1].raw)
 
 
-def _xcorr_peak_and_background(out) -> tuple[float, float]:
-    from randlidar_cli import io
+def _noise_autocorrelation(n: int, fs: float) -> np.ndarray:
+    """Normalised autocorrelation, lags -(n-1)..n-1, of white noise through the detector
+    chain's filters (1-pole 1.5 GHz Butterworth, then the 4-pole 20 GHz scope filter),
+    built here from the DetectionParams values: |H(f)|**2 of scipy's sosfreqz, inverse FFT.
+    """
+    import scipy.signal as ss
 
-    cap = io.read(out / "single.bin")
-    c = normalised_correlation(cap["R1"].samples.astype(float),
-                               cap["S1"].samples.astype(float), 800)
-    lag = np.arange(-800, 801)
-    k = 256  # 2.001 ns echo of 30 cm at 128 GS/s
-    return float(c[800 + k - 3:800 + k + 4].max()), float(np.sqrt(np.mean(
-        c[np.abs(lag - k) > 128] ** 2)))
+    from randlidar_cli.simulate.detection import SCOPE_ORDER
+
+    det = DetectionParams()
+    sos = np.vstack([ss.butter(det.detector_order, det.detector_bandwidth_hz, fs=fs,
+                               output="sos"),
+                     ss.butter(SCOPE_ORDER, det.scope_bandwidth_hz, fs=fs, output="sos")])
+    size = 4 * n  # circular wrap-around of the inverse FFT far beyond the lags used
+    _, h = ss.sosfreqz(sos, worN=np.arange(size // 2 + 1) * fs / size, fs=fs)
+    acf = np.fft.irfft(np.abs(h) ** 2, size)
+    acf /= acf[0]
+    return np.concatenate([acf[-(n - 1):], acf[:n]])
 
 
 def test_detector_band_noise_lowers_the_correlation_contrast(tmp_path):
-    """At 0 dB the peak halves for every band (1/sqrt(2) per noisy trace), but white noise
-    spread to 64 GHz also halves the background, so only band-limited noise lowers the
-    peak-to-background ratio.  Measured, seed 0, 200 ns: peak/clean 0.50 (white) and 0.50
-    (detector); background/clean 0.58 (white), 0.97 (detector); seeds 1, 2, 5 give
-    background ratios detector/white of 1.46, 2.02, 1.47."""
-    results = {}
+    """At 0 dB the peak halves for every band (1/sqrt(2) per noisy trace); the background
+    is predicted from the clean traces and the noise spectra, not measured.
+
+    Model: the noisy correlation is c0(k)/2 + e(k), where c0 is the clean R-S correlation
+    and e the terms with noise; e has zero mean and (Bartlett) variance
+    (N - |k|) / N**2 * sum_m [rho_R rho_n + rho_n rho_S + rho_n rho_n](m) / 4, rho_n = delta
+    for white noise and the filter chain's autocorrelation for detector noise.  So
+    background**2 = background_clean**2 / 4 + <var e>.  White noise spread to 64 GHz adds
+    little (ratio ~0.54); detector-band noise adds about as much as the signal (~0.95).
+    The background is the rms over lags |k| <= N/4 more than 128 samples from the echo
+    (~12,500 lags).  Seeds 0-7 put the measured/predicted background within 3% (white)
+    and 7% (detector), hence 5% and 12%; the peak is within 3 sigma of 1/2, sigma =
+    sqrt(<var e>) / peak_clean (0.005 white, 0.021 detector).
+    """
+    from randlidar_cli import io
+
+    traces = {}
     for band, snr in (("white", None), ("white", 0.0), ("detector", 0.0)):
         _, out = _run(tmp_path, "single", name=f"{band}{snr}", snr_db=(snr,),
                       detection=DetectionParams(noise_band=band))
-        results[band if snr is not None else "clean"] = _xcorr_peak_and_background(out)
-    (peak0, bg0), (peak_w, bg_w), (peak_d, bg_d) = (results[k] for k in
-                                                    ("clean", "white", "detector"))
+        cap = io.read(out / "single.bin")
+        traces[band if snr is not None else "clean"] = (
+            cap["R1"].samples.astype(float), cap["S1"].samples.astype(float))
+        assert cap["R1"].dt == pytest.approx(1 / 128e9, rel=1e-12)
+    ref, sig = traces["clean"]
+    n = ref.size
+    span, k = n // 4, 256  # k: 2.001 ns echo of 30 cm at 128 GS/s
+    lag = np.arange(-span, span + 1)
+    far = np.abs(lag - k) > 128
+
+    def peak_and_background(a, b):
+        c = normalised_correlation(a, b, span)
+        return c[span + k - 3:span + k + 4].max(), np.sqrt(np.mean(c[far] ** 2))
+
+    peak0, bg0 = peak_and_background(ref, sig)
     assert peak0 > 0.98
-    assert peak_w / peak0 == pytest.approx(0.5, abs=0.04)
-    assert peak_d / peak0 == pytest.approx(0.5, abs=0.04)
-    assert bg_w / bg0 == pytest.approx(0.58, abs=0.1)
-    assert bg_d / bg0 == pytest.approx(0.97, abs=0.2)
-    assert bg_d / bg_w > 1.35
-    assert (peak_d / bg_d) < 0.7 * (peak_w / bg_w)
+    rho_r = normalised_correlation(ref, ref, n - 1)
+    rho_s = normalised_correlation(sig, sig, n - 1)
+    delta = np.zeros(2 * n - 1)
+    delta[n - 1] = 1.0
+    overlap = np.mean((n - np.abs(lag[far])) / n)
+    ratios = {}
+    for band, rho_n in (("white", delta), ("detector", _noise_autocorrelation(n, 128e9))):
+        var_e = overlap * np.sum(rho_r * rho_n + rho_n * rho_s + rho_n ** 2) / n / 4
+        expected = np.sqrt(bg0 ** 2 / 4 + var_e) / bg0
+        peak, bg = peak_and_background(*traces[band])
+        assert peak / peak0 == pytest.approx(0.5, abs=3 * np.sqrt(var_e) / peak0), band
+        assert bg / bg0 == pytest.approx(expected, rel=0.05 if band == "white" else 0.12)
+        ratios[band] = peak / bg
+    assert ratios["detector"] < 0.7 * ratios["white"]
 
 
 def test_parallel_files_read_back_with_labels_and_dt(tmp_path):

@@ -296,16 +296,59 @@ def _peak(path, *args, channel=None):
     return spectrum_json(path, *extra, *args)[0]
 
 
+def _counter_hz(real_captures, name: str) -> float:
+    """The scope's frequency counter, ``Counter(1), Cur ...`` in the capture's .txt."""
+    import re
+
+    text = (real_captures / "keysight-dsox1102g" / f"{name}.txt").read_text()
+    value, unit = re.search(r"Counter\(1\), Cur ([0-9.]+)([kM]?)Hz", text).groups()
+    return float(value) * {"": 1.0, "k": 1e3, "M": 1e6}[unit]
+
+
+def _fitted_sine_hz(w) -> float:
+    """Frequency of a least-squares sine fitted to the samples (start: the FFT's peak bin)."""
+    from scipy.optimize import curve_fit
+
+    x = np.asarray(w.samples, np.float64)
+    t = np.arange(x.size) * w.dt
+    line = np.fft.rfft(x - x.mean())
+    k = int(np.argmax(np.abs(line[1:]))) + 1
+    start = [2 * abs(line[k]) / x.size, k / (x.size * w.dt), np.angle(line[k]), x.mean()]
+
+    def model(t, amplitude, hz, phase, offset):
+        return amplitude * np.cos(2 * np.pi * hz * t + phase) + offset
+
+    return float(curve_fit(model, t, x, p0=start)[0][1])
+
+
+def _assert_peak_on_counter_bin(out, counter_hz):
+    """~2 cycles per record: the spectrum resolves only its bin (rbw = 1 / record), so the
+    peak must lie in the bin nearest the counter, within half a bin of the counter value
+    (a one-bin tolerance would pass the neighbour bin, 500 kHz for a 1 MHz sine)."""
+    rbw, peak = out["rbw_hz"], out["peaks"][0]["frequency_hz"]
+    assert round(peak / rbw) == round(counter_hz / rbw)
+    assert abs(peak - counter_hz) < rbw / 2
+
+
 def test_agilent_4_is_1khz(real_captures):
-    out = _peak(real_captures / "keysight-dsox1102g" / "agilent_4.bin", channel=None)
-    assert abs(out["peaks"][0]["frequency_hz"] - 1e3) < out["rbw_hz"]
+    path = real_captures / "keysight-dsox1102g" / "agilent_4.bin"
+    counter = _counter_hz(real_captures, "agilent_4")
+    assert counter == 1.0e3
+    out = _peak(path, channel=None)
+    assert out["rbw_hz"] == pytest.approx(500.03, rel=1e-4)  # 1953 points of 1.024 us
+    _assert_peak_on_counter_bin(out, counter)
+    assert _fitted_sine_hz(io.read(path).waveforms[0]) == pytest.approx(counter, rel=0.01)
 
 
 def test_agilent_3_channel_1_is_1mhz(real_captures):
     path = real_captures / "keysight-dsox1102g" / "agilent_3.bin"
+    counter = _counter_hz(real_captures, "agilent_3")
+    assert counter == 999.99e3
     label = io.read(path).labels[0]
     out = _peak(path, channel=label)
-    assert abs(out["peaks"][0]["frequency_hz"] - 999.99e3) < out["rbw_hz"]
+    assert out["rbw_hz"] == pytest.approx(500e3, rel=1e-4)  # 4000 points of 0.5 ns
+    _assert_peak_on_counter_bin(out, counter)
+    assert _fitted_sine_hz(io.read(path)[label]) == pytest.approx(counter, rel=0.01)
 
 
 @pytest.mark.parametrize("ext", [".bin", ".h5", ".csv"])
@@ -314,7 +357,7 @@ def test_n8900a_sinusoid_is_5ghz(real_captures, ext):
     assert abs(out["peaks"][0]["frequency_hz"] - 5e9) < max(out["rbw_hz"], 0.002 * 5e9)
 
 
-def test_progress_bar_callback_draws_on_stderr_only_when_slow():
+def test_progress_bar_callback_draws_on_stderr_only_when_slow(capsys, monkeypatch):
     from randlidar_cli.cli.common import progress_bar
 
     calls = []
@@ -322,6 +365,14 @@ def test_progress_bar_callback_draws_on_stderr_only_when_slow():
     sp.averaged_spectrum(w, nperseg=1000, batch=4, workers=1,
                          progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (99, 99) and all(d <= t for d, t in calls)
-    with progress_bar("test", delay=0.0) as update:
-        for done in range(0, 11):
-            update(done, 10)
+    # rich draws only on a terminal: FORCE_COLOR makes capsys's stderr count as one
+    monkeypatch.setenv("FORCE_COLOR", "1")
+    capsys.readouterr()
+    for delay, drawn in ((3600.0, False), (0.0, True)):
+        with progress_bar("spectrum of test.bin", delay=delay) as update:
+            for done in range(0, 11):
+                update(done, 10)
+        captured = capsys.readouterr()
+        assert captured.out == ""
+        assert ("spectrum of test.bin" in captured.err) is drawn, (delay, captured.err)
+        assert (captured.err == "") is not drawn
