@@ -4,7 +4,6 @@ hand-built variants, damaged headers (property test) and multi-gigabyte sparse f
 from __future__ import annotations
 
 import functools
-import importlib
 import mmap
 import struct
 import tempfile
@@ -400,16 +399,9 @@ def test_buffer_types_on_disk(tmp_path, case, buffer):
     assert struct.unpack_from("<ihhi", path.read_bytes(), 152) == buffer
 
 
-def test_roundtrip_all_in_one_file_through_dispatcher(tmp_path, monkeypatch):
-    # other engineers' format modules may not exist yet: probe with the ones importable
-    present = []
-    for name in rio._MODULES:
-        try:
-            importlib.import_module(f"randlidar_cli.io.{name}")
-            present.append(name)
-        except ImportError:
-            pass
-    monkeypatch.setattr(rio, "_MODULES", tuple(present))
+def test_roundtrip_all_in_one_file_through_dispatcher(tmp_path):
+    assert [m.NAME for m in rio.formats()] == ["keysight-bin", "keysight-h5", "npy",
+                                                "keysight-csv"]
     cases = roundtrip_cases()
     del cases["int16_scaled"]  # same label as "normal"
     path = tmp_path / "all.bin"
