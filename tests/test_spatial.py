@@ -129,26 +129,94 @@ def test_cli_json_table_and_results_file(tmp_path):
     assert table.exit_code == 0 and "HWHM" in table.output
 
 
-def test_simulated_scan_width_shrinks_with_more_modes(tmp_path):
+def expected_scan_hwhm(cfg) -> float:
+    """HWHM (detector plane) of the scan's zero-lag intensity correlation, from the modes.
+
+    The laser's field at a waist-plane point ``r`` is ``sum_{m,q} w_m(r) exp(-i(2 pi
+    nu_mq t + phi_mq))`` with ``w_m(r) = E_m(r) / sqrt(Q sum_m |E_m(r)|^2)`` -- equal power
+    in every transverse mode, the same spatial weights for all ``Q`` groups
+    (:meth:`Laser.weights_at`) -- and independent uniform phases.  The intensity
+    fluctuation is the sum over pairs ``j = (m, q) != k = (m', q')``; each pair's beat at
+    ``nu_j - nu_k`` passes the detection chain with power gain ``|H|^2``, so
+
+        C(r1, r2) = |sum_mm' a_m a_m'* b_m* b_m' G_mm'|
+                    / sqrt(sum_mm' |a_m|^2 |a_m'|^2 G_mm' * sum_mm' |b_m|^2 |b_m'|^2 G_mm')
+
+    with ``a = E(r1)``, ``b = E(r2)`` and ``G_mm' = sum_{qq'} |H(nu_mq - nu_m'q')|^2``
+    without the ``j = k`` (DC) terms.  For ``|H| = 1`` and many groups this is the
+    Gaussian-field ``|sum_m a_m b_m*|^2 / (sum |a_m|^2 sum |b_m|^2)``.  Detector-plane
+    positions are the waist-plane ones times the magnification; ``|H|^2`` is the analog
+    Butterworth magnitude of the detector and (capped) scope filters.  The curve over
+    the scan's own grid is binned and fitted with the same Gaussian plus constant as
+    ``randlidar spatial``.
+    """
+    from randlidar_cli.simulate import scenes
+    from randlidar_cli.simulate.modes import mode_matrix
+
+    laser, _ = scenes.build(cfg)  # the realisation the scan renders (its frequencies)
+    steps = np.arange(-cfg.scan_extent_m, cfg.scan_extent_m + 0.5 * cfg.scan_step_m,
+                      cfg.scan_step_m)
+    xy = np.array([(x, y) for x in steps for y in steps]) + cfg.positions_m[0]
+    w0, m_count = laser.params.w0_m, laser.params.modes
+    a = mode_matrix(m_count, *(np.array([c]) / cfg.magnification
+                               for c in cfg.positions_m[0]), w0)
+    b = mode_matrix(m_count, xy[:, 0] / cfg.magnification, xy[:, 1] / cfg.magnification, w0)
+    nu = laser.frequencies
+    beat = nu[:, None, :, None] - nu[None, :, None, :]
+    gain = np.ones_like(beat)
+    for band, order in cfg.effective_detection().filters():
+        gain /= 1.0 + (beat / band) ** (2 * order)
+    g = gain.sum(axis=(2, 3)) - laser.params.groups * np.eye(m_count)
+
+    def variance(u):
+        return np.einsum("pm,pn,mn->p", np.abs(u) ** 2, np.abs(u) ** 2, g)
+
+    cov = np.abs(np.einsum("pm,pn,qm,qn,mn->pq", a, a.conj(), b.conj(), b, g))[0]
+    c = cov / np.sqrt(variance(a) * variance(b))
+    profile = spatial.radial_profile(np.hypot(*(xy - cfg.positions_m[0]).T), c,
+                                     cfg.scan_step_m)
+    return spatial.fit_profile(profile["dr_m"], profile["mean"]).hwhm_m
+
+
+def test_simulated_scan_width_is_the_mode_sum_correlation(tmp_path):
+    """The scan's HWHM is the one the mode functions predict (M = 10 and 40, Q = 8).
+
+    Expected (:func:`expected_scan_hwhm`, w0 = 150 um, magnification 6.7, fixed detector
+    on the axis): 357 um (M = 10) and 264 um (M = 40).  Without the filters (|H| = 1) it
+    is 359 / 265 um, and the curves' own half-maximum points are 364 / 268 um (373 /
+    270 um for the Gaussian-field formula): detection filtering moves it by < 1 %.
+
+    At zero lag (``--max-lag 0s``, the quantity of the formula) seeds 0..14 gave
+    335..394 um (mean 352) for M = 10 and 247..269 um (mean 256) for M = 40: within
+    -7 % .. +10 % of the expectation, so 15 % is the tolerance.  ``spatial``'s default
+    ``max over |lag| <= 10 ns`` raises the far bins (background ~0.1 instead of ~0.02)
+    more than the peak, and the fitted Gaussian narrows: 318..376 um and 226..246 um
+    over the same seeds (-15 % .. +5 %), always below the zero-lag value of the same scan.
+    """
     from randlidar_cli.simulate import run_scene
     from randlidar_cli.simulate.detection import DetectionParams
     from randlidar_cli.simulate.laser import LaserParams
     from randlidar_cli.simulate.scenes import SceneConfig
 
-    hwhm = {}
-    for modes in (10, 40):
+    for modes, expected_um in ((10, 357.0), (40, 264.5)):
         cfg = SceneConfig(scene="scan", laser=LaserParams(modes=modes, groups=8),
                           sample_rate_hz=8e9, duration_s=150e-9, snr_db=(None,),
                           positions_m=((0.0, 0.0),), scan_step_m=0.12e-3,
                           scan_extent_m=0.48e-3, detection=DetectionParams(bits=None))
+        expected = expected_scan_hwhm(cfg)
+        assert expected == pytest.approx(expected_um * 1e-6, rel=0.01)
         run_scene(cfg, tmp_path / f"m{modes}")
-        out = run("spatial", tmp_path / f"m{modes}" / "scan.csv", "--json")
-        assert out.exit_code == 0, out.output
-        summary = json.loads(out.stdout)
-        assert summary["fixed_position_m"] == pytest.approx([0.0, 0.0], abs=30e-6)
-        assert 0 < summary["hwhm_err_m"] < 0.3 * summary["hwhm_m"]
-        hwhm[modes] = summary["hwhm_m"]
-    assert 0.05e-3 < hwhm[40] < 0.8 * hwhm[10] < 1e-3
+        hwhm = {}
+        for max_lag in ("0s", "10ns"):
+            out = run("spatial", tmp_path / f"m{modes}" / "scan.csv", "--json",
+                      "--max-lag", max_lag)
+            assert out.exit_code == 0, out.output
+            summary = json.loads(out.stdout)
+            assert summary["fixed_position_m"] == pytest.approx([0.0, 0.0], abs=30e-6)
+            assert 0 < summary["hwhm_err_m"] < 0.1 * summary["hwhm_m"]
+            hwhm[max_lag] = summary["hwhm_m"]
+        assert hwhm["0s"] == pytest.approx(expected, rel=0.15)
+        assert 0.8 * expected < hwhm["10ns"] < hwhm["0s"]
 
 
 def error_line(out) -> str:
