@@ -50,15 +50,16 @@ def test_noise_lowers_the_auto_correlation_as_expected(small_study):
 def test_correlations_fall_with_accumulation_time_as_inverse_square_root(small_study):
     r = small_study
     assert np.all(np.diff(r["cross"]) < 0) and np.all(np.diff(r["interference"]) < 0)
-    assert -0.6 < r["slope_cross"] < -0.35
-    assert -0.6 < r["slope_interference"] < -0.35
+    # a fixed lag range (10 ns): uncorrelated terms fall as 1/sqrt(T), slope -1/2
+    assert -0.6 < r["slope_cross"] < -0.4
+    assert -0.6 < r["slope_interference"] < -0.4
 
 
 def test_incoherent_grows_as_sqrt_m_and_coherent_as_m(small_study):
     r = small_study
     assert list(r["M"]) == list(range(2, 16))
-    assert 0.4 < r["exponent_inc"] < 0.7
-    assert 0.85 < r["exponent_coh"] < 1.2
+    assert 0.4 < r["exponent_inc"] < 0.6
+    assert 0.85 < r["exponent_coh"] < 1.15
     assert np.all(r["coh"][2:] > r["inc"][2:])
 
 

@@ -69,7 +69,8 @@ class StudyParams:
     repeats : int
         Consecutive windows per realisation (more statistics at no extra field cost).
     max_lag_s : float or None, seconds
-        Lag range ``-max_lag .. max_lag``; ``None`` for every lag of the window.
+        Lag range ``-max_lag .. max_lag`` (default 10 ns, the same at every T);
+        ``None`` for every lag of the window, whose noise maximum grows with T.
     seed : int
         Seed of the realisations and of the noise.
     w0_m, fsr_hz, spread : float
@@ -88,7 +89,7 @@ class StudyParams:
     mixed: tuple[int, ...] | None = None
     fit_min_mixed: int = 4
     repeats: int = 1
-    max_lag_s: float | None = None
+    max_lag_s: float | None = 10e-9
     seed: int = 0
     w0_m: float = 150e-6
     fsr_hz: float = 375e6

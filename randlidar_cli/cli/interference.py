@@ -60,8 +60,11 @@ def _floats(text: str, unit: str) -> tuple[float, ...]:
               help="Smallest M in the power-law fits (M >> 1).")
 @click.option("--repeats", type=click.IntRange(1), default=1, show_default=True,
               help="Consecutive windows per realisation.")
-@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default=None,
-              help="Largest |lag| searched; default every lag of the window.")
+@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default="10ns", show_default=True,
+              help="Largest |lag| searched, the same at every T (a value longer than the "
+                   "window searches every lag). Searching every lag of the window makes the "
+                   "maximum of pure noise grow with T (about sqrt(2 ln L) for L lags), "
+                   "which flattens the slopes versus T and the exponents versus M.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--w0", type=POSITIVE_METRES, default="150um", show_default=True,
               help="Fundamental beam radius at the output coupler.")
