@@ -28,7 +28,10 @@ EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x
 @click.option("--scanned", "scanned_label", default="Channel 2", show_default=True,
               metavar="LABEL", help="Label of the scanned detector's trace.")
 @click.option("--max-lag", type=NONNEGATIVE_SECONDS, default="10ns", show_default=True,
-              help="Largest |lag| searched for the maximal correlation.")
+              help="Largest |lag| searched for the maximal correlation. The maximum over "
+                   "many lags has a noise floor that the constant background does not fully "
+                   "absorb: on simulated scans the HWHM comes out 5-15% below the zero-lag "
+                   "value; use 0s when the two detectors are time-aligned.")
 @click.option("--bin-width", type=POSITIVE_METRES,
               help="Radial bin width; default the scan's nearest-neighbour spacing.")
 @click.option("--spacing-factor", type=click.FloatRange(min=0, min_open=True), default=2.0,
