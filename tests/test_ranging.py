@@ -353,3 +353,22 @@ def test_window_start_times_follow_segment_time_tags(tmp_path):
     flat = R.range_pair(s, r, DT, t0_signal=2e-9, t0_reference=2e-9, window_s=half,
                         min_distance_m=0, max_distance_m=1)
     np.testing.assert_allclose(flat.window_table["start_s"], 2e-9 + np.arange(6) * half)
+
+
+def test_windows_without_a_peak_in_the_gate_leave_the_mean_psl_finite(run_cli):
+    """The 30 cm sample target gated to 0–10 cm: most windows hold no peak at all.
+
+    Their PSL is -inf; the mean PSL is over the windows that have a peak (as documented),
+    so it stays a finite number below the threshold instead of -inf.
+    """
+    import json
+    from pathlib import Path
+
+    capture = Path(__file__).parents[1] / "sample_data" / "single" / "single.bin"
+    out = run_cli("range", str(capture), "--window", "200ns", "--max-distance", "10cm",
+                  "--json")
+    assert out.exit_code == 0, out.output
+    result = json.loads(out.stdout)
+    assert result["psl_db"] is not None and -20 < result["psl_db"] < 3
+    assert result["detected"] is False
+    assert result["detection_probability"] < 0.5

@@ -197,7 +197,10 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         float(np.median(dist_w[has])) if has.any() else math.nan)
     hits = det_w & has & (np.abs(np.where(has, dist_w, 0.0) - centre) <= tolerance_m)
     fwhm_mean = float(np.nanmean(fwhm_w)) if np.isfinite(fwhm_w).any() else math.nan
-    psl_mean = float(np.mean(psl_w))
+    # windows without a peak in the gate have PSL -inf: averaged in dB they would make the
+    # mean -inf, so the mean is over the windows that have a peak (undetected ones count)
+    finite = np.isfinite(psl_w)
+    psl_mean = float(np.mean(psl_w[finite])) if finite.any() else -math.inf
     table = {"index": np.arange(n), "start_s": _window_starts(
                  n, sw.shape[1], per_segment, dt, float(a.start_s[0]) - t0_signal,
                  t0_signal, time_tags, segment_t0),
