@@ -70,6 +70,62 @@ def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
                            float(c_max[~on].max()) if (~on).any() else None)
 
 
+def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
+                      dts: list[float], t0s: list[float], lag_range_s: corr.LagRange, *,
+                      pairs: list[tuple[int, int]], names: list[str],
+                      window_s: float | None = None, resample: bool = False
+                      ) -> CrosstalkResult:
+    """:func:`crosstalk` of records as instruments store them (own ``dt`` and ``t0``).
+
+    The records (signals first, then references, in ``dts``/``t0s``/``names``) are put on
+    one grid as for ranging (:func:`~randlidar_cli.analysis.alignment.align_records`:
+    resampled with ``resample``, cropped to their common time span), cut to the first
+    ``window_s`` when given, and the gate applies to the true lag, ``t0`` included.
+
+    Parameters
+    ----------
+    signals, references : list of numpy.ndarray
+        Samples (segments are joined end to end).
+    dts, t0s : list of float, seconds
+        Sample interval and first-sample time of each record, signals then references.
+    lag_range_s : float or (float, float), seconds
+        Range gate on the true lag.
+    pairs : list of (int, int)
+        The (signal, reference) entries that are channels.
+    names : list of str
+        ``file:label`` of each record, for error messages.
+    window_s : float, seconds, optional
+        Use only the first window of this length.
+    resample : bool
+        Allow different sample intervals (FFT-resampled to the finest).
+
+    Raises
+    ------
+    DataError
+        Different intervals without ``resample``, no overlap in time, a window longer
+        than the records, or a record with no variance (named).
+    """
+    from randlidar_cli.analysis.alignment import align_records
+
+    n_sig = len(signals)
+    grid = align_records([np.asarray(x, np.float32) for x in [*signals, *references]],
+                         list(dts), list(t0s), resample=resample, names=names)
+    traces = [x.reshape(-1) for x in grid.samples]
+    points = traces[0].size
+    if window_s is not None:
+        if round(window_s / grid.dt) > points:
+            raise DataError(f"the window ({round(window_s / grid.dt)} samples) is longer "
+                            f"than the trace ({points} samples)")
+        points = round(window_s / grid.dt)
+    stack = np.stack([t[:points] for t in traces])
+    for k, row in enumerate(stack):
+        if np.ptp(row) == 0:
+            raise DataError(f"{names[k]}: has no variance (constant samples)")
+    shift = grid.residual_s[:n_sig, None] - grid.residual_s[None, n_sig:]
+    return crosstalk(stack[:n_sig], stack[n_sig:], grid.dt, lag_range_s, pairs=pairs,
+                     lag_shift_s=shift)
+
+
 def gate_from_distances(min_distance_m: float | None, max_distance_m: float | None,
                         max_lag_s: float, offset_s: float = 0.0, n_group: float = 1.0
                         ) -> tuple[float, float]:

@@ -42,10 +42,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     Records are put on one grid as for `range` (--resample; cropped to their common time
     span) and the gate applies to the true lag, t0 of each record included.
     """
-    import numpy as np
-
-    from randlidar_cli.analysis.alignment import align_records
-    from randlidar_cli.analysis.crosstalk import crosstalk, gate_from_distances
+    from randlidar_cli.analysis.crosstalk import crosstalk_records, gate_from_distances
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.range import name, resolve_pairs
     from randlidar_cli.errors import DataError
@@ -64,29 +61,15 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
         records = sigs + refs
         where = [paths[0]] * len(sigs) + [paths[-1]] * len(refs)
         try:
-            grid = align_records([np.asarray(w.samples, np.float32) for w in records],
-                                 [w.dt for w in records], [w.t0 for w in records],
-                                 resample=resample,
-                                 names=[f"{p.name}:{w.label}" for p, w in
-                                        zip(where, records, strict=True)])
-        except DataError as exc:
-            raise DataError(f"{paths[0].name}: {exc}") from None
-        dt = grid.dt
-        traces = [x.reshape(-1) for x in grid.samples]
-        n_points = traces[0].size
-        if window is not None:
-            if round(window / dt) > n_points:
-                raise DataError(f"the window ({round(window / dt)} samples) is longer than "
-                                f"the trace ({n_points} samples)")
-            n_points = round(window / dt)
-        stack = np.stack([t[:n_points] for t in traces])
-        res_s, res_r = grid.residual_s[:len(sigs)], grid.residual_s[len(sigs):]
-        for k, w in enumerate(records):
-            if np.ptp(stack[k]) == 0:
-                raise DataError(f"{where[k].name}: {w.label}: has no variance "
-                                "(constant samples)")
-        res = crosstalk(stack[:len(sigs)], stack[len(sigs):], dt, gate, pairs=index,
-                        lag_shift_s=res_s[:, None] - res_r[None, :])
+            res = crosstalk_records(
+                [w.samples for w in sigs], [w.samples for w in refs],
+                [w.dt for w in records], [w.t0 for w in records], gate, pairs=index,
+                names=[name(p, w) for p, w in zip(where, records, strict=True)],
+                window_s=window, resample=resample)
+        except DataError as exc:  # name the file unless the message already does
+            text = str(exc)
+            raise DataError(text if text.startswith(paths[0].name)
+                            else f"{paths[0].name}: {text}") from None
         summary = {"signals": [name(paths[0], s) for s in sigs],
                    "references": [name(paths[-1], r) for r in refs],
                    "max_correlation": res.max_correlation, "lag_s": res.lag_s,
