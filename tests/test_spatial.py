@@ -257,3 +257,34 @@ def test_long_traces_are_correlated_window_by_window():
     blocks = spatial.max_abs_correlation(f, s, 1e-10, 1e-9, block=4096)
     assert blocks[1] == whole[1] == pytest.approx(3e-10)
     assert blocks[0] == pytest.approx(whole[0], abs=0.01)
+
+
+def test_regular_grid_places_shuffled_positions_and_refuses_scattered_ones():
+    from randlidar_cli.analysis.spatial import regular_grid
+
+    xs, ys = np.array([0.0, 1e-4, 2e-4]), np.array([-5e-5, 5e-5])
+    xy = np.array([(x, y) for y in ys for x in xs])
+    values = np.arange(6.0)
+    order = np.random.default_rng(3).permutation(6)
+    grid, x0, dx, y0, dy = regular_grid(xy[order], values[order])
+    np.testing.assert_array_equal(grid, values.reshape(2, 3))
+    assert (x0, y0) == (0.0, -5e-5)
+    assert dx == pytest.approx(1e-4) and dy == pytest.approx(1e-4)
+    assert regular_grid(xy[:5], values[:5]) is None          # a grid with a hole
+    bent = xy.copy()
+    bent[2, 0] = 2.5e-4
+    assert regular_grid(bent, values) is None                # not a grid
+
+
+def test_position_figures_snr_against_a_known_noise_variance():
+    from randlidar_cli.analysis.spatial import position_figures
+
+    rng = np.random.default_rng(5)
+    signal = rng.standard_normal(200_000)          # variance 1
+    noise = 10 ** (-10 / 20) * rng.standard_normal(signal.size)   # variance 0.1
+    scanned = 2.0 + signal + noise
+    corr, lag, mean, snr = position_figures(signal, scanned, 1e-10, 1e-9, noise_variance=0.1)
+    assert corr == pytest.approx(1 / np.sqrt(1.1), abs=0.01) and lag == 0.0
+    assert mean == pytest.approx(2.0, abs=0.01)
+    assert snr == pytest.approx(10.0, abs=0.1)
+    assert np.isnan(position_figures(signal, scanned, 1e-10, 1e-9)[3])

@@ -71,6 +71,62 @@ def max_abs_correlation(fixed: np.ndarray, scanned: np.ndarray, dt: float,
     return float(abs(c[k])), float(lags[k])
 
 
+def position_figures(fixed: np.ndarray, scanned: np.ndarray, dt: float,
+                     max_lag: float | None, noise_variance: float | None = None
+                     ) -> tuple[float, float, float, float]:
+    """What one scan position contributes: ``max |C_s|``, its lag, the scanned trace's
+    mean (for the beam profile) and its SNR against a noise variance (NaN without one).
+
+    Parameters
+    ----------
+    fixed, scanned : numpy.ndarray
+        Traces of the fixed and the scanned detector (segments joined end to end).
+    dt : float, seconds
+    max_lag : float or None, seconds
+        Lag range of the maximum (``None``: every lag).
+    noise_variance : float, optional
+        Variance of a noise-only capture of the scanned detector (its units squared).
+
+    Returns
+    -------
+    (float, float, float, float)
+        Correlation, lag (seconds), mean and SNR (dB).
+    """
+    fixed, scanned = np.ravel(fixed), np.ravel(scanned)
+    correlation, lag = max_abs_correlation(fixed, scanned, dt, max_lag)
+    mean = float(np.mean(scanned, dtype=np.float64))
+    snr = (snr_db(float(np.var(scanned, dtype=np.float64)), noise_variance)
+           if noise_variance is not None else math.nan)
+    return correlation, lag, mean, snr
+
+
+def regular_grid(xy: np.ndarray, values: np.ndarray
+                 ) -> tuple[np.ndarray, float, float, float, float] | None:
+    """The values as a 2-D map ``(y, x)`` when the positions form a full regular grid.
+
+    Parameters
+    ----------
+    xy : numpy.ndarray, shape (n, 2), metres
+    values : numpy.ndarray, shape (n,)
+
+    Returns
+    -------
+    (map, x0, dx, y0, dy) or None
+        The map and its axes (metres, start and step); ``None`` for scattered positions.
+    """
+    xs, ys = np.unique(np.round(xy[:, 0], 12)), np.unique(np.round(xy[:, 1], 12))
+    if xs.size * ys.size != len(xy) or xs.size < 2 or ys.size < 2:
+        return None
+    dx, dy = np.diff(xs), np.diff(ys)
+    if not (np.allclose(dx, dx[0], rtol=1e-6) and np.allclose(dy, dy[0], rtol=1e-6)):
+        return None
+    ix = np.rint((xy[:, 0] - xs[0]) / dx[0]).astype(int)
+    iy = np.rint((xy[:, 1] - ys[0]) / dy[0]).astype(int)
+    out = np.full((ys.size, xs.size), np.nan)
+    out[iy, ix] = values
+    return out, float(xs[0]), float(dx[0]), float(ys[0]), float(dy[0])
+
+
 def snr_db(trace_variance: float, noise_variance: float) -> float:
     """SNR in dB of a trace: ``10 log10((var - var_noise) / var_noise)`` (NaN if <= 0)."""
     signal = trace_variance - noise_variance

@@ -110,11 +110,8 @@ def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
             if not np.isclose(fixed.dt, scanned.dt, rtol=1e-9):
                 raise DataError(f"{file.name}: {fixed.label} and {scanned.label} have "
                                 f"different sample intervals")
-            f, s = fixed.samples.ravel(), scanned.samples.ravel()
-            corr[i], lag[i] = spatial.max_abs_correlation(f, s, fixed.dt, max_lag)
-            mean_v[i] = float(np.mean(s, dtype=np.float64))
-            if noise_var is not None:
-                snr[i] = spatial.snr_db(float(np.var(s, dtype=np.float64)), noise_var)
+            corr[i], lag[i], mean_v[i], snr[i] = spatial.position_figures(
+                fixed.samples, scanned.samples, fixed.dt, max_lag, noise_var)
             bar.advance(task)
     fixed_xy = fixed_position or manifest.fixed_m
     result = spatial.analyse_scan(manifest.xy_m, corr, fixed=fixed_xy, bin_width=bin_width,
@@ -130,6 +127,7 @@ def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
 def _result(path, manifest, res, corr, lag, mean_v, snr, parameters, extra_inputs):
     import numpy as np
 
+    from randlidar_cli.analysis.spatial import regular_grid
     from randlidar_cli.results import Curve, Result
 
     fit = res.fit
@@ -160,30 +158,13 @@ def _result(path, manifest, res, corr, lag, mean_v, snr, parameters, extra_input
     r_max = float(res.dr_m.max())
     curves["radial_fit"] = Curve(fit(np.linspace(0.0, r_max, 201)), "", "dr", "m", 0.0,
                                  r_max / 200)
-    grid = _grid(xy, corr)
+    grid = regular_grid(xy, corr)
     if grid is not None:
         values, x0, step, y0, ystep = grid
         curves["map"] = Curve(values, "", "x", "m", x0, step)
         parameters = {**parameters, "map_y_start_m": y0, "map_y_step_m": ystep}
     return Result("spatial", summary, curves, tables, parameters,
                   [path, *manifest.files, *extra_inputs])
-
-
-def _grid(xy, values):
-    """The map as a 2-D array when the positions form a full regular grid, else None."""
-    import numpy as np
-
-    xs, ys = np.unique(np.round(xy[:, 0], 12)), np.unique(np.round(xy[:, 1], 12))
-    if xs.size * ys.size != len(xy) or xs.size < 2 or ys.size < 2:
-        return None
-    dx, dy = np.diff(xs), np.diff(ys)
-    if not (np.allclose(dx, dx[0], rtol=1e-6) and np.allclose(dy, dy[0], rtol=1e-6)):
-        return None
-    ix = np.rint((xy[:, 0] - xs[0]) / dx[0]).astype(int)
-    iy = np.rint((xy[:, 1] - ys[0]) / dy[0]).astype(int)
-    out = np.full((ys.size, xs.size), np.nan)
-    out[iy, ix] = values
-    return out, float(xs[0]), float(dx[0]), float(ys[0]), float(dy[0])
 
 
 def _render(results) -> None:
