@@ -12,7 +12,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
-from randlidar_cli.cli.range import pairing_options
+from randlidar_cli.cli.pairing import pairing_options
 
 
 @click.command("crosstalk")
@@ -44,7 +44,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     """
     from randlidar_cli.analysis.crosstalk import crosstalk_records, gate_from_distances
     from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.cli.range import name, resolve_pairs
+    from randlidar_cli.cli.pairing import name, resolve_pairs
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Curve, Result
 

@@ -14,7 +14,8 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
-from randlidar_cli.cli.range import PSL_HELP, pairing_options
+from randlidar_cli.cli.pairing import pairing_options
+from randlidar_cli.cli.range import PSL_HELP
 
 
 def parse_snr_list(text: str) -> list[float]:
@@ -90,7 +91,8 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     """
     from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
     from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.cli.range import pair_errors, range_waveforms
+    from randlidar_cli.cli.pairing import pair_errors
+    from randlidar_cli.cli.range import range_waveforms
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Result
 
@@ -170,7 +172,7 @@ def noise_records(noise_file: str, channel: str | None):
 
 def resolve(inputs, signal, reference, pairs):
     """Pairs as for ``range``."""
-    from randlidar_cli.cli.range import resolve_pairs
+    from randlidar_cli.cli.pairing import resolve_pairs
 
     return resolve_pairs(inputs, signal, reference, pairs)
 

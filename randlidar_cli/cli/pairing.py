@@ -1,0 +1,115 @@
+"""Pairing of signal and reference records, shared by ``range``, ``crosstalk``, ``sweep``.
+
+:func:`pairing_options` (the click options), :func:`resolve_pairs` (captures read and
+their (signal, reference) Waveforms found), :func:`name` (``file:label`` as in JSON) and
+:func:`pair_errors` (errors naming the file and the channel).
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import click
+
+
+def pairing_options(f: Callable) -> Callable:
+    """``--signal/--reference``, ``--pair S:R`` (repeatable) and ``--resample``."""
+    f = click.option("--resample", is_flag=True,
+                     help="Resample to the finer sample interval when they differ.")(f)
+    f = click.option("--pair", "pairs", multiple=True, metavar="S:R",
+                     help="Signal and reference labels of one channel (repeatable).")(f)
+    f = click.option("--reference", metavar="LABEL", help="Reference label (e.g. 'Channel 1').")(f)
+    return click.option("--signal", metavar="LABEL", help="Signal (echo) label.")(f)
+
+
+def expand(inputs: tuple[str, ...]) -> list[Path]:
+    """Paths, with glob patterns expanded (sorted); a pattern matching nothing is kept."""
+    out: list[Path] = []
+    for item in inputs:
+        matches = sorted(glob.glob(item)) if any(ch in item for ch in "*?[") else []
+        out.extend([Path(m) for m in matches] or [Path(item)])
+    return out
+
+
+def _auto_pairs(labels: list[str]) -> list[tuple[str, str]]:
+    sig = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"S(.+)", lab))}
+    ref = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"R(.+)", lab))}
+    matched = [(sig[k], ref[k]) for k in sig if k in ref]
+    if matched:
+        return matched
+    if len(sig) == 1 and ref:
+        return [(next(iter(sig.values())), r) for r in ref.values()]
+    if len(labels) == 2:
+        return [(labels[1], labels[0])]
+    return []
+
+
+def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | None,
+                  pairs: tuple[str, ...]) -> list[tuple[list[Path], list]]:
+    """Groups of ``(paths, [(signal Waveform, reference Waveform), ...])``, one per capture.
+
+    Two files, each holding one analog record and no labels given: signal then reference.
+    Otherwise every input is a capture and the pairs come from ``--pair S:R``, from
+    ``--signal/--reference``, or from the labels (``S<k>`` with ``R<k>``; one ``S..`` with
+    every ``R..``; two records: the second is the signal).
+    """
+    from randlidar_cli.cli.common import is_analog, load_capture, select
+    from randlidar_cli.errors import DataError
+
+    paths = expand(inputs)
+    if (signal is None) != (reference is None):
+        raise DataError("give both --signal and --reference (or --pair S:R)")
+    explicit = [tuple(p.split(":", 1)) for p in pairs]
+    if any(len(p) != 2 or not all(p) for p in explicit):
+        raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {pairs!r}")
+    if signal is not None:
+        explicit.insert(0, (signal, reference))
+    captures = [load_capture(p) for p in paths]
+    analog = [[w for w in c.waveforms if is_analog(w)] for c in captures]
+    if not explicit and len(paths) == 2 and all(len(a) == 1 for a in analog):
+        s, r = select(captures[0], [analog[0][0].label])[0], \
+            select(captures[1], [analog[1][0].label])[0]
+        return [(paths, [(s, r)])]
+    groups = []
+    for path, capture, records in zip(paths, captures, analog, strict=True):
+        wanted = explicit or _auto_pairs([w.label for w in records])
+        if not wanted:
+            raise DataError(f"{path.name}: cannot tell signal from reference among "
+                            f"{', '.join(capture.labels)}: use --signal/--reference or --pair")
+        groups.append(([path], [tuple(select(capture, list(p))) for p in wanted]))
+    return groups
+
+
+def name(path: Path, waveform) -> str:
+    """``file:label`` as written in JSON."""
+    return f"{path.name}:{waveform.label}"
+
+
+@contextmanager
+def pair_errors(s_path: Path, s, r_path: Path, r, prefix: str = "") -> Iterator[None]:
+    """Re-raise a DataError as ``[prefix ]FILE: LABEL: message``.
+
+    The label is the signal's or the reference's when the message is about one of them
+    ("signal ...", "reference ..."), else both (``S1/R1``; ``a.npy:S / b.npy:R`` for two
+    files).
+    """
+    from randlidar_cli.cli.common import with_context
+    from randlidar_cli.errors import DataError
+
+    try:
+        yield
+    except DataError as exc:
+        text = str(exc)
+        if text.startswith("signal"):
+            message = with_context(s_path, s.label, exc)
+        elif text.startswith("reference"):
+            message = with_context(r_path, r.label, exc)
+        elif s_path == r_path:
+            message = with_context(s_path, f"{s.label}/{r.label}", exc)
+        else:
+            message = f"{s_path.name}: {s.label} / {r_path.name}: {r.label}: {text}"
+        raise DataError(f"{prefix}{message}") from None
