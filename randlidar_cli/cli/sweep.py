@@ -91,14 +91,14 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     """
     from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
     from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.cli.pairing import pair_errors
+    from randlidar_cli.cli.pairing import pair_errors, resolve_pairs
     from randlidar_cli.cli.range import range_waveforms
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Result
 
     options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
                    tolerance_m=tolerance)
-    groups = [(paths, p) for paths, ps in resolve(inputs, signal, reference, pairs)
+    groups = [(paths, p) for paths, ps in resolve_pairs(inputs, signal, reference, pairs)
               for p in ps]
     if snr_text is not None:
         if len(groups) != 1:
@@ -168,13 +168,6 @@ def noise_records(noise_file: str, channel: str | None):
         return select(capture, [wanted])[0].samples
 
     return noise_of
-
-
-def resolve(inputs, signal, reference, pairs):
-    """Pairs as for ``range``."""
-    from randlidar_cli.cli.pairing import resolve_pairs
-
-    return resolve_pairs(inputs, signal, reference, pairs)
 
 
 def _render(results: list) -> None:
