@@ -21,10 +21,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,8 +31,10 @@ from typing import Any
 import numpy as np
 
 from randlidar_cli import __version__
+from randlidar_cli.atomic import atomic_path
 from randlidar_cli.errors import ResultsError
-from randlidar_cli.io import set_default_mode
+from randlidar_cli.jsonio import dumps, to_jsonable
+from randlidar_cli.units import unit_of_key
 
 SCHEMA = "1"
 
@@ -127,23 +127,6 @@ def sha256(path: str | Path, block: int = 1 << 22) -> str:
     return digest.hexdigest()
 
 
-def to_jsonable(obj: Any) -> Any:
-    """Plain JSON types: numpy scalars and arrays to Python, NaN and inf to ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def is_results_file(path: str | Path) -> bool:
     """True when ``path`` is an HDF5 file written by this module."""
     import h5py
@@ -221,23 +204,13 @@ def _append_locked(path: Path, results: list[Result], force: bool, argv: list[st
             raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
                                "(use --force to replace it)")
         existing = False
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    set_default_mode(tmp)
     command_line = " ".join(argv if argv is not None else ["randlidar", *sys.argv[1:]])
-    try:
+    with atomic_path(path) as tmp:
         if existing:
             shutil.copy2(path, tmp)
         with h5py.File(tmp, "a" if existing else "w") as fh:
             fh.attrs["randlidar_results"] = SCHEMA
-            names = []
-            for result in results:
-                names.append(_write_group(fh, result, command_line, hashes))
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+            names = [_write_group(fh, result, command_line, hashes) for result in results]
     return names
 
 
@@ -254,11 +227,11 @@ def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str])
     attrs["created_utc"] = stamp
     attrs["randlidar_version"] = __version__
     attrs["command_line"] = command_line
-    attrs["parameters_json"] = json.dumps(to_jsonable(result.parameters))
-    attrs["inputs_json"] = json.dumps([{"path": str(Path(p).resolve()), "sha256": hashes[Path(p)]}
+    attrs["parameters_json"] = dumps(result.parameters)
+    attrs["inputs_json"] = dumps([{"path": str(Path(p).resolve()), "sha256": hashes[Path(p)]}
                                        for p in result.inputs])
     summary = to_jsonable(result.summary)
-    attrs["summary_json"] = json.dumps(summary)
+    attrs["summary_json"] = dumps(summary)
     for key, value in summary.items():
         if isinstance(value, bool | int | float | str) and key not in attrs:
             attrs[key] = value
@@ -277,15 +250,8 @@ def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str])
         table = group.create_group(f"tables/{table_name}")
         for column, values in columns.items():
             ds = table.create_dataset(column, data=np.asarray(values))
-            ds.attrs["unit"] = _unit_from_suffix(column)
+            ds.attrs["unit"] = unit_of_key(column)
     return "/" + name
-
-
-def _unit_from_suffix(name: str) -> str:
-    for suffix, unit in (("_s", "s"), ("_m", "m"), ("_hz", "Hz"), ("_db", "dB"), ("_v", "V")):
-        if name.endswith(suffix):
-            return unit
-    return ""
 
 
 @dataclass

@@ -82,8 +82,37 @@ def parse_quantity(text: str | float | int, unit: str, *, allow_bare: bool = Tru
     raise ValueError(f"{text!r}: unknown unit {suffix!r}, expected {unit} with an SI prefix")
 
 
-_DISPLAY_PREFIXES = [(1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""),
-                     (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
+#: Prefixes used when printing or plotting, largest first (scale, symbol).
+DISPLAY_PREFIXES: list[tuple[float, str]] = [
+    (1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""),
+    (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
+
+#: Unit of a JSON key or table column, named by its suffix (``fwhm_s``, ``psl_db``).
+KEY_SUFFIX_UNITS: dict[str, str] = {"_s": "s", "_m": "m", "_hz": "Hz", "_db": "dB",
+                                    "_v": "V"}
+
+#: Unit names the instruments write (Keysight ``Volt``, ``Second``, ...) and their symbols.
+UNIT_SYMBOLS: dict[str, str] = {"volt": "V", "second": "s", "ampere": "A", "amp": "A",
+                                "watt": "W", "decibel": "dB", "db": "dB", "hertz": "Hz",
+                                "constant": "", "unknown": ""}
+#: The name written for each symbol (the inverse of :data:`UNIT_SYMBOLS`).
+UNIT_NAMES: dict[str, str] = {"V": "Volt", "s": "Second", "A": "Ampere", "W": "Watt",
+                              "dB": "Decibel", "Hz": "Hertz", "": "Unknown"}
+
+
+def unit_symbol(name: str) -> str:
+    """The symbol of an instrument's unit name (``"Volt"`` -> ``"V"``); unknown kept."""
+    return UNIT_SYMBOLS.get(name.strip().lower(), name)
+
+
+def unit_name(symbol: str) -> str:
+    """The instrument's name of a unit symbol (``"V"`` -> ``"Volt"``); unknown kept."""
+    return UNIT_NAMES.get(symbol, symbol)
+
+
+def unit_of_key(key: str) -> str:
+    """The SI unit a key's suffix names (``"distance_m"`` -> ``"m"``), ``""`` for none."""
+    return next((u for suffix, u in KEY_SUFFIX_UNITS.items() if key.endswith(suffix)), "")
 
 
 def format_quantity(value: float | None, unit: str, digits: int = 4) -> str:
@@ -103,8 +132,8 @@ def format_quantity(value: float | None, unit: str, digits: int = 4) -> str:
     if value == 0 or not math.isfinite(value):
         return f"{value:g} {unit}"
     magnitude = abs(value)
-    scale, prefix = _DISPLAY_PREFIXES[-1]
-    for scale_i, prefix_i in _DISPLAY_PREFIXES:
+    scale, prefix = DISPLAY_PREFIXES[-1]
+    for scale_i, prefix_i in DISPLAY_PREFIXES:
         if magnitude >= scale_i * 0.9995:
             scale, prefix = scale_i, prefix_i
             break

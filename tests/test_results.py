@@ -139,7 +139,7 @@ def test_writer_killed_mid_write_leaves_earlier_result_intact(tmp_path):
         assert proc.stdout.readline().strip() == "writing"
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:  # until the new group's data reach the disk
-            parts = list(tmp_path.glob(".results.h5.*.part"))
+            parts = list(tmp_path.glob(".results.h5.*.part*"))
             if parts and parts[0].stat().st_size > size + (1 << 20):
                 break
             assert proc.poll() is None, "the writer finished before it could be killed"

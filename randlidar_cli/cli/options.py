@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -84,21 +83,9 @@ def plot_option(f: Callable) -> Callable:
 
 def echo_json(obj: Any) -> None:
     """One JSON object on one line of stdout (NaN written as null)."""
-    sys.stdout.write(json.dumps(_clean(obj), allow_nan=False) + "\n")
+    from randlidar_cli.jsonio import dumps
 
-
-def _clean(obj: Any) -> Any:
-    import math
-
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return _clean(obj.tolist())
-    return obj
+    sys.stdout.write(dumps(obj) + "\n")
 
 
 def stderr_console():

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -33,23 +32,6 @@ def parse_snr_list(text: str) -> list[float]:
     except ValueError:
         raise DataError(f"--snr-db {text!r}: give start:stop:step (e.g. -2:12:1) or a "
                         "comma list") from None
-
-
-def truth_for(path: Path, label: str) -> dict:
-    """The ``truth.json`` entry (beside the capture) of one trace: snr_db, distance_m."""
-    from randlidar_cli.errors import DataError
-
-    truth_file = path.parent / "truth.json"
-    if not truth_file.exists():
-        raise DataError(f"{path.name}: no truth.json beside it (use --noise FILE or "
-                        "--snr-db with a clean pair)")
-    truth = json.loads(truth_file.read_text())
-    for capture in truth.get("captures", []):
-        if capture.get("file") == path.name:
-            for trace in capture.get("traces", []):
-                if trace.get("label") == label:
-                    return trace
-    raise DataError(f"{truth_file}: nothing about {path.name}:{label}")
 
 
 @click.command("sweep", epilog=PSL_HELP)
@@ -94,6 +76,7 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     from randlidar_cli.cli.pairing import pair_errors, resolve_pairs
     from randlidar_cli.cli.range import range_waveforms
     from randlidar_cli.errors import DataError
+    from randlidar_cli.io.truth import truth_for
     from randlidar_cli.results import Result
 
     options = dict(min_distance_m=min_distance, max_distance_m=max_distance,

@@ -23,12 +23,11 @@ positions); it is not a capture format, so the dispatcher does not try it.
 from __future__ import annotations
 
 import importlib
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 
+from randlidar_cli.atomic import atomic_path
 from randlidar_cli.errors import FormatError
 from randlidar_cli.waveform import Capture, Waveform
 
@@ -122,46 +121,3 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
     except FormatError as exc:  # name the user's file, not the temporary one
         raise FormatError(path, exc.reason) from exc
     return path
-
-
-def set_default_mode(path: Path) -> None:
-    """Give a file made by :func:`tempfile.mkstemp` (mode 0600) the usual ``0666 & ~umask``."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
-class atomic_path:
-    """Context manager giving a temporary path beside ``target``, renamed on success.
-
-    On an exception (or a kill) the temporary file is removed or left under a hidden
-    name; ``target`` is untouched until the final :func:`os.replace`.  A writer may leave
-    companion files named ``<temporary name><suffix>`` (the ``.npy.json`` sidecar): they
-    are renamed to ``<target name><suffix>`` first, the main file last.
-    """
-
-    def __init__(self, target: Path) -> None:
-        self.target = Path(target)
-        self.tmp: Path | None = None
-
-    def __enter__(self) -> Path:
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part"
-                                    + self.target.suffix, dir=self.target.parent)
-        os.close(fd)
-        self.tmp = Path(name)
-        set_default_mode(self.tmp)
-        return self.tmp
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        assert self.tmp is not None
-        companions = [p for p in self.tmp.parent.glob(self.tmp.name + "*") if p != self.tmp]
-        if exc_type is None:
-            for companion in companions:
-                suffix = companion.name[len(self.tmp.name):]
-                os.replace(companion, self.target.with_name(self.target.name + suffix))
-            os.replace(self.tmp, self.target)
-        else:
-            for companion in companions:
-                companion.unlink(missing_ok=True)
-            self.tmp.unlink(missing_ok=True)

@@ -18,6 +18,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import read_head, single_record
+from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "keysight-csv"
@@ -25,10 +26,6 @@ EXTENSIONS = (".csv", ".tsv")
 _MAX_HEADER = 64
 _NUMBER = re.compile(r"^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$|^\s*[+-]?(nan|inf)\s*$",
                      re.IGNORECASE)
-_UNITS = {"volt": "V", "second": "s", "ampere": "A", "watt": "W", "decibel": "dB",
-          "hertz": "Hz", "unknown": ""}
-_UNIT_NAMES = {"V": "Volt", "s": "Second", "A": "Ampere", "W": "Watt", "dB": "Decibel",
-               "Hz": "Hertz", "": "Unknown"}
 
 
 def probe(path: Path) -> bool:
@@ -142,7 +139,7 @@ def _waveform(path: Path, header: dict[str, str], data: np.ndarray) -> Waveform:
     kind = header.get("Type", "normal").strip().lower().replace(" ", "_")
     kind = "normal" if kind in ("raw", "interpolation") else kind
     units = header.get("YUnits", "Volt")
-    return Waveform(raw=raw, dt=dt, t0=t0, y_units=_UNITS.get(units.lower(), units),
+    return Waveform(raw=raw, dt=dt, t0=t0, y_units=unit_symbol(units),
                     waveform_type=kind if kind in WAVEFORM_TYPES else "unknown",
                     instrument=instrument,
                     count=0 if segmented else int(_number(path, header, "Count", 0)))
@@ -216,7 +213,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
               ("XDispOrg", f"{w.t0:.8E}"), ("XInc", _exact(w.dt)), ("XOrg", _exact(w.t0)),
               ("XUnits", "Second"), ("YDispRange", "0.0E+00"), ("YDispOrg", "0.0E+00"),
               ("YInc", _exact(w.y_increment)), ("YOrg", _exact(w.y_origin)),
-              ("YUnits", _UNIT_NAMES.get(w.y_units, w.y_units)), ("YReference", 0),
+              ("YUnits", unit_name(w.y_units)), ("YReference", 0),
               ("Frame", frame), ("Date", w.instrument.date), ("Time", w.instrument.time),
               ("Max Bandwidth", _exact(w.instrument.bandwidth_hz or 0)),
               ("Min Bandwidth", 0)]

@@ -20,6 +20,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import check_span
+from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "keysight-h5"
@@ -28,10 +29,6 @@ SIGNATURE = b"\x89HDF\r\n\x1a\n"
 #: Contiguous uncompressed datasets at least this large (bytes) are memory-mapped.
 MMAP_BYTES = 1 << 20
 _SEGMENT = re.compile(r"^(?P<label>.*?)\s*Seg(?P<k>\d+)Data$")
-_UNITS = {"volt": "V", "second": "s", "ampere": "A", "amp": "A", "watt": "W",
-          "decibel": "dB", "db": "dB", "hertz": "Hz", "constant": "", "unknown": ""}
-_UNIT_NAMES = {"V": "Volt", "s": "Second", "A": "Ampere", "W": "Watt", "dB": "Decibel",
-               "Hz": "Hertz", "": "Unknown"}
 
 
 def probe(path: Path) -> bool:
@@ -253,7 +250,7 @@ def _text(value) -> str:
 
 def _unit(value) -> str:
     text = _text(value)
-    return _UNITS.get(text.lower(), text)
+    return unit_symbol(text)
 
 
 def _natural(name: str) -> list:
@@ -326,7 +323,7 @@ def _write_group(group: h5py.Group, w: Waveform) -> None:
             dset.attrs["SegmentedXOrg"] = np.float64(w.segment_t0[seg])
     if not np.isfinite(lo):
         lo = hi = 0.0
-    units = _UNIT_NAMES.get(w.y_units, w.y_units).encode("latin-1")
+    units = unit_name(w.y_units).encode("latin-1")
     i32, f64 = np.int32, np.float64
     group.attrs.update({
         "Count": i32(w.count), "NumPoints": i32(w.points),

@@ -66,7 +66,7 @@ def figure_png(result) -> list[bytes]:
 
 
 def draw(results: Sequence, path: str | Path) -> None:
-    """Write the figures of ``results`` to one PNG file (``--plot FILE.png``).
+    """Write the figures of ``results`` to one PNG file (``--plot FILE.png``), atomically.
 
     Several figures are stacked top to bottom, pixel for pixel, in one image.
 
@@ -79,6 +79,7 @@ def draw(results: Sequence, path: str | Path) -> None:
 
     import numpy as np
 
+    from randlidar_cli.atomic import atomic_path, write_bytes
     from randlidar_cli.errors import RandlidarError
     from randlidar_cli.plotting._common import pyplot
 
@@ -89,7 +90,7 @@ def draw(results: Sequence, path: str | Path) -> None:
         kinds = ", ".join(sorted({r.kind for r in results})) or "no result"
         raise RandlidarError(f"{path.name}: nothing to plot for {kinds}")
     if len(pngs) == 1:
-        path.write_bytes(pngs[0])
+        write_bytes(path, pngs[0])
         return
     images = [plt.imread(io.BytesIO(png)) for png in pngs]
     width = max(im.shape[1] for im in images)
@@ -98,4 +99,5 @@ def draw(results: Sequence, path: str | Path) -> None:
         rgba = im if im.shape[2] == 4 else np.dstack([im, np.ones(im.shape[:2])])
         pad = np.ones((im.shape[0], width - im.shape[1], 4), dtype=rgba.dtype)
         rows.append(np.hstack([rgba, pad]))
-    plt.imsave(path, np.vstack(rows), format="png")
+    with atomic_path(path) as tmp:  # a killed run leaves no half-written PNG
+        plt.imsave(tmp, np.vstack(rows), format="png")

@@ -14,13 +14,12 @@ from typing import Any
 import numpy as np
 
 from randlidar_cli.errors import RandlidarError
+from randlidar_cli.units import DISPLAY_PREFIXES
 
 #: Figure size in inches and resolution in dots per inch of every figure (640 × 400 px).
 SIZE = (6.4, 4.0)
 DPI = 100
 
-_PREFIXES = [(1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""),
-             (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"), (1e-15, "f")]
 #: Units that take SI prefixes on an axis (dB, dimensionless values do not).
 _PREFIXABLE = {"s", "Hz", "m", "V", "W", "A"}
 
@@ -100,10 +99,10 @@ def prefix(values: Any, unit: str) -> tuple[float, str]:
             return 1e-2, "cm"
         if magnitude >= 1e-4:
             return 1e-3, "mm"
-    for scale, p in _PREFIXES:
+    for scale, p in DISPLAY_PREFIXES:
         if magnitude >= scale * 0.9995:
             return scale, p + unit
-    return _PREFIXES[-1][0], _PREFIXES[-1][1] + unit
+    return DISPLAY_PREFIXES[-1][0], DISPLAY_PREFIXES[-1][1] + unit
 
 
 def label(name: str, unit: str) -> str:

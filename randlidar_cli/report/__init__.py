@@ -10,13 +10,12 @@ target and renamed, so a killed run leaves no half-written report.
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 import time
 from pathlib import Path
 
 from randlidar_cli import __version__
+from randlidar_cli.atomic import write_bytes
 from randlidar_cli.errors import ResultsError
 from randlidar_cli.report.inputs import FROM_INPUT, instrument_of, with_excerpts
 from randlidar_cli.report.numbers import rows, value_text
@@ -107,7 +106,7 @@ def write(results_path: str | Path, output: str | Path, fmt: str = "html",
                                                                 time.gmtime()),
               "version": __version__, "count": str(len(secs))}
     if fmt == "html":
-        _atomic_write(output, render_html(secs, header).encode())
+        write_bytes(output, render_html(secs, header).encode())
         return [output]
     written = []
     figures_dir.mkdir(parents=True, exist_ok=True)
@@ -116,30 +115,12 @@ def write(results_path: str | Path, output: str | Path, fmt: str = "html",
         names.append([])
         for k, png in enumerate(sec.figures, start=1):
             png_path = figures_dir / f"{sec.anchor}-{k}.png"
-            _atomic_write(png_path, png)
+            write_bytes(png_path, png)
             names[-1].append(f"{figures_dir.name}/{png_path.name}")
             written.append(png_path)
     for stale in figures_dir.glob("r*-*.png"):  # figures of a replaced, longer report
         if stale not in written and re.fullmatch(r"r\d+-\d+\.png", stale.name):
             stale.unlink()
-    _atomic_write(output, render_markdown(secs, header, names).encode())
+    write_bytes(output, render_markdown(secs, header, names).encode())
     return [output, *written]
 
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a report is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask

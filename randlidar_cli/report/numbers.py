@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-_UNITS = {"_s": "s", "_m": "m", "_hz": "Hz", "_v": "V"}
-
 
 def value_text(key: str, value: Any) -> str:
     """A summary value for a person, in the unit its key's suffix names.
@@ -13,9 +11,9 @@ def value_text(key: str, value: Any) -> str:
     ``fwhm_s = 4.5e-11`` gives ``"45 ps"``, ``psl_db`` gives dB, lists of up to eight
     numbers are written out and longer lists or matrices summarised by their shape.
     """
-    from randlidar_cli.units import format_quantity
+    from randlidar_cli.units import format_quantity, unit_of_key
 
-    unit = next((u for suffix, u in _UNITS.items() if key.endswith(suffix)), "")
+    unit = unit_of_key(key)
     if value is None:
         return "—"
     if isinstance(value, bool):

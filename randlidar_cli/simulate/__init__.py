@@ -187,10 +187,11 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     dict
         The content of ``truth.json``.
     """
-    import json
     from pathlib import Path
 
     from randlidar_cli import __version__, io
+    from randlidar_cli.atomic import write_text
+    from randlidar_cli.io.truth import write_truth
     from randlidar_cli.simulate import scenes
     from randlidar_cli.simulate.detection import digitise
     from randlidar_cli.simulate.noise import NoiseSource
@@ -234,13 +235,11 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
                 progress(len(captures), total)
         del clean
     truth = _truth(cfg, laser, captures, __version__, scenes)
-    with io.atomic_path(out_dir / "truth.json") as tmp:
-        tmp.write_text(json.dumps(truth, indent=2, default=_json_default) + "\n")
+    write_truth(out_dir, truth)
     if cfg.scene == "scan":
         from randlidar_cli.simulate.scan import manifest
 
-        with io.atomic_path(out_dir / "scan.csv") as tmp:
-            tmp.write_text(manifest(captures))
+        write_text(out_dir / "scan.csv", manifest(captures))
     return truth
 
 
@@ -287,10 +286,3 @@ def _scan_truth(cfg, laser: Laser) -> dict:
 
     return scan_truth(cfg, laser)
 
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"cannot write {type(obj).__name__} to JSON")
