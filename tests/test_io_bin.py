@@ -111,7 +111,8 @@ REAL_FILES = {
         "N8900A", "AT79587422", 15969, 3.90625e-13, -3.118315106807123e-09,
         {"Channel 1": (0.04524064, -0.022400588)}),
     "rigol/DHO824-ch12.bin": (
-        "DHO824", "DHO8A250000363", 10000, 4.0000000467443897e-07, 0.002000000023372195,
+        # Rigol stores x_origin positive: the first sample is at -x_origin (test_rigol_bin)
+        "DHO824", "DHO8A250000363", 10000, 4.0000000467443897e-07, -0.002000000023372195,
         {"CH1": (0.10865999, 0.05095333), "CH2": (0.0007933333, 0.00114)}),
 }
 
@@ -122,7 +123,7 @@ def test_real_file(real_captures, name):
     model, serial, points, dt, t0, values = REAL_FILES[name]
     assert kb.probe(path)
     capture = kb.read(path)
-    assert capture.format == "keysight-bin"
+    assert capture.format == ("rigol-bin" if name.startswith("rigol/") else "keysight-bin")
     assert capture.labels == list(values)
     for w, parsed in zip(capture.waveforms, struct_parse(path), strict=True):
         first, last = values[w.label]
@@ -132,7 +133,8 @@ def test_real_file(real_captures, name):
         assert (w.instrument.model, w.instrument.serial) == (model, serial)
         assert w.waveform_type == "normal" and is_memory_mapped(w.raw)
         # the independent struct walk agrees with the reader and the table
-        assert (parsed["label"], parsed["points"], parsed["dt"], parsed["t0"]) == (
+        sign = -1 if name.startswith("rigol/") else 1
+        assert (parsed["label"], parsed["points"], parsed["dt"], sign * parsed["t0"]) == (
             w.label, w.points, w.dt, w.t0)
         assert parsed["frame"] == f"{model}:{serial}"
         assert (parsed["first"], parsed["last"]) == (w.samples[0], w.samples[-1])
@@ -220,7 +222,9 @@ def test_rg01_with_144_byte_header_and_ag03_with_long_buffer_header(tmp_path):
         path = tmp_path / f"v{i}.bin"
         path.write_bytes(blob)
         w = kb.read(path)["CH1"]
-        assert w.samples.tolist() == [1, 2, 3] and (w.dt, w.t0) == (2e-9, -1e-9)
+        rigol = blob[:2] == b"RG"  # Rigol's first sample is at -x_origin (test_rigol_bin)
+        assert w.samples.tolist() == [1, 2, 3] and (w.dt, w.t0) == (2e-9, 1e-9 if rigol
+                                                                     else -1e-9)
         assert (w.instrument.model, w.instrument.serial) == ("DSOX", "SN1")
 
 

@@ -60,6 +60,10 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    if debug:  # the readers' notes (e.g. a Rigol file size accepted) go to stderr
+        import logging
+
+        logging.basicConfig(level=logging.DEBUG, format="randlidar: debug: %(message)s")
 
 
 def main(argv: list[str] | None = None) -> None:

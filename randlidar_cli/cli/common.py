@@ -40,12 +40,16 @@ def select(capture, labels: Sequence[str] = ()) -> list:
     KeyError
         Unknown label (message lists the file's labels).
     DataError
-        A selected record holds NaN or infinite samples (position reported).
+        A selected record holds NaN or infinite samples (position reported), or no
+        label was given and the file holds no analog record.
     """
     if labels:
         chosen = [capture.get(label) for label in labels]
     else:
         chosen = [w for w in capture.waveforms if is_analog(w)]
+        if not chosen:
+            held = ", ".join(f"{w.label} ({record_kind(w)})" for w in capture.waveforms)
+            raise DataError(f"no analog record in {capture.path.name} (records: {held})")
     for w in chosen:
         bad = w.nonfinite()
         if bad is not None:
@@ -191,6 +195,14 @@ def plotter(plot: str | None) -> Callable[[list, str], None] | None:
     from randlidar_cli.plotting import draw
 
     return draw
+
+
+def record_kind(waveform) -> str:
+    """``"logic"``, ``"digital"`` (uint8), ``"counts"`` (int32) or the waveform type."""
+    if waveform.waveform_type == "logic":
+        return "logic"
+    return {"uint8": "digital", "int32": "counts"}.get(str(waveform.raw.dtype),
+                                                       waveform.waveform_type)
 
 
 def is_analog(waveform) -> bool:

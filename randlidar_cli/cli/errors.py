@@ -14,7 +14,9 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in args
     try:
-        group.main(args=args, prog_name="randlidar", standalone_mode=False)
+        status = group.main(args=args, prog_name="randlidar", standalone_mode=False)
+        if isinstance(status, int) and status:  # a command's ctx.exit(n) comes back here
+            sys.exit(status)
     except click.exceptions.Abort:
         click.echo("randlidar: aborted", err=True)
         sys.exit(130)

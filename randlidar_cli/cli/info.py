@@ -16,24 +16,37 @@ from randlidar_cli.cli.options import json_option, npy_dt_option
                    "the first one is reported with its position and the exit status is 1.")
 def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool) -> None:
     """Show each file's waveform records: label, points, segments, sample rate, duration,
-    y units, instrument and date. With --json, one JSON object per file.
+    y units, instrument and date. With --json, one JSON object per file. A file that
+    cannot be read gets one error line on stderr and the others are still shown; the
+    exit status is then 1.
 
     The header is read and the samples are memory-mapped, so even a multi-gigabyte capture
     opens at once; --check reads every sample."""
     from randlidar_cli.capture_info import describe
     from randlidar_cli.cli.common import load_capture, select
     from randlidar_cli.cli.options import echo_json
+    from randlidar_cli.errors import RandlidarError
 
     options = {"dt": dt} if dt else {}
-    for path in files:
-        capture = load_capture(path, **options)
-        if check:
-            select(capture, capture.labels)
+    failed = 0
+    for path in files:  # a bad file gets its error line; the others are still shown
+        try:
+            capture = load_capture(path, **options)
+            if check:
+                select(capture, capture.labels)
+        except RandlidarError as exc:
+            if (click.get_current_context().find_root().obj or {}).get("debug"):
+                raise
+            click.echo(f"randlidar: error: {exc}", err=True)
+            failed += 1
+            continue
         summary = describe(capture)
         if as_json:
             echo_json(summary)
         else:
             _render(capture, summary)
+    if failed:
+        raise click.exceptions.Exit(1)
 
 
 def _render(capture, summary: dict) -> None:

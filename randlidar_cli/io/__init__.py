@@ -6,6 +6,7 @@ the format to write is chosen by the output file's extension.
 Every format module provides::
 
     NAME: str                      # "keysight-bin", "keysight-h5", ...
+    FORMAT_NAMES: tuple[str, ...]  # optional: every Capture.format it gives (default NAME)
     EXTENSIONS: tuple[str, ...]    # for writing, e.g. (".bin",)
     def probe(path: Path) -> bool  # True when the file's first bytes are this format
     def read(path: Path) -> Capture
@@ -66,8 +67,12 @@ def probe(path: str | Path) -> ModuleType:
         module = importlib.import_module(f"randlidar_cli.io.{name}")
         if module.probe(path):
             return module
-    names = ", ".join(m.NAME for m in formats())
-    raise FormatError(path, f"not a supported capture format (supported: {names})")
+    raise FormatError(path, f"not a supported capture format (supported: {', '.join(names())})")
+
+
+def names() -> list[str]:
+    """Every format name a capture can have (``Capture.format``), in probe order."""
+    return [n for m in formats() for n in getattr(m, "FORMAT_NAMES", (m.NAME,))]
 
 
 def read(path: str | Path, **options) -> Capture:

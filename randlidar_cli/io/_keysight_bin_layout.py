@@ -55,6 +55,17 @@ SAMPLE_DTYPES: dict[tuple[int, int], np.dtype] = {
 }
 
 
+def sample_dtype(buffer_type: int, bytes_per_point: int, rigol: bool) -> np.dtype | None:
+    """The dtype of a buffer, or ``None`` when the pair is not supported.
+
+    Rigol (``RG``) files store a counts buffer of 4 bytes a point as float32 whole
+    numbers (the logic pod's line states); Keysight's as int32.
+    """
+    if rigol and (buffer_type, bytes_per_point) == (BUFFER_COUNTS, 4):
+        return np.dtype("<f4")
+    return SAMPLE_DTYPES.get((buffer_type, bytes_per_point))
+
+
 def file_header_size(version: bytes) -> int:
     """Size in bytes of the file header of ``version`` (12, or 16 for ``03``)."""
     return _FILE_HEADER[version == WIDE_VERSION].size

@@ -13,6 +13,7 @@ The byte layout is in :mod:`randlidar_cli.io._keysight_bin_layout`.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -26,7 +27,10 @@ from randlidar_cli.io._binary import check_span, read_head
 from randlidar_cli.waveform import Capture, Instrument, Waveform
 
 NAME = "keysight-bin"
+#: Format names :func:`read` gives a capture: Keysight/Agilent ``AG`` or Rigol ``RG`` files.
+FORMAT_NAMES = (NAME, "rigol-bin")
 EXTENSIONS = (".bin",)
+_log = logging.getLogger(__name__)
 
 _INT32_MAX = 2**31 - 1
 _WRITE_CHUNK = 1 << 22  # samples converted and written at a time
@@ -47,6 +51,7 @@ class _Record:
     header: lay.RecordHeader
     label: str
     dtype: np.dtype
+    float_counts: bool  # a Rigol counts buffer: float32 whole numbers
     data: int  # offset of the (maximum, for peak detect) sample buffer
     minimum: int | None  # offset of the minimum buffer of a peak-detect record
 
@@ -84,8 +89,9 @@ def read(path: Path, **options) -> Capture:
     header_size = lay.file_header_size(version)
     if len(head) < header_size:
         raise FormatError(path, f"file header truncated ({size} of {header_size} bytes)")
-    _cookie, _version, declared, n_records = lay.unpack_file_header(head)
-    if declared != size:
+    cookie, _version, declared, n_records = lay.unpack_file_header(head)
+    rigol = cookie == b"RG"
+    if declared > size or (declared < size and not rigol):
         raise FormatError(path, f"declared file size {declared} bytes, file has {size}")
     smallest = lay.WAVEFORM_HEADER_SIZE + lay.buffer_header_size(version)
     room = (size - header_size) // smallest
@@ -95,17 +101,28 @@ def read(path: Path, **options) -> Capture:
     mm = np.memmap(path, dtype=np.uint8, mode="r")
     records, offset = [], header_size
     for index in range(n_records):
-        record, offset = _parse_record(path, mm, version, offset, index)
+        record, offset = _parse_record(path, mm, version, offset, index, rigol)
         records.append(record)
+    if declared < size:
+        # Some MSO5000 firmware leaves the headers of the records after the first out of
+        # the declared size: accept the file only when every record is whole and the
+        # last one ends exactly at the end of the file.
+        if offset != size:
+            raise FormatError(path, f"declared file size {declared} bytes, file has {size} "
+                                    f"and its {n_records} records end at byte {offset}")
+        _log.debug("%s: declared file size %d bytes, file has %d; all %d records are whole "
+                   "(Rigol firmware that leaves out record headers)", path.name, declared,
+                   size, n_records)
     groups: dict[str, list[_Record]] = {}
     for record in records:
         groups.setdefault(record.label, []).append(record)
-    waveforms = tuple(_waveform(path, mm, label, group) for label, group in groups.items())
-    return Capture(path=path, format=NAME, waveforms=waveforms)
+    waveforms = tuple(_waveform(path, mm, label, group, rigol)
+                      for label, group in groups.items())
+    return Capture(path=path, format=FORMAT_NAMES[rigol], waveforms=waveforms)
 
 
 def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
-                  index: int) -> tuple[_Record, int]:
+                  index: int, rigol: bool) -> tuple[_Record, int]:
     """Parse and check the record at ``offset``; return it and the next record's offset."""
     size = mm.size
     check_span(path, size, offset, lay.WAVEFORM_HEADER_SIZE, f"waveform header {index + 1}")
@@ -131,6 +148,7 @@ def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
         raise fail(f"time of the first sample {h.x_origin!r} s is not finite")
     offset += h.header_size
     buffers: list[tuple[int, np.dtype, int]] = []
+    float_counts = False
     minimum_size = lay.buffer_header_size(version)
     for k in range(h.n_buffers):
         where = f"{what} buffer {k + 1}"
@@ -140,7 +158,8 @@ def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
         if not minimum_size <= bhs <= lay.MAX_HEADER_SIZE:
             raise fail(f"buffer {k + 1} header size {bhs} bytes "
                        f"(expected {minimum_size} to {lay.MAX_HEADER_SIZE})")
-        dtype = lay.SAMPLE_DTYPES.get((btype, bpp))
+        dtype = lay.sample_dtype(btype, bpp, rigol)
+        float_counts = float_counts or (rigol and btype == lay.BUFFER_COUNTS and bpp == 4)
         if dtype is None:
             raise fail(f"buffer {k + 1} of type {btype} with {bpp} bytes a point "
                        "is not a supported sample type")
@@ -152,17 +171,23 @@ def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
         offset += bhs + bsize
     if len(buffers) == 1:
         _, dtype, data = buffers[0]
-        return _Record(h, label, dtype, data, None), offset
+        return _Record(h, label, dtype, float_counts, data, None), offset
     by_type = {btype: (dtype, data) for btype, dtype, data in buffers}
     if set(by_type) != {lay.BUFFER_MINIMUM, lay.BUFFER_MAXIMUM}:
         raise fail(f"two buffers of types {[b[0] for b in buffers]} "
                    "(expected a minimum (3) and a maximum (2))")
     dtype, data = by_type[lay.BUFFER_MAXIMUM]
-    return _Record(h, label, dtype, data, by_type[lay.BUFFER_MINIMUM][1]), offset
+    return _Record(h, label, dtype, False, data, by_type[lay.BUFFER_MINIMUM][1]), offset
 
 
-def _waveform(path: Path, mm: np.memmap, label: str, group: list[_Record]) -> Waveform:
-    """One :class:`Waveform` from the records of one label (several: segmented memory)."""
+def _waveform(path: Path, mm: np.memmap, label: str, group: list[_Record],
+              rigol: bool) -> Waveform:
+    """One :class:`Waveform` from the records of one label (several: segmented memory).
+
+    Rigol files store ``x_origin`` as a positive number, the time from the first sample
+    to the trigger: the first sample is at ``-x_origin`` (checked on ``MSO5074-C.bin``,
+    whose trigger line D0 rises at sample ``x_origin / x_increment``, and on DHO files).
+    """
     group = sorted(group, key=lambda r: r.header.segment_index)
     first = group[0].header
     for record in group[1:]:
@@ -177,6 +202,9 @@ def _waveform(path: Path, mm: np.memmap, label: str, group: list[_Record]) -> Wa
                                     "interval or sample type")
     dtype = group[0].dtype
     raw = _samples(mm, [r.data for r in group], dtype, first.points)
+    waveform_type = lay.waveform_type_name(first.waveform_type)
+    if group[0].float_counts and waveform_type == "logic":
+        raw = _logic_from_float_counts(path, label, raw)
     minimum = None
     if group[0].minimum is not None:
         minimum = _samples(mm, [r.minimum for r in group], dtype, first.points)
@@ -184,17 +212,39 @@ def _waveform(path: Path, mm: np.memmap, label: str, group: list[_Record]) -> Wa
     if len(group) > 1:
         time_tags = np.array([r.header.time_tag for r in group], dtype=np.float64)
         segment_t0 = np.array([r.header.x_origin for r in group], dtype=np.float64)
+    sign = -1.0 if rigol else 1.0
+    if segment_t0 is not None:
+        segment_t0 = sign * segment_t0
     model, _, serial = first.frame.partition(":")
     instrument = Instrument(model=model.strip(), serial=serial.strip(),
                             date=first.date, time=first.time)
     try:
-        return Waveform(raw=raw, dt=first.x_increment, t0=first.x_origin, label=label,
+        return Waveform(raw=raw, dt=first.x_increment, t0=sign * first.x_origin, label=label,
                         y_units=lay.UNIT_NAMES.get(first.y_units, ""),
-                        waveform_type=lay.waveform_type_name(first.waveform_type),
+                        waveform_type=waveform_type,
                         instrument=instrument, count=first.count, minimum=minimum,
                         time_tags=time_tags, segment_t0=segment_t0)
     except ValueError as exc:  # already checked above; kept so nothing else escapes
         raise FormatError(path, str(exc)) from exc
+
+
+def _logic_from_float_counts(path: Path, label: str, raw: np.ndarray) -> np.ndarray:
+    """The uint8 line states (bit k = line Dk) of a Rigol logic record stored as float32.
+
+    Every value must be a whole number 0..255, else the file is refused (nothing is
+    rounded or clipped).
+    """
+    out = np.empty(raw.shape, dtype=np.uint8)
+    flat_in, flat_out = raw.reshape(-1), out.reshape(-1)
+    for start in range(0, flat_in.size, _WRITE_CHUNK):
+        block = np.asarray(flat_in[start:start + _WRITE_CHUNK])
+        bad = np.flatnonzero(~((block >= 0) & (block <= 255) & (block == np.floor(block))))
+        if bad.size:
+            raise FormatError(path, f"{label!r}: logic sample {start + int(bad[0])} is "
+                                    f"{float(block[bad[0]])!r}, not a whole number 0..255")
+        flat_out[start:start + block.size] = block
+    out.flags.writeable = False
+    return out
 
 
 def _samples(mm: np.memmap, offsets: list[int], dtype: np.dtype, points: int) -> np.ndarray:

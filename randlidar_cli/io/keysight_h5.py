@@ -24,6 +24,7 @@ from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "keysight-h5"
+FORMAT_NAMES = (NAME, "matlab")
 EXTENSIONS = (".h5", ".hdf5")
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
 #: Contiguous uncompressed datasets at least this large (bytes) are memory-mapped.
