@@ -83,7 +83,8 @@ def trace_excerpt(waveform, duration: float = TRACE_EXCERPT_S) -> Curve:
         Float32 values in the record's units (V), axis ``time`` (s) from ``t0`` in steps
         of ``dt``.
     """
-    n = min(waveform.points, max(16, round(duration / waveform.dt)))
+    # min() before round(): a tiny dt makes duration / dt inf, which round() cannot take
+    n = min(waveform.points, max(16, round(min(duration / waveform.dt, waveform.points))))
     values = np.asarray(waveform.block(0, n, 0 if waveform.is_segmented else None),
                         dtype=np.float32)
     return Curve(values, waveform.y_units, "time", "s", float(waveform.t0),

@@ -76,17 +76,18 @@ def test_bad_arrays(tmp_path: Path) -> None:
     np.save(tmp_path / "c.npy", np.zeros(3, np.complex64))
     _fail(tmp_path / "c.npy", "unsupported sample type complex64", dt=1.0)
     np.save(tmp_path / "o.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
-    _fail(tmp_path / "o.npy", "o.npy: damaged or unsupported .npy file .*Python objects", dt=1.0)
+    _fail(tmp_path / "o.npy", "o.npy: unsupported sample type object", dt=1.0)
     np.save(tmp_path / "3d.npy", np.zeros((2, 2, 2), np.float32))
     _fail(tmp_path / "3d.npy", r"shape \(2, 2, 2\)", dt=1.0)
     np.save(tmp_path / "e.npy", np.zeros(0, np.float32))
     _fail(tmp_path / "e.npy", "non-empty", dt=1.0)
-    whole = (tmp_path / "3d.npy").read_bytes()
-    (tmp_path / "t.npy").write_bytes(whole[:-5])
-    _fail(tmp_path / "t.npy", "damaged or unsupported .npy file", dt=1.0)
+    np.save(tmp_path / "2d.npy", np.zeros((2, 4), np.float32))
+    whole = (tmp_path / "2d.npy").read_bytes()
+    (tmp_path / "t.npy").write_bytes(whole[:-5])  # 32 bytes of samples declared, 27 there
+    _fail(tmp_path / "t.npy", r"the array needs bytes 128\.\.160 but the file has 155", dt=1.0)
     (tmp_path / "h.npy").write_bytes(whole[:20])
     _fail(tmp_path / "h.npy", "damaged or unsupported .npy file", dt=1.0)
-    _fail(tmp_path / "t.npy", "damaged or unsupported .npy file", dt=-1.0)
+    _fail(tmp_path / "t.npy", "the array needs bytes", dt=-1.0)
 
 
 def test_bad_sidecar(tmp_path: Path) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 
 from randlidar_cli.errors import DataError
 from randlidar_cli.units import SPEED_OF_LIGHT as C_LIGHT  # m/s
+from randlidar_cli.units import format_quantity as _q
 
 
 def distance_from_lag(lag_s, offset_s: float = 0.0, n_group: float = 1.0):
@@ -58,7 +59,7 @@ def common_interval(dts: list[float], resample: bool, names: list[str] | None = 
         k = odd[0]
         first = dts.index(dt)
         who = "" if names is None else f" ({names[k]} vs {names[first]})"
-        raise DataError(f"sample intervals differ{who} ({dts[k]:.6g} s vs {dt:.6g} s): "
+        raise DataError(f"sample intervals differ{who} ({_q(dts[k], 's', 6)} vs {_q(dt, 's', 6)}): "
                         "use --resample")
     return dt
 
@@ -157,5 +158,5 @@ def lag_gate(min_distance_m: float | None, max_distance_m: float | None, points:
     hi = half if max_distance_m is None else float(
         lag_from_distance(max_distance_m, offset_s, n_group))
     if lo > hi:
-        raise DataError(f"the range gate {lo:.4g} s to {hi:.4g} s excludes every lag")
+        raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag")
     return lo, hi

@@ -29,6 +29,7 @@ from randlidar_cli.analysis.correlation import central_lobe, fwhm, peak_offset, 
 from randlidar_cli.analysis.progress import Progress, report
 from randlidar_cli.errors import DataError
 from randlidar_cli.units import SPEED_OF_LIGHT  # m/s (the paper's Delta D = c * Delta t_c / 2)
+from randlidar_cli.units import format_quantity as _q
 from randlidar_cli.waveform import Waveform
 
 DEFAULT_MAX_LAG = 10e-9  #: s, several round trips of the paper's 2.67 ns cavity
@@ -121,18 +122,18 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     label, dt, points = waveform.label, waveform.dt, waveform.points
     lag_points = math.floor(max_lag / dt + 1e-9)
     if lag_points < 1:
-        raise DataError(f"{label}: max lag {max_lag:.4g} s is shorter than one sample "
-                        f"({dt:.4g} s)")
+        raise DataError(f"{label}: max lag {_q(max_lag, 's')} is shorter than one sample "
+                        f"({_q(dt, 's')})")
     if window is None:
         width = min(points, DEFAULT_WINDOW_POINTS)
     else:
         width = round(window / dt)
         if width > points:
-            raise DataError(f"{label}: capture of {points * dt:.4g} s ({points} samples) is "
-                            f"shorter than the {window:.4g} s window")
+            raise DataError(f"{label}: capture of {_q(points * dt, 's')} ({points} samples) is "
+                            f"shorter than the {_q(window, 's')} window")
     if width <= lag_points:
-        raise DataError(f"{label}: window of {width * dt:.4g} s is not longer than the max "
-                        f"lag {max_lag:.4g} s")
+        raise DataError(f"{label}: window of {_q(width * dt, 's')} is not longer than the max "
+                        f"lag {_q(max_lag, 's')}")
     per_segment = points // width
     total = per_segment * waveform.segments
     acc = np.zeros(lag_points + 1)
@@ -145,8 +146,8 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
             try:
                 _, c = xcorr_pairs(rows, rows, dt, (0.0, lag_points * dt))
             except DataError as exc:
-                raise DataError(f"{label}: constant samples in a {width * dt:.4g} s window "
-                                f"starting at {(w0 * width) * dt:.4g} s, no fluctuation to "
+                raise DataError(f"{label}: constant samples in a {_q(width * dt, 's')} window "
+                                f"starting at {_q((w0 * width) * dt, 's')}, no fluctuation to "
                                 "correlate") from exc
             acc += c.sum(axis=0, dtype=np.float64)
             done += k

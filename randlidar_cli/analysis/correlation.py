@@ -33,6 +33,7 @@ import scipy.fft as sfft
 from randlidar_cli.analysis._fftpairs import checked_std, correlate_rows
 from randlidar_cli.analysis.peakshape import central_lobe, fwhm, peak_offset
 from randlidar_cli.errors import DataError
+from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["LagRange", "central_lobe", "fwhm", "lag_indices", "normalise", "peak_offset",
            "xcorr", "xcorr_batch", "xcorr_max", "xcorr_pairs"]
@@ -92,8 +93,8 @@ def lag_indices(max_lag: LagRange, dt: float, n_signal: int, n_reference: int
     lo = max(lo_all, math.ceil(lo_s / dt - 1e-9)) if math.isfinite(lo_s) else lo_all
     hi = min(hi_all, math.floor(hi_s / dt + 1e-9)) if math.isfinite(hi_s) else hi_all
     if lo > hi:
-        raise DataError(f"the range gate {lo_s:.4g} s to {hi_s:.4g} s excludes every lag "
-                        f"(lags exist from {lo_all * dt:.4g} s to {hi_all * dt:.4g} s)")
+        raise DataError(f"the range gate {_q(lo_s, 's')} to {_q(hi_s, 's')} excludes every lag "
+                        f"(lags exist from {_q(lo_all * dt, 's')} to {_q(hi_all * dt, 's')})")
     return lo, hi
 
 

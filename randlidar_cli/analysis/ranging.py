@@ -49,6 +49,7 @@ from randlidar_cli.analysis.peaks import (
     window_peaks,
 )
 from randlidar_cli.errors import DataError
+from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_offset", "corr",
            "distance_from_lag", "find_targets", "lag_from_distance", "psl_db", "range_pair",
@@ -180,7 +181,7 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     tol = 1e-6 * dt
     gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
     if gate[1] - gate[0] < 3:
-        raise DataError(f"the range gate {lo:.4g} s to {hi:.4g} s excludes every lag (or "
+        raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag (or "
                         "leaves fewer than 3)")
     mean_c = c.mean(axis=0)
     found, lobes = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,

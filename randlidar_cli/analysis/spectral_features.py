@@ -18,6 +18,7 @@ import numpy as np
 from randlidar_cli.analysis import bandwidth
 from randlidar_cli.analysis.spectrum import Spectrum
 from randlidar_cli.errors import DataError
+from randlidar_cli.units import format_quantity as _q
 
 COMB_TOLERANCE = 0.1  #: "near a multiple of the FSR": within this fraction of the FSR
 COMB_MIN_EXCESS = 0.25  #: least excess power fraction near the multiples to call it a comb
@@ -105,8 +106,8 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
     k_lo = max(lobe, math.ceil(fmin / df - 1e-9))
     k_hi = psd.size - 1 if fmax is None else min(psd.size - 1, math.floor(fmax / df + 1e-9))
     if k_hi - k_lo < 8:
-        raise DataError(f"the band {fmin:.4g} Hz to {fmax or k_hi * df:.4g} Hz holds fewer "
-                        f"than 8 bins of {df:.4g} Hz")
+        raise DataError(f"the band {_q(fmin, 'Hz')} to {_q(fmax or k_hi * df, 'Hz')} holds fewer "
+                        f"than 8 bins of {_q(df, 'Hz')}")
     band = psd[k_lo:k_hi + 1]
     base = fmin if fmin > 0 else 0.0
     peaks = find_peaks(band, df, k_lo, max(n_peaks, 200))
@@ -202,6 +203,10 @@ def comb_spacing(band: np.ndarray, df: float, k0: int, peak_freqs: list[float],
     if spacings.size == 0:
         return None, None
     excess = np.array([cum.excess(s)[0] for s in spacings])
+    if not excess.max() > 0:
+        # no spacing puts more power near its multiples than chance does: not a comb
+        # (the best spacing still gives the fraction)
+        return None, _comb_fraction(band, df, k0, float(spacings[np.argmax(excess)]))
     # a sub-harmonic f/k has no more excess than f: take the largest spacing whose excess
     # is close to the best, then the best spacing within 5% of that one
     chosen = float(spacings[excess >= (1 - COMB_SLACK) * excess.max()][-1])

@@ -73,8 +73,15 @@ class Spectrum:
 
 
 def segment_length(rbw: float, dt: float) -> int:
-    """Hann segment length (even, samples) whose noise bandwidth is ``rbw`` (Hz)."""
-    return 2 * max(1, round(HANN_ENBW_BINS / (2.0 * rbw * dt)))
+    """Hann segment length (even, samples) whose noise bandwidth is ``rbw`` (Hz).
+
+    A length beyond 2**62 samples (a tiny RBW or sample interval) is returned as 2**62:
+    longer than any record, so the caller's length check refuses it in words.
+    """
+    half = HANN_ENBW_BINS / (2.0 * rbw * dt)
+    if not half < 2**61:  # also catches inf and NaN
+        return 2**62
+    return 2 * max(1, round(half))
 
 
 def _workers(workers: int | None) -> int:
@@ -123,17 +130,19 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
     import scipy.fft as sfft
     from scipy.signal import get_window
 
+    from randlidar_cli.units import format_quantity as q
+
     label = waveform.label
     if nperseg is None:
         if rbw is None or not rbw > 0:
             raise ValueError("give rbw (Hz) or nperseg")
         nperseg = segment_length(rbw, waveform.dt)
     if nperseg < 4:
-        raise DataError(f"{label}: a {nperseg}-sample segment (RBW {rbw or 0:.4g} Hz) is too "
-                        f"short for the sample rate {waveform.sample_rate:.4g} Sa/s")
+        raise DataError(f"{label}: a {nperseg}-sample segment (RBW {q(rbw or 0, 'Hz')}) is "
+                        f"too short for the sample rate {q(waveform.sample_rate, 'Sa/s')}")
     if waveform.points < nperseg:
-        raise DataError(f"{label}: {waveform.points} samples ({waveform.duration:.4g} s) are "
-                        f"fewer than one {nperseg}-sample segment for this RBW")
+        raise DataError(f"{label}: {waveform.points} samples ({q(waveform.duration, 's')}) "
+                        f"are fewer than one {nperseg}-sample segment for this RBW")
     step = nperseg - nperseg // 2
     per_record = (waveform.points - nperseg) // step + 1
     total = per_record * waveform.segments

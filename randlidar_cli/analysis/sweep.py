@@ -19,6 +19,7 @@ from randlidar_cli.analysis.alignment import align
 from randlidar_cli.analysis.correlation import normalise
 from randlidar_cli.analysis.ranging import RangeResult, range_pair
 from randlidar_cli.errors import DataError
+from randlidar_cli.units import format_quantity as _q
 
 
 @dataclass
@@ -128,7 +129,7 @@ def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
     available = min(np.size(s), np.size(r)) // max(points, 1)
     use = min(windows, available)
     if use < 2:
-        raise DataError(f"the pair holds {available} window(s) of {window_s:.4g} s: "
+        raise DataError(f"the pair holds {available} window(s) of {_q(window_s, 's')}: "
                         "need at least 2")
     s = s.reshape(-1)[:use * points]
     r = r.reshape(-1)[:use * points]

@@ -13,6 +13,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
+from randlidar_cli.units import format_quantity as _q
 
 EPILOG = ("Maximal correlation (appendix Eq. xcorr): max over lag of <dI_a(t) dI_x(t+dt)> in "
           "a window of T, single-channel fields scaled to unit intensity variance, mixed "
@@ -87,7 +88,7 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
     from randlidar_cli.errors import DataError
 
     if t_max <= t_min:
-        raise DataError(f"--t-max ({t_max:g} s) must exceed --t-min ({t_min:g} s)")
+        raise DataError(f"--t-max ({_q(t_max, 's')}) must exceed --t-min ({_q(t_min, 's')})")
     try:
         mixed = tuple(int(v) for v in mixed_text.split(",") if v.strip()) if mixed_text else None
     except ValueError:

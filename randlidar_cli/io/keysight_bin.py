@@ -14,7 +14,6 @@ The byte layout is in :mod:`randlidar_cli.io._keysight_bin_layout`.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io import _keysight_bin_layout as lay
-from randlidar_cli.io._binary import check_span, read_head
+from randlidar_cli.io._binary import check_span, header_dt, header_time, read_head
 from randlidar_cli.waveform import Capture, Instrument, Waveform
 
 NAME = "keysight-bin"
@@ -142,10 +141,9 @@ def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
         raise fail(f"{h.n_buffers} buffers (expected 1, or 2 for peak detect)")
     if h.points < 1:
         raise fail(f"{h.points} points")
-    if not (math.isfinite(h.x_increment) and h.x_increment > 0):
-        raise fail(f"sample interval {h.x_increment!r} s is not positive and finite")
-    if not math.isfinite(h.x_origin):
-        raise fail(f"time of the first sample {h.x_origin!r} s is not finite")
+    header_dt(path, h.x_increment, f"{what}: sample interval")
+    header_time(path, h.x_origin, f"{what}: time of the first sample")
+    header_time(path, h.time_tag, f"{what}: time tag")
     offset += h.header_size
     buffers: list[tuple[int, np.dtype, int]] = []
     float_counts = False

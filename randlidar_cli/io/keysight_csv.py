@@ -17,7 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
-from randlidar_cli.io._binary import read_head, single_record
+from randlidar_cli.io._binary import (
+    header_dt,
+    header_float,
+    header_int,
+    header_time,
+    read_head,
+    single_record,
+)
 from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
@@ -108,7 +115,8 @@ def read(path: Path, **options) -> Capture:
 def _waveform(path: Path, header: dict[str, str], data: np.ndarray) -> Waveform:
     rows, columns = data.shape
     segmented = "Segments" in header or (not header and columns > 2)
-    segments = int(_number(path, header, "Segments", columns - 1))
+    segments = (header_int(path, header["Segments"], "header Segments", low=1,
+                           high=max(1, columns)) if "Segments" in header else columns - 1)
     if segmented and columns == 1 + segments:
         raw = data[:, 1:].T
     elif segmented and segments > 1 and columns == 2 * segments:
@@ -120,41 +128,35 @@ def _waveform(path: Path, header: dict[str, str], data: np.ndarray) -> Waveform:
                                 f"{1 + segments if segmented else 2}")
     raw = np.ascontiguousarray(raw, dtype=np.float32)
     if header:
-        points = int(_number(path, header, "Points", rows))
+        points = header_int(path, header.get("Points", rows), "header Points",
+                            high=2**63 - 1)
         if points != rows:
             raise FormatError(path, f"header says {points} points but the file has {rows} "
                                     "rows (truncated file?)")
-        dt, t0 = _number(path, header, "XInc"), _number(path, header, "XOrg")
+        dt = header_dt(path, _value(path, header, "XInc"), "header XInc")
+        t0 = header_time(path, _value(path, header, "XOrg"), "header XOrg")
     else:
         dt, t0 = _uniform_time(path, data[:, 0])
-    if not (np.isfinite(dt) and dt > 0):
-        raise FormatError(path, f"sample interval XInc must be positive, got {dt!r}")
-    if not np.isfinite(t0):
-        raise FormatError(path, f"time origin XOrg is not finite ({t0!r})")
     model, _, serial = header.get("Frame", "").partition(":")
-    bandwidth = _number(path, header, "Max Bandwidth", 0.0)
+    bandwidth = header_float(path, header.get("Max Bandwidth", 0.0), "header Max Bandwidth",
+                             low=0.0)
     instrument = Instrument(model=model.strip(), serial=serial.strip(),
                             date=header.get("Date", ""), time=header.get("Time", ""),
                             bandwidth_hz=bandwidth if bandwidth > 0 else None)
     kind = header.get("Type", "normal").strip().lower().replace(" ", "_")
     kind = "normal" if kind in ("raw", "interpolation") else kind
     units = header.get("YUnits", "Volt")
+    count = 0 if segmented else header_int(path, header.get("Count", 0), "header Count",
+                                           high=2**63 - 1)
     return Waveform(raw=raw, dt=dt, t0=t0, y_units=unit_symbol(units),
                     waveform_type=kind if kind in WAVEFORM_TYPES else "unknown",
-                    instrument=instrument,
-                    count=0 if segmented else int(_number(path, header, "Count", 0)))
+                    instrument=instrument, count=count)
 
 
-def _number(path: Path, header: dict[str, str], key: str, default: float | None = None
-            ) -> float:
+def _value(path: Path, header: dict[str, str], key: str) -> str:
     if key not in header:
-        if default is None:
-            raise FormatError(path, f"header has no {key} line")
-        return default
-    try:
-        return float(header[key])
-    except ValueError:
-        raise FormatError(path, f"header {key}: {header[key]!r} is not a number") from None
+        raise FormatError(path, f"header has no {key} line")
+    return header[key]
 
 
 def _uniform_time(path: Path, t: np.ndarray) -> tuple[float, float]:
@@ -171,7 +173,8 @@ def _uniform_time(path: Path, t: np.ndarray) -> tuple[float, float]:
     if not residual[worst] <= tolerance:
         raise FormatError(path, f"line {worst + 1}: time column is not uniform (off by "
                                 f"{residual[worst] / dt:.3g} samples)")
-    return float(dt), float(t[0])
+    return (header_dt(path, float(dt), "sample interval of the time column"),
+            header_time(path, float(t[0]), "first time of the time column"))
 
 
 def _raise_bad_row(path: Path, fh, skipped: int, delimiter: str) -> None:

@@ -19,7 +19,14 @@ import h5py
 import numpy as np
 
 from randlidar_cli.errors import FormatError
-from randlidar_cli.io._binary import check_span
+from randlidar_cli.io._binary import (
+    check_span,
+    header_dt,
+    header_float,
+    header_int,
+    header_text,
+    header_time,
+)
 from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
@@ -83,7 +90,10 @@ def read(path: Path, **options) -> Capture:
             check_span(path, path.stat().st_size, offset, int(np.prod(shape)) * dtype.itemsize,
                        f"{fields['label']} samples")
             raw = np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=shape)
-        waveforms.append(Waveform(raw=raw, **fields))
+        try:
+            waveforms.append(Waveform(raw=raw, **fields))
+        except ValueError as exc:
+            raise FormatError(path, str(exc)) from exc
     return Capture(path=path, format=fmt, waveforms=tuple(waveforms))
 
 
@@ -99,7 +109,7 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
     tracked = fh["Waveforms"].id.get_create_plist().get_link_creation_order() != 0
     ordered = groups if tracked else sorted(groups, key=lambda item: _natural(item[0]))
     for name, group in ordered:
-        attrs = group.attrs
+        attrs, where = group.attrs, (path, name)
         datasets = {k: d for k, d in group.items() if isinstance(d, h5py.Dataset)}
         segs = sorted((int(m["k"]), d) for k, d in datasets.items()
                       if (m := _SEGMENT.match(k)))
@@ -112,7 +122,8 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
             dsets = [d for _, d in segs]
             for key, attr in (("time_tags", "SegmentedTimeTag"), ("segment_t0", "SegmentedXOrg")):
                 if all(attr in d.attrs for d in dsets):
-                    fields[key] = np.array([float(d.attrs[attr]) for d in dsets])
+                    fields[key] = np.array([header_time(path, d.attrs[attr], f"{name}: {attr}")
+                                            for d in dsets])
         else:
             dset = datasets.get(f"{name}Data")
             if dset is None:
@@ -123,20 +134,27 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
             raw = _mapped(dset) or _whole(path, name, dset)
             if isinstance(raw, np.ndarray) and raw.ndim != 1:
                 raise FormatError(path, f"{name}: dataset is {raw.ndim}-D, expected 1-D")
-        code = int(_attr(attrs, "WaveformType", 1))
+        def value(key: str, default=None, where=where, attrs=attrs):
+            return _attr(attrs, key, default, where=where)
+
+        code = header_int(path, value("WaveformType", 1), f"{name}: WaveformType",
+                          low=-2**31, high=2**31 - 1)
         wtype = WAVEFORM_TYPES[code] if 0 <= code < len(WAVEFORM_TYPES) else "unknown"
         if name.lower().startswith("digital"):
             wtype = "logic"
+        bandwidth = header_float(path, value("MaxBandwidth", 0.0), f"{name}: MaxBandwidth",
+                                 low=0.0)
         fields.update(
-            raw=raw, label=name, waveform_type=wtype, instrument=replace(
-                instrument, bandwidth_hz=float(_attr(attrs, "MaxBandwidth", 0.0)) or None),
-            count=int(_attr(attrs, "Count", 0)), y_units=_unit(_attr(attrs, "YUnits", b"Volt")),
-            **_timebase(path, name, {k: _attr(attrs, k, where=(path, name))
-                                     for k in ("XInc", "XOrg")}))
+            raw=raw, label=name, waveform_type=wtype,
+            instrument=replace(instrument, bandwidth_hz=bandwidth or None),
+            count=header_int(path, value("Count", 0), f"{name}: Count",
+                             low=-2**31, high=2**63 - 1),
+            y_units=_unit(header_text(path, value("YUnits", b"Volt"), f"{name}: YUnits")),
+            **_timebase(path, name, {k: value(k) for k in ("XInc", "XOrg")}))
         dtype = raw[1] if isinstance(raw, tuple) else raw.dtype
         if np.dtype(dtype).kind in "iu" and wtype != "logic":
-            fields["y_increment"] = float(_attr(attrs, "YInc", where=(path, name)))
-            fields["y_origin"] = float(_attr(attrs, "YOrg", where=(path, name)))
+            fields["y_increment"] = header_float(path, value("YInc"), f"{name}: YInc")
+            fields["y_origin"] = header_float(path, value("YOrg"), f"{name}: YOrg")
         elif np.dtype(dtype).kind not in "iuf":
             raise FormatError(path, f"{name}: unsupported sample type {np.dtype(dtype)}")
         items.append(fields)
@@ -146,6 +164,8 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
 def _frame(fh: h5py.File) -> Instrument:
     frame = fh.get("Frame/TheFrame")
     if not isinstance(frame, h5py.Dataset) or frame.dtype.names is None:
+        return Instrument()
+    if frame.shape != () or frame.dtype.itemsize > 4096:
         return Instrument()
     value = frame[()]
     return _instrument({n: _text(value[n]) for n in frame.dtype.names})
@@ -172,9 +192,33 @@ def _mapped(dset: h5py.Dataset) -> tuple | None:
 
 
 def _whole(path: Path, name: str, dset: h5py.Dataset) -> np.ndarray:
+    what = f"{name}: dataset {dset.name.rsplit('/', 1)[-1]!r}"
     if dset.size == 0 or dset.shape is None:
-        raise FormatError(path, f"{name}: dataset {dset.name.rsplit('/', 1)[-1]!r} is empty")
+        raise FormatError(path, f"{what} is empty")
+    _check_storage(path, what, dset)
     return np.asarray(dset[()])
+
+
+#: Largest expansion a filtered (compressed) dataset may claim: DEFLATE's limit is about
+#: 1032:1, so a dataset declaring more than this times its stored bytes is damage.
+MAX_EXPANSION = 1100
+
+
+def _check_storage(path: Path, what: str, dset: h5py.Dataset) -> None:
+    """Refuse a dataset that declares more bytes than the file stores for it.
+
+    HDF5 lets a 17 KB file declare a 4 GiB dataset with no storage allocated (reading it
+    returns fill values); such a dataset is refused before anything is allocated.
+    """
+    if dset.dtype.kind not in "iuf":
+        raise FormatError(path, f"{what}: unsupported sample type {dset.dtype}")
+    declared = int(dset.size) * dset.dtype.itemsize
+    stored = int(dset.id.get_storage_size())
+    filtered = bool(dset.compression) or bool(dset.id.get_create_plist().get_nfilters())
+    limit = stored * (MAX_EXPANSION if filtered else 1)
+    if declared > limit or stored > Path(path).stat().st_size:
+        raise FormatError(path, f"{what} declares {declared} bytes of samples but the file "
+                                f"stores {stored} bytes for it")
 
 
 # ------------------------------------------------------------------------- MATLAB v7.3
@@ -186,7 +230,7 @@ def _matlab_structs(fh: h5py.File) -> list[str]:
 
 def _read_matlab(path: Path, fh: h5py.File) -> list[dict]:
     frame = fh.get("Frame")
-    get = {k: _mat_text(frame[k]) for k in ("Model", "Serial", "Date")
+    get = {k: _mat_text(path, frame[k], f"Frame {k}") for k in ("Model", "Serial", "Date")
            if isinstance(frame, h5py.Group) and k in frame}
     instrument = _instrument(get)
     items = []
@@ -198,17 +242,21 @@ def _read_matlab(path: Path, fh: h5py.File) -> list[dict]:
                 if default is None:
                     raise FormatError(path, f"{label}: missing field {field}")
                 return default
-            return float(np.asarray(group[field][()]).reshape(-1)[0])
+            item = group[field]
+            if not isinstance(item, h5py.Dataset) or item.size != 1:
+                raise FormatError(path, f"{label}: field {field} is not one number")
+            return header_float(path, np.asarray(item[()]), f"{label}: {field}")
 
         raw = _whole(path, label, group["Data"])
         if raw.ndim == 2 and 1 in raw.shape:
             raw = raw.reshape(-1)
-        elif raw.ndim != 1 and (raw.ndim > 2 or int(number("NumSegments", 0)) != raw.shape[0]):
+        elif raw.ndim != 1 and (raw.ndim > 2 or header_int(
+                path, number("NumSegments", 0), f"{label}: NumSegments") != raw.shape[0]):
             raise FormatError(path, f"{label}: Data has shape {raw.shape}, not understood")
         fields = dict(raw=raw, label=label, instrument=instrument,
                       **_timebase(path, label, {k: number(k) for k in ("XInc", "XOrg")}))
         if "YUnits" in group:
-            fields["y_units"] = _unit(_mat_text(group["YUnits"]))
+            fields["y_units"] = _unit(_mat_text(path, group["YUnits"], f"{label}: YUnits"))
         if raw.dtype.kind in "iu":
             fields["y_increment"], fields["y_origin"] = number("YInc"), number("YOrg")
         elif raw.dtype.kind != "f":
@@ -217,29 +265,36 @@ def _read_matlab(path: Path, fh: h5py.File) -> list[dict]:
     return items
 
 
-def _mat_text(dset: h5py.Dataset) -> str:
+def _mat_text(path: Path, dset, what: str) -> str:
+    """A MATLAB char array (UTF-16 code units stored as integers) as text."""
+    if not isinstance(dset, h5py.Dataset) or dset.size > 4096:
+        raise FormatError(path, f"{what} is not a short MATLAB text")
     codes = np.asarray(dset[()]).reshape(-1)
     if codes.dtype.kind not in "iu":
         return ""
-    return "".join(map(chr, codes.tolist())).strip("\x00 ")
+    if codes.size and (codes.min() < 0 or codes.max() > 0xFFFF):
+        raise FormatError(path, f"{what} holds character codes outside 0..65535")
+    text = codes.astype("<u2").tobytes().decode("utf-16-le", errors="replace")
+    return header_text(path, text.strip("\x00 "), what)
 
 
 # ------------------------------------------------------------------------- helpers
 def _timebase(path: Path, name: str, values: dict) -> dict:
-    dt, t0 = float(values["XInc"]), float(values["XOrg"])
-    if not (np.isfinite(dt) and dt > 0):
-        raise FormatError(path, f"{name}: sample interval XInc must be positive, got {dt!r}")
-    if not np.isfinite(t0):
-        raise FormatError(path, f"{name}: time origin XOrg is not finite ({t0!r})")
-    return {"dt": dt, "t0": t0}
+    return {"dt": header_dt(path, values["XInc"], f"{name}: sample interval XInc"),
+            "t0": header_time(path, values["XOrg"], f"{name}: time origin XOrg")}
 
 
-def _attr(attrs, key: str, default=None, where: tuple[Path, str] | None = None):
-    """Scalar attribute ``key``; ``default`` when absent, or FormatError given ``where``."""
+def _attr(attrs, key: str, default=None, *, where: tuple[Path, str]):
+    """Scalar attribute ``key``; ``default`` when absent (FormatError when no default)."""
+    path, name = where
     if key in attrs:
-        return np.asarray(attrs[key]).reshape(-1)[0]
-    if where is not None:
-        raise FormatError(where[0], f"{where[1]}: missing attribute {key}")
+        value = np.asarray(attrs[key])
+        if value.size != 1:
+            raise FormatError(path, f"{name}: attribute {key} holds {value.size} values, "
+                                    "expected one")
+        return value.reshape(-1)[0]
+    if default is None:
+        raise FormatError(path, f"{name}: missing attribute {key}")
     return default
 
 

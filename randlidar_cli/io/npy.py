@@ -10,13 +10,23 @@ Arrays are memory-mapped, never loaded whole.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from randlidar_cli.errors import FormatError
-from randlidar_cli.io._binary import read_head, single_record
+from randlidar_cli.io._binary import (
+    check_span,
+    header_dt,
+    header_float,
+    header_int,
+    header_text,
+    header_time,
+    read_head,
+    single_record,
+)
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "npy"
@@ -54,63 +64,110 @@ def read(path: Path, dt: float | None = None, **options) -> Capture:
         Damaged array, unsupported dtype or shape, damaged sidecar, or no sample interval.
     """
     path = Path(path)
-    try:
-        raw = np.load(path, mmap_mode="r", allow_pickle=False)
-    except (ValueError, OSError, EOFError) as exc:
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise FormatError(path, f"damaged or unsupported .npy file ({message})") from exc
-    if raw.dtype.names is not None or raw.dtype.kind not in "iuf":
-        raise FormatError(path, f"unsupported sample type {raw.dtype} (need int/float)")
-    if raw.ndim not in (1, 2) or raw.size == 0:
-        raise FormatError(path, f"array of shape {raw.shape}: need non-empty (points,) "
-                                "or (segments, points)")
+    raw = _map(path)
     meta = _load_sidecar(sidecar(path))
     if dt is not None:
-        meta["dt_s"] = dt
+        meta["dt_s"] = header_dt(path, dt, "--dt: sample interval")
     if "dt_s" not in meta:
         raise FormatError(path, "no sample interval: give --dt or keep the .npy.json sidecar")
     where = sidecar(path) if sidecar(path).exists() else path
+    fields = _fields(where, meta, raw)
     try:
-        fields = _fields(meta, raw)
         waveform = Waveform(raw=raw, **fields)
-    except (TypeError, ValueError, KeyError) as exc:
+    except ValueError as exc:
         raise FormatError(where, f"bad metadata ({exc})") from exc
     return Capture(path=path, format=NAME, waveforms=(waveform,))
+
+
+def _map(path: Path) -> np.ndarray:
+    """Memory-map the array after checking its header against the file's size.
+
+    The header is parsed by :mod:`numpy.lib.format`, whose parser of the header's Python
+    literal can fail in several ways on damaged bytes (``ValueError``, ``SyntaxError``,
+    ``tokenize.TokenError``, ...): any failure there is a damaged file.
+    """
+    fmt = np.lib.format
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as fh:
+            version = fmt.read_magic(fh)
+            if version == (1, 0):
+                shape, fortran, dtype = fmt.read_array_header_1_0(fh)
+            elif version in ((2, 0), (3, 0)):
+                shape, fortran, dtype = fmt.read_array_header_2_0(fh)
+            else:
+                raise ValueError(f"unknown .npy version {version}")
+            offset = fh.tell()
+    except OSError as exc:
+        raise FormatError(path, f"cannot be read ({exc.strerror or exc})") from exc
+    except Exception as exc:  # noqa: BLE001 - numpy's header parser on hostile bytes
+        message = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:120]
+        raise FormatError(path, f"damaged or unsupported .npy file ({message})") from exc
+    if dtype.names is not None or dtype.kind not in "iuf" or dtype.hasobject:
+        raise FormatError(path, f"unsupported sample type {dtype} (need int/float)")
+    if len(shape) not in (1, 2) or 0 in shape:
+        raise FormatError(path, f"array of shape {shape}: need non-empty (points,) "
+                                "or (segments, points)")
+    check_span(path, size, offset, math.prod(shape) * dtype.itemsize, "the array")
+    return np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=tuple(shape),
+                     order="F" if fortran else "C")
+
+
+#: Largest sidecar read, bytes (time tags of a million segments fit in about 25 MB).
+MAX_SIDECAR = 64 << 20
 
 
 def _load_sidecar(meta_path: Path) -> dict:
     if not meta_path.exists():
         return {}
     try:
+        if meta_path.stat().st_size > MAX_SIDECAR:
+            raise FormatError(meta_path, f"sidecar larger than {MAX_SIDECAR >> 20} MB")
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FormatError(meta_path, f"damaged sidecar ({exc})") from exc
+    except OSError as exc:
+        raise FormatError(meta_path, f"cannot be read ({exc.strerror or exc})") from exc
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        # ValueError covers JSONDecodeError and Python's limit on integer digits
+        message = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+        raise FormatError(meta_path, f"damaged sidecar ({message})") from exc
     if not isinstance(meta, dict):
         raise FormatError(meta_path, "damaged sidecar (not a JSON object)")
     return meta
 
 
-def _fields(meta: dict, raw: np.ndarray) -> dict:
-    dt = float(meta["dt_s"])
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"sample interval must be positive, got {dt!r}")
+def _fields(where: Path, meta: dict, raw: np.ndarray) -> dict:
+    """Waveform fields from the sidecar, every value checked (one-line FormatError)."""
     instrument = meta.get("instrument") or {}
+    if not isinstance(instrument, dict):
+        raise FormatError(where, "sidecar instrument is not a JSON object")
+
+    def text(value, what: str) -> str:
+        return header_text(where, value, f"sidecar {what}")
+
+    bandwidth = instrument.get("bandwidth_hz")
     fields = dict(
-        dt=dt, t0=float(meta.get("t0_s", 0.0)), label=str(meta.get("label", "Channel 1")),
-        y_units=str(meta.get("y_units", "V")),
-        waveform_type=str(meta.get("waveform_type", "normal")),
-        count=int(meta.get("count", 0)),
-        instrument=Instrument(**{k: instrument[k] for k in
-                                 ("model", "serial", "date", "time", "bandwidth_hz")
-                                 if k in instrument}))
+        dt=header_dt(where, meta["dt_s"], "sidecar dt_s: sample interval"),
+        t0=header_time(where, meta.get("t0_s", 0.0), "sidecar t0_s"),
+        label=text(meta.get("label", "Channel 1"), "label") or "Channel 1",
+        y_units=text(meta.get("y_units", "V"), "y_units"),
+        waveform_type=text(meta.get("waveform_type", "normal"), "waveform_type"),
+        count=header_int(where, meta.get("count", 0), "sidecar count", low=-2**63,
+                         high=2**63 - 1),
+        instrument=Instrument(
+            **{k: text(instrument[k], f"instrument {k}")
+               for k in ("model", "serial", "date", "time") if k in instrument},
+            bandwidth_hz=None if bandwidth is None else header_float(
+                where, bandwidth, "sidecar bandwidth_hz", low=0.0) or None))
     if fields["waveform_type"] not in WAVEFORM_TYPES:
-        raise ValueError(f"unknown waveform type {fields['waveform_type']!r}")
+        raise FormatError(where, f"sidecar: unknown waveform type {fields['waveform_type']!r}")
     for key, name in (("time_tags", "time_tags_s"), ("segment_t0", "segment_t0_s")):
-        if meta.get(name) is not None:
-            values = np.asarray(meta[name], dtype=np.float64)
-            if raw.ndim != 2 or values.shape != (raw.shape[0],):
-                raise ValueError(f"{name} has {values.size} values for {raw.shape} samples")
-            fields[key] = values
+        values = meta.get(name)
+        if values is not None:
+            if not isinstance(values, list) or raw.ndim != 2 or len(values) != raw.shape[0]:
+                count = len(values) if isinstance(values, list) else "no list of"
+                raise FormatError(where, f"sidecar {name} has {count} values for "
+                                         f"{raw.shape} samples")
+            fields[key] = np.array([header_time(where, v, f"sidecar {name}") for v in values])
     return fields
 
 

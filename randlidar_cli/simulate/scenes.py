@@ -39,6 +39,7 @@ from randlidar_cli.simulate.modes import grid_positions, ring_positions
 from randlidar_cli.simulate.noise import NOISE_BANDS
 from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
 from randlidar_cli.units import SPEED_OF_LIGHT
+from randlidar_cli.units import format_quantity as _q
 
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
 DEGENERATE_SPREAD = 0.02
@@ -132,7 +133,7 @@ def validate(cfg: SceneConfig) -> None:
         (cfg.duration_s > 0 and cfg.sample_rate_hz > 0, "duration and sample rate must be > 0"),
         (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
         (all(d >= 0 for d in cfg.distances_m),
-         f"target distance must not be negative, got {min(cfg.distances_m, default=0):g} m"),
+         f"target distance must not be negative, got {_q(min(cfg.distances_m, default=0), 'm')}"),
         (cfg.magnification > 0, "--magnification must be positive"),
         (cfg.group_index >= 1.0, "--group-index must be at least 1"),
         (cfg.channels is None or 1 <= cfg.channels <= MAX_CHANNELS,
