@@ -117,12 +117,13 @@ def test_two_appendix_channels_are_uncorrelated():
 
 
 # ----------------------------------------------------------------------- detection
-def test_detector_response_is_the_documented_single_pole():
+def test_detector_order_1_is_the_documented_single_pole():
     from scipy.signal import sosfreqz
 
     from randlidar_cli.simulate.detection import AnalogChain
 
-    det = DetectionParams(detector_bandwidth_hz=1.5e9, scope_bandwidth_hz=None)
+    det = DetectionParams(detector_bandwidth_hz=1.5e9, detector_order=1,
+                          scope_bandwidth_hz=None)
     chain = AnalogChain(det, 128e9, 1)
     freq, h = sosfreqz(chain.sos, worN=[1.5e9, 15e9], fs=128e9)
     assert 20 * np.log10(abs(h[0])) == pytest.approx(-3.01, abs=0.05)
@@ -250,10 +251,10 @@ def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
     joined = np.concatenate([pieces.draw(1234), pieces.draw(n - 1234)])
     np.testing.assert_array_equal(joined, whole)
     assert np.var(whole) == pytest.approx(1.0, rel=0.03)
-    # Expected lag-10 correlation from the filter chain's |H|^2 (0.5078; the single pole
-    # alone would give exp(-2 pi 1.5 GHz 10 / 128 GS/s) = 0.479).  Tolerance: 3 sigma of
-    # the sample autocorrelation of n points, Bartlett's formula with the same rho
-    # (sigma = 0.0055; seeds 0-5 give 0.504-0.513).
+    # Expected lag-10 correlation from the filter chain's |H|^2 (0.874 for the default
+    # 3-pole detector; a single pole alone would give exp(-2 pi 1.5 GHz 10 / 128 GS/s) =
+    # 0.479).  Tolerance: 3 sigma of the sample autocorrelation of n points, Bartlett's
+    # formula with the same rho (sigma = 0.0018).
     rho = _noise_autocorrelation(4096, 128e9)[4095:]
     k, m = 10, np.arange(-4000, 4001)
 
@@ -262,7 +263,7 @@ def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
 
     sigma = np.sqrt(np.sum(r(m) ** 2 + r(m + k) * r(m - k) - 4 * r(k) * r(m) * r(m - k)
                            + 2 * r(m) ** 2 * r(k) ** 2) / n)
-    assert 0.004 < sigma < 0.007
+    assert 0.001 < sigma < 0.003
     assert np.corrcoef(whole[:-k], whole[k:])[0, 1] == pytest.approx(rho[k], abs=3 * sigma)
     scope = NoiseSource(replace(det, noise_band="scope"), 128e9, 1,
                         np.random.default_rng(5)).draw(n)
@@ -288,7 +289,7 @@ def test_digitise_in_blocks_equals_at_once():
 
 def _noise_autocorrelation(n: int, fs: float) -> np.ndarray:
     """Normalised autocorrelation, lags -(n-1)..n-1, of white noise through the detector
-    chain's filters (1-pole 1.5 GHz Butterworth, then the 4-pole 20 GHz scope filter),
+    chain's filters (the default 3-pole 1.5 GHz Butterworth, then the 4-pole 20 GHz scope filter),
     built here from the DetectionParams values: |H(f)|**2 of scipy's sosfreqz, inverse FFT.
     """
     import scipy.signal as ss

@@ -191,15 +191,17 @@ def cavity(tmp_path_factory):
     import dataclasses
 
     from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import LaserParams, SceneConfig
+    from randlidar_cli.simulate.scenes import DetectionParams, LaserParams, SceneConfig
 
     root, paths = tmp_path_factory.mktemp("cavity"), {}
     for name, scene, fsr, kw in [("1GHz", "degenerate", 1e9, {"duration_s": 2e-6}),
                                  ("snr0", "degenerate", 375e6, {"snr_db": (0.0,)}),
                                  ("500MHz", "degenerate", 500e6, {"seed": 2}),
                                  ("detuned", "detuned", 375e6, {"seed": 1})]:
+        # single-pole detector: the 2-4 GHz harmonics of the 1 GHz comb stay strong (the
+        # default 3-pole response puts the 1 GHz FSR estimate 1.2 MHz low)
         cfg = SceneConfig(scene=scene, laser=dataclasses.replace(LaserParams(), fsr_hz=fsr),
-                          **kw)
+                          detection=DetectionParams(detector_order=1), **kw)
         truth = run_scene(cfg, root / name)
         paths[name] = io.read(root / name / truth["captures"][0]["file"]).waveforms[0]
     return paths

@@ -88,8 +88,9 @@ class Position(click.ParamType):
 @click.option("--magnification", type=float, default=6.7, show_default=True,
               help="Output-coupler to detector-plane magnification.")
 @click.option("--detector-bandwidth", type=HERTZ, default="1.5GHz", show_default=True)
-@click.option("--detector-order", type=int, default=1, show_default=True,
-              help="Butterworth order of the detector response (1: single pole).")
+@click.option("--detector-order", type=int, default=3, show_default=True,
+              help="Butterworth order of the detector response (3 gives the paper's "
+                   "0.35 ns correlation FWHM at 1.5 GHz, Fig. 4f; 1: single pole).")
 @click.option("--no-detector", is_flag=True, help="No photodetector band limit.")
 @click.option("--scope-bandwidth", type=HERTZ, default="20GHz", show_default=True)
 @click.option("--no-scope", is_flag=True, help="No oscilloscope band limit.")

@@ -4,8 +4,8 @@ Order of the elements (each one can be switched off; all off gives the ideal tra
 the normalised intensity itself):
 
 1. **Photodetector** response: an ``order``-pole Butterworth low-pass of the given -3 dB
-   bandwidth (order 1, the default, is the single-pole RC response of an amplified
-   photodiode such as the Newport 818-BB-30A, 1.5 GHz).
+   bandwidth.  Default: order 3 at 1.5 GHz, the Newport 818-BB-30A's "minimum 3 dB
+   bandwidth" (see :data:`DETECTOR_ORDER` for the evidence).
 2. **Responsivity and gain**: volts = ``responsivity [A/W] * gain [V/A] * P [W]``, where
    ``P = power * I`` and the intensity ``I`` of a channel has a mean of 1.
 3. **Oscilloscope** analog bandwidth: a 4-pole Butterworth (UXR: 20 GHz).
@@ -39,6 +39,16 @@ import numpy as np
 #: The scope's filter order (a flat, steep response like a real-time oscilloscope's).
 SCOPE_ORDER = 4
 
+#: Default Butterworth order of the photodetector (818-BB-30A, 1.5 GHz).  Evidence: the
+#: paper's correlation FWHM with these detectors is 0.35 ns (Fig. 4f, "axial resolution
+#: 5.3 cm").  The FWHM of the autocorrelation of white intensity through the detector
+#: and the 20 GHz 4-pole scope, ``irfft(|H_det|^2 |H_scope|^2)`` of the analog responses,
+#: is 0.158 / 0.304 / 0.351 / 0.372 / 0.382 ns for Butterworth orders 1-5 at 1.5 GHz
+#: (Bessel orders 2-6: 0.26-0.31 ns; Gaussian: 0.29 ns): order 3 is the only one at
+#: 0.35 ns with the tabulated bandwidth.  Its 10-90 % step rise time is 243 ps (order 1:
+#: 233 ps), the overshoot 8 %.  ``--detector-order 1`` gives the single-pole RC response.
+DETECTOR_ORDER = 3
+
 
 @dataclass(frozen=True)
 class DetectionParams:
@@ -49,7 +59,8 @@ class DetectionParams:
     detector_bandwidth_hz : float or None, Hz
         Photodetector -3 dB bandwidth.
     detector_order : int
-        Butterworth order of the photodetector response (1 = single pole).
+        Butterworth order of the photodetector response (default
+        :data:`DETECTOR_ORDER` = 3; 1 = single pole).
     scope_bandwidth_hz : float or None, Hz
         Oscilloscope -3 dB bandwidth (4-pole Butterworth).
     responsivity_a_per_w : float or None, A/W
@@ -68,7 +79,7 @@ class DetectionParams:
     """
 
     detector_bandwidth_hz: float | None = 1.5e9
-    detector_order: int = 1
+    detector_order: int = DETECTOR_ORDER
     scope_bandwidth_hz: float | None = 20e9
     responsivity_a_per_w: float | None = 0.8
     gain_v_per_a: float | None = 1000.0

@@ -1,0 +1,85 @@
+"""Known answers for the simulator's physical model (issue 17): the detector response, the
+optical (gain) bandwidth, the beam profile.  Each truth is built here, from a formula,
+not from the code under test."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from randlidar_cli.simulate.detection import AnalogChain, DetectionParams
+
+
+def _butter3_step(t: np.ndarray, band: float) -> np.ndarray:
+    """Step response of the analog 3rd-order Butterworth H(s) = 1/((s+1)(s^2+s+1)),
+    s in units of the cutoff 2 pi band: 1 - e^-u - (2/sqrt3) e^(-u/2) sin(sqrt3 u / 2)."""
+    u = 2 * np.pi * band * t
+    return 1 - np.exp(-u) - 2 / np.sqrt(3) * np.exp(-u / 2) * np.sin(np.sqrt(3) / 2 * u)
+
+
+def test_default_detector_is_third_order_butterworth_at_1p5ghz():
+    det = DetectionParams()
+    assert det.detector_bandwidth_hz == 1.5e9 and det.detector_order == 3
+    assert "order 3" in det.as_dict()["detector_response"]
+
+
+def test_detector_step_response_matches_the_analog_formula():
+    fs = 1024e9  # fine internal grid: the bilinear transform is then close to analog
+    det = DetectionParams(scope_bandwidth_hz=None, responsivity_a_per_w=None,
+                          gain_v_per_a=None)
+    chain = AnalogChain(det, fs, 1)
+    chain.prime(np.zeros(1))
+    n = 4096
+    out = chain.process(np.ones((1, n)))[0]
+    t = (np.arange(n) + 1) / fs  # sample k holds the response after k + 1 steps
+    expected = _butter3_step(t, 1.5e9)
+    assert np.max(np.abs(out - expected)) < 5e-3
+    # the overshoot of a 3rd-order Butterworth is 8.15 %
+    assert out.max() == pytest.approx(1.0815, abs=2e-3)
+
+
+def test_detector_power_response_matches_butterworth():
+    from scipy.signal import sosfreqz
+
+    fs = 256e9
+    chain = AnalogChain(DetectionParams(scope_bandwidth_hz=None), fs, 1)
+    f = np.array([0.1, 0.5, 1.0, 1.5, 2.0, 3.0, 4.5]) * 1e9
+    _, h = sosfreqz(chain.sos, worN=f, fs=fs)
+    analog = 1.0 / (1.0 + (f / 1.5e9) ** 6)
+    np.testing.assert_allclose(np.abs(h) ** 2, analog, rtol=0.02, atol=1e-4)
+    assert np.abs(h[3]) ** 2 == pytest.approx(0.5, rel=1e-3)  # -3 dB at 1.5 GHz
+
+
+def _analog_fwhm(power: np.ndarray, df: float) -> float:
+    c = np.fft.irfft(power)
+    c /= c[0]
+    i = int(np.argmax(c < 0.5))
+    lag = (i - 1) + (c[i - 1] - 0.5) / (c[i - 1] - c[i])
+    return 2 * lag / (c.size * df)
+
+
+def test_correlation_fwhm_of_white_intensity_through_the_chain():
+    """White intensity through detector + scope: the autocorrelation FWHM is that of
+    |H_det|^2 |H_scope|^2 (analog Butterworth formulas), 0.351 ns -- the paper's 0.35 ns
+    (Fig. 4f) -- where the single-pole detector gives 0.158 ns."""
+    from randlidar_cli.analysis.peakshape import fwhm
+
+    f = np.linspace(0, 400e9, 2 ** 21 + 1)
+    scope = 1 / (1 + (f / 20e9) ** 8)
+    analog = {n: _analog_fwhm(scope / (1 + (f / 1.5e9) ** (2 * n)), f[1]) for n in (1, 3)}
+    assert analog[3] == pytest.approx(0.351e-9, abs=2e-12)
+    assert analog[1] == pytest.approx(0.158e-9, abs=2e-12)
+
+    fs, k = 128e9, 2
+    rng = np.random.default_rng(5)
+    chain = AnalogChain(DetectionParams(responsivity_a_per_w=None, gain_v_per_a=None),
+                        k * fs, 1)
+    chain.prime(np.zeros(1))
+    x = chain.process(rng.standard_normal((1, 1 << 21)))[0, 4096::k]
+    x -= x.mean()
+    spec = np.abs(np.fft.rfft(x, 2 * x.size)) ** 2
+    acf = np.fft.irfft(spec)[:400]
+    acf /= acf[0]
+    acf = np.concatenate([acf[:0:-1], acf])
+    measured = fwhm(acf, 399, 1 / fs)
+    assert measured == pytest.approx(analog[3], rel=0.02)
