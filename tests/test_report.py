@@ -248,7 +248,7 @@ def test_html_report_embeds_every_figure(results_file, tmp_path, png_size):
         width, height = png_size(base64.b64decode(src.split(",", 1)[1], validate=True))
         assert width > 100 and height > 100
     text = " ".join(parser.text)
-    for number in ("375 MHz", "45 ps", "300 mm", "2.667 ns", "9.5 dB", "randlidar demo",
+    for number in ("375 MHz", "45 ps", "300 mm", "2.667 ns", "9.50 dB", "randlidar demo",
                    store.sha256(results_file.parent / "capture.bin")):
         assert number in text, number
     assert "1.2 ns" in text  # a kind without figures still reports its numbers

@@ -12,6 +12,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
+from randlidar_cli.cli.tables import table_options
 
 
 @click.command("autocorr")
@@ -27,6 +28,7 @@ from randlidar_cli.cli.options import (
               show_default=True, help="Least height of a reported side peak.")
 @npy_dt_option
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(files: tuple[str, ...], max_lag: float, window: float | None,
@@ -72,21 +74,37 @@ def _result(path, w, ac, max_lag: float, window: float | None):
 
 
 def _render(results: list) -> None:
-    from randlidar_cli.cli.common import channel_table
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity as q
+    """One row of figures per channel (the TSV rows), then each channel's side peaks."""
+    from pathlib import Path
 
-    console = stdout_console()
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text as q
+
+    figures = Table("Intensity autocorrelation", [
+        Column("path", "file", "left"), Column("channel", "channel", "left"),
+        Column("fwhm_s", "FWHM Δt_c"), Column("axial_resolution_m", "c·Δt_c/2"),
+        Column("tds", "TDS max|C_t|"), Column("tds_lag_s", "TDS lag"),
+        Column("windows", "windows")])
+    tables, notes = [figures], []
     for r in results:
         s, p = r.summary, r.parameters
-        table = channel_table(s, f"{p['windows']} window(s) of {p['window_points']} samples")
-        table.add_column("figure")
-        table.add_column("value", justify="right")
-        table.add_row("FWHM Δt_c", q(s["fwhm_s"], "s"))
-        table.add_row("axial resolution c·Δt_c/2", q(s["axial_resolution_m"], "m"))
+        name = Path(s["path"]).name
+        curve = r.curves.get("autocorrelation")
+        dt = getattr(curve, "axis_step", None)  # the lag step: what a lag is known to
         tds = s["tds"]
-        table.add_row("time-delay signature max|C_t|",
-                      "—" if tds != tds else f"{tds:.4f} at {q(s['tds_lag_s'], 's')}")
-        for peak in s["side_peaks"]:
-            table.add_row("side peak", f"{peak['height']:.4f} at {q(peak['lag_s'], 's', 5)}")
-        console.print(table)
+        figures.add_dict({**s, "windows": p["windows"]}, {
+            "path": name,
+            "fwhm_s": q(s["fwhm_s"], "s", resolution=dt, digits=3),
+            "axial_resolution_m": q(s["axial_resolution_m"], "m", digits=3),
+            "tds": "—" if tds is None or tds != tds else f"{tds:.3f}",
+            "tds_lag_s": q(s["tds_lag_s"], "s", resolution=dt, digits=4)})
+        notes += [f"{name} {s['channel']}: {why}" for why in (s.get("notes") or {}).values()]
+        if s["side_peaks"]:
+            side = Table(f"{name}  {s['channel']}: side peaks beyond the central lobe",
+                         [Column("lag_s", "lag"), Column("height", "C_t")], tsv=False)
+            for peak in s["side_peaks"]:
+                side.add_row(Cell(peak["lag_s"], q(peak["lag_s"], "s", resolution=dt)),
+                             Cell(peak["height"], f"{peak['height']:.3f}"))
+            tables.append(side)
+    figures.caption = "\n".join(notes)
+    show(tables)

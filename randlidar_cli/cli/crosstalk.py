@@ -13,6 +13,7 @@ from randlidar_cli.cli.options import (
     plot_option,
 )
 from randlidar_cli.cli.pairing import pairing_options
+from randlidar_cli.cli.tables import table_options
 
 
 @click.command("crosstalk")
@@ -30,6 +31,7 @@ from randlidar_cli.cli.pairing import pairing_options
 @click.option("--group-index", type=float, default=1.0, show_default=True,
               help="Group index n_g of air for the distance gate.")
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
@@ -84,23 +86,34 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
 
 
 def _render(results: list) -> None:
-    from rich.table import Table
+    """The matrix for people (at most 12 × 40 shown); with --tsv one row per pair."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
 
-    from randlidar_cli.cli.options import stdout_console
-
-    console = stdout_console()
+    pairs = Table("Maximal correlation, every signal with every reference",
+                  [Column("signal", "signal", "left"), Column("reference", "reference", "left"),
+                   Column("max_correlation", "max correlation")], people=False)
+    tables = []
     for r in results:
         s = r.summary
-        table = Table(title="Maximal correlation (signal rows, reference columns)",
-                      caption=f"diagonal min {_f(s['diagonal_min'])}, "
-                              f"off-diagonal max {_f(s['off_diagonal_max'])}")
-        table.add_column("")
         shown = s["references"][:12]
-        for ref in shown:
-            table.add_column(ref.split(":", 1)[-1], justify="right")
-        for label, row in list(zip(s["signals"], s["max_correlation"], strict=True))[:40]:
-            table.add_row(label.split(":", 1)[-1], *(f"{v:.3f}" for v in row[:len(shown)]))
-        console.print(table)
+        rows = list(zip(s["signals"], s["max_correlation"], strict=True))
+        caption = (f"diagonal min {_f(s['diagonal_min'])}, "
+                   f"off-diagonal max {_f(s['off_diagonal_max'])}")
+        if len(s["references"]) > 12 or len(rows) > 40:
+            caption += (f"; {min(len(rows), 40)} of {len(rows)} signals and {len(shown)} of "
+                        f"{len(s['references'])} references shown (--tsv or --json: all)")
+        matrix = Table("Maximal correlation (signal rows, reference columns)",
+                       [Column("signal", "", "left"),
+                        *(Column(ref, ref.split(":", 1)[-1]) for ref in shown)],
+                       caption=caption, tsv=False)
+        for label, row in rows[:40]:
+            matrix.add_row(Cell(label, label.split(":", 1)[-1]),
+                           *(Cell(v, _f(v)) for v in row[:len(shown)]))
+        for label, row in rows:
+            for ref, v in zip(s["references"], row, strict=True):
+                pairs.add_row(label, ref, Cell(v, _f(v)))
+        tables.append(matrix)
+    show([*tables, pairs])
 
 
 def _f(value) -> str:

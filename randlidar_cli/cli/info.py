@@ -5,11 +5,13 @@ from __future__ import annotations
 import click
 
 from randlidar_cli.cli.options import json_option, npy_dt_option
+from randlidar_cli.cli.tables import table_options
 
 
 @click.command("info")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @json_option
+@table_options
 @npy_dt_option
 @click.option("--check", is_flag=True,
               help="Also scan every sample (block by block) for NaN or infinite values; "
@@ -25,10 +27,12 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
     from randlidar_cli.capture_info import describe
     from randlidar_cli.cli.common import load_capture, select
     from randlidar_cli.cli.options import echo_json
+    from randlidar_cli.cli.tables import show
     from randlidar_cli.errors import RandlidarError
 
     options = {"dt": dt} if dt else {}
     failed = 0
+    tables = []
     for path in files:  # a bad file gets its error line; the others are still shown
         try:
             capture = load_capture(path, **options)
@@ -44,16 +48,17 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
         if as_json:
             echo_json(summary)
         else:
-            _render(capture, summary)
+            tables.append(_table(capture, summary))
+    if tables:
+        show(tables)
     if failed:
         raise click.exceptions.Exit(1)
 
 
-def _render(capture, summary: dict) -> None:
-    from rich.table import Table
-
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity
+def _table(capture, summary: dict):
+    """The records of one capture (with --tsv: the same columns for every file)."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, tsv_mode
+    from randlidar_cli.report.numbers import quantity_text as q
 
     instruments = {(w.instrument.describe(), w.instrument.date, w.instrument.time)
                    for w in capture.waveforms}
@@ -62,20 +67,28 @@ def _render(capture, summary: dict) -> None:
     if shared:
         name, date, clock = next(iter(instruments))
         caption = "  ".join(x for x in (name, date, clock) if x)
-    table = Table(title=f"{capture.path.name} ({summary['format']})", title_justify="left",
-                  caption=caption or None, caption_justify="left")
-    columns = ["label", "points", "segs", "rate", "duration", "t0", "units", "type"]
-    if not shared:
-        columns += ["instrument", "date"]
-    for column in columns:
-        table.add_column(column, justify="right" if column in ("points", "segs") else "left",
-                         no_wrap=column in ("label", "points", "rate", "duration", "t0"))
+    tsv = tsv_mode()
+    columns = [Column("label", "label", "left"), Column("points", "points"),
+               Column("segments", "segs"), Column("dt_s", "rate (1/dt)"),
+               Column("duration_s", "duration"), Column("t0_s", "t0"),
+               Column("y_units", "units", "left"), Column("waveform_type", "type", "left")]
+    if tsv:
+        columns = [Column("path", "file", "left"), *columns,
+                   Column("instrument", "instrument", "left"), Column("date", "date", "left")]
+    elif not shared:
+        columns += [Column("instrument", "instrument", "left"), Column("date", "date", "left")]
+    table = Table(f"{capture.path.name} ({summary['format']})", columns,
+                  caption=caption, tsv=True)
     for w in capture.waveforms:
-        row = [w.label, f"{w.points:,}", str(w.segments), format_quantity(w.sample_rate, "Sa/s"),
-               format_quantity(w.duration, "s"), format_quantity(w.t0, "s"), w.y_units or "-",
+        row = [w.label, Cell(w.points, f"{w.points:,}"), w.segments,
+               Cell(w.dt, q(w.sample_rate, "Sa/s", zeros=False)),
+               Cell(w.duration, q(w.duration, "s", zeros=False)),
+               Cell(w.t0, q(w.t0, "s", zeros=False)), w.y_units or "-",
                "digital" if w.raw.dtype == "uint8" else w.waveform_type]
-        if not shared:
+        if tsv:
+            row = [str(capture.path), *row]
+        if tsv or not shared:
             row += [w.instrument.describe(),
                     " ".join(x for x in (w.instrument.date, w.instrument.time) if x)]
         table.add_row(*row)
-    stdout_console().print(table)
+    return table

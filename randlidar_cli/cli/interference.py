@@ -13,6 +13,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
+from randlidar_cli.cli.tables import table_options
 from randlidar_cli.units import format_quantity as _q
 
 EPILOG = ("Maximal correlation (appendix Eq. xcorr): max over lag of <dI_a(t) dI_x(t+dt)> in "
@@ -72,6 +73,7 @@ def _floats(text: str, unit: str) -> tuple[float, ...]:
 @click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
               help="Free spectral range.")
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_max,
@@ -152,36 +154,52 @@ def _result(params, study: dict):
 
 
 def _render(results) -> None:
-    from rich.table import Table
+    """Three tables for people; with --tsv, one long table: a row per point of a curve,
+    ``series`` naming it, the one abscissa it has (``T_s``, ``M`` or ``snr_db``) filled."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text as q
 
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity
+    long = Table("Interference study", [Column("series", "series", "left"),
+                                        Column("T_s", "T"), Column("M", "M"),
+                                        Column("snr_db", "SNR"), Column("value", "value")],
+                 people=False)
+    tables = []
 
-    console = stdout_console()
+    def c(v) -> Cell:
+        return Cell(v, "—" if v is None else f"{v:.4f}")
+
     for r in results:
         s, p = r.summary, r.parameters
-        t = Table(title=f"Maximal correlations at T = {format_quantity(p['window_s'], 's')} "
-                        f"(M = {p['modes']}, Q = {p['groups']}, {p['channels']} channels, "
-                        f"{p['realisations']} realisations)", title_justify="left")
-        for column in ("SNR", "I_a*I_a", "I_a*I_b", "I_a*I_ab"):
-            t.add_column(column, justify="right")
-        for snr, a, c, i in zip(s["snr_db"], s["auto_vs_snr"], s["cross_vs_snr"],
+        t = Table(f"Maximal correlations at T = {q(p['window_s'], 's', zeros=False)} "
+                  f"(M = {p['modes']}, Q = {p['groups']}, {p['channels']} channels, "
+                  f"{p['realisations']} realisations)",
+                  [Column("snr_db", "SNR"), Column("auto_vs_snr", "I_a*I_a"),
+                   Column("cross_vs_snr", "I_a*I_b"),
+                   Column("interference_vs_snr", "I_a*I_ab")], tsv=False)
+        for snr, a, x, i in zip(s["snr_db"], s["auto_vs_snr"], s["cross_vs_snr"],
                                 s["interference_vs_snr"], strict=True):
-            t.add_row("no noise" if snr == float("inf") else f"{snr:g} dB",
-                      f"{a:.4f}", f"{c:.4f}", f"{i:.4f}")
-        console.print(t)
-        t = Table(title=f"Against accumulation time: slopes {s['slope_cross']:.3f} (cross), "
-                        f"{s['slope_interference']:.3f} (interference)", title_justify="left")
-        for column in ("T", "I_a*I_b", "I_a*I_ab"):
-            t.add_column(column, justify="right")
-        for tt, c, i in zip(s["T_s"], s["cross"], s["interference"], strict=True):
-            t.add_row(format_quantity(tt, "s"), f"{c:.4f}", f"{i:.4f}")
-        console.print(t)
-        t = Table(title=f"Against mixed channels M: exponents {s['exponent_inc']:.3f} "
-                        f"(incoherent), {s['exponent_coh']:.3f} (coherent)",
-                  title_justify="left")
-        for column in ("M", "I_a*I_inc", "I_a*I_coh"):
-            t.add_column(column, justify="right")
-        for m, a, c in zip(s["M"], s["inc"], s["coh"], strict=True):
-            t.add_row(str(int(m)), f"{a:.4f}", f"{c:.4f}")
-        console.print(t)
+            t.add_row(Cell(snr, "no noise" if snr is None or snr == float("inf")
+                           else f"{snr:g} dB"), c(a), c(x), c(i))
+            for name, v in (("auto_vs_snr", a), ("cross_vs_snr", x),
+                            ("interference_vs_snr", i)):
+                long.add_row(name, None, None, snr, v)
+        tables.append(t)
+        t = Table(f"Against accumulation time: slopes {s['slope_cross']:.3f} (cross), "
+                  f"{s['slope_interference']:.3f} (interference)",
+                  [Column("T_s", "T"), Column("cross", "I_a*I_b"),
+                   Column("interference", "I_a*I_ab")], tsv=False)
+        for tt, x, i in zip(s["T_s"], s["cross"], s["interference"], strict=True):
+            t.add_row(Cell(tt, q(tt, "s", zeros=False)), c(x), c(i))
+            long.add_row("cross", tt, None, None, x)
+            long.add_row("interference", tt, None, None, i)
+        tables.append(t)
+        t = Table(f"Against mixed channels M: exponents {s['exponent_inc']:.3f} "
+                  f"(incoherent), {s['exponent_coh']:.3f} (coherent)",
+                  [Column("M", "M"), Column("inc", "I_a*I_inc"), Column("coh", "I_a*I_coh")],
+                  tsv=False)
+        for m, a, x in zip(s["M"], s["inc"], s["coh"], strict=True):
+            t.add_row(Cell(int(m), str(int(m))), c(a), c(x))
+            long.add_row("inc", None, int(m), None, a)
+            long.add_row("coh", None, int(m), None, x)
+        tables.append(t)
+    show([*tables, long])

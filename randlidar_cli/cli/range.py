@@ -22,6 +22,7 @@ from randlidar_cli.cli.options import (
     plot_option,
 )
 from randlidar_cli.cli.pairing import name, pair_errors, pairing_options, resolve_pairs
+from randlidar_cli.cli.tables import table_options
 
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
             "std(background))) dB, c_peak the correlation at the peak and the background "
@@ -110,6 +111,7 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
 @click.option("--targets", "max_targets", type=click.IntRange(1, 100), default=8,
               show_default=True, help="At most this many targets per pair.")
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
@@ -155,48 +157,54 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
          draw=plotter(plot))
 
 
+#: Columns of the ranging table: (--json key, heading), shown when any result has it.
+RANGE_COLUMNS = (("signal", "signal"), ("reference", "reference"),
+                 ("distance_m", "distance"), ("candidate_distance_m", "candidate"),
+                 ("lag_s", "lag"), ("psl_db", "PSL"), ("mean_psl_db", "mean PSL"),
+                 ("psl_averaged_db", "PSL of mean corr."), ("detected", "detected"),
+                 ("resolution_m", "resolution"), ("windows", "windows"),
+                 ("precision_m", "precision"), ("detection_probability", "P(det.)"),
+                 ("targets_distance_m", "targets"))
+
+
 def _render(results: list) -> None:
     """One row per pair; columns that say nothing for these results are left out."""
-    from rich import box
-    from rich.table import Table
+    from randlidar_cli.cli.tables import Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text as q
 
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity as q
-
-    summaries = [r.summary for r in results]
-    files = {part for s in summaries for part in
-             (s["signal"].rsplit(":", 1)[0], s["reference"].rsplit(":", 1)[0])}
+    summaries = [{**r.summary, "targets_distance_m": [t.get("distance_m") for t in
+                                                     r.summary.get("targets") or []]}
+                 for r in results]
+    files = {str(s.get(k, "")).rsplit(":", 1)[0] for s in summaries
+             for k in ("signal", "reference")}
     one_file = len(files) == 1
 
-    def name(text: str) -> str:
-        return text.rsplit(":", 1)[-1] if one_file else text
+    def shown(key: str) -> bool:
+        if key in ("signal", "reference", "distance_m", "psl_db", "detected"):
+            return True
+        values = [s.get(key) for s in summaries]
+        if key == "targets_distance_m":
+            return any(len(v) > 1 for v in values)
+        if key in ("windows", "precision_m", "detection_probability"):
+            return any((s.get("windows") or 1) > 1 for s in summaries)
+        return any(v is not None for v in values)
 
-    windowed = any(s["windows"] > 1 for s in summaries)
-    several = any(len(s["targets"]) > 1 for s in summaries)
-    columns = ["signal", "reference", "distance", "lag", "PSL", "detected", "resolution"]
-    if windowed:
-        # lag and resolution stay in --json; the window statistics matter more here
-        columns = ["S", "R", "distance", "PSL", "det.", "windows", "precision", "P(det.)"]
-    columns += ["targets"] if several else []
-    title = f"Ranging: {next(iter(files))}" if one_file else "Ranging"
-    table = Table(title=title, title_justify="left", caption_justify="left",
-                  box=box.SIMPLE_HEAD,
-                  caption="PSL = 10 log10(peak / (3 std background)); detected above the "
-                          "threshold")
-    for col in columns:
-        table.add_column(col, no_wrap=True)
+    columns = [Column(k, h, "left" if k in ("signal", "reference") else "right")
+               for k, h in RANGE_COLUMNS if shown(k)]
+    table = Table(f"Ranging: {next(iter(files))}" if one_file else "Ranging", columns,
+                  caption="PSL = 10 log10(peak / (3 std background)); detected when the PSL "
+                          "is above the threshold; distance to its precision (1σ over "
+                          "windows) where there are several windows")
     for s in summaries:
-        detected = "yes" if s["detected"] else "no"
-        if windowed:
-            prob = s["detection_probability"]
-            row = [name(s["signal"]), name(s["reference"]), q(s["distance_m"], "m"),
-                   f"{s['psl_db']:.2f} dB", detected, str(s["windows"]),
-                   q(s["precision_m"], "m"), "—" if prob is None else f"{prob:.2f}"]
-        else:
-            row = [name(s["signal"]), name(s["reference"]), q(s["distance_m"], "m"),
-                   q(s["lag_s"], "s"), f"{s['psl_db']:.2f} dB", detected,
-                   q(s["resolution_m"], "m")]
-        if several:
-            row += [", ".join(q(t["distance_m"], "m") for t in s["targets"])]
-        table.add_row(*row)
-    stdout_console().print(table)
+        precision = s.get("precision_m")
+        texts = {k: str(s.get(k, "")).rsplit(":", 1)[-1] if one_file else str(s.get(k, ""))
+                 for k in ("signal", "reference")}
+        for key in ("distance_m", "candidate_distance_m"):
+            texts[key] = q(s.get(key), "m", uncertainty=precision)
+        texts["precision_m"] = q(precision, "m", digits=2)
+        texts["targets_distance_m"] = ", ".join(q(d, "m", uncertainty=precision)
+                                                for d in s["targets_distance_m"]) or "—"
+        prob = s.get("detection_probability")
+        texts["detection_probability"] = "—" if prob is None else f"{prob:.2f}"
+        table.add_dict(s, {k: v for k, v in texts.items() if k in {c.key for c in columns}})
+    show(table)

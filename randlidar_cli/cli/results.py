@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from randlidar_cli.cli.options import json_option
+from randlidar_cli.cli.tables import table_options
 
 #: Summary keys shown in the listing, first match first (at most three per result).
 HEADLINE = ("distance_m", "precision_m", "psl_db", "fsr_hz", "fwhm_s", "tds",
@@ -15,6 +16,7 @@ HEADLINE = ("distance_m", "precision_m", "psl_db", "fsr_hz", "fwhm_s", "tds",
 @click.command(name="results")
 @click.argument("path", type=click.Path(dir_okay=False))
 @json_option
+@table_options
 def command(path: str, as_json: bool) -> None:
     """List the results a results file holds, in the order they were run.
 
@@ -26,7 +28,7 @@ def command(path: str, as_json: bool) -> None:
     from pathlib import Path
 
     from randlidar_cli import results as store
-    from randlidar_cli.cli.options import echo_json, stdout_console
+    from randlidar_cli.cli.options import echo_json
 
     stored = store.load(path)
     if as_json:
@@ -35,16 +37,14 @@ def command(path: str, as_json: bool) -> None:
                        "command_line": r.command_line, "inputs": r.inputs,
                        "summary": r.summary})
         return
-    from rich.table import Table
-
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
     from randlidar_cli.report.numbers import value_text
 
-    table = Table(title=f"{Path(path).name}: {len(stored)} result"
-                  f"{'' if len(stored) == 1 else 's'}", title_justify="left")
-    table.add_column("#", justify="right")
-    table.add_column("group (/kind/UTC time-sequence)", overflow="fold", min_width=20)
-    table.add_column("inputs", overflow="fold")
-    table.add_column("figures", overflow="fold")
+    table = Table(f"{Path(path).name}: {len(stored)} result"
+                  f"{'' if len(stored) == 1 else 's'}",
+                  [Column("sequence", "#"), Column("group", "group (/kind/UTC time-sequence)",
+                                                   "left"),
+                   Column("inputs", "inputs", "left"), Column("figures", "figures", "left")])
     for r in stored:
         names = [Path(i.get("path", "")).name for i in r.inputs]
         inputs = ", ".join(names[:3]) + (f" (+{len(names) - 3} more)" if len(names) > 3
@@ -54,5 +54,7 @@ def command(path: str, as_json: bool) -> None:
         if not shown:  # a sweep or a study: its first curve's extent
             shown = [k for k, v in r.summary.items() if isinstance(v, list)][:1]
         figures = "; ".join(f"{k} {value_text(k, r.summary[k])}" for k in shown) or "—"
-        table.add_row(str(r.sequence), r.group, inputs, figures)
-    stdout_console().print(table)
+        table.add_row(r.sequence, r.group,
+                      Cell([str(i.get("path", "")) for i in r.inputs], inputs),
+                      Cell(" ".join(f"{k}={r.summary[k]}" for k in shown), figures))
+    show(table)

@@ -14,6 +14,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
+from randlidar_cli.cli.tables import table_options
 
 EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x, y of the "
           "scanned detector (units in the header: x_m, x_mm, 'x [mm]'; optional fixed_x, "
@@ -45,6 +46,7 @@ EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x
 @click.option("--noise", type=click.Path(dir_okay=False),
               help="Capture of the detection noise (beam blocked): SNR at every position.")
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, max_lag: float,
@@ -168,31 +170,39 @@ def _result(path, manifest, res, corr, lag, mean_v, snr, parameters, extra_input
 
 
 def _render(results) -> None:
+    """One row per scan (the TSV rows); HWHM to its standard error."""
     import numpy as np
-    from rich.table import Table
 
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity
+    from randlidar_cli.cli.tables import Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text
 
-    def q(value) -> str:
-        return "—" if value is None else format_quantity(value, "m", 3)
+    def q(value, err=None) -> str:
+        return quantity_text(value, "m", uncertainty=err, digits=3)
 
     with_snr = any("snr_db" in r.tables["positions"] for r in results)
-    table = Table(title="Spatial channels (HWHM ± 1σ; width = 2 HWHM)", title_justify="left")
-    columns = ["manifest", "fixed (mm)", "HWHM", "width", "spacing", "peak", "bkg", "beam",
-               "channels"] + (["SNR"] if with_snr else [])
-    for column in columns:
-        table.add_column(column, justify="left" if column == "manifest" else "right")
+    columns = [Column("manifest", "manifest", "left"),
+               Column("fixed_position_m", "fixed (x, y)"), Column("hwhm_m", "HWHM"),
+               Column("hwhm_err_m", "± 1σ"), Column("channel_width_m", "width (2 HWHM)"),
+               Column("spacing_m", "spacing"), Column("peak", "peak"),
+               Column("background", "bkg"), Column("beam_diameter_m", "beam"),
+               Column("channels_estimate", "channels")]
+    columns += [Column("mean_snr_db", "SNR")] if with_snr else []
+    table = Table("Spatial channels", columns)
     for r in results:
         s = r.summary
-        x, y = (1e3 * v for v in s["fixed_position_m"])
-        row = [Path(s["manifest"]).name, f"{x:.3g}, {y:.3g}",
-               f"{q(s['hwhm_m'])} ± {q(s['hwhm_err_m'])}", q(s["channel_width_m"]),
-               q(s["spacing_m"]), f"{s['peak']:.3f}", f"{s['background']:.3f}",
-               q(s["beam_diameter_m"]),
-               "—" if s["channels_estimate"] is None else str(s["channels_estimate"])]
+        err = s["hwhm_err_m"]
+        x, y = s["fixed_position_m"]
+        row = {**s, "mean_snr_db": None}
+        texts = {"manifest": Path(s["manifest"]).name,
+                 "fixed_position_m": f"{q(x)}, {q(y)}", "hwhm_m": q(s["hwhm_m"], err),
+                 "hwhm_err_m": q(err, err), "channel_width_m": q(s["channel_width_m"], err),
+                 "spacing_m": q(s["spacing_m"]), "peak": f"{s['peak']:.3f}",
+                 "background": f"{s['background']:.3f}",
+                 "beam_diameter_m": q(s["beam_diameter_m"])}
         if with_snr:
             snr = r.tables["positions"].get("snr_db")
-            row.append("—" if snr is None else f"{np.nanmean(snr):.1f} dB")
-        table.add_row(*row)
-    stdout_console().print(table)
+            row["mean_snr_db"] = None if snr is None else float(np.nanmean(snr))
+            texts["mean_snr_db"] = ("—" if snr is None
+                                    else f"{row['mean_snr_db']:.1f} dB")
+        table.add_dict(row, texts)
+    show(table)

@@ -12,6 +12,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
+from randlidar_cli.cli.tables import table_options
 
 
 @click.command("spectrum")
@@ -31,6 +32,7 @@ from randlidar_cli.cli.options import (
               help="Smoothing for the -3/-10 dB bandwidths [default: band/200].")
 @npy_dt_option
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...],
@@ -85,26 +87,50 @@ def _result(path, w, spec, fig):
 
 
 def _render(results: list) -> None:
-    from randlidar_cli.cli.common import channel_table
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity as q
+    """Per channel, its peak table; then one row of figures per channel (the TSV rows)."""
+    from pathlib import Path
 
-    console = stdout_console()
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text as q
+
+    tables = []
+    figures = Table("Spectrum figures (bandwidths to the smoothing width, FSR to its fit)",
+                    [Column("path", "file", "left"), Column("channel", "channel", "left"),
+                     Column("rbw_hz", "RBW"), Column("fsr_hz", "FSR"),
+                     Column("round_trip_s", "round trip"),
+                     Column("comb_power_fraction", "comb power"),
+                     Column("bandwidth_3db_hz", "−3 dB BW"),
+                     Column("bandwidth_10db_hz", "−10 dB BW"),
+                     Column("bandwidth_80pct_hz", "80% power BW"),
+                     Column("flatness", "flatness")])
+    notes = []
     for r in results:
         s, p = r.summary, r.parameters
         unit = p["psd_unit"].replace("^2", "²")
-        table = channel_table(s, f"{p['window']}, RBW {q(s['rbw_hz'], 'Hz')}, "
-                                 f"{p['averages']} average(s)")
-        for column in ("frequency", f"density (dB re 1 {unit})", "linewidth"):
-            table.add_column(column, justify="right")
+        rbw = s["rbw_hz"]
+        peaks = Table(f"{Path(s['path']).name}  {s['channel']}  ({p['window']}, RBW "
+                      f"{q(rbw, 'Hz', digits=3)}, {p['averages']} average(s))",
+                      [Column("frequency_hz", "frequency"),
+                       Column("power_db", f"density (dB re 1 {unit})"),
+                       Column("linewidth_hz", "linewidth (FWHM)")],
+                      caption=(s.get("notes") or {}).get("peaks", ""), tsv=False)
         for peak in s["peaks"]:
-            table.add_row(q(peak["frequency_hz"], "Hz", 7), f"{peak['power_db']:.2f}",
-                          q(peak["linewidth_hz"], "Hz"))
-        console.print(table)
-        fraction = s["comb_power_fraction"]
-        console.print(
-            f"  FSR {q(s['fsr_hz'], 'Hz', 6)}   round trip {q(s['round_trip_s'], 's', 5)}   "
-            f"comb power fraction {'—' if fraction is None else f'{fraction:.3f}'}\n"
-            f"  bandwidth -3 dB {q(s['bandwidth_3db_hz'], 'Hz')}   -10 dB "
-            f"{q(s['bandwidth_10db_hz'], 'Hz')}   80% power {q(s['bandwidth_80pct_hz'], 'Hz')}"
-            f"   flatness {s['flatness']:.4g}")
+            lw = peak["linewidth_hz"]
+            peaks.add_row(Cell(peak["frequency_hz"], q(peak["frequency_hz"], "Hz",
+                                                       resolution=rbw)),
+                          peak["power_db"],
+                          Cell(lw, q(lw, "Hz", resolution=rbw)))
+        if not s["peaks"]:
+            peaks.caption = peaks.caption or "no peak stands above the noise floor"
+        tables.append(peaks)
+        fsr = s["fsr_hz"]
+        figures.add_dict(s, {
+            "path": Path(s["path"]).name,
+            "fsr_hz": q(fsr, "Hz", resolution=rbw / 10, digits=6),
+            "round_trip_s": q(s["round_trip_s"], "s", digits=5),
+            "rbw_hz": q(rbw, "Hz", digits=3),
+            "flatness": "—" if s["flatness"] is None else f"{s['flatness']:.3g}"})
+        notes += [f"{Path(s['path']).name} {s['channel']}: {key}: {why}"
+                  for key, why in (s.get("notes") or {}).items() if key != "peaks"]
+    figures.caption = "\n".join(notes)
+    show([*tables, figures])

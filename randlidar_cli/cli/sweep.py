@@ -15,6 +15,7 @@ from randlidar_cli.cli.options import (
 )
 from randlidar_cli.cli.pairing import pairing_options
 from randlidar_cli.cli.range import PSL_HELP
+from randlidar_cli.cli.tables import table_options
 
 
 def parse_snr_list(text: str) -> list[float]:
@@ -57,6 +58,7 @@ def parse_snr_list(text: str) -> list[float]:
 @click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
 @json_option
+@table_options
 @output_option
 @plot_option
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
@@ -153,18 +155,26 @@ def noise_records(noise_file: str, channel: str | None):
     return noise_of
 
 
-def _render(results: list) -> None:
-    from rich.table import Table
+#: Columns of the sweep table: (--json key, heading), shown when the summary has them.
+SWEEP_COLUMNS = (("snr_db", "SNR"), ("precision_m", "precision"), ("psl_db", "PSL"),
+                 ("mean_psl_db", "mean PSL"), ("psl_averaged_db", "PSL of mean corr."),
+                 ("detection_probability", "P(detect)"))
 
-    from randlidar_cli.cli.options import stdout_console
-    from randlidar_cli.units import format_quantity as q
+
+def _render(results: list) -> None:
+    """One row per SNR (the TSV rows)."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
+    from randlidar_cli.report.numbers import quantity_text as q
 
     s = results[0].summary
-    table = Table(title="SNR sweep")
-    for col in ("SNR", "precision", "PSL", "P(detect)"):
-        table.add_column(col, justify="right")
-    for snr, prec, psl, prob in zip(s["snr_db"], s["precision_m"], s["psl_db"],
-                                    s["detection_probability"], strict=True):
-        table.add_row(f"{snr:g} dB", q(prec, "m"), f"{psl:.2f} dB",
-                      "—" if prob is None else f"{prob:.2f}")
-    stdout_console().print(table)
+    keys = [k for k, _ in SWEEP_COLUMNS if isinstance(s.get(k), list)]
+    table = Table("SNR sweep", [Column(k, h) for k, h in SWEEP_COLUMNS if k in keys])
+    for values in zip(*(s[k] for k in keys), strict=True):
+        row = dict(zip(keys, values, strict=True))
+        texts = {"snr_db": "—" if row["snr_db"] is None else f"{row['snr_db']:g} dB",
+                 "precision_m": q(row.get("precision_m"), "m", digits=2)}
+        if "detection_probability" in row:
+            prob = row["detection_probability"]
+            texts["detection_probability"] = "—" if prob is None else f"{prob:.2f}"
+        table.add_row(*(Cell(row[k], texts[k]) if k in texts else row[k] for k in keys))
+    show(table)
