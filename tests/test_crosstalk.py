@@ -135,3 +135,21 @@ def test_library_gate_on_shifted_lags_pair_by_pair(delayed_traces):
         keep = (lags >= gate[0] - 1e-20) & (lags <= gate[1] + 1e-20)
         _, c = C.xcorr(sigs[i], refs[j], DT, (-100 * DT, 100 * DT))
         assert res.max_correlation[i, j] == pytest.approx(c[keep].max(), abs=1e-5)
+
+
+def test_distance_gate_is_ranging_gate(tmp_path, delayed_traces, run_cli):
+    """Only --max-distance: crosstalk searches D >= 0 as `range` does (the one lag gate),
+    here 0 <= tau <= tau(25 cm); with no distance, +-max-lag."""
+    from randlidar_cli import results as store
+
+    rng = np.random.default_rng(5)
+    r, s = delayed_traces(N, [0, 2 * 0.2054 / LIGHT], rng)
+    path = tmp_path / "gate.h5"
+    io.write([Waveform(r.astype(np.float32), DT, label="R1"),
+              Waveform(s.astype(np.float32), DT, label="S1")], path)
+    out = tmp_path / "res.h5"
+    run_cli("crosstalk", path, "--pair", "S1:R1", "--max-distance", "25cm", "-o", out)
+    run_cli("crosstalk", path, "--pair", "S1:R1", "--max-lag", "2ns", "-o", out)
+    gates = [g.parameters["gate_s"] for g in store.load(out)]
+    assert gates[0] == pytest.approx([0.0, 2 * 0.25 / LIGHT])
+    assert gates[1] == pytest.approx([-2e-9, 2e-9])

@@ -7,6 +7,7 @@ import pytest
 
 from randlidar_cli import io
 from randlidar_cli.analysis import sweep as S
+from randlidar_cli.analysis.snr import measured_snr_db
 from randlidar_cli.waveform import Waveform
 
 DT = 1 / 128e9
@@ -21,7 +22,7 @@ def test_added_noise_has_the_asked_snr(delayed_traces):
         noisy = S.add_noise(x, 4.0, rng, shape)
         noise = noisy - (x - x.mean()) / x.std()
         assert 10 * np.log10(1 / noise.var()) == pytest.approx(4.0, abs=0.1)
-    assert S.measured_snr_db(x + 0.5 * x.std() * rng.standard_normal(x.size),
+    assert measured_snr_db(x + 0.5 * x.std() * rng.standard_normal(x.size),
                              0.5 * x.std() * rng.standard_normal(x.size)) == pytest.approx(
                                  10 * np.log10(4), abs=0.1)
 
@@ -109,7 +110,7 @@ def test_noise_capture_waveform_follows_the_signal_label(tmp_path, delayed_trace
     io.write([Waveform(loud.astype(np.float32), DT, label="A"),
               Waveform(quiet.astype(np.float32), DT, label="B")], tmp_path / "n2.h5")
     base = ["sweep", tmp_path / "c.h5", "--windows", "4", "--json", "--max-distance", "1m"]
-    expected = S.measured_snr_db(noisy, quiet)
+    expected = measured_snr_db(noisy, quiet)
     got = json.loads(run_cli(*base, "--noise", tmp_path / "n.h5").output)
     assert got["snr_db"] == [pytest.approx(expected)]          # S1, not the first (R1)
     out = run_cli(*base, "--noise", tmp_path / "n2.h5")

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from randlidar_cli.analysis.correlation import central_lobe, fwhm, peak_offset, xcorr_pairs
+from randlidar_cli.analysis.peakshape import local_maxima
 from randlidar_cli.analysis.progress import Progress, report
 from randlidar_cli.errors import DataError
 from randlidar_cli.units import SPEED_OF_LIGHT  # m/s (the paper's Delta D = c * Delta t_c / 2)
@@ -182,8 +183,6 @@ def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 
             side_threshold: float = SIDE_THRESHOLD, max_side_peaks: int = 10
             ) -> Autocorrelation:
     """Figures of a one-sided autocorrelation ``c`` (lags ``k * dt``, ``c[0]`` the peak)."""
-    from scipy.signal import find_peaks
-
     k = c.size - 1
     full = np.concatenate([c[:0:-1], c])
     width = fwhm(full, k, dt)
@@ -194,8 +193,9 @@ def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 
     if beyond.size:
         j = int(np.argmax(np.abs(beyond)))
         tds, tds_lag = float(abs(beyond[j])), (hi - k + j) * dt
-        found, props = find_peaks(beyond, height=side_threshold)
-        keep = np.sort(found[np.argsort(props["peak_heights"])[::-1][:max_side_peaks]])
+        found = local_maxima(beyond)
+        found = found[beyond[found] >= side_threshold]
+        keep = np.sort(found[np.argsort(beyond[found])[::-1][:max_side_peaks]])
         for i in keep:
             at = hi - k + int(i)
             shift = peak_offset(c, at, "parabolic") if 0 < at < k else 0.0

@@ -8,7 +8,6 @@ by pair, so 300 channels x 25,600 samples with a +-10 ns gate take seconds.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +24,7 @@ class CrosstalkResult:
     lag_s: np.ndarray             # (n, m), seconds
     diagonal_min: float | None
     off_diagonal_max: float | None
+    gate_s: tuple[float, float] | None = None  # true-lag gate searched, seconds
 
 
 def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
@@ -71,8 +71,11 @@ def crosstalk(signals: np.ndarray, references: np.ndarray, dt: float,
 
 
 def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
-                      dts: list[float], t0s: list[float], lag_range_s: corr.LagRange, *,
+                      dts: list[float], t0s: list[float], *,
                       pairs: list[tuple[int, int]], names: list[str],
+                      min_distance_m: float | None = None,
+                      max_distance_m: float | None = None, max_lag_s: float = 10e-9,
+                      offset_s: float = 0.0, n_group: float = 1.0,
                       window_s: float | None = None, resample: bool = False
                       ) -> CrosstalkResult:
     """:func:`crosstalk` of records as instruments store them (own ``dt`` and ``t0``).
@@ -82,18 +85,29 @@ def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
     resampled with ``resample``, cropped to their common time span), cut to the first
     ``window_s`` when given, and the gate applies to the true lag, ``t0`` included.
 
+    The gate is ranging's (:func:`~randlidar_cli.analysis.alignment.lag_gate`) when a
+    distance is given (``D >= min_distance_m``, default 0; ``D <= max_distance_m``,
+    default lag ``N dt / 2``), else ``|lag| <= max_lag_s`` (crosstalk can come at any
+    lag); always within ``|lag| <= N dt / 2``.
+
     Parameters
     ----------
     signals, references : list of numpy.ndarray
         Samples (segments are joined end to end).
     dts, t0s : list of float, seconds
         Sample interval and first-sample time of each record, signals then references.
-    lag_range_s : float or (float, float), seconds
-        Range gate on the true lag.
     pairs : list of (int, int)
         The (signal, reference) entries that are channels.
     names : list of str
         ``file:label`` of each record, for error messages.
+    min_distance_m, max_distance_m : float, metres, optional
+        Distance gate (``D = c (tau - offset_s) / (2 n_group)``).
+    max_lag_s : float, seconds
+        Gate ``-max_lag_s <= tau <= max_lag_s`` when no distance is given.
+    offset_s : float, seconds
+        Zero offset ``tau0`` of the distance gate.
+    n_group : float
+        Group index of the distance gate.
     window_s : float, seconds, optional
         Use only the first window of this length.
     resample : bool
@@ -105,7 +119,7 @@ def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
         Different intervals without ``resample``, no overlap in time, a window longer
         than the records, or a record with no variance (named).
     """
-    from randlidar_cli.analysis.alignment import align_records
+    from randlidar_cli.analysis.alignment import align_records, lag_gate
 
     n_sig = len(signals)
     grid = align_records([np.asarray(x, np.float32) for x in [*signals, *references]],
@@ -122,21 +136,12 @@ def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
         if np.ptp(row) == 0:
             raise DataError(f"{names[k]}: has no variance (constant samples)")
     shift = grid.residual_s[:n_sig, None] - grid.residual_s[None, n_sig:]
-    return crosstalk(stack[:n_sig], stack[n_sig:], grid.dt, lag_range_s, pairs=pairs,
-                     lag_shift_s=shift)
+    by_distance = min_distance_m is not None or max_distance_m is not None
+    gate = lag_gate(min_distance_m, max_distance_m, points, grid.dt, offset_s=offset_s,
+                    n_group=n_group,
+                    lag_range_s=None if by_distance else (-max_lag_s, max_lag_s))
+    result = crosstalk(stack[:n_sig], stack[n_sig:], grid.dt, gate, pairs=pairs,
+                       lag_shift_s=shift)
+    result.gate_s = gate
+    return result
 
-
-def gate_from_distances(min_distance_m: float | None, max_distance_m: float | None,
-                        max_lag_s: float, offset_s: float = 0.0, n_group: float = 1.0
-                        ) -> tuple[float, float]:
-    """Gate on the true lag (s) from a distance gate, or ``+-max_lag_s`` when neither is
-    given."""
-    from randlidar_cli.analysis.alignment import lag_from_distance
-
-    if min_distance_m is None and max_distance_m is None:
-        return -max_lag_s, max_lag_s
-    lo = -math.inf if min_distance_m is None else float(
-        lag_from_distance(min_distance_m, offset_s, n_group))
-    hi = math.inf if max_distance_m is None else float(
-        lag_from_distance(max_distance_m, offset_s, n_group))
-    return lo, hi

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from randlidar_cli.analysis import correlation as corr
+from randlidar_cli.analysis import peakshape
 from randlidar_cli.analysis.alignment import distance_from_lag
 from randlidar_cli.errors import DataError
 
@@ -49,12 +50,10 @@ def _gate(gate: Gate | None, size: int) -> Gate:
 
 
 def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
-    """Indices of interior local maxima (``c[i-1] < c[i] > c[i+1]``) inside the gate,
-    strongest first."""
+    """Indices of the local maxima (:func:`~randlidar_cli.analysis.peakshape.local_maxima`:
+    both neighbours lower, a flat top at its middle) inside the gate, strongest first."""
     g0, g1 = _gate(gate, c.size)
-    a, b = max(g0, 1), min(g1, c.size - 1)
-    mid = c[a:b]
-    idx = np.flatnonzero((mid > c[a - 1:b - 1]) & (mid > c[a + 1:b + 1])) + a
+    idx = peakshape.local_maxima(c, g0, g1)
     return idx[np.argsort(-c[idx], kind="stable")]
 
 

@@ -109,12 +109,60 @@ def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> flo
     return float(positions[j] + frac * step - (i - lo))
 
 
+def half_crossing(c: np.ndarray, i: int, direction: int, *,
+                  stop_above: bool = False) -> float | None:
+    """Where ``c`` first falls below ``c[i] / 2`` walking away from the peak at ``i``.
+
+    The one half-maximum crossing of the package (FWHM of correlation peaks, linewidths
+    of spectral peaks): the first sample below half, walking left (``direction < 0``) or
+    right (``direction > 0``) from ``i``, interpolated linearly with its neighbour
+    towards the peak (values read as float64).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        The curve (correlation, power spectral density).
+    i : int
+        Index of the peak.
+    direction : int
+        ``-1``: the crossing left of the peak, ``+1``: right of it.
+    stop_above : bool
+        Give up (``None``) when the curve rises above ``c[i]`` before it falls to half:
+        the peak sits on the flank of a higher one.
+
+    Returns
+    -------
+    float or None
+        Fractional index of the crossing; ``None`` when there is none (or, with
+        ``stop_above``, a higher sample comes first).
+    """
+    top = float(c[i])
+    half = top / 2.0
+
+    def test(a, b):
+        x = np.asarray(c[a:b], dtype=np.float64)
+        return (x < half) | (x > top) if stop_above else x < half
+
+    if direction < 0:
+        j = _last_index(c, i, test) if i > 0 else -1
+        if j < 0:
+            return None
+    else:
+        j = _first_index(c, i + 1, test) if i + 1 < len(c) else len(c)
+        if j >= len(c):
+            return None
+    cj = float(c[j])
+    if not cj < half:  # above the peak first
+        return None
+    prev = float(c[j - direction])  # the neighbour towards the peak, >= half
+    return j - direction + direction * (prev - half) / (prev - cj)
+
+
 def fwhm(c: np.ndarray, i: int, dt: float) -> float:
     """Full width at half maximum of the peak at ``i`` (not ``scipy.signal.peak_widths``).
 
     The half-maximum level is ``c[i] / 2`` (the correlation baseline is zero); each
-    crossing is the nearest one to the peak, interpolated linearly between the two
-    samples around it (values read as float64).
+    crossing is the nearest one to the peak (:func:`half_crossing`).
 
     Parameters
     ----------
@@ -130,22 +178,50 @@ def fwhm(c: np.ndarray, i: int, dt: float) -> float:
     float, seconds
         NaN when the curve does not fall to half maximum on both sides.
     """
-    peak = float(c[i])
-    half = peak / 2.0
-    n = len(c)
-
-    def below(a, b):
-        return np.asarray(c[a:b], dtype=np.float64) < half
-
-    j = _last_index(c, i, below) if i > 0 else -1            # c[j] < half <= c[j + 1]
-    k = _first_index(c, i + 1, below) if i + 1 < n else n    # c[k - 1] >= half > c[k]
-    if j < 0 or k >= n or peak <= 0:
+    if not float(c[i]) > 0:
         return math.nan
-    cj, cj1 = float(c[j]), float(c[j + 1])
-    ck1, ck = float(c[k - 1]), float(c[k])
-    left = j + (half - cj) / (cj1 - cj)
-    right = k - 1 + (ck1 - half) / (ck1 - ck)
+    left, right = half_crossing(c, i, -1), half_crossing(c, i, 1)
+    if left is None or right is None:
+        return math.nan
     return float((right - left) * dt)
+
+
+def local_maxima(c: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    """Indices of the local maxima of ``c`` in ``[lo, hi)``, in index order.
+
+    The one local-maximum rule of the package: a sample higher than both neighbours, or
+    a flat top (equal samples) higher than the samples on both sides of it, counted once
+    at its middle (``(first + last) // 2``, as :func:`scipy.signal.find_peaks`).  The
+    first and last samples of ``c`` are never maxima; NaN is never part of one.  The
+    neighbours are looked at outside ``[lo, hi)`` too (a maximum of the whole curve).
+
+    Examples
+    --------
+    >>> local_maxima(np.array([0, 2, 1, 3, 3, 3, 0, 5.0]))
+    array([1, 4])
+    """
+    n = len(c)
+    hi = n if hi is None else min(hi, n)
+    lo = max(lo, 0)
+    if hi - lo < 1 or n < 3:
+        return np.zeros(0, dtype=np.intp)
+    # widen the slice until it holds a change of value on both sides (flat tops)
+    a, b = max(lo - 1, 0), min(hi + 1, n)
+    x = np.asarray(c[a:b], dtype=np.float64)
+    while a > 0 and x[0] == x[1]:
+        a = max(0, a - 2 * (b - a))
+        x = np.asarray(c[a:b], dtype=np.float64)
+    while b < n and x[-1] == x[-2]:
+        b = min(n, b + 2 * (b - a))
+        x = np.asarray(c[a:b], dtype=np.float64)
+    d = np.diff(x)
+    moves = np.flatnonzero(d != 0)          # NaN differences count as moves (never peaks)
+    rise = d[moves[:-1]] > 0
+    fall = d[moves[1:]] < 0
+    k = np.flatnonzero(rise & fall)
+    first, last = moves[k] + 1, moves[k + 1]
+    idx = (first + last) // 2 + a
+    return idx[(idx >= lo) & (idx < hi)].astype(np.intp)
 
 
 def central_lobe(c: np.ndarray, i: int) -> tuple[int, int]:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from randlidar_cli.analysis.snr import snr_db, variance
 from randlidar_cli.errors import DataError
 
 #: Fewest radial bins for the fit (three parameters).
@@ -75,7 +76,8 @@ def position_figures(fixed: np.ndarray, scanned: np.ndarray, dt: float,
                      max_lag: float | None, noise_variance: float | None = None
                      ) -> tuple[float, float, float, float]:
     """What one scan position contributes: ``max |C_s|``, its lag, the scanned trace's
-    mean (for the beam profile) and its SNR against a noise variance (NaN without one).
+    mean (for the beam profile) and its SNR against a noise variance (NaN without one;
+    :mod:`~randlidar_cli.analysis.snr`: ``-inf`` when the trace is no stronger than noise).
 
     Parameters
     ----------
@@ -95,7 +97,7 @@ def position_figures(fixed: np.ndarray, scanned: np.ndarray, dt: float,
     fixed, scanned = np.ravel(fixed), np.ravel(scanned)
     correlation, lag = max_abs_correlation(fixed, scanned, dt, max_lag)
     mean = float(np.mean(scanned, dtype=np.float64))
-    snr = (snr_db(float(np.var(scanned, dtype=np.float64)), noise_variance)
+    snr = (snr_db(variance(scanned), noise_variance)
            if noise_variance is not None else math.nan)
     return correlation, lag, mean, snr
 
@@ -125,14 +127,6 @@ def regular_grid(xy: np.ndarray, values: np.ndarray
     out = np.full((ys.size, xs.size), np.nan)
     out[iy, ix] = values
     return out, float(xs[0]), float(dx[0]), float(ys[0]), float(dy[0])
-
-
-def snr_db(trace_variance: float, noise_variance: float) -> float:
-    """SNR in dB of a trace: ``10 log10((var - var_noise) / var_noise)`` (NaN if <= 0)."""
-    signal = trace_variance - noise_variance
-    if noise_variance <= 0 or signal <= 0:
-        return math.nan
-    return 10.0 * math.log10(signal / noise_variance)
 
 
 # ------------------------------------------------------------------------ the scan

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from randlidar_cli.analysis import bandwidth
+from randlidar_cli.analysis.peakshape import half_crossing, local_maxima
 from randlidar_cli.analysis.spectrum import Spectrum
 from randlidar_cli.errors import DataError
 from randlidar_cli.units import format_quantity as _q
@@ -126,12 +127,13 @@ def find_peaks(band: np.ndarray, df: float, k0: int, count: int,
                candidates: int = 4000) -> list[Peak]:
     """The ``count`` strongest distinct peaks of ``band`` (bin 0 at ``k0 * df``)."""
     p = band
-    inner = np.flatnonzero((p[1:-1] > p[:-2]) & (p[1:-1] >= p[2:])) + 1
+    inner = local_maxima(p)
     if inner.size > candidates:
         inner = inner[np.argpartition(p[inner], -candidates)[-candidates:]]
     out: list[Peak] = []
     for i in inner[np.argsort(p[inner])[::-1]]:
-        left, right = _half_crossing(p, int(i), -1), _half_crossing(p, int(i), 1)
+        left = half_crossing(p, int(i), -1, stop_above=True)
+        right = half_crossing(p, int(i), 1, stop_above=True)
         if left is None or right is None:
             continue
         offset = 0.0
@@ -144,27 +146,6 @@ def find_peaks(band: np.ndarray, df: float, k0: int, count: int,
         if len(out) >= count:
             break
     return out
-
-
-def _half_crossing(p: np.ndarray, i: int, direction: int) -> float | None:
-    """Interpolated index where ``p`` first falls below ``p[i] / 2`` walking away from
-    ``i``; ``None`` if it rises above ``p[i]`` first or never falls."""
-    half, top, width = 0.5 * float(p[i]), float(p[i]), 64
-    while True:
-        lo, hi = (i + 1, min(p.size, i + 1 + width)) if direction > 0 else \
-                 (max(0, i - width), i)
-        seg = p[lo:hi] if direction > 0 else p[lo:hi][::-1]
-        below, higher = np.flatnonzero(seg < half), np.flatnonzero(seg > top)
-        if higher.size and (not below.size or higher[0] < below[0]):
-            return None
-        if below.size:
-            j = i + direction * (int(below[0]) + 1)
-            prev = float(p[j - direction])
-            frac = (prev - half) / (prev - float(p[j]))
-            return j - direction + direction * frac
-        if hi - lo < width:
-            return None
-        width *= 4
 
 
 def comb_spacing(band: np.ndarray, df: float, k0: int, peak_freqs: list[float],

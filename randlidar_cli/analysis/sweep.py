@@ -10,7 +10,6 @@ sees (its correlation hardly changes).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,17 +66,6 @@ def add_noise(x: np.ndarray, snr_db: float, rng: np.random.Generator,
     else:
         raise ValueError(f"unknown noise {noise!r} (shaped, white)")
     return clean + n * 10.0 ** (-snr_db / 20.0)
-
-
-def measured_snr_db(trace: np.ndarray, noise_only: np.ndarray) -> float:
-    """SNR (dB) of a trace against a noise-only capture: ``(var - var_n) / var_n``."""
-    var, var_n = float(np.var(np.asarray(trace, np.float64))), float(
-        np.var(np.asarray(noise_only, np.float64)))
-    if var_n <= 0:
-        raise DataError("the noise capture has no variance")
-    if var <= var_n:
-        return -math.inf
-    return 10.0 * math.log10((var - var_n) / var_n)
 
 
 def _row(results: list[tuple[float, RangeResult]]) -> SweepResult:

@@ -8,6 +8,7 @@ from randlidar_cli.cli.options import (
     POSITIVE_SECONDS,
     channel_option,
     json_option,
+    max_lag_option,
     npy_dt_option,
     output_option,
     plot_option,
@@ -17,8 +18,7 @@ from randlidar_cli.cli.tables import table_options
 
 @click.command("autocorr")
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--max-lag", type=POSITIVE_SECONDS, default="10ns", show_default=True,
-              help="Largest lag (several cavity round trips).")
+@max_lag_option("The correlation is computed for lags 0 to --max-lag.")
 @click.option("--window", type=POSITIVE_SECONDS, default=None, metavar="TIME",
               help="Correlate consecutive windows of this length and average them "
                    "(the paper: 200ns) [default: the whole record, at most 2**22 samples "

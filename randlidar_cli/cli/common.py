@@ -8,11 +8,10 @@ and ``--plot`` behave the same everywhere.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from randlidar_cli.cli.progress import progress_bar  # noqa: F401 - used by commands
 from randlidar_cli.errors import DataError
 
 
@@ -56,45 +55,6 @@ def select(capture, labels: Sequence[str] = ()) -> list:
             where = f"segment {bad[0]}, sample {bad[1]}" if len(bad) == 2 else f"sample {bad[0]}"
             raise DataError(f"{capture.path.name}: {w.label}: non-finite value at {where}")
     return chosen
-
-
-@contextmanager
-def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a rich bar on stderr.
-
-    Parameters
-    ----------
-    description : str
-        Text shown left of the bar (e.g. the file and channel).
-    delay : float, s
-        The bar appears only once the task has run this long (quick runs print nothing).
-
-    Yields
-    ------
-    callable
-        ``progress(done, total)``, for an analysis's ``progress`` argument.
-    """
-    start = time.monotonic()
-    state: dict = {}
-
-    def update(done: int, total: int) -> None:
-        if "bar" not in state:
-            if time.monotonic() - start < delay or done >= total:
-                return
-            from rich.progress import Progress
-
-            from randlidar_cli.cli.options import stderr_console
-
-            state["bar"] = Progress(console=stderr_console(), transient=True)
-            state["bar"].start()
-            state["task"] = state["bar"].add_task(description, total=total)
-        state["bar"].update(state["task"], completed=done, total=total)
-
-    try:
-        yield update
-    finally:
-        if "bar" in state:
-            state["bar"].stop()
 
 
 def with_context(path: str | Path, label: str, exc: Exception) -> str:

@@ -9,6 +9,7 @@ from randlidar_cli.cli.options import (
     POSITIVE_SECONDS,
     SECONDS,
     json_option,
+    max_lag_option,
     output_option,
     plot_option,
 )
@@ -23,9 +24,7 @@ from randlidar_cli.cli.tables import table_options
               help="Use the first window of this length (e.g. 200ns); default whole records.")
 @click.option("--min-distance", type=METRES, help="Range gate: nearest distance.")
 @click.option("--max-distance", type=METRES, help="Range gate: farthest distance.")
-@click.option("--max-lag", type=POSITIVE_SECONDS, default=10e-9, show_default=True,
-              help="Gate +-max-lag on the true lag (t0 included) when no distance gate "
-                   "is given (seconds).")
+@max_lag_option("The gate on the true lag (t0 included) when no distance gate is given.")
 @click.option("--offset", type=SECONDS, default=0.0, show_default=True,
               help="Zero offset tau0 for the distance gate.")
 @click.option("--group-index", type=float, default=1.0, show_default=True,
@@ -44,13 +43,12 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     Records are put on one grid as for `range` (--resample; cropped to their common time
     span) and the gate applies to the true lag, t0 of each record included.
     """
-    from randlidar_cli.analysis.crosstalk import crosstalk_records, gate_from_distances
+    from randlidar_cli.analysis.crosstalk import crosstalk_records
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.pairing import name, resolve_pairs
     from randlidar_cli.errors import DataError
     from randlidar_cli.results import Curve, Result
 
-    gate = gate_from_distances(min_distance, max_distance, max_lag, offset, group_index)
     results = []
     for paths, channel_pairs in resolve_pairs(inputs, signal, reference, pairs):
         sigs, refs, index = [], [], []
@@ -65,9 +63,10 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
         try:
             res = crosstalk_records(
                 [w.samples for w in sigs], [w.samples for w in refs],
-                [w.dt for w in records], [w.t0 for w in records], gate, pairs=index,
+                [w.dt for w in records], [w.t0 for w in records], pairs=index,
                 names=[name(p, w) for p, w in zip(where, records, strict=True)],
-                window_s=window, resample=resample)
+                min_distance_m=min_distance, max_distance_m=max_distance, max_lag_s=max_lag,
+                offset_s=offset, n_group=group_index, window_s=window, resample=resample)
         except DataError as exc:  # name the file unless the message already does
             text = str(exc)
             raise DataError(text if text.startswith(paths[0].name)
@@ -79,7 +78,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
         results.append(Result("crosstalk", summary,
                               {"max_correlation": res.max_correlation,
                                "lag_s": Curve(res.lag_s, "s")},
-                              {}, {"gate_s": list(gate), "window_s": window,
+                              {}, {"gate_s": list(res.gate_s), "window_s": window,
                                    "resample": resample}, sorted(set(paths))))
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))

@@ -6,10 +6,10 @@ import click
 
 from randlidar_cli.cli.options import (
     HERTZ,
-    NONNEGATIVE_SECONDS,
     POSITIVE_METRES,
     POSITIVE_SECONDS,
     json_option,
+    max_lag_option,
     output_option,
     plot_option,
 )
@@ -62,11 +62,10 @@ def _floats(text: str, unit: str) -> tuple[float, ...]:
               help="Smallest M in the power-law fits (M >> 1).")
 @click.option("--repeats", type=click.IntRange(1), default=1, show_default=True,
               help="Consecutive windows per realisation.")
-@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default="10ns", show_default=True,
-              help="Largest |lag| searched, the same at every T (a value longer than the "
-                   "window searches every lag). Searching every lag of the window makes the "
-                   "maximum of pure noise grow with T (about sqrt(2 ln L) for L lags), "
-                   "which flattens the slopes versus T and the exponents versus M.")
+@max_lag_option("The same at every T (a value longer than the window searches every "
+                "lag). Searching every lag of the window makes the maximum of pure noise "
+                "grow with T (about sqrt(2 ln L) for L lags), which flattens the slopes "
+                "versus T and the exponents versus M.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--w0", type=POSITIVE_METRES, default="150um", show_default=True,
               help="Fundamental beam radius at the output coupler.")
@@ -115,19 +114,11 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
 
 
 def _run(params) -> dict:
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    from randlidar_cli.analysis.interference import run_study
+    from randlidar_cli.cli.progress import progress_bar
 
-    from randlidar_cli.analysis.interference import run_study, work_units
-    from randlidar_cli.cli.options import stderr_console
-
-    console = stderr_console()
-    columns = (TextColumn("interference study"), BarColumn(),
-               TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True,
-                  disable=not console.is_terminal) as bar:
-        task = bar.add_task("study", total=work_units(params))
-        return run_study(params, lambda done, total: bar.update(task, completed=done,
-                                                                 total=total))
+    with progress_bar("interference study") as progress:
+        return run_study(params, progress)
 
 
 KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference", "M", "inc",

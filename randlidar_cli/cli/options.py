@@ -81,6 +81,17 @@ def plot_option(f: Callable) -> Callable:
                         help="Draw the result to this PNG file.")(f)
 
 
+def max_lag_option(more: str = "", default: str = "10ns") -> Callable[[Callable], Callable]:
+    """``--max-lag TIME``: the largest |lag| searched, the same option in every command.
+
+    Non-negative (``0s``: zero lag only), 10 ns by default (several round trips of the
+    paper's 2.67 ns cavity); ``more`` is what the lag range means for this command.
+    """
+    text = "Largest |lag| searched (non-negative; 0s: zero lag only)."
+    return click.option("--max-lag", type=NONNEGATIVE_SECONDS, default=default,
+                        show_default=True, help=f"{text} {more}".strip())
+
+
 def echo_json(obj: Any) -> None:
     """One JSON object on one line of stdout (NaN written as null)."""
     from randlidar_cli.jsonio import dumps

@@ -125,6 +125,7 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     """
     import sys
 
+    from randlidar_cli.cli.progress import progress_bar
     from randlidar_cli.simulate import DetectionParams, LaserParams, run_scene
     from randlidar_cli.simulate.scenes import SceneConfig, SimulationError
 
@@ -159,11 +160,8 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         coherent=not o["incoherent"], scan_step_m=o["scan_step"],
         scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"], fmt=fmt)
 
-    def progress(done: int, total: int) -> None:
-        if total > 1:
-            click.echo(f"\r{done}/{total} captures", err=True, nl=done == total)
-
-    truth = run_scene(cfg, output_dir, force=force, progress=progress)
+    with progress_bar(f"simulate {scene}: captures") as progress:
+        truth = run_scene(cfg, output_dir, force=force, progress=progress)
     for capture in truth["captures"]:
         sys.stdout.write(f"{output_dir.rstrip('/')}/{capture['file']}\n")
     channels = truth["channels"]

@@ -8,9 +8,9 @@ import click
 
 from randlidar_cli.cli.options import (
     METRES,
-    NONNEGATIVE_SECONDS,
     POSITIVE_METRES,
     json_option,
+    max_lag_option,
     output_option,
     plot_option,
 )
@@ -28,11 +28,10 @@ EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x
               help="Label of the fixed detector's trace.")
 @click.option("--scanned", "scanned_label", default="Channel 2", show_default=True,
               metavar="LABEL", help="Label of the scanned detector's trace.")
-@click.option("--max-lag", type=NONNEGATIVE_SECONDS, default="10ns", show_default=True,
-              help="Largest |lag| searched for the maximal correlation. The maximum over "
-                   "many lags has a noise floor that the constant background does not fully "
-                   "absorb: on simulated scans the HWHM comes out 5-15% below the zero-lag "
-                   "value; use 0s when the two detectors are time-aligned.")
+@max_lag_option("The maximum over many lags has a noise floor that the constant "
+                "background does not fully absorb: on simulated scans the HWHM comes out "
+                "5-15% below the zero-lag value; use 0s when the two detectors are "
+                "time-aligned.")
 @click.option("--bin-width", type=POSITIVE_METRES,
               help="Radial bin width; default the scan's nearest-neighbour spacing.")
 @click.option("--spacing-factor", type=click.FloatRange(min=0, min_open=True), default=2.0,
@@ -94,18 +93,14 @@ def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
 
     from randlidar_cli.analysis import spatial
     from randlidar_cli.cli.common import load_capture, select
-    from randlidar_cli.cli.options import stderr_console
+    from randlidar_cli.cli.progress import progress_bar
     from randlidar_cli.errors import DataError
     from randlidar_cli.io.manifest import read_manifest
 
     manifest = read_manifest(path)
     n = len(manifest.files)
     corr, lag, mean_v, snr = (np.full(n, np.nan) for _ in range(4))
-    console = stderr_console()
-    from rich.progress import Progress
-
-    with Progress(console=console, transient=True, disable=not console.is_terminal) as bar:
-        task = bar.add_task(f"{path.name}", total=n)
+    with progress_bar(path.name) as progress:
         for i, file in enumerate(manifest.files):
             capture = load_capture(file)
             fixed, scanned = select(capture, [fixed_label, scanned_label])
@@ -114,7 +109,7 @@ def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
                                 f"different sample intervals")
             corr[i], lag[i], mean_v[i], snr[i] = spatial.position_figures(
                 fixed.samples, scanned.samples, fixed.dt, max_lag, noise_var)
-            bar.advance(task)
+            progress(i + 1, n)
     fixed_xy = fixed_position or manifest.fixed_m
     result = spatial.analyse_scan(manifest.xy_m, corr, fixed=fixed_xy, bin_width=bin_width,
                                   spacing_factor=spacing_factor, spacing=spacing,

@@ -73,7 +73,8 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
     `range`.
     """
-    from randlidar_cli.analysis.sweep import measured_snr_db, sweep_added_noise, sweep_results
+    from randlidar_cli.analysis.snr import measured_snr_db
+    from randlidar_cli.analysis.sweep import sweep_added_noise, sweep_results
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.pairing import pair_errors, resolve_pairs
     from randlidar_cli.cli.range import range_waveforms
