@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "autocorr": ("autocorr", "Intensity autocorrelation: FWHM, side peaks, TDS."),
     "range": ("range", "Distance from signal and reference traces by cross-correlation."),
     "crosstalk": ("crosstalk", "Maximal correlation of every signal with every reference."),
+    "image": ("image", "Depth images and point clouds from many channels' S/R pairs."),
     "sweep": ("sweep", "Precision, peak-sidelobe ratio and detection probability vs SNR."),
     "spatial": ("spatial", "Spatial correlation width and channel count from a scan."),
     "interference": ("interference", "Numerical study of cross-channel interference."),

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from randlidar_cli.plotting.cavity import autocorr_figure, spectrum_figure, trace_figure
+from randlidar_cli.plotting.image import depth_figure
 from randlidar_cli.plotting.ranging import (
     crosstalk_matrix_figure,
     crosstalk_pairs_figure,
@@ -23,9 +24,9 @@ from randlidar_cli.plotting.ranging import (
 from randlidar_cli.plotting.spatial import interference_figure, spatial_figure
 
 __all__ = ["FIGURES", "autocorr_figure", "captioned_png", "crosstalk_matrix_figure",
-           "crosstalk_pairs_figure", "draw", "figure_png", "figures", "interference_figure",
-           "spatial_figure", "spectrum_figure", "sweep_figure", "trace_figure",
-           "xcorr_figure"]
+           "crosstalk_pairs_figure", "depth_figure", "draw", "figure_png", "figures",
+           "interference_figure", "spatial_figure", "spectrum_figure", "sweep_figure",
+           "trace_figure", "xcorr_figure"]
 
 #: Figures drawn for each result kind, in order (each may return None: not drawn).
 FIGURES: dict[str, tuple[Callable, ...]] = {
@@ -36,6 +37,7 @@ FIGURES: dict[str, tuple[Callable, ...]] = {
     "sweep": (sweep_figure,),
     "spatial": (spatial_figure,),
     "interference": (interference_figure,),
+    "image": (depth_figure,),
 }
 
 

@@ -1,0 +1,122 @@
+"""``randlidar image``: depth images, channel tables and point clouds from many channels."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from randlidar_cli.cli.options import json_option, output_option
+from randlidar_cli.cli.range import PSL_HELP, offset_from, ranging_options
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+@click.command("image", epilog=PSL_HELP)
+@click.argument("captures", nargs=-1, required=True)
+@click.option("--layout", required=True, type=click.Path(dir_okay=False),
+              help="CSV, one row per channel: channel (k for S<k>/R<k>, or SIGNAL:REFERENCE) "
+                   "and x_m,y_m (parallel beams) or azimuth_rad,elevation_rad (diverging).")
+@ranging_options
+@click.option("--min-probability", type=click.FloatRange(0, 1), default=0.5,
+              show_default=True,
+              help="A channel is detected (drawn) when detected in this fraction of frames.")
+@click.option("--workers", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="FFT threads.")
+@click.option("--depth", "depth_path", type=click.Path(dir_okay=False),
+              help="Draw the median depth image to this .png, .pdf or .svg file.")
+@click.option("--cloud", "cloud_path", type=click.Path(dir_okay=False),
+              help="Write one point per detected channel and frame: .las, .laz, .ply, .csv.")
+@click.option("--per-channel", is_flag=True,
+              help="With --json: one line per channel instead of one per frame.")
+@json_option
+@output_option
+def command(captures, layout, window, min_distance, max_distance, offset, calibrate,
+            at_distance, group_index, method, threshold, tolerance, min_probability, workers,
+            depth_path, cloud_path, per_channel, as_json, output, force):
+    """Depth images from the S<k>/R<k> pairs of hundreds of channels.
+
+    CAPTURES (globs welcome) are consecutive acquisitions of the layout's channels; every
+    window (--window, or every record/segment) is a frame.  Per channel and frame:
+    distance (NaN when not detected), PSL, detected; per channel: median distance over
+    detected frames, precision (std), detection probability, and a mixed-echo flag when
+    the frame-averaged correlation shows a second target.  A regular layout is one pixel
+    per channel; scattered channels are binned (the method is stored and printed).
+    -o stores the images (frames, ny, nx), tables and layout; --depth draws the median
+    depth; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
+    """
+    from randlidar_cli.analysis.image_result import image
+    from randlidar_cli.cli.common import progress_bar
+    from randlidar_cli.cli.pairing import expand
+    from randlidar_cli.errors import DataError
+
+    del tolerance   # detection here is per frame (PSL); no distance window applies
+    for path, suffixes, what in ((depth_path, FIGURE_SUFFIXES, "--depth"),
+                                 (cloud_path, (".las", ".laz", ".ply", ".csv"), "--cloud")):
+        if path and Path(path).suffix.lower() not in suffixes:
+            raise DataError(f"{what} {Path(path).name}: must end in {', '.join(suffixes)}")
+        if path and Path(path).exists() and not force:
+            raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
+    options = dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
+                   n_group=group_index, threshold_db=threshold, method=method)
+    tau0 = offset_from(calibrate, at_distance, offset, options, (None, None, ()))
+    paths = expand(captures)
+    with progress_bar(f"image: {len(paths)} capture(s)") as progress:
+        result = image(paths, layout, min_probability=min_probability, progress=progress,
+                       offset_s=tau0, workers=workers, **options)
+    if output:
+        result.save(output, force=force)
+    if depth_path:
+        _draw(result, Path(depth_path))
+    if cloud_path:
+        from randlidar_cli.io.cloud import write_cloud
+
+        write_cloud(result.points(), cloud_path, force=force)
+    if as_json:
+        from randlidar_cli.cli.options import echo_json
+
+        for line in (result.channel_summaries() if per_channel else result.frame_summaries()):
+            echo_json(line)
+    else:
+        _render(result.summary())
+
+
+def _draw(result, path: Path) -> None:
+    from randlidar_cli.io import atomic_path
+    from randlidar_cli.plotting._common import pyplot
+    from randlidar_cli.plotting.image import depth_figure
+
+    fig = depth_figure(result.to_result())
+    plt = pyplot()
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=path.suffix[1:].lower(), dpi=150)
+    finally:
+        plt.close(fig)
+
+
+def _render(s: dict) -> None:
+    from rich import box
+    from rich.table import Table
+
+    from randlidar_cli.cli.options import stdout_console
+    from randlidar_cli.units import format_quantity as q
+
+    table = Table(title=f"Depth image: {', '.join(s['captures'])}", title_justify="left",
+                  box=box.SIMPLE_HEAD, show_header=False, caption=s["gridding"],
+                  caption_justify="left")
+    table.add_column("figure", no_wrap=True)
+    table.add_column("value")
+    rows = [("channels x frames", f"{s['channels']} x {s['frames']}"),
+            ("image", f"{s['nx']} x {s['ny']} pixels "
+                      f"({'regular' if s['regular_grid'] else 'binned'})"),
+            ("detected channels", f"{s['detected_channels']} of {s['channels']}"),
+            ("median distance", q(s["median_distance_m"], "m")),
+            ("distance range",
+             f"{q(s['min_distance_m'], 'm')} to {q(s['max_distance_m'], 'm')}"),
+            ("median precision", q(s["median_precision_m"], "m")),
+            ("mean detection probability", f"{s['mean_detection_probability']:.3f}"),
+            ("mixed echoes (second target)", str(s["mixed_channels"]))]
+    for row in rows:
+        table.add_row(*row)
+    stdout_console().print(table)
