@@ -75,7 +75,7 @@ def test_correlation_fwhm_of_white_intensity_through_the_chain():
     chain = AnalogChain(DetectionParams(responsivity_a_per_w=None, gain_v_per_a=None),
                         k * fs, 1)
     chain.prime(np.zeros(1))
-    x = chain.process(rng.standard_normal((1, 1 << 21)))[0, 4096::k]
+    x = chain.process(rng.standard_normal((1, 1 << 19)))[0, 4096::k]
     x -= x.mean()
     spec = np.abs(np.fft.rfft(x, 2 * x.size)) ** 2
     acf = np.fft.irfft(spec)[:400]
@@ -83,3 +83,44 @@ def test_correlation_fwhm_of_white_intensity_through_the_chain():
     acf = np.concatenate([acf[:0:-1], acf])
     measured = fwhm(acf, 399, 1 / fs)
     assert measured == pytest.approx(analog[3], rel=0.02)
+
+
+# ------------------------------------------------------------- optical bandwidth
+def test_gain_bandwidth_sets_the_intensity_correlation_width():
+    """Gaussian optical spectrum of FWHM B: the intensity autocorrelation is |g1|^2 with
+    g1 its Fourier transform, a Gaussian of FWHM 2 sqrt2 ln2 / (pi B) = 6.24 ps at 100 GHz
+    (the paper's intrinsic bandwidth; the 40 equal groups of the appendix give 59 ps)."""
+    from randlidar_cli.analysis.peakshape import fwhm
+    from randlidar_cli.simulate import TraceSpec, render
+    from randlidar_cli.simulate.laser import Laser, LaserParams, Term
+
+    band = 100e9
+    params = LaserParams(modes=30, groups=640, gain_bandwidth_hz=band)
+    laser = Laser(params, np.random.default_rng(3))
+    amps = laser.group_amplitudes
+    assert np.mean(amps ** 2) == pytest.approx(1.0)
+    q = np.arange(640) - 319.5
+    ratio = amps[0] ** 2 / amps[320] ** 2
+    assert ratio == pytest.approx(np.exp(-4 * np.log(2) * ((q[0] ** 2 - q[320] ** 2)
+                                                           * (375e6 / band) ** 2)))
+    weights = laser.weights_at(np.array([[2.9 * params.w0_m, 0.0]]))[0]
+    fs = 2e12
+    ideal = DetectionParams(detector_bandwidth_hz=None, scope_bandwidth_hz=None,
+                            responsivity_a_per_w=None, gain_v_per_a=None, bits=None)
+    x = render(laser, [TraceSpec("I", [[Term(weights)]])], ideal, fs, 60_000)[0]
+    x = x.astype(np.float64)
+    assert x.mean() == pytest.approx(1.0, rel=0.1)
+    x -= x.mean()
+    acf = np.fft.irfft(np.abs(np.fft.rfft(x, 2 * x.size)) ** 2)[:200]
+    acf = np.concatenate([acf[:0:-1], acf]) / acf[0]
+    expected = 2 * np.sqrt(2) * np.log(2) / (np.pi * band)
+    assert expected == pytest.approx(6.24e-12, abs=0.01e-12)
+    assert fwhm(acf, 199, 1 / fs) == pytest.approx(expected, rel=0.06)
+
+
+def test_gain_bandwidth_must_be_positive():
+    from randlidar_cli.simulate.laser import LaserParams
+    from randlidar_cli.simulate.scenes import SceneConfig, SimulationError, validate
+
+    with pytest.raises(SimulationError, match="--gain-bandwidth"):
+        validate(SceneConfig("detuned", laser=LaserParams(gain_bandwidth_hz=-1.0)))

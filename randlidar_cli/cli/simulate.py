@@ -79,6 +79,10 @@ class Position(click.ParamType):
               help="Longitudinal mode groups Q.")
 @click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
               help="Free spectral range.")
+@click.option("--gain-bandwidth", type=HERTZ,
+              help="FWHM of the optical spectrum: Gaussian power over the longitudinal "
+                   "groups (the paper measures 100 GHz; e.g. --groups 640 --gain-bandwidth "
+                   "100GHz) [default: every group equal].")
 @click.option("--transverse-spread", type=float,
               help="Transverse modes fill this fraction of an FSR [default: 1, degenerate "
                    "0.02].")
@@ -149,7 +153,8 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     cfg = SceneConfig(
         scene=scene, seed=seed,
         laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],
-                          wavelength_m=o["wavelength"], w0_m=o["w0"]),
+                          wavelength_m=o["wavelength"], w0_m=o["w0"],
+                          gain_bandwidth_hz=o["gain_bandwidth"]),
         spread=o["transverse_spread"], detection=detection,
         sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
         reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],

@@ -61,6 +61,12 @@ class LaserParams:
         Emission wavelength (sets the Rayleigh range for the unisolated propagation).
     w0_m : float, metres
         Fundamental-mode beam radius at the output coupler.
+    gain_bandwidth_hz : float or None, Hz
+        FWHM of the optical spectrum: the power of longitudinal group ``q`` follows a
+        Gaussian of this FWHM centred on the middle group (the gain curve); ``None``
+        (the appendix's model) gives every group the same power.  The paper's measured
+        emission width is 0.4 nm = 100 GHz ("Axial resolution"): ``groups=640,
+        gain_bandwidth_hz=100e9`` spans 240 GHz (edge groups at 1.8 % of the peak).
     """
 
     modes: int = 300
@@ -69,10 +75,17 @@ class LaserParams:
     spread: float = 1.0
     wavelength_m: float = 1064e-9
     w0_m: float = 150e-6
+    gain_bandwidth_hz: float | None = None
 
     def as_dict(self) -> dict:
         """Parameters as a JSON-ready dict with unit-suffixed keys."""
-        return asdict(self)
+        out = asdict(self)
+        out["group_power_definition"] = (
+            "equal power in every longitudinal group" if self.gain_bandwidth_hz is None
+            else "power of group q proportional to exp(-4 ln2 ((q - (Q-1)/2) FSR / "
+                 "gain_bandwidth)^2) (Gaussian optical spectrum of FWHM gain_bandwidth), "
+                 "mean 1 over the Q groups")
+        return out
 
 
 @dataclass(frozen=True)
@@ -116,6 +129,8 @@ class Laser:
         self.frequencies = groups + offsets
         #: Mode phases, shape ``(M, Q)``, radians in [0, 2 pi).
         self.phases = rng.uniform(0.0, 2.0 * np.pi, size=(m_count, q_count))
+        #: Field amplitude of every longitudinal group, shape ``(Q,)``; mean power 1.
+        self.group_amplitudes = group_amplitudes(params)
 
     @property
     def bandwidth_hz(self) -> float:
@@ -162,7 +177,22 @@ class Laser:
             delay_phase = _cycles(self.frequencies, -term.delay_s)
             total += np.asarray(term.weights)[:, np.newaxis] * np.exp(
                 -1j * (self.phases + 2.0 * np.pi * delay_phase))
-        return total.ravel()
+        return (total * self.group_amplitudes[np.newaxis, :]).ravel()
+
+
+def group_amplitudes(params: LaserParams) -> np.ndarray:
+    """Field amplitude of each longitudinal group (``(Q,)``, mean squared value 1).
+
+    Ones without a gain bandwidth; else ``sqrt`` of the Gaussian power envelope
+    ``exp(-4 ln2 ((q - (Q-1)/2) FSR / B)^2)`` scaled to mean power 1, so a channel's mean
+    intensity stays 1 (:meth:`Laser.weights_at`).
+    """
+    q = np.arange(params.groups, dtype=np.float64)
+    if params.gain_bandwidth_hz is None:
+        return np.ones(q.size)
+    detuning = (q - 0.5 * (params.groups - 1)) * params.fsr_hz / params.gain_bandwidth_hz
+    power = np.exp(-4.0 * np.log(2.0) * detuning ** 2)
+    return np.sqrt(power / power.mean())
 
 
 def _cycles(frequencies: np.ndarray, time: float) -> np.ndarray:

@@ -130,6 +130,8 @@ def validate(cfg: SceneConfig) -> None:
         (las.fsr_hz > 0 and las.w0_m > 0 and las.wavelength_m > 0,
          "--fsr, --w0 and --wavelength must be positive"),
         (cfg.spread is None or cfg.spread >= 0, "--transverse-spread must not be negative"),
+        (las.gain_bandwidth_hz is None or las.gain_bandwidth_hz > 0,
+         "--gain-bandwidth must be positive"),
         (cfg.duration_s > 0 and cfg.sample_rate_hz > 0, "duration and sample rate must be > 0"),
         (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
         (all(d >= 0 for d in cfg.distances_m),
