@@ -124,3 +124,54 @@ def test_gain_bandwidth_must_be_positive():
 
     with pytest.raises(SimulationError, match="--gain-bandwidth"):
         validate(SceneConfig("detuned", laser=LaserParams(gain_bandwidth_hz=-1.0)))
+
+
+# ------------------------------------------------------------------------ the beam
+def test_thermal_mode_powers_make_the_gaussian_schell_model_beam():
+    """Mode powers t**(2p+|l|) (untruncated) are the coherent modes of a Gaussian
+    Schell-model source: mean intensity exp(-2 r^2 / w^2), w^2 = w0^2 (1 + t) / (1 - t)."""
+    from randlidar_cli.simulate.laser import Laser, LaserParams
+    from randlidar_cli.simulate.scan import mean_intensity
+
+    t, w0 = 0.8, 100e-6
+    laser = Laser(LaserParams(modes=3321, groups=2, mode_power_ratio=t, w0_m=w0),
+                  np.random.default_rng(0))  # orders 0..80: t**80 = 2e-8
+    r = np.linspace(0, 3 * w0 * 3, 40)
+    profile = mean_intensity(laser, np.column_stack([r, 0 * r]))
+    w = w0 * np.sqrt((1 + t) / (1 - t))
+    np.testing.assert_allclose(profile / profile[0], np.exp(-2 * r ** 2 / w ** 2), atol=2e-3)
+
+
+def test_the_paper_beam_has_a_9p8mm_fwhm_and_light_at_7mm():
+    from randlidar_cli.simulate.laser import Laser, LaserParams
+    from randlidar_cli.simulate.scan import PAPER_BEAM, mean_intensity
+
+    laser = Laser(LaserParams(groups=2, **PAPER_BEAM), np.random.default_rng(0))
+    r = np.linspace(0, 9e-3, 181)  # detector plane, x6.7
+    profile = mean_intensity(laser, np.column_stack([r / 6.7, 0 * r]))
+    profile /= profile[0]
+    half = np.interp(0.5, profile[::-1], r[::-1])
+    assert 2 * half == pytest.approx(9.8e-3, rel=0.01)
+    assert np.interp(7e-3, r, profile) > 0.15
+
+
+def test_scan_noise_is_set_once_at_the_beam_centre_and_works_past_the_edge(tmp_path):
+    from randlidar_cli.simulate import run_scene
+    from randlidar_cli.simulate.scenes import SceneConfig
+
+    cfg = SceneConfig("scan", positions_m=((4.0e-3, 0.0),), scan_step_m=1.5e-3,
+                      scan_extent_m=1.5e-3, duration_s=40e-9, sample_rate_hz=32e9,
+                      snr_db=(10.0,), noise_at_centre=True)
+    truth = run_scene(cfg, tmp_path)  # equal-power modes: hard edge near 4.9 mm
+    traces = [t for c in truth["captures"] for t in c["traces"]]
+    sigmas = {round(t["noise_sigma_v"], 12) for t in traces}
+    assert len(sigmas) == 1  # one noise level for the whole scan
+    levels = np.array([t["mean_intensity"] for t in traces])
+    snrs = np.array([t["snr_db"] for t in traces])
+    assert levels.min() < 1e-3  # positions past the beam's edge are written
+    bright = levels > 0.3
+    # SNR follows the mean intensity: 20 log10(I / I_centre) below the centre's 10 dB,
+    # within the speckle contrast of 40 ns traces
+    np.testing.assert_allclose(snrs[bright], 10 + 20 * np.log10(levels[bright]), atol=2.0)
+    assert snrs[levels < 1e-2].max() < -20
+    assert truth["scan"]["noise_at_centre"] is True

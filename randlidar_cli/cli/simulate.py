@@ -116,6 +116,15 @@ class Position(click.ParamType):
               help="scan: keep the physical mean-intensity profile (Channel 2's mean is "
                    "I(r)/I(fixed), so the scan measures the beam) instead of scaling "
                    "every position to mean intensity 1.")
+@click.option("--noise-at-centre", is_flag=True,
+              help="scan: one noise level for the whole scan, set by --snr at the beam "
+                   "centre (a real detector's fixed noise), with the beam's mean "
+                   "intensity relative to the centre: the SNR falls across the beam and "
+                   "positions past its edge still get noise.")
+@click.option("--mode-power-ratio", type=float, default=1.0, show_default=True,
+              help="Power of transverse mode (p,l) relative to the fundamental: "
+                   "RATIO**(2p+|l|); 1: equal power (the appendix); the paper's 9.8 mm "
+                   "beam (Fig. 3): --modes 1596 --mode-power-ratio 0.97 --w0 175um.")
 def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opts) -> None:
     """Write synthetic random-LiDAR captures with a known answer.
 
@@ -154,7 +163,8 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         scene=scene, seed=seed,
         laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],
                           wavelength_m=o["wavelength"], w0_m=o["w0"],
-                          gain_bandwidth_hz=o["gain_bandwidth"]),
+                          gain_bandwidth_hz=o["gain_bandwidth"],
+                          mode_power_ratio=o["mode_power_ratio"]),
         spread=o["transverse_spread"], detection=detection,
         sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
         reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],
@@ -163,7 +173,8 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         radius_w0=o["radius"], attenuation_db=o["attenuation"],
         group_index=o["group_index"], isolation=not o["no_isolation"],
         coherent=not o["incoherent"], scan_step_m=o["scan_step"],
-        scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"], fmt=fmt)
+        scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"],
+        noise_at_centre=o["noise_at_centre"], fmt=fmt)
 
     with progress_bar(f"simulate {scene}: captures") as progress:
         truth = run_scene(cfg, output_dir, force=force, progress=progress)

@@ -212,6 +212,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
                             bandwidth_hz=detection.scope_bandwidth_hz)
     captures: list[dict] = []
     total = sum(len(job.outputs) for job in jobs)
+    fixed_sigma = _fixed_noise(cfg, laser, detection)
     for ji, job in enumerate(jobs):
         clean = render(laser, job.traces, detection, fs, points, job.t_start_s)
         k = render_plan(laser, job.traces, detection, fs, points).oversample
@@ -221,11 +222,14 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
                 spec = job.traces[index]
                 rng = np.random.default_rng([cfg.seed, 1, ji, oi, ti])
                 noise = NoiseSource(detection, fs, k, rng) if snr is not None else None
-                dig = digitise(clean[index], detection, snr, rng, noise=noise)
+                sigma = fixed_sigma.get(snr)
+                dig = digitise(clean[index], detection, snr, rng, noise=noise, sigma_v=sigma)
                 waves.append(Waveform(raw=dig.raw, dt=1.0 / fs, t0=0.0, label=spec.label,
                                       y_units="V", y_increment=dig.y_increment,
                                       y_origin=dig.y_origin, instrument=instrument))
-                infos.append({"label": spec.label, **spec.info, "snr_db": snr,
+                extra = {} if sigma is None else {
+                    "snr_at_centre_db": snr, "snr_db": _snr_of(clean[index], sigma)}
+                infos.append({"label": spec.label, **spec.info, "snr_db": snr, **extra,
                               "noise_sigma_v": dig.noise_sigma_v,
                               "adc_lsb_v": dig.y_increment if detection.bits else None,
                               "clipped_samples": dig.clipped})
@@ -241,6 +245,22 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
 
         write_text(out_dir / "scan.csv", manifest(captures))
     return truth
+
+
+def _fixed_noise(cfg, laser: Laser, detection: DetectionParams) -> dict:
+    """``{snr: sigma_v}`` when the scene fixes the noise once (scan, noise at the centre)."""
+    if cfg.scene != "scan" or not cfg.noise_at_centre:
+        return {}
+    from randlidar_cli.simulate.scan import centre_noise_sigma
+
+    return {snr: centre_noise_sigma(cfg, laser, detection, snr)
+            for snr in cfg.snr_db if snr is not None}
+
+
+def _snr_of(clean: np.ndarray, sigma: float) -> float:
+    from randlidar_cli.simulate.detection import _std
+
+    return float(20.0 * np.log10(_std(clean) / sigma)) if sigma > 0 else float("inf")
 
 
 def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dict:

@@ -236,7 +236,7 @@ def noise_sigma(clean: np.ndarray, snr_db: float | None) -> float:
 
 def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
              rng: np.random.Generator, block: int = 1 << 22, *,
-             noise=None) -> Digitised:
+             noise=None, sigma_v: float | None = None) -> Digitised:
     """Add detection noise and quantise one clean trace (volts, float32), block by block.
 
     Parameters
@@ -253,12 +253,15 @@ def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
         Samples processed at once.
     noise : randlidar_cli.simulate.noise.NoiseSource, optional
         Unit-variance noise samples (band-shaped); default white noise from ``rng``.
+    sigma_v : float, optional, volts
+        Noise standard deviation fixed by the caller (a detector whose noise does not
+        depend on the light, e.g. set once for a whole scan); ``snr_db`` is then ignored.
 
     Returns
     -------
     Digitised
     """
-    sigma = noise_sigma(clean, snr_db)
+    sigma = noise_sigma(clean, snr_db) if sigma_v is None else float(sigma_v)
     draw = rng.standard_normal if noise is None else noise.draw
     n = clean.size
     if params.bits:

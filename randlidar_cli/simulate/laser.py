@@ -67,6 +67,17 @@ class LaserParams:
         (the appendix's model) gives every group the same power.  The paper's measured
         emission width is 0.4 nm = 100 GHz ("Axial resolution"): ``groups=640,
         gain_bandwidth_hz=100e9`` spans 240 GHz (edge groups at 1.8 % of the peak).
+    mode_power_ratio : float
+        Power of transverse mode ``(p, l)`` relative to the fundamental:
+        ``ratio ** (2p + |l|)``.  1 (default, the appendix) gives every mode the same power:
+        a flat-topped beam with a hard edge at ``sqrt(N_max + 1) w0``.  Below 1 these are
+        the coherent-mode weights of a Gaussian Schell-model source (a Gaussian gain
+        profile lasing through a cavity of limited numerical aperture): a Gaussian beam
+        whose correlation grain stays nearly constant, widening only near the edge where
+        the highest lasing order ``N_max`` truncates it.  The paper's beam (Fig. 3: 9.8 mm
+        FWHM at the x6.7 plane, light out to 7 mm, channel HWHM 0.15 mm at the centre):
+        ``modes=1596`` (orders up to 55), ``mode_power_ratio=0.97``, ``w0_m=175e-6``
+        (:data:`randlidar_cli.simulate.scan.PAPER_BEAM`).
     """
 
     modes: int = 300
@@ -76,10 +87,15 @@ class LaserParams:
     wavelength_m: float = 1064e-9
     w0_m: float = 150e-6
     gain_bandwidth_hz: float | None = None
+    mode_power_ratio: float = 1.0
 
     def as_dict(self) -> dict:
         """Parameters as a JSON-ready dict with unit-suffixed keys."""
         out = asdict(self)
+        out["mode_power_definition"] = (
+            "power of transverse mode (p, l) proportional to mode_power_ratio**(2p+|l|) "
+            "(1: equal power, the appendix; < 1: the thermal weights of a Gaussian "
+            "Schell-model beam, a Gaussian gain profile)")
         out["group_power_definition"] = (
             "equal power in every longitudinal group" if self.gain_bandwidth_hz is None
             else "power of group q proportional to exp(-4 ln2 ((q - (Q-1)/2) FSR / "
@@ -131,6 +147,9 @@ class Laser:
         self.phases = rng.uniform(0.0, 2.0 * np.pi, size=(m_count, q_count))
         #: Field amplitude of every longitudinal group, shape ``(Q,)``; mean power 1.
         self.group_amplitudes = group_amplitudes(params)
+        #: Field amplitude of every transverse mode, ``sqrt(ratio ** order)``, ``(M,)``.
+        self.mode_amplitudes = np.sqrt(params.mode_power_ratio
+                                       ** mode_order(m_count).astype(np.float64))
 
     @property
     def bandwidth_hz(self) -> float:
@@ -148,15 +167,27 @@ class Laser:
         Returns
         -------
         numpy.ndarray, complex128, shape ``(P, M)``
-            ``E_m(r) / sqrt(Q sum_m |E_m(r)|^2)``: the expected (time-averaged) intensity
+            ``a_m E_m(r) / sqrt(Q sum_m |a_m E_m(r)|^2)`` (``a_m``:
+            :attr:`mode_amplitudes`): the expected (time-averaged) intensity
             ``sum_{m,q} |weight_m|^2`` is 1 at every position.
         """
-        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
-        fields = mode_matrix(self.params.modes, xy[:, 0], xy[:, 1], self.params.w0_m)
+        fields = self.mode_fields(xy)
         power = self.params.groups * np.sum(np.abs(fields) ** 2, axis=1, keepdims=True)
         if np.any(power <= 0):
             raise ValueError("a channel position lies where every mode vanishes")
         return fields / np.sqrt(power)
+
+    def mode_fields(self, xy: np.ndarray) -> np.ndarray:
+        """Mode fields times their amplitudes, ``sqrt(P_m) E_m(r)``, shape ``(P, M)``.
+
+        Parameters
+        ----------
+        xy : numpy.ndarray, shape ``(P, 2)``, metres
+            Positions in the plane of the output coupler.
+        """
+        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        fields = mode_matrix(self.params.modes, xy[:, 0], xy[:, 1], self.params.w0_m)
+        return fields * self.mode_amplitudes[np.newaxis, :]
 
     def gouy_phases(self, distance_m: float) -> np.ndarray:
         """Relative Gouy phase ``-(2p+|l|) atan(z / z_R)`` of every mode after ``z`` (rad)."""

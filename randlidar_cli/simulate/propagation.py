@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from randlidar_cli.simulate.laser import Laser
-from randlidar_cli.simulate.modes import mode_matrix, mode_order
+from randlidar_cli.simulate.modes import mode_order
 
 #: Number of beam positions mixed into an unisolated echo.
 SCRAMBLE_POINTS = 64
@@ -76,7 +76,7 @@ def unisolated_weights(laser: Laser, distance_m: float, rng: np.random.Generator
     angle = rng.uniform(0.0, 2.0 * np.pi, SCRAMBLE_POINTS)
     amplitudes = (rng.standard_normal(SCRAMBLE_POINTS)
                   + 1j * rng.standard_normal(SCRAMBLE_POINTS)) / np.sqrt(2.0)
-    fields = mode_matrix(params.modes, r * np.cos(angle), r * np.sin(angle), params.w0_m)
+    fields = laser.mode_fields(np.column_stack([r * np.cos(angle), r * np.sin(angle)]))
     mixed = (amplitudes @ fields) * np.exp(1j * laser.gouy_phases(2.0 * distance_m))
     power = params.groups * float(np.sum(np.abs(mixed) ** 2))
     if power <= 0.0:

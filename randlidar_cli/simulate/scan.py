@@ -24,7 +24,7 @@ import numpy as np
 
 from randlidar_cli.simulate import TraceSpec
 from randlidar_cli.simulate.laser import Laser, Term
-from randlidar_cli.simulate.modes import mode_matrix, mode_order
+from randlidar_cli.simulate.modes import mode_order
 from randlidar_cli.simulate.scenes import (
     Job,
     Output,
@@ -41,8 +41,22 @@ BEAM_PROFILE_DEFINITION = (
     "false: every trace scaled to mean intensity 1")
 
 
+NOISE_AT_CENTRE_DEFINITION = (
+    "true: mean intensities relative to the beam centre (r = 0, mean 1) and one noise "
+    "level for the whole scan, 10**(-snr/20) times the band-limited fluctuation std of a "
+    "detector at the centre (a real detector's noise does not follow the light); each "
+    "trace's snr_db is then its own, snr_at_centre_db the one asked for")
+
+#: The paper's beam (Fig. 3): 9.8 mm FWHM at the x6.7 plane, light out to 7 mm, channel
+#: HWHM 0.15 mm at the centre.  Found by matching the semiclassical profile and the mean
+#: field correlation |sum_m P_m E_m(r1)* E_m(r2)|^2 / (I1 I2) of the LG mode sum
+#: (thermal weights, orders <= 55): FWHM 9.80 mm, I(5 mm)/I(0) = 0.48, I(7 mm)/I(0) =
+#: 0.19, correlation HWHM 0.149 / 0.172 / 0.221 mm at x = 0 / 5 / 7 mm.
+PAPER_BEAM = {"modes": 1596, "mode_power_ratio": 0.97, "w0_m": 175e-6}
+
+
 def mean_intensity(laser: Laser, xy: np.ndarray) -> np.ndarray:
-    """Expected intensity ``Q sum_m |E_m(r)|^2`` at waist-plane positions (1/m^2).
+    """Expected intensity ``Q sum_m P_m |E_m(r)|^2`` at waist-plane positions (1/m^2).
 
     Parameters
     ----------
@@ -55,8 +69,7 @@ def mean_intensity(laser: Laser, xy: np.ndarray) -> np.ndarray:
     -------
     numpy.ndarray, shape ``(P,)``, 1/m^2
     """
-    xy = np.atleast_2d(xy)
-    fields = mode_matrix(laser.params.modes, xy[:, 0], xy[:, 1], laser.params.w0_m)
+    fields = laser.mode_fields(xy)
     return laser.params.groups * np.sum(np.abs(fields) ** 2, axis=1)
 
 
@@ -65,14 +78,15 @@ def scan_jobs(cfg: SceneConfig, laser: Laser) -> list[Job]:
     fixed = channel_positions(cfg, 1)[0]
     steps = np.arange(-cfg.scan_extent_m, cfg.scan_extent_m + 0.5 * cfg.scan_step_m,
                       cfg.scan_step_m)
-    reference = mean_intensity(laser, fixed[None, :] / cfg.magnification)[0]
+    origin = np.zeros((1, 2)) if cfg.noise_at_centre else fixed[None, :] / cfg.magnification
+    reference = mean_intensity(laser, origin)[0]
     jobs = []
     for k, (dx, dy) in enumerate((dx, dy) for dx in steps for dy in steps):
         positions = np.array([fixed, fixed + np.array([dx, dy])])
         waist = positions / cfg.magnification
         weights = laser.weights_at(waist)
         level = np.ones(2)
-        if cfg.beam_profile:
+        if cfg.beam_profile or cfg.noise_at_centre:
             level = mean_intensity(laser, waist) / reference
             weights = weights * np.sqrt(level)[:, None]
         traces = []
@@ -92,17 +106,38 @@ def scan_jobs(cfg: SceneConfig, laser: Laser) -> list[Job]:
     return jobs
 
 
+def centre_noise_sigma(cfg: SceneConfig, laser: Laser, detection, snr_db: float) -> float:
+    """Noise standard deviation (volts) of a detector at the beam centre at ``snr_db``.
+
+    The centre trace (mean intensity 1, the volts of ``power_w``) is rendered over the
+    scan's first acquisition window; its band-limited fluctuation sets the noise
+    ``10**(-snr/20) * std`` that every trace of the scan then gets, wherever it is.
+    """
+    from randlidar_cli.simulate import TraceSpec, render
+    from randlidar_cli.simulate.detection import noise_sigma
+
+    weights = laser.weights_at(np.zeros((1, 2)))[0]
+    clean = render(laser, [TraceSpec("centre", [[Term(weights)]])], detection,
+                   cfg.sample_rate_hz, cfg.points, 0.0)[0]
+    return noise_sigma(clean, snr_db)
+
+
 def scan_truth(cfg: SceneConfig, laser: Laser) -> dict:
     """What ``truth.json`` says about the scan as a whole (detector plane, metres)."""
     fixed = channel_positions(cfg, 1)[0]
     orders = mode_order(laser.params.modes)
-    radius = cfg.magnification * laser.params.w0_m * float(np.sqrt(np.mean(orders + 1.0)))
+    power = laser.mode_amplitudes ** 2
+    radius = cfg.magnification * laser.params.w0_m * float(
+        np.sqrt(np.sum(power * (orders + 1.0)) / np.sum(power)))
     return {"fixed_x_m": float(fixed[0]), "fixed_y_m": float(fixed[1]),
             "step_m": cfg.scan_step_m, "extent_m": cfg.scan_extent_m,
-            "beam_profile": cfg.beam_profile,
+            "beam_profile": cfg.beam_profile or cfg.noise_at_centre,
             "beam_profile_definition": BEAM_PROFILE_DEFINITION,
+            "noise_at_centre": cfg.noise_at_centre,
+            "noise_at_centre_definition": NOISE_AT_CENTRE_DEFINITION,
             "beam_second_moment_radius_m": radius,
-            "beam_radius_definition": "W = magnification * w0 * sqrt(mean(2p+|l|+1)), "
+            "beam_radius_definition": "W = magnification * w0 * sqrt(mean(2p+|l|+1)) "
+                                      "(mean weighted by the mode powers), "
                                       "the second-moment (D4-sigma / 2) radius of the "
                                       "mean intensity at the detector plane"}
 

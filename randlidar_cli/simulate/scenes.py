@@ -77,6 +77,7 @@ class SceneConfig:
     scan_step_m: float = 0.2e-3
     scan_extent_m: float = 0.6e-3
     beam_profile: bool = False
+    noise_at_centre: bool = False
     fmt: str = "bin"
 
     @property
@@ -132,6 +133,7 @@ def validate(cfg: SceneConfig) -> None:
         (cfg.spread is None or cfg.spread >= 0, "--transverse-spread must not be negative"),
         (las.gain_bandwidth_hz is None or las.gain_bandwidth_hz > 0,
          "--gain-bandwidth must be positive"),
+        (0 < las.mode_power_ratio <= 1, "--mode-power-ratio must be in (0, 1]"),
         (cfg.duration_s > 0 and cfg.sample_rate_hz > 0, "duration and sample rate must be > 0"),
         (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
         (all(d >= 0 for d in cfg.distances_m),
