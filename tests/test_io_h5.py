@@ -251,6 +251,10 @@ def test_writer_schema(tmp_path: Path) -> None:
         assert fh["Waveforms"].attrs["NumWaveforms"].dtype == np.int32
         group = fh["Waveforms/Channel 3"]
         types = {k: group.attrs[k].dtype for k in group.attrs}
+        ours = {k: types.pop(k) for k in list(types) if k.startswith("Instrument")}
+        # our addition: every record keeps its own instrument (the schema has one /Frame)
+        assert sorted(ours) == ["InstrumentDate", "InstrumentModel", "InstrumentSerial",
+                                "InstrumentTime"]
         assert types == {"Count": "i4", "NumPoints": "i4", "NumSegments": "i4",
                          "WaveformType": "i2", "XInc": "f8", "XOrg": "f8", "XUnits": "S6",
                          "XDispRange": "f4", "XDispOrigin": "f8", "YInc": "f8", "YOrg": "f8",

@@ -95,7 +95,15 @@ def test_segmented_record(suffix: str, tmp_path: Path) -> None:
     w = Waveform(raw=raw, dt=1e-9, t0=-2e-8, instrument=INSTRUMENT,
                  time_tags=np.arange(11) * 1.5e-3,
                  segment_t0=-2e-8 - np.arange(11) * 1e-11)
-    check_roundtrip([w], suffix, tmp_path)
+    if STORES[suffix].time_tags:
+        check_roundtrip([w], suffix, tmp_path)
+    else:  # the CSV has no field for them: refused in one line, nothing written
+        with pytest.raises(io.FormatError, match=r"^rec.csv: record 'Channel 1': cannot "
+                           r"store its segment time tags exactly in keysight-csv"):
+            io.write([w], tmp_path / f"rec{suffix}")
+        assert list(tmp_path.iterdir()) == []
+        check_roundtrip([w.with_samples(raw, time_tags=None, segment_t0=None)], suffix,
+                        tmp_path)
 
 
 @pytest.mark.parametrize("suffix", [s for s in FORMATS if STORES[s].several])

@@ -17,8 +17,12 @@ from randlidar_cli.cli.options import npy_dt_option
 def command(source: str, target: str, channels: tuple[str, ...], dt: float | None,
             force: bool) -> None:
     """Convert SOURCE to the format named by TARGET's extension (.bin, .h5, .csv,
-    .tsv, .npy). Samples are kept exactly (float32 volts); dt, t0, labels and the
-    instrument metadata travel with them. An existing TARGET is refused unless --force."""
+    .tsv, .npy). Samples are kept exactly (float32 volts, line states and counts as
+    integers); dt, t0, segments, labels and the instrument metadata travel with them.
+    The written file is read back and compared before it replaces anything: a record
+    the format cannot hold exactly is refused with one line naming it, and a value the
+    format has no field for (the CSV's label, the .bin bandwidth) gets a note on stderr.
+    An existing TARGET is refused unless --force."""
     from pathlib import Path
 
     from randlidar_cli import io
@@ -33,5 +37,8 @@ def command(source: str, target: str, channels: tuple[str, ...], dt: float | Non
     options = {"dt": dt} if dt else {}
     capture = load_capture(source, **options)
     waveforms = [capture.get(c) for c in channels] if channels else list(capture.waveforms)
-    io.write(waveforms, target, force=force)
+    notes: list[str] = []
+    io.write(waveforms, target, force=force, notes=notes)
+    for note in notes:
+        click.echo(f"randlidar: note: {note}", err=True)
     click.echo(f"wrote {target} ({len(waveforms)} record(s) from {capture.format})", err=True)

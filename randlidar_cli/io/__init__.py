@@ -102,8 +102,12 @@ def writer_for(path: str | Path) -> ModuleType:
 
 
 def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
-          force: bool = False) -> Path:
-    """Write records to ``path`` in the format its extension names, atomically.
+          force: bool = False, notes: list[str] | None = None) -> Path:
+    """Write records to ``path`` in the format its extension names, atomically and exactly.
+
+    The temporary file is read back and compared with ``waveforms``
+    (:func:`randlidar_cli.io.fidelity.check`) before it replaces ``path``: a record the
+    format cannot store exactly is refused and nothing is written.
 
     Parameters
     ----------
@@ -113,16 +117,25 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
         Output file; its extension selects the format.
     force : bool
         Replace an existing file.  Without it an existing file is refused.
+    notes : list of str, optional
+        Receives one line per descriptive value the format has no field for (the CSV's
+        label, the ``.bin`` bandwidth).
     """
+    from randlidar_cli.io import fidelity
+
     path = Path(path)
     if isinstance(waveforms, Waveform):
         waveforms = [waveforms]
+    waveforms = list(waveforms)
     module = writer_for(path)
     if path.exists() and not force:
         raise FormatError(path, "exists already (use --force to replace it)")
     try:
         with atomic_path(path) as tmp:
-            module.write(list(waveforms), tmp)
+            module.write(waveforms, tmp)
+            found = fidelity.check(module, waveforms, tmp, path)
     except FormatError as exc:  # name the user's file, not the temporary one
         raise FormatError(path, exc.reason) from exc
+    if notes is not None:
+        notes.extend(found)
     return path

@@ -29,6 +29,8 @@ NAME = "keysight-bin"
 #: Format names :func:`read` gives a capture: Keysight/Agilent ``AG`` or Rigol ``RG`` files.
 FORMAT_NAMES = (NAME, "rigol-bin")
 EXTENSIONS = (".bin",)
+#: Values the AG header has no field for (:mod:`randlidar_cli.io.fidelity` notes them).
+NOT_STORED = ("bandwidth_hz",)
 _log = logging.getLogger(__name__)
 
 _INT32_MAX = 2**31 - 1

@@ -30,6 +30,8 @@ from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
 
 NAME = "keysight-csv"
 EXTENSIONS = (".csv", ".tsv")
+#: Values the Infiniium CSV has no field for (a segmented file has no Count either).
+NOT_STORED = ("label", "count")
 _MAX_HEADER = 64
 _NUMBER = re.compile(r"^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$|^\s*[+-]?(nan|inf)\s*$",
                      re.IGNORECASE)
@@ -145,6 +147,14 @@ def _waveform(path: Path, header: dict[str, str], data: np.ndarray) -> Waveform:
                             bandwidth_hz=bandwidth if bandwidth > 0 else None)
     kind = header.get("Type", "normal").strip().lower().replace(" ", "_")
     kind = "normal" if kind in ("raw", "interpolation") else kind
+    if kind in ("logic", "digital"):  # line states (written by us): whole numbers 0..255
+        whole = (raw >= 0) & (raw <= 255) & (raw == np.floor(raw))
+        if not whole.all():
+            bad = np.unravel_index(int(np.argmin(whole)), raw.shape)
+            raise FormatError(path, f"{kind} record: value {float(raw[bad])!r} is not a "
+                                    "whole number 0..255")
+        raw = raw.astype(np.uint8)
+        kind = "normal" if kind == "digital" else kind
     units = header.get("YUnits", "Volt")
     count = 0 if segmented else header_int(path, header.get("Count", 0), "header Count",
                                            high=2**63 - 1)
@@ -211,7 +221,11 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
     frame = f"{w.instrument.model}:{w.instrument.serial}" if w.instrument.serial \
         else w.instrument.model
     count = ("Segments", w.segments) if w.is_segmented else ("Count", w.count)
-    header = [("Revision", 0), ("Type", w.waveform_type.replace("_", " ")), ("Start", 0),
+    # a digital (uint8) record of a normal acquisition, e.g. a DSO-X EXT channel, is typed
+    # "digital" so that it reads back as line states, not as volts
+    digital = w.waveform_type == "normal" and not w.is_scaled and w.raw.dtype == np.uint8
+    kind = "digital" if digital else w.waveform_type.replace("_", " ")
+    header = [("Revision", 0), ("Type", kind), ("Start", 0),
               ("Points", w.points), count, ("XDispRange", f"{w.points * w.dt:.5E}"),
               ("XDispOrg", f"{w.t0:.8E}"), ("XInc", _exact(w.dt)), ("XOrg", _exact(w.t0)),
               ("XUnits", "Second"), ("YDispRange", "0.0E+00"), ("YDispOrg", "0.0E+00"),

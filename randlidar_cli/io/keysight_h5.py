@@ -146,7 +146,8 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
                                  low=0.0)
         fields.update(
             raw=raw, label=name, waveform_type=wtype,
-            instrument=replace(instrument, bandwidth_hz=bandwidth or None),
+            instrument=replace(_record_instrument(path, name, attrs, instrument),
+                               bandwidth_hz=bandwidth or None),
             count=header_int(path, value("Count", 0), f"{name}: Count",
                              low=-2**31, high=2**63 - 1),
             y_units=_unit(header_text(path, value("YUnits", b"Volt"), f"{name}: YUnits")),
@@ -169,6 +170,20 @@ def _frame(fh: h5py.File) -> Instrument:
         return Instrument()
     value = frame[()]
     return _instrument({n: _text(value[n]) for n in frame.dtype.names})
+
+
+#: Group attributes our writer adds so that every record keeps its own instrument (the
+#: Keysight schema has one /Frame for the file); absent in the instrument's own files.
+_RECORD_INSTRUMENT = {"model": "InstrumentModel", "serial": "InstrumentSerial",
+                      "date": "InstrumentDate", "time": "InstrumentTime"}
+
+
+def _record_instrument(path: Path, name: str, attrs, frame: Instrument) -> Instrument:
+    """The record's own instrument attributes where present, else the file's frame."""
+    if not all(key in attrs for key in _RECORD_INSTRUMENT.values()):
+        return frame
+    return replace(frame, **{field: header_text(path, attrs[key], f"{name}: {key}")
+                             for field, key in _RECORD_INSTRUMENT.items()})
 
 
 def _instrument(get: dict) -> Instrument:
@@ -359,7 +374,10 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
 
 def _write_group(group: h5py.Group, w: Waveform) -> None:
     logic = w.waveform_type == "logic" or (w.raw.dtype == np.uint8 and not w.is_scaled)
-    dtype = np.uint8 if logic else np.float32
+    counts = not logic and not w.is_scaled and w.raw.dtype.kind in "iu"
+    # line states as uint8, unscaled integer counts in their own integer type, the rest
+    # as float32 volts (what Waveform.samples gives)
+    dtype = np.uint8 if logic else w.raw.dtype if counts else np.float32
     lo, hi = np.inf, -np.inf
     names = ([f"{w.label} Seg{k + 1}Data" for k in range(w.segments)] if w.is_segmented
              else [f"{w.label}Data"])
@@ -368,7 +386,11 @@ def _write_group(group: h5py.Group, w: Waveform) -> None:
         dset.attrs["DataType"] = np.int32(1)
         for start in range(0, w.points, 1 << 20):
             stop = min(start + (1 << 20), w.points)
-            block = np.asarray(w.block(start, stop, seg if w.is_segmented else None), dtype)
+            if counts:
+                rows = w.raw if w.is_segmented else w.raw[np.newaxis]
+                block = np.asarray(rows[seg, start:stop])
+            else:
+                block = np.asarray(w.block(start, stop, seg if w.is_segmented else None), dtype)
             dset[start:stop] = block
             finite = block[np.isfinite(block)] if block.dtype.kind == "f" else block
             if finite.size:
@@ -392,4 +414,6 @@ def _write_group(group: h5py.Group, w: Waveform) -> None:
         "YReference": i32(0), "YDispRange": np.float32(min(hi - lo, _F32_MAX)),
         "YDispOrigin": f64((hi + lo) / 2),
         "MaxBandwidth": f64(w.instrument.bandwidth_hz or 0.0), "MinBandwidth": f64(0.0),
+        **{key: np.bytes_(getattr(w.instrument, field).encode("latin-1"))
+           for field, key in _RECORD_INSTRUMENT.items()},
         "SavedInterpFactor": i32(1)})

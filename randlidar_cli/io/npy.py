@@ -186,15 +186,20 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
     """
     path = Path(path)
     w = single_record(waveforms, path, ".npy")
-    first = np.asarray(w.block(0, 1, 0 if w.is_segmented else None))
-    dtype = first.dtype if first.dtype.kind in "iu" else np.dtype(np.float32)
+    # unscaled integers (line states, counts) keep their integer type; the rest is stored
+    # as the float32 values Waveform.samples gives
+    integers = not w.is_scaled and w.raw.dtype.kind in "biu"
+    dtype = (np.dtype(np.uint8) if w.raw.dtype.kind == "b" else w.raw.dtype) if integers \
+        else np.dtype(np.float32)
     out = np.lib.format.open_memmap(path, mode="w+", dtype=dtype, shape=w.raw.shape)
     rows = out if w.is_segmented else out[np.newaxis]
+    source = w.raw if w.is_segmented else w.raw[np.newaxis]
     step = 1 << 20
     for seg in range(w.segments):
         for start in range(0, w.points, step):
             stop = min(start + step, w.points)
-            rows[seg, start:stop] = w.block(start, stop, seg if w.is_segmented else None)
+            rows[seg, start:stop] = (source[seg, start:stop] if integers else
+                                     w.block(start, stop, seg if w.is_segmented else None))
     out.flush()
     del rows, out
     meta = {
