@@ -60,7 +60,7 @@ def test_distances_7_to_66_cm_within_2_mm_at_10_db(distance, tmp_path):
     got = json.loads(out.output)
     assert set(got) == {"signal", "reference", "lag_s", "distance_m", "psl_db", "detected",
                         "fwhm_s", "resolution_m", "targets", "windows", "precision_m",
-                        "detection_probability"}
+                        "detection_probability", "correlation_band_hz"}
     assert got["distance_m"] == pytest.approx(distance, abs=2e-3)
     assert got["detected"] and got["psl_db"] > 3
     assert got["targets"][0]["distance_m"] == pytest.approx(distance, abs=2e-3)

@@ -1,10 +1,13 @@
 """Peaks of correlation curves: targets, their PSL, and the strongest peak of each window.
 
 A peak is a true interior local maximum of the *ungated* curve (both neighbours lower)
-with a defined FWHM inside its own lobe (the lobe's minima on both sides fall below half
-the peak: a bump on another peak's flank is no peak), lying inside the range gate; the
-curves passed here extend a margin beyond the gate (``gate`` gives the gated slice) so
-that a curve still rising at the gate's edge is not taken for a peak.
+that is the highest value between its half-maximum crossings
+(:func:`~randlidar_cli.analysis.peakshape.resolved_fwhm`: a defined FWHM, and no bump on
+a higher peak's flank), lying inside the range gate; the curves passed here extend a
+margin beyond the gate (``gate`` gives the gated slice) so that a curve still rising at
+the gate's edge is not taken for a peak.  Ripples at the sample scale do not break a
+peak (only where the curve falls to half maximum matters); the ranging path smooths them
+away first (:mod:`~randlidar_cli.analysis.bandlimit`).
 
 Peak-sidelobe ratio (the paper's definition)::
 
@@ -26,6 +29,7 @@ import numpy as np
 from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis import peakshape
 from randlidar_cli.analysis.alignment import distance_from_lag
+from randlidar_cli.analysis.peakshape import resolved_fwhm
 from randlidar_cli.errors import DataError
 
 Gate = tuple[int, int]
@@ -55,13 +59,6 @@ def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
     g0, g1 = _gate(gate, c.size)
     idx = peakshape.local_maxima(c, g0, g1)
     return idx[np.argsort(-c[idx], kind="stable")]
-
-
-def _resolved(c: np.ndarray, i: int, lo: int, hi: int) -> bool:
-    """True when the lobe ``c[lo:hi]`` of the peak at ``i`` falls below half of it on
-    both sides (the FWHM lies inside its own lobe)."""
-    half = float(c[i]) / 2.0
-    return half > 0 and float(c[lo]) < half and float(c[hi - 1]) < half
 
 
 def _psl(c: np.ndarray, i: int, background: np.ndarray) -> float:
@@ -144,10 +141,10 @@ def _find(c: np.ndarray, dt: float, threshold_db: float, max_targets: int, gate:
             break
         if lobes[i]:
             continue
-        lo, hi = corr.central_lobe(c, i)
-        if not _resolved(c, i, lo, hi):
+        width = resolved_fwhm(c, i, dt)
+        if not math.isfinite(width):
             continue
-        width = corr.fwhm(c, i, dt)
+        lo, hi = corr.central_lobe(c, i)
         if kept and any(abs(i - k[0]) * dt <= kept[0][3] for k in kept):
             continue
         trial = lobes.copy()
@@ -223,8 +220,8 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
         curve = c[row]
         height = float(curve[i])
         local = a <= i < b and curve[i - 1] < height > curve[i + 1]
-        lo, hi = corr.central_lobe(curve, i)
-        if not (local and math.isfinite(height) and _resolved(curve, i, lo, hi)):
+        fw = resolved_fwhm(curve, i, dt) if local and math.isfinite(height) else math.nan
+        if not math.isfinite(fw):
             # not the strongest peak's shape: the general path (next peaks, or none)
             curve64 = np.asarray(curve, np.float64)
             found = _find(curve64, dt, math.inf, 1, (g0, g1))
@@ -238,10 +235,11 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             else:
                 out["psl_db"][row] = -math.inf
             continue
+        lo, hi = corr.central_lobe(curve, i)
         out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
                                             background)
         out["height"][row] = height
-        out["fwhm_s"][row] = corr.fwhm(curve, i, dt)
+        out["fwhm_s"][row] = fw
         out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
     out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
                                    dtype=np.float64)

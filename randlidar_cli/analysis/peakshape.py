@@ -186,6 +186,23 @@ def fwhm(c: np.ndarray, i: int, dt: float) -> float:
     return float((right - left) * dt)
 
 
+def resolved_fwhm(c: np.ndarray, i: int, dt: float) -> float:
+    """FWHM (s) of the peak at ``i`` when it is a peak of its own, else NaN.
+
+    A peak of its own is the highest value between its half-maximum crossings
+    (:func:`half_crossing` with ``stop_above``): it has a defined FWHM and is no bump on
+    a higher peak's flank.  Ripples at the sample scale near its top (noise outside the
+    signal's band) do not matter: only where the curve falls to half maximum does.
+    """
+    if not float(c[i]) > 0:
+        return math.nan
+    left = half_crossing(c, i, -1, stop_above=True)
+    right = half_crossing(c, i, 1, stop_above=True) if left is not None else None
+    if left is None or right is None:
+        return math.nan
+    return float((right - left) * dt)
+
+
 def local_maxima(c: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
     """Indices of the local maxima of ``c`` in ``[lo, hi)``, in index order.
 

@@ -16,8 +16,12 @@ Peak-sidelobe ratio (the paper's definition)::
 ``c_peak`` is the correlation at the peak sample and the background is every correlation
 value inside the range gate outside the peak's own lobe (first minima / zero crossings on
 both sides) and outside the lobes of every other detected target.  A target is detected
-when PSL exceeds 3 dB (``threshold_db``).  Without a distance gate the gate is
-``0 <= D`` and ``tau <= N dt / 2`` (:func:`~randlidar_cli.analysis.alignment.lag_gate`).
+when PSL exceeds 3 dB (``threshold_db``).  Peaks, lags, FWHM and PSL are measured on the
+correlation low-passed to the signal's own band, estimated from the data
+(:mod:`~randlidar_cli.analysis.bandlimit`: noise beyond it, white at the sample rate,
+would make the curve jagged; without such noise nothing is filtered).  Without a
+distance gate the gate is ``0 <= D`` and ``tau <= N dt / 2``
+(:func:`~randlidar_cli.analysis.alignment.lag_gate`).
 
 Layout: this module windows the pair, correlates and gathers the statistics
 (:func:`range_pair`); the records' common grid and the gate are in
@@ -32,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from randlidar_cli.analysis import bandlimit
 from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis.alignment import (
     C_LIGHT,
@@ -78,6 +83,7 @@ class RangeResult:
     window_table: dict[str, np.ndarray] = field(default_factory=dict)
     lags_s: np.ndarray | None = None
     correlation: np.ndarray | None = None
+    correlation_band_hz: float | None = None
 
     def summary(self) -> dict:
         """The JSON object of ``randlidar range --json`` (without signal/reference)."""
@@ -87,7 +93,8 @@ class RangeResult:
                 "targets": [{"distance_m": t.distance_m, "lag_s": t.lag_s,
                              "psl_db": t.psl_db} for t in self.targets],
                 "windows": self.windows, "precision_m": self.precision_m,
-                "detection_probability": self.detection_probability}
+                "detection_probability": self.detection_probability,
+                "correlation_band_hz": self.correlation_band_hz}
 
 
 def split_windows(x: np.ndarray, points: int | None) -> np.ndarray:
@@ -113,7 +120,8 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                tolerance_m: float = 0.01, truth_m: float | None = None,
                max_targets: int = 8, workers: int = 1, max_windows: int | None = None,
                time_tags: np.ndarray | None = None, segment_t0: np.ndarray | None = None,
-               lag_range_s: tuple[float, float] | None = None) -> RangeResult:
+               lag_range_s: tuple[float, float] | None = None,
+               lowpass_hz: float | None = None) -> RangeResult:
     """Range one signal/reference pair, window by window (all windows batched).
 
     The records are put on one grid (:func:`~randlidar_cli.analysis.alignment.align`),
@@ -152,6 +160,11 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         window table's ``start_s``.
     lag_range_s : (float, float), seconds, optional
         Gate on the true lag instead of distances (calibration: ``(-inf, inf)``).
+    lowpass_hz : float, Hz, optional
+        Pre-filter both traces (zero-phase, :func:`~randlidar_cli.analysis.bandlimit.lowpass`)
+        before correlating.  Not needed against noise outside the signal's band: the
+        correlation is always smoothed to the band estimated from the data
+        (:func:`~randlidar_cli.analysis.bandlimit.correlation_band`).
 
     Returns
     -------
@@ -166,6 +179,10 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                       [t0_signal, t0_reference], resample=resample,
                       names=["signal", "reference"])
     s, r, dt = a.samples[0], a.samples[1], a.dt
+    if lowpass_hz is not None:
+        bandlimit.check_cutoff(lowpass_hz, dt)
+        s, r = (bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN, workers=workers)
+                for x in (s, r))
     residual = float(a.residual_s[0] - a.residual_s[1])
     points = None if window_s is None else round(window_s / dt)
     sw, rw = split_windows(s, points), split_windows(r, points)
@@ -178,6 +195,9 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     lags, c = corr.xcorr_pairs(sw, rw, dt, (lo - residual - margin, hi - residual + margin),
                                workers=workers)
     lags = lags + residual
+    band = bandlimit.correlation_band(c, dt)
+    if band is not None:
+        c = bandlimit.lowpass(c, dt, band, pad=MARGIN, workers=workers)
     tol = 1e-6 * dt
     gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
     if gate[1] - gate[0] < 3:
@@ -216,7 +236,8 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         targets=[t for t in found if t.psl_db > threshold_db], windows=n,
         precision_m=None if n == 1 else (math.nan if precision is None else precision),
         detection_probability=float(hits.mean()) if n > 1 else None,
-        window_table=table, lags_s=lags, correlation=mean_c.astype(np.float32))
+        window_table=table, lags_s=lags, correlation=mean_c.astype(np.float32),
+        correlation_band_hz=band)
 
 
 def _window_starts(n: int, points: int, per_segment: int, dt: float, skipped_s: float,

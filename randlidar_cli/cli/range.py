@@ -14,6 +14,7 @@ import click
 
 from randlidar_cli.cli.options import (
     DECIBELS,
+    HERTZ,
     METRES,
     POSITIVE_SECONDS,
     SECONDS,
@@ -29,8 +30,11 @@ PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak
             "every value in the range gate outside the peak's own lobe (first minima or "
             "zero crossings on both sides) and outside the lobes of the other detected "
             "targets; detected when PSL > --threshold (3 dB).  A peak is a local maximum "
-            "inside the gate (both neighbours lower, ungated) with a defined FWHM: a curve "
-            "still rising at the gate's edge is no target.  Default range gate: D >= 0 "
+            "inside the gate (both neighbours lower, ungated), the highest value between "
+            "its half-maximum crossings: a curve still rising at the gate's edge is no "
+            "target.  Noise beyond the signal's band is filtered out of the correlation "
+            "first (cutoff estimated from the data, correlation_band_hz in --json; see "
+            "the README).  Default range gate: D >= 0 "
             "(an echo cannot precede its reference) and lag <= N*dt/2 (N samples per "
             "window), where the correlation's taper 1 - |lag|/(N dt) is mild; "
             "--min-distance/--max-distance replace either end.")
@@ -64,6 +68,16 @@ def ranging_options(f: Callable) -> Callable:
     for opt in reversed(opts):
         f = opt(f)
     return f
+
+
+def lowpass_option(f: Callable) -> Callable:
+    """``--lowpass FREQ``: the optional pre-filter of both traces."""
+    return click.option(
+        "--lowpass", type=HERTZ,
+        help="Low-pass both traces at this frequency (e.g. 2GHz; zero-phase, order-8 "
+             "Butterworth magnitude) before correlating.  Not needed against noise beyond "
+             "the signal's band: the correlation is always filtered to the band estimated "
+             "from the data.")(f)
 
 
 def range_waveforms(s, r, **options):
@@ -107,6 +121,7 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
 @click.argument("inputs", nargs=-1, required=True)
 @pairing_options
 @ranging_options
+@lowpass_option
 @click.option("--truth", type=METRES, help="True distance: detection probability around it.")
 @click.option("--targets", "max_targets", type=click.IntRange(1, 100), default=8,
               show_default=True, help="At most this many targets per pair.")
@@ -115,7 +130,8 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
 @output_option
 @plot_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
-            offset, calibrate, at_distance, group_index, method, threshold, tolerance, truth,
+            offset, calibrate, at_distance, group_index, method, threshold, tolerance,
+            lowpass, truth,
             max_targets, as_json, output, force, plot):
     """Distance from signal and reference traces by cross-correlation.
 
@@ -131,7 +147,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
 
     options = dict(resample=resample, window_s=window, min_distance_m=min_distance,
                    max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
-                   method=method, tolerance_m=tolerance)
+                   method=method, tolerance_m=tolerance, lowpass_hz=lowpass)
     pairing = (signal, reference, pairs)
     tau0 = offset_from(calibrate, at_distance, offset, options, pairing)
     extra = {Path(calibrate)} if calibrate else set()

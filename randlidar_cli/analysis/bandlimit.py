@@ -1,0 +1,125 @@
+"""The signal's own band, estimated from the correlation, and zero-phase low-pass filters.
+
+Noise outside the signal's band (the white noise of a fast scope reaching its own
+bandwidth, far beyond a 1.5 GHz detector's) makes the S-R cross-correlation jagged at the
+sample scale: the product of the two traces' noises is white in lag.  Everything the
+signal puts into the correlation (the peak, and the random background of a finite
+window) lies inside the band of the traces' common fluctuation.  So the correlation is
+smoothed to that band before its peaks are found and measured:
+
+* :func:`correlation_band` estimates the band from the data: the power spectrum (over
+  lag) of up to 16 correlation rows (their first 2048 lags), Hann-windowed; its white
+  floor is the median over the top quarter of the Nyquist band; the cutoff is the
+  highest frequency where the
+  spectrum (smoothed over ~1 % of the band) still exceeds twice that floor, i.e. where
+  the signal's content falls to the level of the white noise.  A cutoff above half the
+  Nyquist frequency (no white floor: clean or band-limited noise) means no filtering.
+* :func:`lowpass` applies a zero-phase filter with the magnitude of an order-8
+  Butterworth, ``|H(f)| = 1 / sqrt(1 + (f / f_c)**16)`` (flat in band: 0.986 at
+  0.8 f_c), by FFT along the last axis, the rows mirrored at both ends first so that
+  the ends do not ring.  Zero phase: no lag is shifted.
+
+The same filter, given a cutoff, is the optional ``--lowpass`` pre-filter of both traces.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft as sfft
+
+from randlidar_cli.errors import DataError
+
+#: Rows of the correlation whose spectra are averaged for the band estimate.
+BAND_ROWS = 16
+#: Lags of each row used (the first ones): the floor and the band are the same at any lag.
+BAND_LAGS = 2048
+#: Order of the Butterworth magnitude of :func:`lowpass`.
+ORDER = 8
+
+
+def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
+                     lags: int = BAND_LAGS) -> float | None:
+    """Cutoff (Hz) of the signal's band in correlation curves, or None (no white floor).
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (n, L) or (L,)
+        Correlation curves over lag (e.g. one per window).
+    dt : float, seconds
+        Lag step.
+    rows, lags : int
+        At most this many rows (evenly spaced) and their first ``lags`` lags are used.
+
+    Returns
+    -------
+    float or None, Hz
+        The highest frequency where the rows' mean power spectrum exceeds twice its
+        white floor (see the module docstring); None when that is above half the
+        Nyquist frequency or the curves are too short (fewer than 64 lags).
+    """
+    c = np.atleast_2d(c)
+    n, width = c.shape
+    if width < 64:
+        return None
+    width = min(width, lags)
+    sub = np.array(c[:: max(1, n // rows)][:rows, :width], dtype=np.float32)
+    sub -= sub.mean(axis=1, keepdims=True)
+    sub *= np.hanning(width).astype(np.float32)
+    spec = sfft.rfft(sub, axis=1)
+    power = (spec.real ** 2 + spec.imag ** 2).mean(axis=0, dtype=np.float64)
+    f = np.fft.rfftfreq(width, dt)
+    nyquist = 0.5 / dt
+    floor = float(np.median(power[f >= 0.75 * nyquist]))
+    if not floor > 0:
+        return None
+    k = max(3, power.size // 100)
+    smooth = np.convolve(power, np.ones(k) / k, mode="same")
+    above = np.flatnonzero(smooth > 2.0 * floor)
+    if above.size == 0:
+        return None
+    cutoff = float(f[above[-1]])
+    return cutoff if cutoff < 0.5 * nyquist else None
+
+
+def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, *, pad: int = 64,
+            workers: int = 1) -> np.ndarray:
+    """Zero-phase low-pass along the last axis (order-8 Butterworth magnitude).
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (..., L)
+        Curves or traces (float32 stays float32, anything else becomes float64).
+    dt : float, seconds
+        Sample interval.
+    cutoff_hz : float, Hz
+        -3 dB frequency ``f_c``.
+    pad : int
+        Samples mirrored at each end before filtering (clipped to ``L - 1``).
+    workers : int
+        FFT threads.
+
+    Returns
+    -------
+    numpy.ndarray, same shape as ``x``
+    """
+    x = np.asarray(x)
+    dtype = np.float32 if x.dtype == np.float32 else np.float64
+    width = x.shape[-1]
+    pad = max(0, min(pad, width - 1))
+    if pad:
+        x = np.concatenate([x[..., pad:0:-1], x, x[..., -2:-pad - 2:-1]], axis=-1)
+    size = sfft.next_fast_len(x.shape[-1], real=True)
+    spec = sfft.rfft(np.asarray(x, dtype), size, axis=-1, workers=workers)
+    f = sfft.rfftfreq(size, dt)
+    spec *= (1.0 / np.sqrt(1.0 + (f / cutoff_hz) ** (2 * ORDER))).astype(dtype)
+    out = sfft.irfft(spec, size, axis=-1, workers=workers)
+    return np.ascontiguousarray(out[..., pad:pad + width], dtype=dtype)
+
+
+def check_cutoff(cutoff_hz: float, dt: float) -> None:
+    """Raise DataError unless ``0 < cutoff < Nyquist`` (a low-pass that filters)."""
+    if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
+        raise DataError(f"--lowpass {cutoff_hz:.4g} Hz: the cutoff must lie between 0 and "
+                         f"the Nyquist frequency {0.5 / dt:.4g} Hz")
