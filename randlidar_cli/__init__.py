@@ -1,7 +1,61 @@
 """randlidar: analysis toolkit for the oscilloscope captures of random-LiDAR laboratories.
 
-Layers (dependencies point down): ``cli`` -> ``results``/``plotting`` -> ``analysis`` and
-``simulate`` -> ``io`` -> ``waveform``/``units``/``errors``.  SI units everywhere inside.
+The library, as a notebook uses it (``docs/api.md``)::
+
+    import randlidar_cli as rl
+    cap = rl.read("sample_data/single.bin")        # a Capture: Waveforms by label
+    res = rl.range_pair(cap["S1"], cap["R1"])      # Waveforms and SI floats in
+    res.summary()                                  # what `randlidar range --json` prints
+    res.save("results.h5")                         # the group `randlidar range -o` appends
+
+Every name below is imported on first use, so ``import randlidar_cli`` (and the
+``randlidar`` command's start-up) loads neither scipy, h5py nor matplotlib.
+
+Layers (dependencies point down): ``cli`` -> ``api`` -> ``results``/``plotting`` ->
+``analysis`` and ``simulate`` -> ``io`` -> ``waveform``/``units``/``errors``.  SI units
+everywhere inside.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
+
+#: Public name -> (module, attribute), imported on first access.
+_PUBLIC: dict[str, tuple[str, str]] = {
+    "read": ("randlidar_cli.io", "read"),
+    "write": ("randlidar_cli.io", "write"),
+    "Waveform": ("randlidar_cli.waveform", "Waveform"),
+    "Capture": ("randlidar_cli.waveform", "Capture"),
+    "Instrument": ("randlidar_cli.waveform", "Instrument"),
+    "AnalysisResult": ("randlidar_cli.api._base", "AnalysisResult"),
+    "load_results": ("randlidar_cli.results", "load"),
+    "quantity": ("randlidar_cli.units", "parse_quantity"),
+    "spectrum": ("randlidar_cli.api.spectrum", "spectrum"),
+    "autocorrelation": ("randlidar_cli.api.autocorr", "autocorrelation"),
+    "range_pair": ("randlidar_cli.api.ranging", "range_pair"),
+    "calibrate": ("randlidar_cli.api.ranging", "calibrate"),
+    "crosstalk": ("randlidar_cli.api.crosstalk", "crosstalk"),
+    "sweep": ("randlidar_cli.api.sweep", "sweep"),
+    "spatial": ("randlidar_cli.api.spatial", "spatial"),
+    "interference": ("randlidar_cli.api.interference", "interference"),
+    "simulate": ("randlidar_cli.api.simulate", "simulate"),
+}
+
+__all__ = ["__version__", *_PUBLIC]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module, attribute = _PUBLIC[name]
+    except KeyError:
+        raise AttributeError(f"module 'randlidar_cli' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -5,8 +5,9 @@ Layout of a results file (documented for users in ``docs/results.md``)::
     /                        attrs: randlidar_results = "1" (schema), next_sequence
     /<kind>/<UTC time>-<id>  one group per result; attrs: kind, sequence, created_utc,
                              randlidar_version, command_line, parameters_json,
-                             inputs_json ([{path, sha256}]), summary_json (the same object
-                             as the command's --json line), and every scalar figure of
+                             inputs_json ([{path, sha256, instrument}]), summary_json
+                             (the same object as the command's --json line), and every
+                             scalar figure of
                              the summary as its own attribute
         <curve>              dataset; attrs unit, and for a regular axis axis_name,
                              axis_unit, axis_start, axis_step (never an axis array)
@@ -62,6 +63,19 @@ class Curve:
     axis_start: float | None = None
     axis_step: float | None = None
 
+    def axis(self) -> np.ndarray:
+        """The axis values (SI, float64) along the last dimension of :attr:`values`.
+
+        Raises
+        ------
+        ValueError
+            For a curve stored without an axis.
+        """
+        if self.axis_start is None or self.axis_step is None:
+            raise ValueError("this curve has no axis")
+        n = np.shape(self.values)[-1]
+        return self.axis_start + self.axis_step * np.arange(n, dtype=np.float64)
+
 
 #: Length of the trace excerpt a result stores (or a report reads), seconds (Fig. 2(a)).
 TRACE_EXCERPT_S = 20e-9
@@ -109,6 +123,9 @@ class Result:
         Analysis parameters in SI.
     inputs : list of Path
         Input files (hashed with SHA-256 when stored).
+    instruments : dict of str to str
+        The instrument of each input (``str(path)``: model, serial, date), stored with
+        the input so that a report never reads the input again.
     """
 
     kind: str
@@ -117,6 +134,7 @@ class Result:
     tables: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: list[Path] = field(default_factory=list)
+    instruments: dict[str, str] = field(default_factory=dict)
 
 
 def sha256(path: str | Path, block: int = 1 << 22) -> str:
@@ -229,8 +247,8 @@ def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str])
     attrs["randlidar_version"] = __version__
     attrs["command_line"] = command_line
     attrs["parameters_json"] = dumps(result.parameters)
-    attrs["inputs_json"] = dumps([{"path": str(Path(p).resolve()), "sha256": hashes[Path(p)]}
-                                       for p in result.inputs])
+    attrs["inputs_json"] = dumps([_input_item(p, hashes, result.instruments)
+                                  for p in result.inputs])
     summary = to_jsonable(result.summary)
     attrs["summary_json"] = dumps(summary)
     for key, value in summary.items():
@@ -253,6 +271,13 @@ def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str])
             ds = table.create_dataset(column, data=np.asarray(values))
             ds.attrs["unit"] = unit_of_key(column)
     return "/" + name
+
+
+def _input_item(path, hashes: dict[Path, str], instruments: dict[str, str]) -> dict:
+    item = {"path": str(Path(path).resolve()), "sha256": hashes[Path(path)]}
+    if instruments.get(str(Path(path))):
+        item["instrument"] = instruments[str(Path(path))]
+    return item
 
 
 @dataclass

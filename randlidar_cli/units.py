@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import math
 import re
+from decimal import Decimal
 
 #: Speed of light in vacuum, m/s (exact).
 SPEED_OF_LIGHT = 299_792_458.0
 
-PREFIXES: dict[str, float] = {
-    "f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "µ": 1e-6, "μ": 1e-6, "m": 1e-3,
-    "c": 1e-2, "": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "T": 1e12,
+#: Decimal exponent of each SI prefix accepted in options.
+PREFIX_EXPONENTS: dict[str, int] = {
+    "f": -15, "p": -12, "n": -9, "u": -6, "µ": -6, "μ": -6, "m": -3,
+    "c": -2, "": 0, "k": 3, "M": 6, "G": 9, "T": 12,
 }
+PREFIXES: dict[str, float] = {p: 10.0 ** e for p, e in PREFIX_EXPONENTS.items()}
 
 #: Base unit symbols accepted for each physical dimension.
 DIMENSIONS: dict[str, tuple[str, ...]] = {
@@ -77,8 +80,8 @@ def parse_quantity(text: str | float | int, unit: str, *, allow_bare: bool = Tru
     for symbol in DIMENSIONS[unit]:
         if suffix.endswith(symbol):
             prefix = suffix[: -len(symbol)]
-            if prefix in PREFIXES:
-                return value * PREFIXES[prefix]
+            if prefix in PREFIX_EXPONENTS:  # decimal shift: "200ns" is exactly 200e-9
+                return float(Decimal(number).scaleb(PREFIX_EXPONENTS[prefix]))
     raise ValueError(f"{text!r}: unknown unit {suffix!r}, expected {unit} with an SI prefix")
 
 

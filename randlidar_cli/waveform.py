@@ -80,6 +80,9 @@ class Waveform:
         For segmented records, each segment's trigger time since the first trigger.
     segment_t0 : numpy.ndarray or None, seconds
         For segmented records, each segment's own ``t0`` when the file stores one.
+    source : Path or None
+        The file the record was read from (set by :func:`randlidar_cli.io.read`; ``None``
+        for a record made in memory).  Results name the record ``file:label`` by it.
     """
 
     raw: np.ndarray
@@ -95,6 +98,7 @@ class Waveform:
     minimum: np.ndarray | None = None
     time_tags: np.ndarray | None = None
     segment_t0: np.ndarray | None = None
+    source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.raw.ndim not in (1, 2):
@@ -142,6 +146,44 @@ class Waveform:
     def time(self) -> np.ndarray:
         """Time axis of one segment in seconds (float64), ``t0 + i * dt``."""
         return self.t0 + self.dt * np.arange(self.points, dtype=np.float64)
+
+    def __repr__(self) -> str:
+        from randlidar_cli.units import format_quantity
+
+        shape = f"{self.segments} x {self.points}" if self.is_segmented else str(self.points)
+        where = f" from {Path(self.source).name}" if self.source is not None else ""
+        return (f"<Waveform {self.label!r}: {shape} points, dt {format_quantity(self.dt, 's')}"
+                f", t0 {format_quantity(self.t0, 's')}, {self.y_units or 'no unit'}{where}>")
+
+    def times(self, segment: int | None = None) -> np.ndarray:
+        """Time axis in seconds (float64): ``t0 + i * dt``, or a segment's own ``t0``.
+
+        Parameters
+        ----------
+        segment : int, optional
+            For segmented records, the segment whose ``t0`` (``segment_t0``) to use;
+            without one (or without ``segment_t0``) the record's ``t0``.
+        """
+        start = self.t0
+        if segment is not None and self.segment_t0 is not None:
+            start = float(self.segment_t0[segment])
+        return start + self.dt * np.arange(self.points, dtype=np.float64)
+
+    @property
+    def metadata(self) -> dict:
+        """What the file says besides the samples, as plain values (SI)."""
+        inst = self.instrument
+        return {"label": self.label, "y_units": self.y_units, "dt_s": self.dt,
+                "t0_s": self.t0, "points": self.points, "segments": self.segments,
+                "waveform_type": self.waveform_type, "count": self.count,
+                "instrument_model": inst.model, "instrument_serial": inst.serial,
+                "date": inst.date, "time": inst.time, "bandwidth_hz": inst.bandwidth_hz,
+                "source": None if self.source is None else str(self.source)}
+
+    def instrument_text(self) -> str:
+        """``"MODEL (SERIAL) DATE TIME"``, what a report lists for the record's file."""
+        inst = self.instrument
+        return " ".join(x for x in (inst.describe(), inst.date, inst.time) if x)
 
     @property
     def is_scaled(self) -> bool:
@@ -219,6 +261,9 @@ class Waveform:
 class Capture:
     """The records read from one file, in file order, with the file's format name.
 
+    A sequence of :class:`Waveform` (``len``, iteration, ``cap[0]``) that is also indexed
+    by label: ``cap["Channel 1"]``.
+
     Attributes
     ----------
     path : pathlib.Path
@@ -238,8 +283,20 @@ class Capture:
         """Labels in file order."""
         return [w.label for w in self.waveforms]
 
-    def __getitem__(self, label: str) -> Waveform:
-        return self.get(label)
+    def __len__(self) -> int:
+        return len(self.waveforms)
+
+    def __repr__(self) -> str:
+        return f"<Capture {self.path.name} ({self.format}): {', '.join(self.labels)}>"
+
+    def __iter__(self) -> Iterator[Waveform]:
+        return iter(self.waveforms)
+
+    def __getitem__(self, key: str | int | slice):
+        """``cap["Channel 1"]`` (see :meth:`get`), ``cap[0]`` or ``cap[1:]``."""
+        if isinstance(key, str):
+            return self.get(key)
+        return self.waveforms[key]
 
     def get(self, label: str) -> Waveform:
         """The record with that label; ``"1"``, ``"CH1"`` and ``"Channel 1"`` all match.

@@ -43,34 +43,16 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     With --json, one JSON line per channel; -o FILE.h5 stores the correlation curve
     (lag axis as start/step) and a 20 ns trace excerpt with those figures and
     provenance; --plot FILE.png draws the trace excerpt and the correlation."""
-    from randlidar_cli.analysis.autocorr import autocorrelation
+    from randlidar_cli.api.autocorr import autocorrelation
     from randlidar_cli.cli.common import each_channel, emit, plotter
 
     def one(path: str, w, progress) -> object:
-        ac = autocorrelation(w, max_lag, window, side_threshold=side_threshold,
-                             progress=progress)
-        return _result(path, w, ac, max_lag, window)
+        return autocorrelation(w, max_lag, window=window, side_threshold=side_threshold,
+                               progress=progress).record
 
     results = each_channel(files, channels, dt, one)
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
-
-
-def _result(path, w, ac, max_lag: float, window: float | None):
-    from randlidar_cli.cli.common import channel_result
-    from randlidar_cli.results import Curve
-
-    figures = {
-        "fwhm_s": ac.fwhm, "axial_resolution_m": ac.axial_resolution,
-        "side_peaks": [{"lag_s": p.lag, "height": p.height} for p in ac.side_peaks],
-        "tds": ac.tds, "tds_lag_s": ac.tds_lag,
-    }
-    parameters = {"max_lag_s": max_lag, "window_s": window,
-                  "window_points": ac.window_points, "windows": ac.windows,
-                  "estimator": "biased, per-window mean and variance removed, averaged"}
-    curve = Curve(ac.c, "", "lag", "s", 0.0, ac.dt)
-    return channel_result("autocorr", path, w, figures, {"autocorrelation": curve},
-                          parameters)
 
 
 def _render(results: list) -> None:

@@ -28,7 +28,7 @@ def load_capture(path: str | Path, **options):
     if options.get("dt") is not None and module.NAME != "npy":
         raise FormatError(path, f"--dt applies only to .npy files; this {module.NAME} file "
                                 "states its own sample interval")
-    return module.read(Path(path), **options)
+    return io.read(path, **options)
 
 
 def select(capture, labels: Sequence[str] = ()) -> list:
@@ -104,44 +104,6 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None
             except DataError as exc:
                 raise DataError(with_context(path, w.label, exc)) from None
     return results
-
-
-def channel_result(kind: str, path: str | Path, waveform, figures: dict, curves: dict,
-                   parameters: dict):
-    """The result of a per-channel analysis (``spectrum``, ``autocorr``).
-
-    Parameters
-    ----------
-    kind : str
-        Result kind (the HDF5 group's parent).
-    path : str or Path
-        The capture analysed (the result's one input).
-    waveform : randlidar_cli.waveform.Waveform
-        The channel analysed.
-    figures : dict
-        The summary's figures; ``path`` and ``channel`` are put first.
-    curves : dict
-        The result's curves; the channel's 20 ns excerpt is added as ``trace``.
-    parameters : dict
-        How the analysis ran.
-
-    Returns
-    -------
-    randlidar_cli.results.Result
-    """
-    from randlidar_cli.results import Result, trace_excerpt
-
-    summary = {"path": str(path), "channel": waveform.label, **figures}
-    return Result(kind, summary, {**curves, "trace": trace_excerpt(waveform)},
-                  parameters=parameters, inputs=[Path(path)])
-
-
-def channel_table(summary: dict, detail: str):
-    """A rich table titled with the file, the channel and ``detail`` (in brackets)."""
-    from rich.table import Table
-
-    return Table(title=f"{Path(summary['path']).name}  {summary['channel']}  ({detail})",
-                 title_justify="left")
 
 
 def plotter(plot: str | None) -> Callable[[list, str], None] | None:

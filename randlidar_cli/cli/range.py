@@ -1,8 +1,8 @@
 """``randlidar range``: distance from signal and reference traces by cross-correlation.
 
-Also shared with ``sweep``: :data:`PSL_HELP`, :func:`ranging_options` and
-:func:`range_waveforms` (one pair of Waveforms ranged: time axes, sample intervals,
-segments).  The pairing itself is in :mod:`randlidar_cli.cli.pairing`.
+A thin wrapper over :func:`randlidar_cli.api.ranging.range_pair` (``rl.range_pair``).
+Also shared with ``sweep``: :data:`PSL_HELP` and :func:`ranging_options`.  The pairing
+itself is in :mod:`randlidar_cli.cli.pairing`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from randlidar_cli.cli.options import (
     output_option,
     plot_option,
 )
-from randlidar_cli.cli.pairing import name, pair_errors, pairing_options, resolve_pairs
+from randlidar_cli.cli.pairing import pair_errors, pairing_options, resolve_pairs
 from randlidar_cli.cli.tables import table_options
 
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
@@ -80,19 +80,10 @@ def lowpass_option(f: Callable) -> Callable:
              "from the data.")(f)
 
 
-def range_waveforms(s, r, **options):
-    """:func:`~randlidar_cli.analysis.ranging.range_pair` of two Waveforms: their
-    samples, sample intervals, ``t0`` and the signal's segment time tags."""
-    from randlidar_cli.analysis.ranging import range_pair
-
-    return range_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
-                      t0_reference=r.t0, time_tags=s.time_tags, segment_t0=s.segment_t0,
-                      **options)
-
-
-def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
-                options: dict, pairing: tuple) -> float:
-    """The zero offset: ``--offset``, or measured on ``--calibrate`` at ``--at``.
+def calibration_from(calibrate: str | None, at_distance: float | None, options: dict,
+                     pairing: tuple):
+    """``--calibrate FILE --at D``: the :class:`~randlidar_cli.api.ranging.Calibration`
+    measured on the file's pair (``None`` without ``--calibrate``).
 
     The calibration capture is searched over lags ``+-N dt / 2``, not the measurement's
     range gate (which assumes a known ``tau0``); errors name the calibration file.
@@ -102,10 +93,10 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
     if calibrate is None:
         if at_distance is not None:
             raise DataError("--at needs --calibrate FILE")
-        return offset
+        return None
     if at_distance is None:
         raise DataError("--calibrate needs --at DISTANCE (the target's known distance)")
-    from randlidar_cli.analysis.ranging import calibrate_offset
+    from randlidar_cli.api.ranging import calibrate as measure
 
     try:
         (paths, [(s, r), *_]), *_ = resolve_pairs((calibrate,), *pairing)
@@ -113,8 +104,7 @@ def offset_from(calibrate: str | None, at_distance: float | None, offset: float,
         raise DataError(f"calibration: {Path(calibrate).name}: "
                         f"{exc.args[0] if exc.args else exc}") from None
     with pair_errors(paths[0], s, paths[-1], r, "calibration: "):
-        return calibrate_offset(s.samples, r.samples, s.dt, at_distance, dt_reference=r.dt,
-                                t0_signal=s.t0, t0_reference=r.t0, **options)
+        return measure(s, r, at_distance, **options)
 
 
 @click.command("range", epilog=PSL_HELP)
@@ -142,33 +132,21 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     windows.  -o stores the correlation and 20 ns excerpts of both traces; --plot FILE.png
     draws them.
     """
+    from randlidar_cli.api.ranging import range_pair
     from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.results import Curve, Result, trace_excerpt
 
-    options = dict(resample=resample, window_s=window, min_distance_m=min_distance,
-                   max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
-                   method=method, tolerance_m=tolerance, lowpass_hz=lowpass)
+    options = dict(resample=resample, window=window, min_distance=min_distance,
+                   max_distance=max_distance, group_index=group_index, threshold=threshold,
+                   method=method, tolerance=tolerance, lowpass_hz=lowpass)
     pairing = (signal, reference, pairs)
-    tau0 = offset_from(calibrate, at_distance, offset, options, pairing)
-    extra = {Path(calibrate)} if calibrate else set()
+    calibration = calibration_from(calibrate, at_distance, options, pairing)
     results = []
     for paths, channel_pairs in resolve_pairs(inputs, *pairing):
         for s, r in channel_pairs:
-            s_path, r_path = paths[0], paths[-1]
-            with pair_errors(s_path, s, r_path, r):
-                res = range_waveforms(s, r, offset_s=tau0, truth_m=truth,
-                                      max_targets=max_targets, **options)
-            summary = {"signal": name(s_path, s), "reference": name(r_path, r),
-                       **res.summary()}
-            curves = {"correlation": Curve(res.correlation, "", "lag", "s",
-                                           float(res.lags_s[0]),
-                                           float(res.lags_s[1] - res.lags_s[0])),
-                      "trace_reference": trace_excerpt(r), "trace_signal": trace_excerpt(s)}
-            results.append(Result("range", summary, curves,
-                                  {"windows": res.window_table},
-                                  {**options, "offset_s": tau0, "truth_m": truth,
-                                   "calibrate": calibrate, "at_m": at_distance},
-                                  sorted(set(paths) | extra)))
+            with pair_errors(paths[0], s, paths[-1], r):
+                results.append(range_pair(s, r, offset=offset, truth=truth,
+                                          max_targets=max_targets, calibration=calibration,
+                                          **options).record)
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
 

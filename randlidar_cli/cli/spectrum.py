@@ -48,42 +48,16 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     With --json, one JSON line per channel; -o FILE.h5 stores the spectrum (frequency
     axis as start/step) and a 20 ns trace excerpt with those figures and provenance;
     --plot FILE.png draws the trace excerpt and the spectrum."""
-    from randlidar_cli.analysis import spectrum as sp
-    from randlidar_cli.analysis.spectral_features import analyse
+    from randlidar_cli.api.spectrum import spectrum
     from randlidar_cli.cli.common import each_channel, emit, plotter
 
     def one(path: str, w, progress) -> object:
-        if rbw is None:
-            spec = sp.periodogram(w, progress=progress)
-        else:
-            spec = sp.averaged_spectrum(w, rbw, progress=progress)
-        fig = analyse(spec, n_peaks=n_peaks, fmin=fmin or 0.0, fmax=fmax, smooth=smooth)
-        return _result(path, w, spec, fig)
+        return spectrum(w, rbw, peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth,
+                        progress=progress).record
 
     results = each_channel(files, channels, dt, one)
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
-
-
-def _result(path, w, spec, fig):
-    from randlidar_cli.cli.common import channel_result
-    from randlidar_cli.results import Curve
-
-    figures = {
-        "rbw_hz": spec.rbw,
-        "peaks": [{"frequency_hz": p.frequency, "power_db": p.power_db,
-                   "linewidth_hz": p.linewidth} for p in fig.peaks],
-        "fsr_hz": fig.fsr, "round_trip_s": fig.round_trip,
-        "bandwidth_3db_hz": fig.bandwidth_3db, "bandwidth_10db_hz": fig.bandwidth_10db,
-        "bandwidth_80pct_hz": fig.bandwidth_80pct, "flatness": fig.flatness,
-        "comb_power_fraction": fig.comb_power_fraction,
-    }
-    parameters = {"window": spec.window, "nperseg": spec.nperseg,
-                  "noverlap": spec.nperseg // 2 if spec.window == "hann" else 0,
-                  "averages": spec.averages, "bin_hz": spec.df, "rbw_hz": spec.rbw,
-                  "psd_unit": spec.unit, "power_db_reference": f"1 {spec.unit}"}
-    psd = Curve(spec.psd, spec.unit, "frequency", "Hz", 0.0, spec.df)
-    return channel_result("spectrum", path, w, figures, {"psd": psd}, parameters)
 
 
 def _render(results: list) -> None:

@@ -75,9 +75,9 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     """
     from randlidar_cli.analysis.snr import measured_snr_db
     from randlidar_cli.analysis.sweep import sweep_added_noise, sweep_results
+    from randlidar_cli.api.ranging import range_records
     from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.pairing import pair_errors, resolve_pairs
-    from randlidar_cli.cli.range import range_waveforms
     from randlidar_cli.errors import DataError
     from randlidar_cli.io.truth import truth_for
     from randlidar_cli.results import Result
@@ -107,7 +107,7 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
                     s.samples, noise_of(s.label))
                 if snr is None:
                     raise DataError("truth.json gives no SNR")
-                ranged.append(range_waveforms(
+                ranged.append(range_records(
                     s, r, resample=resample, window_s=window, max_windows=windows,
                     truth_m=truth if truth is not None else info.get("distance_m"),
                     **options))

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 
@@ -84,10 +85,17 @@ def read(path: str | Path, **options) -> Capture:
         The capture file.
     **options
         Passed to the format's reader (``dt`` for ``.npy`` without a sidecar).
+
+    Returns
+    -------
+    Capture
+        The records in file order, each with ``source`` set to ``path``.
     """
     path = Path(path)
     module = probe(path)
-    return module.read(path, **options)
+    capture = module.read(path, **options)
+    return replace(capture, waveforms=tuple(replace(w, source=path)
+                                            for w in capture.waveforms))
 
 
 def writer_for(path: str | Path) -> ModuleType:

@@ -1,0 +1,132 @@
+"""The public API: ``rl.<analysis>(...).summary()`` is the command's ``--json`` line,
+``.save()`` the group its ``-o`` appends (a test per command)."""
+
+import json
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import randlidar_cli as rl
+from randlidar_cli import results as store
+from randlidar_cli.jsonio import dumps
+
+ROOT = Path(__file__).resolve().parent.parent
+SINGLE = ROOT / "sample_data" / "single" / "single.bin"
+PARALLEL = ROOT / "sample_data" / "parallel" / "parallel.bin"
+DETUNED = ROOT / "sample_data" / "detuned" / "detuned.bin"
+DEGENERATE = ROOT / "sample_data" / "degenerate" / "degenerate.bin"
+
+
+def json_lines(out) -> list[dict]:
+    assert out.exit_code == 0, out.output
+    return [json.loads(line) for line in out.stdout.splitlines() if line.strip()]
+
+
+def same(summary: dict) -> dict:
+    """The summary as its --json line reads back (NaN -> null, tuples -> lists)."""
+    return json.loads(dumps(summary))
+
+
+def test_import_is_lazy():
+    code = ("import sys, randlidar_cli as rl; rl.__all__; "
+            "print(sorted(m for m in ('scipy', 'h5py', 'matplotlib', 'finufft', "
+            "'randlidar_cli.api.ranging') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"
+    assert callable(rl.range_pair) and "spectrum" in dir(rl)
+    with pytest.raises(AttributeError):
+        rl.no_such_thing  # noqa: B018
+
+
+def test_capture_is_a_sequence_indexed_by_label():
+    cap = rl.read(SINGLE)
+    assert isinstance(cap, rl.Capture) and len(cap) == 2 == len(list(cap))
+    assert [w.label for w in cap] == cap.labels == ["R1", "S1"]
+    assert cap["S1"] is cap[1] and cap[1:] == (cap[1],)
+    w = cap["R1"]
+    assert isinstance(w, rl.Waveform) and w.source == SINGLE
+    t = w.times()
+    assert t[0] == w.t0 and t[1] - t[0] == pytest.approx(w.dt) and t.size == w.points
+    assert w.metadata["dt_s"] == w.dt and w.metadata["source"] == str(SINGLE)
+    with pytest.raises(KeyError, match="no waveform labelled 'S9'"):
+        cap["S9"]
+
+
+def test_write_and_read_back(tmp_path):
+    w = rl.Waveform(np.arange(64, dtype=np.float32), 1e-9, label="S1")
+    out = rl.write(w, tmp_path / "one.h5")
+    back = rl.read(out)["S1"]
+    assert np.array_equal(back.samples, w.samples) and back.dt == w.dt
+    assert back.source == out
+
+
+def test_spectrum_summary_is_the_json_line(run_cli, tmp_path):
+    (line,) = json_lines(run_cli("spectrum", DEGENERATE, "--rbw", "5MHz", "--json"))
+    res = rl.spectrum(rl.read(DEGENERATE)["Channel 1"], rbw=5e6)
+    assert same(res.summary()) == line
+    # truth.json: FSR 375 MHz, within the RBW
+    assert line["path"] == str(DEGENERATE) and abs(line["fsr_hz"] - 375e6) < 5e6
+    curve = res.curves["psd"]
+    assert curve.axis()[1] == pytest.approx(res.parameters["bin_hz"])
+
+
+def test_autocorr_summary_is_the_json_line(run_cli):
+    (line,) = json_lines(run_cli("autocorr", DETUNED, "--max-lag", "5ns", "--json"))
+    res = rl.autocorrelation(rl.read(DETUNED)[0], max_lag=5e-9)
+    assert same(res.summary()) == line
+    assert res.details.fwhm == pytest.approx(line["fwhm_s"])
+
+
+def test_range_summary_is_the_json_line_and_save_is_the_group(run_cli, tmp_path):
+    out = tmp_path / "cli.h5"
+    (line,) = json_lines(run_cli("range", SINGLE, "--window", "200ns", "--json", "-o", out))
+    cap = rl.read(SINGLE)
+    res = rl.range_pair(cap["S1"], cap["R1"], window=200e-9)
+    assert same(res.summary()) == line
+    assert line["signal"] == "single.bin:S1" and line["distance_m"] == pytest.approx(
+        0.30, abs=0.01)                                   # truth.json: 30 cm
+    mine = tmp_path / "lib.h5"
+    res.save(mine)
+    (a,), (b,) = store.load(out), store.load(mine)
+    assert a.summary == b.summary == line and a.parameters == b.parameters
+    assert a.inputs == b.inputs and a.inputs[0]["sha256"] == store.sha256(SINGLE)
+    assert sorted(a.curves) == sorted(b.curves)
+    for key in a.curves:
+        assert np.array_equal(a.curves[key].values, b.curves[key].values)
+    for key in a.tables["windows"]:
+        assert np.array_equal(a.tables["windows"][key], b.tables["windows"][key],
+                              equal_nan=True)
+    assert b.command_line.startswith("rl.range_pair('single.bin:S1', 'single.bin:R1'")
+
+
+def test_range_calibration_as_the_command(run_cli):
+    (line,) = json_lines(run_cli("range", SINGLE, "--calibrate", SINGLE, "--at", "1m",
+                                 "--json"))
+    cap = rl.read(SINGLE)
+    cal = rl.calibrate(cap["S1"], cap["R1"], at=1.0)
+    res = rl.range_pair(cap["S1"], cap["R1"], calibration=cal)
+    assert same(res.summary()) == line
+    assert line["distance_m"] == pytest.approx(1.0, abs=1e-9)  # calibrated on itself
+    assert res.parameters["at_m"] == 1.0 and res.parameters["calibrate"] == str(SINGLE)
+
+
+def test_results_pickle():
+    cap = rl.read(SINGLE)
+    res = rl.range_pair(cap["S1"], cap["R1"])
+    back = pickle.loads(pickle.dumps(res))
+    assert back.summary() == res.summary() and back.kind == "range"
+
+
+def test_docs_api_examples_run(monkeypatch):
+    import doctest
+
+    monkeypatch.chdir(ROOT)
+    failures, tried = doctest.testfile(str(ROOT / "docs" / "api.md"), module_relative=False,
+                                       optionflags=doctest.ELLIPSIS
+                                       | doctest.NORMALIZE_WHITESPACE)
+    assert tried > 20 and failures == 0
