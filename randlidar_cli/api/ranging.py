@@ -33,12 +33,12 @@ def analysis_options(*, window: float | None = None, min_distance: float | None 
                      max_distance: float | None = None, group_index: float = 1.0,
                      method: str = "gaussian", threshold: float = 3.0,
                      tolerance: float = 0.01, resample: bool = False,
-                     **more: Any) -> dict[str, Any]:
+                     lowpass: float | None = None, **more: Any) -> dict[str, Any]:
     """The keyword arguments of :func:`randlidar_cli.analysis.ranging.range_pair` (SI,
     unit-suffixed names) from the public ones; ``more`` is passed through unchanged."""
     return dict(resample=resample, window_s=window, min_distance_m=min_distance,
                 max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
-                method=method, tolerance_m=tolerance, **more)
+                method=method, tolerance_m=tolerance, lowpass_hz=lowpass, **more)
 
 
 def range_records(signal: Waveform, reference: Waveform, **options):
@@ -79,7 +79,7 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
                min_distance: float | None = None, max_distance: float | None = None,
                offset: float = 0.0, group_index: float = 1.0, method: str = "gaussian",
                threshold: float = 3.0, tolerance: float = 0.01, truth: float | None = None,
-               max_targets: int = 8, resample: bool = False,
+               max_targets: int = 8, resample: bool = False, lowpass: float | None = None,
                calibration: Calibration | None = None, **options: Any) -> AnalysisResult:
     """Distance of the echo ``signal`` behind ``reference`` by cross-correlation.
 
@@ -112,6 +112,8 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
         At most this many targets.
     resample : bool
         Resample to the finer sample interval when they differ.
+    lowpass : float, Hz, optional
+        Low-pass both traces at this frequency before correlating (``--lowpass``).
     calibration : Calibration, optional
         From :func:`calibrate`: sets ``tau0`` and adds its capture to the inputs.
     **options
@@ -129,7 +131,7 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
     opts = analysis_options(window=window, min_distance=min_distance,
                             max_distance=max_distance, group_index=group_index,
                             method=method, threshold=threshold, tolerance=tolerance,
-                            resample=resample, **options)
+                            resample=resample, lowpass=lowpass, **options)
     tau0 = offset if calibration is None else calibration.offset_s
     res = range_records(signal, reference, offset_s=tau0, truth_m=truth,
                         max_targets=max_targets, **opts)
@@ -149,4 +151,5 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
     return AnalysisResult(record, res, call_text(
         "range_pair", signal, reference, window=window, min_distance=min_distance,
         max_distance=max_distance, offset=None if calibration else offset,
-        group_index=group_index, method=method, threshold=threshold, truth=truth))
+        group_index=group_index, method=method, threshold=threshold, truth=truth,
+        lowpass=lowpass))

@@ -137,7 +137,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
 
     options = dict(resample=resample, window=window, min_distance=min_distance,
                    max_distance=max_distance, group_index=group_index, threshold=threshold,
-                   method=method, tolerance=tolerance, lowpass_hz=lowpass)
+                   method=method, tolerance=tolerance, lowpass=lowpass)
     pairing = (signal, reference, pairs)
     calibration = calibration_from(calibrate, at_distance, options, pairing)
     results = []
