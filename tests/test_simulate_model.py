@@ -175,3 +175,39 @@ def test_scan_noise_is_set_once_at_the_beam_centre_and_works_past_the_edge(tmp_p
     np.testing.assert_allclose(snrs[bright], 10 + 20 * np.log10(levels[bright]), atol=2.0)
     assert snrs[levels < 1e-2].max() < -20
     assert truth["scan"]["noise_at_centre"] is True
+
+
+# ------------------------------------------------------------ SNR definitions, fig5
+@pytest.mark.parametrize(("definition", "expected"), [
+    ("fluctuation", 10 ** (-6 / 20) * 0.5), ("mean", 10 ** (-6 / 20) * 2.0),
+    ("optical", 10 ** (-6 / 10) * 2.0)])
+def test_snr_definitions(definition, expected):
+    from randlidar_cli.simulate.detection import noise_sigma, snr_of
+
+    x = 2.0 + 0.5 * np.where(np.arange(1000) % 2, 1.0, -1.0)  # mean 2, std 0.5
+    assert noise_sigma(x, 6.0, definition) == pytest.approx(expected)
+    assert snr_of(x, expected, definition) == pytest.approx(6.0)
+
+
+def test_fig5_scene_writes_one_capture_per_snr_with_the_paper_defaults(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from randlidar_cli.cli import cli
+
+    out = tmp_path / "f5"
+    res = CliRunner().invoke(cli, ["simulate", "fig5", "-o", str(out), "--modes", "20",
+                                    "--duration", "200ns", "--snr", "0dB", "--snr", "6dB"])
+    assert res.exit_code == 0, res.output
+    truth = json.loads((out / "truth.json").read_text())
+    assert [c["file"] for c in truth["captures"]] == ["fig5_snr0dB.bin", "fig5_snr6dB.bin"]
+    assert truth["laser"]["groups"] == 640 and truth["laser"]["gain_bandwidth_hz"] == 100e9
+    assert truth["detection"]["snr_definition"] == "optical"
+    for capture in truth["captures"]:
+        ref, sig = capture["traces"]
+        assert ref["label"] == "R1" and ref["snr_db"] == 6.0  # unattenuated reference
+        assert sig["distance_m"] == pytest.approx(0.30)
+        # optical SNR: the fluctuation SNR is 2 * snr + 20 log10(std/mean); the 1.5 GHz
+        # band holds ~2 % of a 100 GHz laser's intensity variance: std/mean ~ 0.14
+        assert sig["snr_fluctuation_db"] == pytest.approx(2 * sig["snr_db"] - 16.8, abs=3)

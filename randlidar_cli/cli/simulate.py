@@ -15,7 +15,7 @@ from randlidar_cli.cli.options import (
     WATTS,
 )
 
-SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
+SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5")
 
 
 class Position(click.ParamType):
@@ -41,7 +41,9 @@ class Position(click.ParamType):
 @click.option("--force", is_flag=True, help="Replace existing files.")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Random seed (same seed, same bytes).")
-@click.option("--duration", type=POSITIVE_SECONDS, default="1us", show_default=True)
+@click.option("--duration", type=POSITIVE_SECONDS,
+              help="Length of every trace [default: 1us; fig5: 20us, 100 windows of "
+                   "200 ns].")
 @click.option("--sample-rate", type=HERTZ, default="128GS/s", show_default=True)
 @click.option("--snr", "snrs", type=DECIBELS, multiple=True,
               help="SNR of the signal traces (repeat for a sweep, one capture each) "
@@ -57,6 +59,12 @@ class Position(click.ParamType):
                    "white noise through the scope filter only; 'white' is white up to "
                    "the ADC's Nyquist frequency (the paper's simulation). The SNR "
                    "definition is the same for all three.")
+@click.option("--snr-definition", type=click.Choice(["fluctuation", "mean", "optical"]),
+              help="What --snr counts: the band-limited fluctuation's std over the noise "
+                   "std (20 log10, the appendix), the mean level over the noise std "
+                   "(20 log10), or the mean level, proportional to the optical power, "
+                   "over the noise std (10 log10: 1 dB of neutral density = 1 dB) "
+                   "[default: fluctuation; fig5: optical].")
 @click.option("--distance", "distances", type=METRES, multiple=True,
               help="Target distance (repeatable: a D series for 'single', one per channel "
                    "for 'parallel'/'mixed').")
@@ -75,14 +83,14 @@ class Position(click.ParamType):
               help="Group index of air in 2 D n_g / c.")
 @click.option("--modes", type=int, default=300, show_default=True,
               help="Transverse modes M.")
-@click.option("--groups", type=int, default=40, show_default=True,
-              help="Longitudinal mode groups Q.")
+@click.option("--groups", type=int,
+              help="Longitudinal mode groups Q [default: 40; fig5: 640].")
 @click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
               help="Free spectral range.")
 @click.option("--gain-bandwidth", type=HERTZ,
               help="FWHM of the optical spectrum: Gaussian power over the longitudinal "
                    "groups (the paper measures 100 GHz; e.g. --groups 640 --gain-bandwidth "
-                   "100GHz) [default: every group equal].")
+                   "100GHz) [default: every group equal; fig5: 100GHz].")
 @click.option("--transverse-spread", type=float,
               help="Transverse modes fill this fraction of an FSR [default: 1, degenerate "
                    "0.02].")
@@ -129,8 +137,15 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     """Write synthetic random-LiDAR captures with a known answer.
 
     SCENE is single (Fig. 4), parallel (Fig. 6), mixed (Fig. 7), degenerate or detuned
-    (Fig. 1) or scan (Fig. 3).  Every parameter, the seed and the true delay and
-    distance of every channel go to DIR/truth.json.
+    (Fig. 1), scan (Fig. 3) or fig5 (Fig. 5).
+
+    fig5 writes one capture per SNR step (-4..12 dB), target at 30 cm, 20 us each, the
+    reference at the highest step's SNR; `randlidar sweep DIR/*.bin --window 200ns`
+    gives the three panels.  Its defaults are the paper's laser and SNR: --groups 640
+    --gain-bandwidth 100GHz --snr-definition optical (see docs/paper.md).
+
+    Every parameter, the seed and the true delay and distance of every channel go to
+    DIR/truth.json.
 
     scan writes DIR/scan.csv with columns file, x_m, y_m (the scanned detector) and
     fixed_x_m, fixed_y_m (the fixed detector, the same on every row), detector plane,
@@ -147,7 +162,20 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     if o["no_noise"] or ideal:
         snrs: tuple = (None,)
     else:
-        snrs = tuple(o["snrs"]) or (20.0,)
+        from randlidar_cli.simulate.scenes import FIG5_SNRS
+
+        snrs = tuple(o["snrs"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
+    fig5 = scene == "fig5"
+    if o["groups"] is None:
+        o["groups"] = 640 if fig5 else 40
+    if o["gain_bandwidth"] is None and fig5:
+        o["gain_bandwidth"] = 100e9
+    if o["snr_definition"] is None:
+        o["snr_definition"] = "optical" if fig5 else "fluctuation"
+    if o["duration"] is None:
+        from randlidar_cli.simulate.scenes import FIG5_DURATION
+
+        o["duration"] = FIG5_DURATION if scene == "fig5" else 1e-6
     detection = DetectionParams(
         detector_bandwidth_hz=None if (o["no_detector"] or ideal) else o["detector_bandwidth"],
         detector_order=o["detector_order"],
@@ -156,7 +184,8 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         gain_v_per_a=None if (o["no_gain"] or ideal) else o["gain"],
         power_w=o["power"],
         bits=None if (o["no_quantisation"] or ideal) else o["bits"],
-        full_scale_v=o["full_scale"], noise_band=o["noise_band"])
+        full_scale_v=o["full_scale"], noise_band=o["noise_band"],
+        snr_definition=o["snr_definition"])
     if o["detector_order"] < 1:
         raise SimulationError("--detector-order must be at least 1")
     cfg = SceneConfig(
@@ -188,4 +217,3 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     for channel in channels:
         click.echo(f"channel {channel['channel']}: D = {channel['distance_m']:.4g} m, "
                    f"delay = {channel['delay_s'] * 1e9:.5g} ns", err=True)
-

@@ -193,7 +193,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     from randlidar_cli.atomic import write_text
     from randlidar_cli.io.truth import write_truth
     from randlidar_cli.simulate import scenes
-    from randlidar_cli.simulate.detection import digitise
+    from randlidar_cli.simulate.detection import digitise, snr_of
     from randlidar_cli.simulate.noise import NoiseSource
     from randlidar_cli.waveform import Instrument, Waveform
 
@@ -228,7 +228,10 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
                                       y_units="V", y_increment=dig.y_increment,
                                       y_origin=dig.y_origin, instrument=instrument))
                 extra = {} if sigma is None else {
-                    "snr_at_centre_db": snr, "snr_db": _snr_of(clean[index], sigma)}
+                    "snr_at_centre_db": snr,
+                    "snr_db": snr_of(clean[index], sigma, detection.snr_definition)}
+                if snr is not None and detection.snr_definition != "fluctuation":
+                    extra["snr_fluctuation_db"] = snr_of(clean[index], dig.noise_sigma_v)
                 infos.append({"label": spec.label, **spec.info, "snr_db": snr, **extra,
                               "noise_sigma_v": dig.noise_sigma_v,
                               "adc_lsb_v": dig.y_increment if detection.bits else None,
@@ -257,12 +260,6 @@ def _fixed_noise(cfg, laser: Laser, detection: DetectionParams) -> dict:
             for snr in cfg.snr_db if snr is not None}
 
 
-def _snr_of(clean: np.ndarray, sigma: float) -> float:
-    from randlidar_cli.simulate.detection import _std
-
-    return float(20.0 * np.log10(_std(clean) / sigma)) if sigma > 0 else float("inf")
-
-
 def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dict:
     channels: dict[tuple, dict] = {}
     for capture in captures:
@@ -280,7 +277,7 @@ def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dic
                   "mode_frequencies": "q*FSR + cumulative U[0, 2*spread*FSR/M] spacings, "
                                       "independent per group q; phases U[0, 2pi)"},
         "detection": cfg.effective_detection().as_dict(),
-        "snr_definition": "noise std = 10**(-snr/20) * std of the band-limited trace",
+        "snr_definition": _snr_definition(cfg),
         "sampling": {"sample_rate_hz": cfg.sample_rate_hz, "dt_s": 1.0 / cfg.sample_rate_hz,
                      "duration_s": cfg.points / cfg.sample_rate_hz, "points": cfg.points,
                      "t0_s": 0.0},
@@ -293,6 +290,12 @@ def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dic
         **({"scan": _scan_truth(cfg, laser)} if cfg.scene == "scan" else {}),
         "captures": captures,
     }
+
+
+def _snr_definition(cfg) -> str:
+    from randlidar_cli.simulate.detection import SNR_DEFINITIONS
+
+    return SNR_DEFINITIONS[cfg.detection.snr_definition]
 
 
 def _isolation_model(isolated: bool) -> str:

@@ -76,6 +76,12 @@ class DetectionParams:
     noise_band : str
         Spectrum of the detection noise: ``"detector"``, ``"scope"`` or ``"white"``
         (:data:`randlidar_cli.simulate.noise.NOISE_BANDS`).
+    snr_definition : str
+        What the SNR in dB counts (:data:`SNR_DEFINITIONS`): ``"fluctuation"`` (the
+        appendix: band-limited fluctuation std over noise std, 20 log10), ``"mean"``
+        (the mean level over the noise std, 20 log10) or ``"optical"`` (the mean level,
+        proportional to the optical power, over the noise std, 10 log10: a
+        neutral-density filter of optical density 0.1 lowers it by 1 dB).
     """
 
     detector_bandwidth_hz: float | None = 1.5e9
@@ -87,6 +93,7 @@ class DetectionParams:
     bits: int | None = 10
     full_scale_v: float | None = None
     noise_band: str = "detector"
+    snr_definition: str = "fluctuation"
 
     @property
     def volts_per_intensity(self) -> float:
@@ -227,11 +234,47 @@ class Digitised:
     clipped: int
 
 
-def noise_sigma(clean: np.ndarray, snr_db: float | None) -> float:
-    """``10**(-snr/20)`` times the fluctuation's standard deviation (volts); 0 for None."""
+#: What an SNR in dB counts (``DetectionParams.snr_definition``; written to truth.json).
+SNR_DEFINITIONS = {
+    "fluctuation": "noise std = 10**(-snr/20) * std of the band-limited trace "
+                   "(the appendix's definition)",
+    "mean": "noise std = 10**(-snr/20) * mean level of the trace",
+    "optical": "noise std = 10**(-snr/10) * mean level of the trace (the mean is "
+               "proportional to the optical power: 1 dB of neutral density lowers the "
+               "SNR by 1 dB)",
+}
+
+
+def noise_sigma(clean: np.ndarray, snr_db: float | None,
+                definition: str = "fluctuation") -> float:
+    """Noise standard deviation (volts) for an SNR of ``snr_db``; 0 for None.
+
+    ``definition`` (:data:`SNR_DEFINITIONS`): ``10**(-snr/20)`` times the fluctuation's
+    standard deviation, ``10**(-snr/20)`` times the mean, or ``10**(-snr/10)`` times the
+    mean.
+    """
     if snr_db is None:
         return 0.0
-    return float(10.0 ** (-snr_db / 20.0) * _std(clean))
+    if definition == "fluctuation":
+        return float(10.0 ** (-snr_db / 20.0) * _std(clean))
+    level = abs(_mean(clean))
+    if definition == "mean":
+        return float(10.0 ** (-snr_db / 20.0) * level)
+    if definition == "optical":
+        return float(10.0 ** (-snr_db / 10.0) * level)
+    raise ValueError(f"unknown SNR definition {definition!r} "
+                     f"(known: {', '.join(SNR_DEFINITIONS)})")
+
+
+def snr_of(clean: np.ndarray, sigma: float, definition: str = "fluctuation") -> float:
+    """The SNR (dB) of a clean trace with noise ``sigma`` (inverse of noise_sigma)."""
+    if sigma <= 0:
+        return math.inf
+    if definition == "fluctuation":
+        return 20.0 * math.log10(max(_std(clean), 1e-300) / sigma)
+    level = max(abs(_mean(clean)), 1e-300)
+    factor = 10.0 if definition == "optical" else 20.0
+    return factor * math.log10(level / sigma)
 
 
 def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
@@ -261,7 +304,8 @@ def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
     -------
     Digitised
     """
-    sigma = noise_sigma(clean, snr_db) if sigma_v is None else float(sigma_v)
+    sigma = (noise_sigma(clean, snr_db, params.snr_definition) if sigma_v is None
+             else float(sigma_v))
     draw = rng.standard_normal if noise is None else noise.draw
     n = clean.size
     if params.bits:

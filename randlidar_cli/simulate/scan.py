@@ -119,7 +119,7 @@ def centre_noise_sigma(cfg: SceneConfig, laser: Laser, detection, snr_db: float)
     weights = laser.weights_at(np.zeros((1, 2)))[0]
     clean = render(laser, [TraceSpec("centre", [[Term(weights)]])], detection,
                    cfg.sample_rate_hz, cfg.points, 0.0)[0]
-    return noise_sigma(clean, snr_db)
+    return noise_sigma(clean, snr_db, detection.snr_definition)
 
 
 def scan_truth(cfg: SceneConfig, laser: Laser) -> dict:

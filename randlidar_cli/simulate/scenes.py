@@ -12,6 +12,11 @@ mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes' field sum ``|sum E_b(
             (or, with ``coherent=False``, the intensity sum) on one detector.
 degenerate  Fig. 1(b,c): ``Channel 1`` of a nearly degenerate cavity (spread 0.02 FSR).
 detuned     Fig. 1(d,e): ``Channel 1`` of the detuned cavity (spread 1 FSR).
+fig5        Fig. 5: ``R1`` and ``S1`` of a target at 30 cm, one capture per SNR step
+            (``fig5_snr{X}dB``; default -4 .. 12 dB, 20 us = 100 windows of 200 ns); the
+            neutral-density filters attenuate the probe only, so the reference keeps
+            the SNR of the unattenuated echo (the highest step) unless
+            ``reference_snr_db`` says otherwise.
 scan        Fig. 3: ``Channel 1`` fixed, ``Channel 2`` on a grid around it; one capture per
             position (consecutive acquisition windows) and ``scan.csv`` (file, x_m, y_m,
             fixed_x_m, fixed_y_m); ``beam_profile`` keeps the mean-intensity profile
@@ -33,7 +38,7 @@ import numpy as np
 
 from randlidar_cli.errors import RandlidarError
 from randlidar_cli.simulate import TraceSpec, available_memory, render_plan
-from randlidar_cli.simulate.detection import DetectionParams
+from randlidar_cli.simulate.detection import SNR_DEFINITIONS, DetectionParams
 from randlidar_cli.simulate.laser import Laser, LaserParams, Term
 from randlidar_cli.simulate.modes import grid_positions, ring_positions
 from randlidar_cli.simulate.noise import NOISE_BANDS
@@ -41,7 +46,11 @@ from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
 from randlidar_cli.units import SPEED_OF_LIGHT
 from randlidar_cli.units import format_quantity as _q
 
-SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan")
+SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5")
+#: fig5's SNR steps (dB) when none are given: one capture each, as the ND filters did.
+FIG5_SNRS = tuple(float(v) for v in range(-4, 13))
+#: fig5's capture length: 100 windows of 200 ns (the paper's 100 measurements).
+FIG5_DURATION = 20e-6
 DEGENERATE_SPREAD = 0.02
 MAX_CHANNELS = 300
 GRID_SPACING_M = 0.6e-3
@@ -134,6 +143,9 @@ def validate(cfg: SceneConfig) -> None:
         (las.gain_bandwidth_hz is None or las.gain_bandwidth_hz > 0,
          "--gain-bandwidth must be positive"),
         (0 < las.mode_power_ratio <= 1, "--mode-power-ratio must be in (0, 1]"),
+        (det.snr_definition in SNR_DEFINITIONS,
+         f"unknown SNR definition {det.snr_definition!r} "
+         f"(known: {', '.join(SNR_DEFINITIONS)})"),
         (cfg.duration_s > 0 and cfg.sample_rate_hz > 0, "duration and sample rate must be > 0"),
         (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
         (all(d >= 0 for d in cfg.distances_m),
@@ -177,7 +189,7 @@ def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
 
     validate(cfg)
     laser = Laser(cfg.effective_laser(), np.random.default_rng([cfg.seed, 0]))
-    builder = {"single": _single, "parallel": _parallel, "mixed": _mixed,
+    builder = {"single": _single, "fig5": _fig5, "parallel": _parallel, "mixed": _mixed,
                "degenerate": _cavity, "detuned": _cavity, "scan": scan_jobs}[cfg.scene]
     jobs = builder(cfg, laser)
     det = cfg.effective_detection()
@@ -239,7 +251,17 @@ def _reference_and_echo(cfg: SceneConfig, laser: Laser, positions: np.ndarray, i
 
 
 # ------------------------------------------------------------------------ scenes
-def _single(cfg: SceneConfig, laser: Laser) -> list[Job]:
+def _fig5(cfg: SceneConfig, laser: Laser) -> list[Job]:
+    snrs = tuple(s for s in cfg.snr_db if s is not None)
+    reference = cfg.reference_snr_db
+    if reference is None and snrs:
+        reference = max(snrs)
+    return _single(replace(cfg, reference_snr_db=reference), laser, prefix="fig5",
+                   always_tag=True)
+
+
+def _single(cfg: SceneConfig, laser: Laser, prefix: str = "single",
+            always_tag: bool = False) -> list[Job]:
     distances = cfg.distances_m or (0.30,)
     positions, weights = _placed(cfg, laser, 1)
     traces: list[TraceSpec] = []
@@ -251,7 +273,9 @@ def _single(cfg: SceneConfig, laser: Laser) -> list[Job]:
         traces.append(echo)
         tag = f"_D{d * 100:g}cm" if len(distances) > 1 else ""
         for snr in cfg.snr_db:
-            outputs.append(Output(f"single{tag}{_snr_tag(cfg, snr)}{_ext(cfg)}",
+            snr_tag = _snr_tag(cfg, snr) or (f"_snr{snr:g}dB" if always_tag and snr
+                                             is not None else "")
+            outputs.append(Output(f"{prefix}{tag}{snr_tag}{_ext(cfg)}",
                                   [0, len(traces) - 1], [_ref_snr(cfg, snr), snr],
                                   {"distance_m": d}))
     return [Job(0.0, traces, outputs)]
