@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from randlidar_cli.cli.options import json_option, output_option
-from randlidar_cli.cli.range import PSL_HELP, offset_from, ranging_options
+from randlidar_cli.cli.range import PSL_HELP, calibration_from, ranging_options
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -59,7 +59,11 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
     options = dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
                    n_group=group_index, threshold_db=threshold, method=method)
-    tau0 = offset_from(calibrate, at_distance, offset, options, (None, None, ()))
+    calibration = calibration_from(
+        calibrate, at_distance, dict(window=window, min_distance=min_distance,
+                                     max_distance=max_distance, group_index=group_index,
+                                     threshold=threshold, method=method), (None, None, ()))
+    tau0 = offset if calibration is None else calibration.offset_s
     paths = expand(captures)
     with progress_bar(f"image: {len(paths)} capture(s)") as progress:
         result = image(paths, layout, min_probability=min_probability, progress=progress,
