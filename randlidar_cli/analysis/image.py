@@ -180,7 +180,7 @@ def _flush(batch: list, settings: dict) -> list[dict]:
     common = dict(offset_s=settings["offset_s"], n_group=settings["n_group"],
                   method=settings["method"])
     out, row0 = [], 0
-    for index, s_rows, _, _, _, extra in batch:
+    for index, s_rows, rows_r, _, _, extra in batch:
         frames = s_rows.shape[0]
         block = c[row0:row0 + frames]
         row0 += frames
@@ -189,12 +189,51 @@ def _flush(batch: list, settings: dict) -> list[dict]:
                                          max_targets=settings["max_targets"], gate=gate,
                                          **common)
         per = window_peaks(block, lags, dt, gate=gate, exclude=lobes, **common)
-        kept = [t for t in found if t.psl_db > settings["threshold_db"]]
+        kept = _not_laser_echoes([t for t in found if t.psl_db > settings["threshold_db"]],
+                                 rows_r, dt, settings["threshold_db"])
         out.append({"index": index, "per": per, "start_s": extra[1:], "dt": dt,
                     "targets_m": [t.distance_m for t in kept],
                     "targets_psl_db": [t.psl_db for t in kept],
                     "threshold_db": settings["threshold_db"]})
     return out
+
+
+def _not_laser_echoes(targets: list, references: np.ndarray, dt: float, threshold_db: float
+                      ) -> list:
+    """Drop the further targets that the laser's own correlation explains.
+
+    The intensity of a many-mode laser repeats partly after a cavity round trip (the
+    autocorrelation's side peaks, the paper's time-delay signature), so an echo at lag
+    ``tau`` also correlates at ``tau + delta`` with height ``c_1 * A(delta)``, ``A`` the
+    reference's autocorrelation (mean over frames).  A further target is kept when what
+    is left of its height after that, ``h - c_1 A(delta)``, still has a PSL above the
+    threshold (same background: ``PSL' = PSL + 10 log10((h - c_1 A) / h)``).
+    """
+    if len(targets) < 2:
+        return targets
+    first = targets[0]
+    kept = [first]
+    for t in targets[1:]:
+        shift = round((t.lag_s - first.lag_s) / dt)
+        level = _autocorrelation(references, shift) * first.height
+        rest = t.height - level
+        psl = t.psl_db + 10 * math.log10(rest / t.height) if rest > 0 and t.height > 0 \
+            else -math.inf
+        if psl > threshold_db:
+            kept.append(t)
+    return kept
+
+
+def _autocorrelation(rows: np.ndarray, shift: int) -> float:
+    """Mean over rows of the normalised autocorrelation at ``shift`` samples."""
+    shift = abs(shift)
+    n = rows.shape[1]
+    if shift >= n:
+        return 0.0
+    x = rows - rows.mean(axis=1, keepdims=True, dtype=np.float64)
+    num = np.einsum("ij,ij->i", x[:, shift:], x[:, :n - shift], dtype=np.float64)
+    den = np.einsum("ij,ij->i", x, x, dtype=np.float64)
+    return float(np.mean(num / den))
 
 
 def _assemble(rows: list[dict], pairs: Sequence[tuple]) -> ChannelFrames:

@@ -46,8 +46,8 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
     depth; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
     """
     from randlidar_cli.analysis.image_result import image
-    from randlidar_cli.cli.common import progress_bar
     from randlidar_cli.cli.pairing import expand
+    from randlidar_cli.cli.progress import progress_bar
     from randlidar_cli.errors import DataError
 
     del tolerance   # detection here is per frame (PSL); no distance window applies
@@ -86,7 +86,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
 
 
 def _draw(result, path: Path) -> None:
-    from randlidar_cli.io import atomic_path
+    from randlidar_cli.atomic import atomic_path
     from randlidar_cli.plotting._common import pyplot
     from randlidar_cli.plotting.image import depth_figure
 

@@ -15,7 +15,7 @@ from randlidar_cli.cli.options import (
     WATTS,
 )
 
-SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5")
+SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5", "image")
 
 
 class Position(click.ParamType):
@@ -133,11 +133,22 @@ class Position(click.ParamType):
               help="Power of transverse mode (p,l) relative to the fundamental: "
                    "RATIO**(2p+|l|); 1: equal power (the appendix); the paper's 9.8 mm "
                    "beam (Fig. 3): --modes 1596 --mode-power-ratio 0.97 --w0 175um.")
+@click.option("--target", type=click.Choice(["sphere", "steps", "plate"]), default="sphere",
+              show_default=True, help="image: a sphere before a back wall, three steps, or "
+                                      "a tilted plate (randlidar_cli/simulate/image_scene.py).")
+@click.option("--spacing", type=METRES, default="0.6mm", show_default=True,
+              help="image: channel grid pitch (spots of parallel beams).")
+@click.option("--spot", type=float, default=0.25, show_default=True,
+              help="image: spot radius as a fraction of --spacing (edges mix echoes).")
+@click.option("--crosstalk", type=DECIBELS, default="-20dB", show_default=True,
+              help="image: power of each of the 4 neighbours' echoes leaking into a signal.")
 def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opts) -> None:
     """Write synthetic random-LiDAR captures with a known answer.
 
     SCENE is single (Fig. 4), parallel (Fig. 6), mixed (Fig. 7), degenerate or detuned
-    (Fig. 1), scan (Fig. 3) or fig5 (Fig. 5).
+    (Fig. 1), scan (Fig. 3), fig5 (Fig. 5) or image (a 3D --target before ~300 parallel
+    channels: image.bin with S1..SK, R1..RK, layout.csv for randlidar image, truth.json with
+    each channel's true depth; default 300 channels).
 
     fig5 writes one capture per SNR step (-4..12 dB), target at 30 cm, 20 us each, the
     reference at the highest step's SNR; `randlidar sweep DIR/*.bin --window 200ns`
@@ -205,6 +216,17 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
         scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"],
         noise_at_centre=o["noise_at_centre"], fmt=fmt)
 
+    if scene == "image":
+        from randlidar_cli.simulate.image_scene import ImageScene, run_image_scene
+
+        image = ImageScene(cfg, o["target"], o["spacing"], o["spot"], o["crosstalk"])
+        with progress_bar("simulate image: traces") as progress:
+            truth = run_image_scene(image, output_dir, force=force, progress=progress)
+        on = sum(c["on_target"] for c in truth["channels"])
+        sys.stdout.write(f"{output_dir.rstrip('/')}/{truth['files']['capture']}\n")
+        click.echo(f"{len(truth['channels'])} channels ({on} on the {o['target']}), layout "
+                   f"in layout.csv, true depths in truth.json", err=True)
+        return
     with progress_bar(f"simulate {scene}: captures") as progress:
         truth = run_scene(cfg, output_dir, force=force, progress=progress)
     for capture in truth["captures"]:

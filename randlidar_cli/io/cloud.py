@@ -34,7 +34,7 @@ _COLUMNS = ("x_m", "y_m", "z_m", "psl_db", "frame", "channel")
 def write_cloud(points: dict[str, np.ndarray], path: str | Path, *, force: bool = False
                 ) -> Path:
     """Write the points to ``path`` in the format its extension names (see module)."""
-    from randlidar_cli.io import atomic_path
+    from randlidar_cli.atomic import atomic_path
 
     path = Path(path)
     suffix = path.suffix.lower()

@@ -41,7 +41,8 @@ def depth_figure(result):
     if iy.size:
         ax.plot(scale * x[ix], scale * y[iy], "x", color="0.35", markersize=6,
                 label=f"not detected ({iy.size})")
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize="small",
+                  frameon=False)
     ax.set_xlabel("azimuth (rad)" if angle else f"x ({unit})")
     ax.set_ylabel("elevation (rad)" if angle else f"y ({unit})")
     summary = result.summary
