@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `make demo`: the lab's main path on the bundled sample_data/ (run with .venv on PATH):
 # info on the captures, ranging on the single- and two-channel captures (distances next
-# to the simulator's truth), cavity diagnostics, all into one results file, then a report.
+# to the simulator's truth), cavity diagnostics, a depth image of a simulated 300-channel
+# scene (demo_output/depth.png, points.las), all into one results file, then a report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=demo_output
@@ -30,6 +31,12 @@ for cavity in degenerate detuned; do
     randlidar spectrum "sample_data/$cavity/$cavity.bin" --rbw 10MHz -o "$results"
     randlidar autocorr "sample_data/$cavity/$cavity.bin" -o "$results"
 done
+
+step "randlidar simulate image + randlidar image: a sphere before a wall, 300 channels"
+randlidar simulate image -o "$out/image" --force --duration 400ns --sample-rate 40GS/s \
+    --snr 3dB
+randlidar image "$out/image/image.bin" --layout "$out/image/layout.csv" --window 100ns \
+    -o "$results" --depth "$out/depth.png" --cloud "$out/points.las" --force
 
 step "randlidar results: what the results file holds"
 randlidar results "$results"
