@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from randlidar_cli.analysis import bandlimit
 from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis.alignment import align_records, lag_gate
 from randlidar_cli.analysis.peaks import targets_and_lobes, window_peaks
@@ -86,6 +87,7 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
                 min_distance_m: float | None = None, max_distance_m: float | None = None,
                 offset_s: float = 0.0, n_group: float = 1.0, threshold_db: float = 3.0,
                 method: str = "gaussian", resample: bool = False, max_targets: int = 2,
+                lowpass_hz: float | None = None,
                 workers: int = 1, batch_bytes: int = BATCH_BYTES,
                 progress: Callable[[int, int], None] | None = None) -> ChannelFrames:
     """Range every ``(signal, reference)`` Waveform pair frame by frame, batched.
@@ -98,6 +100,9 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         Frame length; default one frame per record (or segment).
     min_distance_m, max_distance_m, offset_s, n_group, threshold_db, method, resample
         As for :func:`~randlidar_cli.analysis.ranging.range_pair`.
+    lowpass_hz : float, Hz, optional
+        Pre-filter both traces (as ``range_pair``); the correlation itself is always
+        low-passed to the band estimated from the data, per channel, as there.
     max_targets : int
         Targets kept from each channel's frame-averaged correlation (2: the mixed-echo
         flag needs the second).
@@ -130,9 +135,14 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
             a = align_records([s.samples, r.samples], [s.dt, r.dt], [s.t0, r.t0],
                               resample=resample, names=["signal", "reference"])
             dt = a.dt
+            traces = a.samples
+            if lowpass_hz is not None:   # as range_pair's optional pre-filter
+                bandlimit.check_cutoff(lowpass_hz, dt)
+                traces = [bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN,
+                                            workers=workers) for x in traces]
             points = None if window_s is None else round(window_s / dt)
-            sw = split_windows(a.samples[0], points)
-            rw = split_windows(a.samples[1], points)
+            sw = split_windows(traces[0], points)
+            rw = split_windows(traces[1], points)
         except DataError as exc:
             raise DataError(f"{name}: {exc}") from None
         residual = float(a.residual_s[0] - a.residual_s[1])
@@ -184,6 +194,11 @@ def _flush(batch: list, settings: dict) -> list[dict]:
         frames = s_rows.shape[0]
         block = c[row0:row0 + frames]
         row0 += frames
+        # as range_pair: the correlation low-passed to the band estimated from the data
+        band = bandlimit.correlation_band(block, dt)
+        if band is not None:
+            block = bandlimit.lowpass(block, dt, band, pad=MARGIN,
+                                      workers=settings["workers"])
         found, lobes = targets_and_lobes(block.mean(axis=0), lags, dt,
                                          threshold_db=settings["threshold_db"],
                                          max_targets=settings["max_targets"], gate=gate,

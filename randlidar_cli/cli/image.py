@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from randlidar_cli.cli.options import json_option, output_option
-from randlidar_cli.cli.range import PSL_HELP, calibration_from, ranging_options
+from randlidar_cli.cli.range import PSL_HELP, calibration_from, lowpass_option, ranging_options
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -18,6 +18,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
               help="CSV, one row per channel: channel (k for S<k>/R<k>, or SIGNAL:REFERENCE) "
                    "and x_m,y_m (parallel beams) or azimuth_rad,elevation_rad (diverging).")
 @ranging_options
+@lowpass_option
 @click.option("--min-probability", type=click.FloatRange(0, 1), default=0.5,
               show_default=True,
               help="A channel is detected (drawn) when detected in this fraction of frames.")
@@ -32,7 +33,8 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @json_option
 @output_option
 def command(captures, layout, window, min_distance, max_distance, offset, calibrate,
-            at_distance, group_index, method, threshold, tolerance, min_probability, workers,
+            at_distance, group_index, method, threshold, tolerance, lowpass, min_probability,
+            workers,
             depth_path, cloud_path, per_channel, as_json, output, force):
     """Depth images from the S<k>/R<k> pairs of hundreds of channels.
 
@@ -57,13 +59,14 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: must end in {', '.join(suffixes)}")
         if path and Path(path).exists() and not force:
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
-    options = dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
-                   n_group=group_index, threshold_db=threshold, method=method)
-    calibration = calibration_from(
-        calibrate, at_distance, dict(window=window, min_distance=min_distance,
-                                     max_distance=max_distance, group_index=group_index,
-                                     threshold=threshold, method=method), (None, None, ()))
+    public = dict(window=window, min_distance=min_distance, max_distance=max_distance,
+                  group_index=group_index, threshold=threshold, method=method,
+                  lowpass=lowpass)
+    calibration = calibration_from(calibrate, at_distance, public, (None, None, ()))
     tau0 = offset if calibration is None else calibration.offset_s
+    options = dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
+                   n_group=group_index, threshold_db=threshold, method=method,
+                   lowpass_hz=lowpass)
     paths = expand(captures)
     with progress_bar(f"image: {len(paths)} capture(s)") as progress:
         result = image(paths, layout, min_probability=min_probability, progress=progress,
