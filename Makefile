@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test bench fuzz lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
+
+# The long fuzz campaign: 10,000 mutants of every real capture and sample file, each
+# command under a memory limit and a timeout; prints ok/refused/internal/hang/blowup.
+fuzz: $(STAMP)
+	nice $(BIN)/python scripts/fuzz.py --cases $${FUZZ_CASES:-10000}
 
 lint: $(STAMP)
 	$(BIN)/ruff check randlidar_cli tests benchmarks

@@ -4,7 +4,9 @@ Captures (:func:`randlidar_cli.io.write`), results files, reports, ``--plot`` fi
 ``truth.json`` and scan manifests are all written to a temporary file beside the target
 and renamed over it at the end, so a killed run leaves the previous file intact (or no
 file) and never a half-written one.  Temporary files get the usual ``0666 & ~umask``
-mode, not the ``0600`` of :func:`tempfile.mkstemp`.
+mode, not the ``0600`` of :func:`tempfile.mkstemp`.  Temporary names carry the writer's
+process id, and the next write of the same target removes those of processes that no
+longer run (:func:`remove_stale`): a killed run leaves no litter for long.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "set_default_mode", "write_bytes", "write_text"]
+__all__ = ["atomic_path", "remove_stale", "set_default_mode", "write_bytes", "write_text"]
 
 
 def set_default_mode(path: str | Path) -> None:
@@ -42,9 +44,14 @@ class atomic_path:
         self.tmp: Path | None = None
 
     def __enter__(self) -> Path:
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".part"
-                                    + self.target.suffix, dir=self.target.parent)
+        try:
+            self.target.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{self.target.name}.{os.getpid()}.",
+                                        suffix=".part" + self.target.suffix,
+                                        dir=self.target.parent)
+        except OSError as exc:  # name the user's file, not the temporary one
+            raise OSError(exc.errno, exc.strerror, str(self.target)) from None
+        remove_stale(self.target)
         os.close(fd)
         self.tmp = Path(name)
         set_default_mode(self.tmp)
@@ -62,6 +69,44 @@ class atomic_path:
             for companion in companions:
                 companion.unlink(missing_ok=True)
             self.tmp.unlink(missing_ok=True)
+
+
+def remove_stale(target: str | Path) -> list[Path]:
+    """Remove temporary files of ``target`` left by runs that were killed.
+
+    Temporary names carry the writer's process id (``.<name>.<pid>.<random>.part<ext>``);
+    a file whose process no longer exists (or was never recorded) is a leftover and is
+    removed.  Files of running processes (a concurrent writer) are left alone.
+    """
+    target = Path(target)
+    removed = []
+    for path in target.parent.glob(f".{glob_escape(target.name)}.*.part*"):
+        pid = path.name[len(target.name) + 2:].split(".", 1)[0]
+        if pid.isdigit() and _alive(int(pid)):
+            continue
+        try:
+            path.unlink()
+            removed.append(path)
+        except OSError:
+            pass
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with the glob metacharacters ``*?[`` made literal."""
+    return "".join(f"[{c}]" if c in "*?[" else c for c in name)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True  # exists (another user's) or cannot tell: keep its file
+    return True
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:

@@ -1,4 +1,9 @@
-"""Exceptions that the command line turns into one line on stderr and exit status 1."""
+"""Exceptions that the command line turns into one line on stderr and a non-zero exit.
+
+The exit status is the exception's :attr:`RandlidarError.exit_code`: 1 for data (a
+damaged file, samples that cannot be analysed), 2 for usage (:class:`PathError`: a path
+that does not exist or cannot be read or written).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,9 @@ from pathlib import Path
 
 class RandlidarError(Exception):
     """Base class of every error meant for the user (no traceback unless ``--debug``)."""
+
+    #: Exit status of the command line for this error.
+    exit_code = 1
 
 
 class FormatError(RandlidarError):
@@ -19,6 +27,23 @@ class FormatError(RandlidarError):
         self.path = Path(path)
         self.reason = message
         super().__init__(f"{self.path.name}: {message}")
+
+
+class PathError(FormatError):
+    """A path that does not exist, is a directory, or cannot be read or written.
+
+    A usage error (exit status 2); the message gives the full path as the user typed it,
+    so that ``/nonexistent/dir/test.bin`` is not reported as just ``test.bin``.
+    """
+
+    exit_code = 2
+
+    def __init__(self, path: str | Path, message: str) -> None:
+        super().__init__(path, message)
+        self.args = (f"{path}: {message}",)
+
+    def __str__(self) -> str:
+        return self.args[0]
 
 
 class DataError(RandlidarError):

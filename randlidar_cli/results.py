@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import sys
 import time
@@ -138,7 +139,11 @@ class Result:
 
 
 def sha256(path: str | Path, block: int = 1 << 22) -> str:
-    """Hex SHA-256 of a file, read in blocks."""
+    """Hex SHA-256 of a file, read in blocks (``-``: of what standard input held)."""
+    from randlidar_cli.io import stdin
+
+    if stdin.is_stdin(path) and stdin.sha256() is not None:
+        return stdin.sha256()
     digest = hashlib.sha256()
     with Path(path).open("rb") as fh:
         while chunk := fh.read(block):
@@ -153,7 +158,7 @@ def is_results_file(path: str | Path) -> bool:
     try:
         with h5py.File(path, "r") as fh:
             return fh.attrs.get("randlidar_results") is not None
-    except OSError:
+    except (OSError, RuntimeError, ValueError):
         return False
 
 
@@ -168,7 +173,9 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
     results : Result or list of Result
         Results to add, one group each, in order.
     force : bool
-        Replace a file that exists but is not a results file.
+        Add the results to an HDF5 file that randlidar did not write: our groups go
+        beside its content, which is kept as it is.  A file that is not HDF5, or whose
+        top-level names clash with ours, is refused even with ``force``.
     argv : list of str, optional
         The command line to record; defaults to ``sys.argv``.
 
@@ -176,41 +183,47 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
     -------
     list of str
         The HDF5 paths of the new groups.
+
+    Raises
+    ------
+    ResultsError
+        The file is not ours (without ``force``), not HDF5, damaged, or read-only.
     """
     path = Path(path)
     results = [results] if isinstance(results, Result) else list(results)
     path.parent.mkdir(parents=True, exist_ok=True)
     hashes = {Path(p): sha256(p) for result in results for p in result.inputs}
-    with _exclusive(path):  # concurrent appends to one file wait for each other
+    with _exclusive(path):  # concurrent appends to one directory wait for each other
         return _append_locked(path, results, force, argv, hashes)
 
 
 class _exclusive:
-    """An advisory lock on ``.<name>.lock`` beside ``path`` (POSIX ``flock``).
+    """An advisory lock (POSIX ``flock``) on the directory that holds ``path``.
 
     The results file itself is replaced by a rename, so its own inode cannot carry the
-    lock; a small hidden lock file beside it does.  Where ``fcntl`` does not exist the
-    lock is a no-op (appends are then atomic but not serialised).
+    lock; the directory's inode can, and locking it leaves no lock file behind.  Appends
+    to files of one directory are serialised (they take milliseconds).  Where ``fcntl``
+    does not exist the lock is a no-op (appends are then atomic but not serialised).
     """
 
     def __init__(self, path: Path) -> None:
-        self.lock_path = path.with_name(f".{path.name}.lock")
-        self.fh = None
+        self.directory = path.parent
+        self.fd: int | None = None
 
     def __enter__(self) -> None:
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX
             return
-        self.fh = self.lock_path.open("a")
-        fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX)
+        self.fd = os.open(self.directory, os.O_RDONLY)
+        fcntl.flock(self.fd, fcntl.LOCK_EX)
 
     def __exit__(self, *exc) -> None:
-        if self.fh is not None:
+        if self.fd is not None:
             import fcntl
 
-            fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
-            self.fh.close()
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
 
 
 def _append_locked(path: Path, results: list[Result], force: bool, argv: list[str] | None,
@@ -218,11 +231,10 @@ def _append_locked(path: Path, results: list[Result], force: bool, argv: list[st
     import h5py
 
     existing = path.exists()
-    if existing and not is_results_file(path):
-        if not force:
-            raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
-                               "(use --force to replace it)")
-        existing = False
+    if existing:
+        if not path.stat().st_mode & 0o222:  # mode bits: root may write, but should not
+            raise ResultsError(f"{path}: is read-only; not changed")
+        _check_existing(path, results, force)
     command_line = " ".join(argv if argv is not None else ["randlidar", *sys.argv[1:]])
     with atomic_path(path) as tmp:
         if existing:
@@ -233,8 +245,58 @@ def _append_locked(path: Path, results: list[Result], force: bool, argv: list[st
     return names
 
 
+def _check_existing(path: Path, results: list[Result], force: bool) -> None:
+    """Refuse to append to a file unless ours, or HDF5 with ``force`` and no clashing names.
+
+    Our content is the root attributes ``randlidar_results`` / ``next_sequence`` and the
+    groups ``/<kind>`` whose children carry ``randlidar_version``: a foreign object at
+    ``/<kind>`` (a dataset, or a group holding anything else) is never touched.
+    """
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as fh:
+            ours = fh.attrs.get("randlidar_results") is not None
+            if not ours and not force:
+                raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
+                                   "(use --force to add results beside its content)")
+            for kind in {r.kind for r in results}:
+                item = fh.get(kind)
+                if item is None:
+                    continue
+                foreign = not isinstance(item, h5py.Group) or any(
+                    not isinstance(child, h5py.Group) or "randlidar_version" not in child.attrs
+                    for child in item.values())
+                if foreign:
+                    raise ResultsError(f"{path.name}: holds /{kind}, which randlidar did not "
+                                       "write; not changed (choose another file)")
+    except (OSError, RuntimeError, ValueError, KeyError) as exc:
+        raise ResultsError(f"{path.name}: exists and is not a readable HDF5 file; not "
+                           f"replaced, even with --force ({_first_line(exc)})") from exc
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]
+
+
+def _next_sequence(fh) -> int:
+    """The root's ``next_sequence`` when it is a sane integer, else one past the largest
+    sequence stored (a damaged counter never makes two groups share a number)."""
+    value = np.asarray(fh.attrs.get("next_sequence", 0))
+    if value.size == 1 and value.dtype.kind in "iu" and 0 <= int(value.reshape(-1)[0]) < 2**62:
+        return int(value.reshape(-1)[0])
+    largest = -1
+    for item in fh.values():
+        if hasattr(item, "values"):
+            for child in item.values():
+                seq = np.asarray(child.attrs.get("sequence", -1))
+                if seq.size == 1 and seq.dtype.kind in "iu":
+                    largest = max(largest, int(seq.reshape(-1)[0]))
+    return largest + 1
+
+
 def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str]) -> str:
-    sequence = int(fh.attrs.get("next_sequence", 0))
+    sequence = _next_sequence(fh)
     fh.attrs["next_sequence"] = sequence + 1
     now = time.gmtime()
     stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", now)
@@ -274,10 +336,15 @@ def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str])
 
 
 def _input_item(path, hashes: dict[Path, str], instruments: dict[str, str]) -> dict:
-    item = {"path": str(Path(path).resolve()), "sha256": hashes[Path(path)]}
+    item = {"path": _input_name(path), "sha256": hashes[Path(path)]}
     if instruments.get(str(Path(path))):
         item["instrument"] = instruments[str(Path(path))]
     return item
+
+
+def _input_name(path: str | Path) -> str:
+    """An input's absolute path, or ``-`` for standard input."""
+    return "-" if str(path) == "-" else str(Path(path).resolve())
 
 
 @dataclass
@@ -299,48 +366,127 @@ class StoredResult:
 def load(path: str | Path) -> list[StoredResult]:
     """Every result group of a results file, in the order the results were written.
 
+    Objects that randlidar did not write (a results file may hold foreign content beside
+    ours, see :func:`append`) are skipped; our groups are checked as they are read.
+
     Raises
     ------
     ResultsError
-        When the file is not a randlidar results file or is damaged.
+        When the file is not a randlidar results file or is damaged (one line).
     """
     import h5py
 
     path = Path(path)
     if not path.exists():
-        raise ResultsError(f"{path.name}: no such file")
+        raise ResultsError(f"{path}: no such file")
     try:
         fh = h5py.File(path, "r")
     except OSError as exc:
-        raise ResultsError(f"{path.name}: not an HDF5 file or damaged ({exc})") from exc
-    with fh:
-        if fh.attrs.get("randlidar_results") is None:
-            raise ResultsError(f"{path.name}: not a randlidar results file")
-        out = []
-        try:
-            for kind in fh:
-                for name in fh[kind]:
-                    out.append(_read_group(fh[kind][name]))
-        except (KeyError, ValueError, OSError, json.JSONDecodeError) as exc:
-            raise ResultsError(f"{path.name}: damaged results group ({exc})") from exc
+        raise ResultsError(f"{path.name}: not an HDF5 file or damaged "
+                           f"({_first_line(exc)})") from exc
+    # h5py raises OSError, RuntimeError, KeyError, ValueError or TypeError on damaged
+    # structures; each is damage of this file here
+    try:
+        with fh:
+            if fh.attrs.get("randlidar_results") is None:
+                raise ResultsError(f"{path.name}: not a randlidar results file")
+            out = []
+            for item in fh.values():
+                if not isinstance(item, h5py.Group):
+                    continue
+                for child in item.values():
+                    if isinstance(child, h5py.Group) and "randlidar_version" in child.attrs:
+                        out.append(_read_group(path, child))
+    except ResultsError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+        raise ResultsError(f"{path.name}: damaged results file ({_first_line(exc)})") from exc
     return sorted(out, key=lambda r: r.sequence)
 
 
-def _read_group(group) -> StoredResult:
+#: Largest curve or table column read back, bytes (a damaged file can declare terabytes).
+MAX_DATASET_BYTES = 1 << 30
+
+
+def _read_group(path: Path, group) -> StoredResult:
+    import h5py
+
+    def fail(message: str) -> ResultsError:
+        return ResultsError(f"{path.name}: damaged results group {group.name}: {message}")
+
     attrs = group.attrs
+
+    def text(key: str) -> str:
+        if key not in attrs:
+            raise fail(f"missing attribute {key}")
+        value = attrs[key]
+        if isinstance(value, bytes | np.bytes_):
+            value = bytes(value).decode("utf-8", "replace")
+        if not isinstance(value, str):
+            raise fail(f"attribute {key} is not text")
+        return value
+
+    def parsed(key: str, kind: type):
+        raw = text(key)
+        try:
+            value = json.loads(raw)
+        except (ValueError, RecursionError) as exc:
+            raise fail(f"attribute {key} is not JSON ({_first_line(exc)})") from None
+        if not isinstance(value, kind):
+            raise fail(f"attribute {key} is not a JSON {kind.__name__}")
+        return value
+
+    def array(dset) -> np.ndarray:
+        if not isinstance(dset, h5py.Dataset):
+            raise fail("a table column is not a dataset (or a broken link)")
+        if dset.dtype.kind not in "biufSU" or dset.shape is None:
+            raise fail(f"{dset.name} holds {dset.dtype} values")
+        declared = int(dset.size) * dset.dtype.itemsize
+        stored = int(dset.id.get_storage_size())
+        if declared > MAX_DATASET_BYTES or (declared and stored == 0) or \
+                declared > 1100 * stored:
+            raise fail(f"{dset.name} declares {declared} bytes but stores {stored}")
+        return dset[()]
+
+    def number(a, key: str) -> float | None:
+        if key not in a:
+            return None
+        value = np.asarray(a[key])
+        if value.size != 1 or value.dtype.kind not in "iuf" or \
+                not np.isfinite(value.reshape(-1)[0]):
+            raise fail(f"attribute {key} is not a finite number")
+        return float(value.reshape(-1)[0])
+
+    def label(a, key: str) -> str:
+        value = a.get(key, "")
+        if isinstance(value, bytes | np.bytes_):
+            value = bytes(value).decode("utf-8", "replace")
+        return value if isinstance(value, str) else ""
+
     curves: dict[str, Curve] = {}
     tables: dict[str, dict[str, np.ndarray]] = {}
     for key, item in group.items():
         if key == "tables":
+            if not isinstance(item, h5py.Group):
+                raise fail("tables is not a group")
             for tname, tgroup in item.items():
-                tables[tname] = {c: tgroup[c][()] for c in tgroup}
+                if not isinstance(tgroup, h5py.Group):
+                    raise fail(f"table {tname} is not a group")
+                tables[tname] = {c: array(tgroup[c]) for c in tgroup}
             continue
+        if not isinstance(item, h5py.Dataset):
+            raise fail(f"{key} is not a dataset (or a broken link)")
         a = item.attrs
-        curves[key] = Curve(item[()], str(a.get("unit", "")), str(a.get("axis_name", "")),
-                            str(a.get("axis_unit", "")),
-                            float(a["axis_start"]) if "axis_start" in a else None,
-                            float(a["axis_step"]) if "axis_step" in a else None)
-    return StoredResult(group.name, str(attrs["kind"]), int(attrs["sequence"]),
-                        str(attrs["created_utc"]), str(attrs["command_line"]),
-                        json.loads(attrs["summary_json"]), json.loads(attrs["parameters_json"]),
-                        json.loads(attrs["inputs_json"]), curves, tables)
+        start, step = number(a, "axis_start"), number(a, "axis_step")
+        curves[key] = Curve(array(item), label(a, "unit"), label(a, "axis_name"),
+                            label(a, "axis_unit"), start, step)
+    sequence = np.asarray(attrs.get("sequence", None))
+    if sequence.size != 1 or sequence.dtype.kind not in "iu":
+        raise fail("attribute sequence is not a whole number")
+    inputs = parsed("inputs_json", list)
+    if not all(isinstance(i, dict) for i in inputs):
+        raise fail("attribute inputs_json is not a list of objects")
+    return StoredResult(group.name, text("kind"), int(sequence.reshape(-1)[0]),
+                        text("created_utc"), text("command_line"),
+                        parsed("summary_json", dict), parsed("parameters_json", dict),
+                        inputs, curves, tables)

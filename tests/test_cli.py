@@ -42,9 +42,9 @@ def test_version():
     assert __version__ in out.stdout
 
 
-def test_missing_file_is_one_line_exit_1():
+def test_missing_file_is_one_line_exit_2():
     out = main_subprocess("info", "no-such-capture.bin")
-    assert out.returncode == 1
+    assert out.returncode == 2  # a wrong path is a usage error
     expected = "randlidar: error: no-such-capture.bin: no such file"
     assert out.stderr.strip().splitlines() == [expected]
     assert out.stdout == ""

@@ -193,7 +193,8 @@ def test_foreign_or_damaged_file_is_one_line_error(tmp_path, command):
         args = [command, str(path)] + (["-o", str(tmp_path / "r.html")]
                                        if command == "report" else [])
         message = _error(args)
-        assert message.startswith(path.name + ":") and expected in message, message
+        shown = str(path) if path.name == "missing.h5" else path.name  # missing: full path
+        assert message.startswith(shown + ":") and expected in message, message
     assert not (tmp_path / "r.html").exists()
 
 
@@ -210,11 +211,31 @@ def test_error_is_one_line_on_stderr(tmp_path):
 def test_force_semantics(tmp_path):
     path = tmp_path / "results.h5"
     path.write_text("someone's notes\n")
-    with pytest.raises(ResultsError, match="not a randlidar results file.*--force"):
+    with pytest.raises(ResultsError, match="not a readable HDF5 file"):
         store.append(path, _result(tmp_path))
     assert path.read_text() == "someone's notes\n"  # refused: untouched
+    with pytest.raises(ResultsError, match="not a readable HDF5 file; not replaced, even with"):
+        store.append(path, _result(tmp_path), force=True)
+    assert path.read_text() == "someone's notes\n"  # not HDF5: never replaced, even forced
+    path = tmp_path / "foreign.h5"
+    with h5py.File(path, "w") as fh:
+        fh["mine/data"] = np.arange(5.0)
+        fh["mine"].attrs["owner"] = "someone"
+        fh.attrs["title"] = "their file"
+    with pytest.raises(ResultsError, match="--force to add results beside its content"):
+        store.append(path, _result(tmp_path))
     first, = store.append(path, _result(tmp_path), force=True)
     assert store.is_results_file(path)
+    with h5py.File(path, "r") as fh:  # the foreign content is all still there, unchanged
+        assert fh["mine/data"][()].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
+        assert fh["mine"].attrs["owner"] == "someone" and fh.attrs["title"] == "their file"
+    clash = tmp_path / "clash.h5"
+    with h5py.File(clash, "w") as fh:
+        fh["range"] = np.arange(3)  # a foreign object where our /range group would go
+    before = clash.read_bytes()
+    with pytest.raises(ResultsError, match="holds /range, which randlidar did not write"):
+        store.append(clash, _result(tmp_path), force=True)
+    assert clash.read_bytes() == before
     # an existing results file is appended to, with or without force: groups survive
     second, = store.append(path, _result(tmp_path, 0.4), force=True)
     assert [r.group for r in store.load(path)] == [first, second]

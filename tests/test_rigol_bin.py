@@ -176,10 +176,10 @@ def test_info_goes_on_past_bad_files(real_captures, capsys, tmp_path):
     status, out, err = _main(capsys, "info", "--json", real_captures / "rigol/MSO5074-A.bin",
                              real_captures / "rigol/DHO824-ch12.bin", missing,
                              real_captures / "rigol/MSO5074-C.bin")
-    assert status == 1
+    assert status == 2  # a missing path is a usage error (2), a damaged file data (1)
     assert err.splitlines() == [
         "randlidar: error: MSO5074-A.bin: declared file size 4168 bytes, file has 2336",
-        "randlidar: error: missing.bin: no such file"]
+        f"randlidar: error: {missing}: no such file"]
     shown = [json.loads(line) for line in out.splitlines()]
     assert [(s["format"], [w["label"] for w in s["waveforms"]]) for s in shown] == [
         ("rigol-bin", ["CH1", "CH2"]), ("rigol-bin", ["LA"])]

@@ -18,12 +18,16 @@ from randlidar_cli.errors import DataError
 def load_capture(path: str | Path, **options):
     """Read a capture file through the format dispatcher (format chosen by content).
 
+    ``-`` reads the capture from standard input (:mod:`randlidar_cli.io.stdin`).
     ``dt`` (from ``--dt``) applies only to ``.npy`` files; given for another format, whose
     header states the sample interval, it is an error rather than silently ignored.
     """
     from randlidar_cli import io
     from randlidar_cli.errors import FormatError
+    from randlidar_cli.io import stdin
 
+    if stdin.is_stdin(path):
+        return stdin.read(io.probe, **options)
     module = io.probe(path)
     if options.get("dt") is not None and module.NAME != "npy":
         raise FormatError(path, f"--dt applies only to .npy files; this {module.NAME} file "

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import click
 
-from randlidar_cli.cli.options import npy_dt_option
+from randlidar_cli.cli.options import OutputPath, npy_dt_option
 
 
 @click.command("convert")
 @click.argument("source", type=click.Path(dir_okay=False))
-@click.argument("target", type=click.Path(dir_okay=False))
+@click.argument("target", type=OutputPath(what="capture"))
 @click.option("--channel", "channels", multiple=True, metavar="LABEL",
               help="Convert only this channel (repeatable); .npy output needs exactly one.")
 @npy_dt_option

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from randlidar_cli.cli.options import (
+    GROUP_INDEX,
     METRES,
     POSITIVE_SECONDS,
     SECONDS,
@@ -27,7 +28,7 @@ from randlidar_cli.cli.tables import table_options
 @max_lag_option("The gate on the true lag (t0 included) when no distance gate is given.")
 @click.option("--offset", type=SECONDS, default=0.0, show_default=True,
               help="Zero offset tau0 for the distance gate.")
-@click.option("--group-index", type=float, default=1.0, show_default=True,
+@click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
               help="Group index n_g of air for the distance gate.")
 @json_option
 @table_options

@@ -1,22 +1,75 @@
-"""Turning library errors into one line on stderr, exit 1 (usage errors exit 2)."""
+"""Turning library errors into one line on stderr and an exit status.
+
+Exit status: 0 done (also when the reader of a pipe went away, ``| head -1``); 1 data
+(a damaged file, samples that cannot be analysed, not enough memory); 2 usage (options,
+and paths that do not exist or cannot be read or written, named in full); 130 interrupted.
+"""
 
 from __future__ import annotations
 
+import errno
+import os
+import re
 import sys
 
 import click
 
 from randlidar_cli.errors import RandlidarError
 
+#: ``errno`` values of an OSError that mean the path is wrong (usage), not the data.
+_PATH_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EACCES, errno.EPERM,
+                errno.ENAMETOOLONG, errno.EROFS, errno.EEXIST, errno.ELOOP}
+_NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+_UNIT = re.compile(r"^[fpnuµμmckMGT]?(s|m|Hz|S/s|Sa/s|V|W|A/W|dB)$")
+
+
+def spaced_quantity(args: list[str]) -> str | None:
+    """A hint when an option's value was typed with a space before its unit.
+
+    ``--window 200 ns`` gives ``--window`` the bare number 200 (seconds) and leaves
+    ``ns`` as a stray argument; the hint names ``--window 200ns``.
+    """
+    for i in range(len(args) - 2):
+        option, number, unit = args[i:i + 3]
+        if option.startswith("-") and _NUMBER.match(number) and _UNIT.match(unit):
+            return (f"{option} {number} {unit}: write the quantity without a space, "
+                    f"{option} {number}{unit}")
+    return None
+
+
+def _quiet_pipe_exit() -> None:
+    """The reader of stdout went away: point stdout at /dev/null (so that the flush at
+    exit does not fail again) and end with status 0, without a message."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    sys.exit(0)
+
 
 def run(group: click.Group, argv: list[str] | None = None) -> None:
     """Run the click group; user errors print one line, tracebacks only with ``--debug``."""
     args = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in args
+    hint = spaced_quantity(args)
+    if hint:
+        click.echo(f"randlidar: error: {hint}", err=True)
+        sys.exit(2)
     try:
         status = group.main(args=args, prog_name="randlidar", standalone_mode=False)
         if isinstance(status, int) and status:  # a command's ctx.exit(n) comes back here
             sys.exit(status)
+    except SystemExit:
+        # click turns a closed pipe (EPIPE) into exit 1 after wrapping sys.stdout in its
+        # _PacifyFlushWrapper; a reader going away is not an error of ours
+        if type(sys.stdout).__name__ == "_PacifyFlushWrapper":
+            _quiet_pipe_exit()
+        raise
+    except click.UsageError as exc:  # one line, naming the option, and where help is
+        where = f" (see {exc.ctx.command_path} --help)" if exc.ctx is not None else ""
+        click.echo(f"randlidar: error: {exc.format_message()}{where}", err=True)
+        sys.exit(exc.exit_code)
     except click.exceptions.Abort:
         click.echo("randlidar: aborted", err=True)
         sys.exit(130)
@@ -29,20 +82,26 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
         click.echo("randlidar: interrupted", err=True)
         sys.exit(130)
     except BrokenPipeError:
-        # A pipe reader went away (e.g. `| head`); not an error of ours.
-        sys.stderr.close()
-        sys.exit(0)
+        _quiet_pipe_exit()
     except (RandlidarError, KeyError) as exc:
         if debug:
             raise
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         click.echo(f"randlidar: error: {message}", err=True)
-        sys.exit(1)
+        sys.exit(getattr(exc, "exit_code", 1))
     except MemoryError:
         if debug:
             raise
         click.echo("randlidar: error: not enough memory for this request", err=True)
         sys.exit(1)
+    except OSError as exc:
+        # an output that cannot be written (a directory that is a file, no permission, a
+        # name too long, a full disk): the path in full, exit 2 for a wrong path
+        if debug:
+            raise
+        where = exc.filename if exc.filename is not None else "output"
+        click.echo(f"randlidar: error: {where}: {exc.strerror or exc}", err=True)
+        sys.exit(2 if exc.errno in _PATH_ERRNOS else 1)
     except Exception as exc:  # a bug of ours: say so in one line, traceback with --debug
         if debug:
             raise

@@ -33,6 +33,8 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
     options = {"dt": dt} if dt else {}
     failed = 0
     tables = []
+    # `info dir/*` lists a .npy and its .npy.json sidecar: the sidecar is the .npy's metadata
+    files = [f for f in files if not (f.endswith(".npy.json") and f[:-5] in files)]
     for path in files:  # a bad file gets its error line; the others are still shown
         try:
             capture = load_capture(path, **options)
@@ -42,7 +44,7 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
             if (click.get_current_context().find_root().obj or {}).get("debug"):
                 raise
             click.echo(f"randlidar: error: {exc}", err=True)
-            failed += 1
+            failed = max(failed, exc.exit_code)  # 2 when a path is wrong, else 1
             continue
         summary = describe(capture)
         if as_json:
@@ -52,7 +54,7 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
     if tables:
         show(tables)
     if failed:
-        raise click.exceptions.Exit(1)
+        raise click.exceptions.Exit(failed)
 
 
 def _table(capture, summary: dict):

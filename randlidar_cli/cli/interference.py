@@ -8,6 +8,7 @@ from randlidar_cli.cli.options import (
     HERTZ,
     POSITIVE_METRES,
     POSITIVE_SECONDS,
+    SEED,
     json_option,
     max_lag_option,
     output_option,
@@ -66,7 +67,7 @@ def _floats(text: str, unit: str) -> tuple[float, ...]:
                 "lag). Searching every lag of the window makes the maximum of pure noise "
                 "grow with T (about sqrt(2 ln L) for L lags), which flattens the slopes "
                 "versus T and the exponents versus M.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Random seed.")
 @click.option("--w0", type=POSITIVE_METRES, default="150um", show_default=True,
               help="Fundamental beam radius at the output coupler.")
 @click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,

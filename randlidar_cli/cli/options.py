@@ -38,6 +38,102 @@ class Quantity(click.ParamType):
                 "W": "POWER", "A/W": "RESP"}[self.unit]
 
 
+class OutputPath(click.ParamType):
+    """A path the command will write, checked before any work is done (bad: exit 2).
+
+    Refused, with the full path: a name longer than the file system allows, a parent
+    that is a regular file, a directory that cannot be written, an existing directory
+    where a file is wanted (or the reverse), an existing read-only file, and an
+    extension outside ``extensions`` (when given), so a long analysis never ends in an
+    error about its output.
+    """
+
+    name = "path"
+
+    def __init__(self, extensions: tuple[str, ...] = (), *, directory: bool = False,
+                 what: str = "file") -> None:
+        self.extensions = extensions
+        self.directory = directory
+        self.what = what
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None):
+        import os
+        from pathlib import Path
+
+        path = Path(value)
+        problem = output_problem(path, directory=self.directory)
+        if problem is None and self.extensions and path.suffix.lower() not in self.extensions:
+            shown = ", ".join(self.extensions[:-1]) + f" or {self.extensions[-1]}" \
+                if len(self.extensions) > 1 else self.extensions[0]
+            problem = (f"a {self.what} must end in {shown}, not "
+                       f"{path.suffix or 'a name without extension'!r}")
+        if problem:
+            self.fail(f"{os.fspath(value)}: {problem}", param, ctx)
+        return os.fspath(value)
+
+
+def output_problem(path, *, directory: bool = False) -> str | None:
+    """Why ``path`` cannot be written (``None`` when it can, as far as can be known)."""
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    for part in path.parts:
+        if len(os.fsencode(part)) > 255:
+            return f"file name too long ({len(os.fsencode(part))} bytes, at most 255)"
+    import stat
+    import tempfile
+
+    if path.exists():
+        if path.is_dir() != directory:
+            return "is a directory" if path.is_dir() else "is a file, not a directory"
+        # the mode bits, not os.access: root may write anything, but a file made
+        # read-only says "do not change me"
+        if not directory and not path.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP
+                                                         | stat.S_IWOTH):
+            return "is read-only"
+    ancestor = path if directory and path.is_dir() else path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        return f"{ancestor} is a file, not a directory"
+    try:  # the one sure test (read-only mounts, /proc, root): an unnamed temporary file
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as exc:
+        return f"cannot write in {ancestor} ({exc.strerror or exc})"
+    return None
+
+
+class FiniteFloat(click.ParamType):
+    """A finite number (``inf`` and ``nan`` refused), optionally at least ``minimum``."""
+
+    name = "number"
+
+    def __init__(self, minimum: float | None = None, *, open_minimum: bool = False) -> None:
+        self.minimum, self.open_minimum = minimum, open_minimum
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None):
+        import math
+
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        low = self.minimum
+        if low is not None and (number < low or self.open_minimum and number == low):
+            self.fail(f"{value!r} must be {'above' if self.open_minimum else 'at least'} "
+                      f"{low:g}", param, ctx)
+        return number
+
+
+#: ``--group-index``: the group index of the medium (> 0; 1 in vacuum).
+GROUP_INDEX = FiniteFloat(0.0, open_minimum=True)
+#: ``--seed``: any non-negative integer NumPy can seed with.
+SEED = click.IntRange(0, 2**128 - 1)
+
 SECONDS = Quantity("s")
 POSITIVE_SECONDS = Quantity("s", positive=True)
 NONNEGATIVE_SECONDS = Quantity("s", nonnegative=True)
@@ -59,7 +155,7 @@ def output_option(f: Callable) -> Callable:
     """``-o/--output FILE.h5`` and ``--force``: append the result to a results file."""
     f = click.option("--force", is_flag=True,
                      help="Replace an existing output (file or result group).")(f)
-    return click.option("-o", "--output", type=click.Path(dir_okay=False),
+    return click.option("-o", "--output", type=OutputPath(what="results file"),
                         help="Append the result, with provenance, to this HDF5 file.")(f)
 
 
@@ -77,8 +173,8 @@ def npy_dt_option(f: Callable) -> Callable:
 
 def plot_option(f: Callable) -> Callable:
     """``--plot FILE.png``: a quick-look figure of the result."""
-    return click.option("--plot", type=click.Path(dir_okay=False),
-                        help="Draw the result to this PNG file.")(f)
+    return click.option("--plot", type=OutputPath((".png", ".pdf", ".svg"), what="--plot file"),
+                        help="Draw the result to this file: PNG, PDF or SVG by extension.")(f)
 
 
 def max_lag_option(more: str = "", default: str = "10ns") -> Callable[[Callable], Callable]:
@@ -107,7 +203,15 @@ def stderr_console():
 
 
 def stdout_console():
-    """A rich console on stdout (tables are results)."""
+    """A rich console on stdout (tables are results).
+
+    A closed pipe (``| head -1``) ends the command quietly with status 0 (rich's default
+    exits with status 1).
+    """
     from rich.console import Console
 
-    return Console()
+    from randlidar_cli.cli.errors import _quiet_pipe_exit
+
+    console = Console()
+    console.on_broken_pipe = _quiet_pipe_exit
+    return console

@@ -14,6 +14,7 @@ import click
 
 from randlidar_cli.cli.options import (
     DECIBELS,
+    GROUP_INDEX,
     HERTZ,
     METRES,
     POSITIVE_SECONDS,
@@ -56,7 +57,7 @@ def ranging_options(f: Callable) -> Callable:
                      help="Capture of a target at a known distance (--at): sets tau0.  "
                           "Searched over lags +-N*dt/2 (not the range gate)."),
         click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
-        click.option("--group-index", type=float, default=1.0, show_default=True,
+        click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
                      help="Group index n_g of air (1.000273 at 1064 nm, 15 C)."),
         click.option("--method", type=click.Choice(["gaussian", "parabolic", "fft"]),
                      default="gaussian", show_default=True, help="Sub-sample peak method."),

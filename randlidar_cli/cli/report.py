@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import click
 
+from randlidar_cli.cli.options import OutputPath
+
 
 @click.command(name="report")
 @click.argument("results_path", metavar="RESULTS.h5", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False),
+@click.option("-o", "--output", type=OutputPath((".html", ".md"), what="report"),
               help="Report file [default: RESULTS.html, or RESULTS.md with --format md].")
 @click.option("--format", "fmt", type=click.Choice(["html", "md"]), default=None,
               help="html: one self-contained page, figures embedded; md: Markdown with "
@@ -30,7 +32,10 @@ def command(results_path: str, output: str | None, fmt: str | None, force: bool)
 
     source = Path(results_path)
     if fmt is None:
-        fmt = "md" if output and Path(output).suffix.lower() in (".md", ".markdown") else "html"
+        fmt = "md" if output and Path(output).suffix.lower() == ".md" else "html"
+    elif output and Path(output).suffix.lower() != f".{fmt}":
+        raise click.BadParameter(f"{output}: --format {fmt} writes a .{fmt} file",
+                                 param_hint="'-o'")
     target = Path(output) if output else source.with_suffix(f".{fmt}")
     written = report.write(source, target, fmt=fmt, force=force)
     figures = len(written) - 1 if fmt == "md" else None

@@ -8,11 +8,14 @@ import click
 
 from randlidar_cli.cli.options import (
     DECIBELS,
+    GROUP_INDEX,
     HERTZ,
     METRES,
     POSITIVE_SECONDS,
+    SEED,
     VOLTS,
     WATTS,
+    OutputPath,
 )
 
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5", "image")
@@ -35,11 +38,11 @@ class Position(click.ParamType):
 @click.command("simulate")
 @click.argument("scene", type=click.Choice(SCENES))
 @click.option("-o", "--output", "output_dir", required=True,
-              type=click.Path(file_okay=False), help="Directory for captures and truth.json.")
+              type=OutputPath(directory=True), help="Directory for captures and truth.json.")
 @click.option("--format", "fmt", type=click.Choice(["bin", "h5"]), default="bin",
               show_default=True, help="Capture format.")
 @click.option("--force", is_flag=True, help="Replace existing files.")
-@click.option("--seed", type=int, default=0, show_default=True,
+@click.option("--seed", type=SEED, default=0, show_default=True,
               help="Random seed (same seed, same bytes).")
 @click.option("--duration", type=POSITIVE_SECONDS,
               help="Length of every trace [default: 1us; fig5: 20us, 100 windows of "
@@ -79,7 +82,7 @@ class Position(click.ParamType):
 @click.option("--incoherent", is_flag=True, help="mixed: add echo intensities, not fields.")
 @click.option("--attenuation", type=DECIBELS, default="0.7dB", show_default=True,
               help="Echo power loss relative to the reference.")
-@click.option("--group-index", type=float, default=1.0, show_default=True,
+@click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
               help="Group index of air in 2 D n_g / c.")
 @click.option("--modes", type=int, default=300, show_default=True,
               help="Transverse modes M.")

@@ -9,6 +9,7 @@ import click
 from randlidar_cli.cli.options import (
     METRES,
     POSITIVE_SECONDS,
+    SEED,
     json_option,
     output_option,
     plot_option,
@@ -56,7 +57,7 @@ def parse_snr_list(text: str) -> list[float]:
 @click.option("--tolerance", type=METRES, default=0.01, show_default=True,
               help="Detection window around the median distance (or the truth).")
 @click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Noise seed.")
 @json_option
 @table_options
 @output_option

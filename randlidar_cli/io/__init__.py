@@ -24,13 +24,15 @@ positions); it is not a capture format, so the dispatcher does not try it.
 from __future__ import annotations
 
 import importlib
+import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from types import ModuleType
 
 from randlidar_cli.atomic import atomic_path
-from randlidar_cli.errors import FormatError
+from randlidar_cli.errors import FormatError, PathError
+from randlidar_cli.io._binary import check_metadata
 from randlidar_cli.waveform import Capture, Waveform
 
 # Probe order matters only for formats whose magic could overlap (MATLAB v7.3 files are
@@ -51,17 +53,8 @@ def probe(path: str | Path) -> ModuleType:
     FormatError
         When the file is missing, unreadable, empty or in no supported format.
     """
+    size = check_readable(path)
     path = Path(path)
-    if not path.exists():
-        raise FormatError(path, "no such file")
-    if path.is_dir():
-        raise FormatError(path, "is a directory, not a capture file")
-    try:
-        size = path.stat().st_size
-        with path.open("rb"):
-            pass
-    except OSError as exc:
-        raise FormatError(path, f"cannot be read ({exc.strerror})") from exc
     if size == 0:
         raise FormatError(path, "file is empty")
     for name in _MODULES:  # imported one at a time: the first match stops the search
@@ -69,6 +62,32 @@ def probe(path: str | Path) -> ModuleType:
         if module.probe(path):
             return module
     raise FormatError(path, f"not a supported capture format (supported: {', '.join(names())})")
+
+
+def check_readable(path: str | Path) -> int:
+    """The size of the regular file at ``path``, or :class:`PathError` (exit 2) naming the
+    full path: missing (or a missing directory on the way), a directory, too long a name,
+    or no permission to read.  A ``.npy.json`` sidecar is named as such."""
+    import errno
+    import stat
+
+    try:
+        st = os.stat(path)
+        if stat.S_ISDIR(st.st_mode):
+            raise PathError(path, "is a directory, not a capture file")
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        if exc.errno in (errno.ENOENT, errno.ENOTDIR):
+            parent = Path(path).parent
+            missing = "no such file" if parent.is_dir() else \
+                f"no such file (directory {parent} does not exist)"
+            raise PathError(path, missing) from None
+        raise PathError(path, f"cannot be read ({exc.strerror or exc})") from None
+    if str(path).endswith(".npy.json"):
+        raise FormatError(path, f"is the metadata sidecar of {Path(path).name[:-5]}: "
+                                "read the .npy file instead")
+    return st.st_size
 
 
 def names() -> list[str]:
@@ -136,6 +155,7 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
         waveforms = [waveforms]
     waveforms = list(waveforms)
     module = writer_for(path)
+    check_metadata(path, list(waveforms))
     if path.exists() and not force:
         raise FormatError(path, "exists already (use --force to replace it)")
     try:

@@ -166,3 +166,60 @@ def _scalar(path: Path, value, what: str):
 def _show(value) -> str:
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
+
+
+# ------------------------------------------------------------------ writers' metadata
+def check_metadata(path: Path, waveforms: Sequence[Waveform]) -> None:
+    """Refuse (``FormatError``) records whose metadata no format could store exactly.
+
+    Called by :func:`randlidar_cli.io.write` before any format's writer: labels and
+    instrument texts must be non-surrogate ``str`` (labels non-empty, at most 256
+    characters), counts whole numbers, the bandwidth ``None`` or a finite non-negative
+    number, and every time finite.  A writer adds its own limits (field widths, 32-bit
+    counts).
+    """
+    for w in waveforms:
+        name = repr(w.label) if isinstance(w.label, str) else "a record"
+        if not isinstance(w.label, str) or not w.label.strip():
+            raise FormatError(path, f"{name}: a label must be non-empty text")
+        texts = {"label": w.label, "y units": w.y_units, "model": w.instrument.model,
+                 "serial": w.instrument.serial, "date": w.instrument.date,
+                 "time": w.instrument.time}
+        for what, text in texts.items():
+            if not isinstance(text, str):
+                raise FormatError(path, f"{name}: {what} {_show(text)} is not text")
+            if any(0xD800 <= ord(c) <= 0xDFFF or ord(c) < 32 for c in text):
+                raise FormatError(path, f"{name}: {what} {_show(text)} holds control "
+                                        "characters or unpaired surrogates")
+        if len(w.label) > 256:
+            raise FormatError(path, f"{name}: label longer than 256 characters")
+        if isinstance(w.count, bool) or not isinstance(w.count, int | np.integer):
+            raise FormatError(path, f"{name}: count {_show(w.count)} is not a whole number")
+        bandwidth = w.instrument.bandwidth_hz
+        if bandwidth is not None and (
+                isinstance(bandwidth, bool) or not isinstance(bandwidth, int | float | np.number)
+                or not math.isfinite(bandwidth) or bandwidth < 0):
+            raise FormatError(path, f"{name}: bandwidth {_show(bandwidth)} is not a finite "
+                                    "non-negative number of hertz")
+        times = [w.t0, w.y_increment, w.y_origin]
+        for extra in (w.time_tags, w.segment_t0):
+            if extra is not None:
+                times.extend(np.asarray(extra, dtype=np.float64).tolist())
+        if not all(math.isfinite(float(t)) for t in times):
+            raise FormatError(path, f"{name}: t0, time tags, segment origins and the y scale "
+                                    "must be finite")
+
+
+def fits_int32(path: Path, w: Waveform, value: int, what: str) -> None:
+    """Refuse ``value`` when a format stores it as a signed 32-bit integer and it does not fit."""
+    if not -2**31 <= int(value) < 2**31:
+        raise FormatError(path, f"{w.label!r}: {what} {value} does not fit 32 bits")
+
+
+def latin1(path: Path, w: Waveform, text: str, what: str) -> bytes:
+    """``text`` as Latin-1 bytes, or ``FormatError`` (a reader decodes Latin-1: anything
+    else would come back changed)."""
+    try:
+        return text.encode("latin-1")
+    except UnicodeEncodeError:
+        raise FormatError(path, f"{w.label!r}: {what} {text!r} is not Latin-1 text") from None

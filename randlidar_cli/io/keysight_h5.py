@@ -21,11 +21,13 @@ import numpy as np
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
     check_span,
+    fits_int32,
     header_dt,
     header_float,
     header_int,
     header_text,
     header_time,
+    latin1,
 )
 from randlidar_cli.units import unit_name, unit_symbol
 from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
@@ -354,11 +356,17 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
         raise FormatError(path, f"cannot write labels {labels!r}: need unique names without '/'")
     if any(w.minimum is not None for w in waveforms):
         raise FormatError(path, "peak-detect (min/max) records cannot be stored in Keysight HDF5")
-    first = waveforms[0].instrument
+    for w in waveforms:
+        fits_int32(path, w, w.count, "count")
+        fits_int32(path, w, w.points, "number of points")
+        latin1(path, w, unit_name(w.y_units), "y units")
+    w0 = waveforms[0]
+    first = w0.instrument
     # Infiniium writes S12/S12/S22 fields; longer values get wider fields rather than
     # being cut (readers take the field names, not the widths).
-    fields = {"Model": first.model.encode("latin-1"), "Serial": first.serial.encode("latin-1"),
-              "Date": f"{first.date} {first.time}".strip().encode("latin-1")}
+    fields = {"Model": latin1(path, w0, first.model, "model"),
+              "Serial": latin1(path, w0, first.serial, "serial"),
+              "Date": latin1(path, w0, f"{first.date} {first.time}".strip(), "date and time")}
     widths = {"Model": 12, "Serial": 12, "Date": 22}
     frame_type = np.dtype([(k, f"S{max(widths[k], len(v))}") for k, v in fields.items()])
     frame = np.array(tuple(fields.values()), dtype=frame_type)

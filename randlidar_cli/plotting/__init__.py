@@ -67,32 +67,70 @@ def figure_png(result) -> list[bytes]:
     return [png for _, png in captioned_png(result)]
 
 
-def draw(results: Sequence, path: str | Path) -> None:
-    """Write the figures of ``results`` to one PNG file (``--plot FILE.png``), atomically.
+#: ``--plot`` formats by extension.
+PLOT_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
 
-    Several figures are stacked top to bottom, pixel for pixel, in one image.
+
+def plot_format(path: str | Path) -> str:
+    """``"png"``, ``"pdf"`` or ``"svg"`` from the extension of ``path``.
+
+    Raises
+    ------
+    randlidar_cli.errors.PathError
+        Any other extension (usage: exit 2), so that a ``.jpg`` is never PNG bytes.
+    """
+    from randlidar_cli.errors import PathError
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in PLOT_FORMATS:
+        raise PathError(path, f"--plot writes .png, .pdf or .svg files, not "
+                              f"{suffix or 'a name without extension'!r}")
+    return PLOT_FORMATS[suffix]
+
+
+def draw(results: Sequence, path: str | Path) -> None:
+    """Write the figures of ``results`` to one file (``--plot FILE``), atomically.
+
+    The format follows the extension: PNG (figures stacked top to bottom, pixel for
+    pixel, in one image), PDF (one page per figure) or SVG (the figures stacked in one
+    vector drawing).
 
     Raises
     ------
     randlidar_cli.errors.RandlidarError
-        When no result has anything to draw, or matplotlib is missing.
+        When no result has anything to draw, matplotlib is missing, or the extension is
+        not .png, .pdf or .svg.
     """
+    from randlidar_cli.atomic import atomic_path
+    from randlidar_cli.errors import RandlidarError
+    from randlidar_cli.plotting._common import pyplot
+
+    fmt = plot_format(path)
+    plt = pyplot()
+    figs = [fig for result in results for _, fig in figures(result)]
+    path = Path(path)
+    if not figs:
+        kinds = ", ".join(sorted({r.kind for r in results})) or "no result"
+        raise RandlidarError(f"{path.name}: nothing to plot for {kinds}")
+    try:
+        with atomic_path(path) as tmp:  # a killed run leaves no half-written figure
+            {"png": _stacked_png, "pdf": _pdf_pages, "svg": _stacked_svg}[fmt](figs, tmp)
+    finally:
+        for fig in figs:
+            plt.close(fig)
+
+
+def _stacked_png(figs: list, path: Path) -> None:
     import io
 
     import numpy as np
 
-    from randlidar_cli.atomic import atomic_path, write_bytes
-    from randlidar_cli.errors import RandlidarError
-    from randlidar_cli.plotting._common import pyplot
+    from randlidar_cli.plotting._common import pyplot, to_png
 
     plt = pyplot()
-    pngs = [png for result in results for png in figure_png(result)]
-    path = Path(path)
-    if not pngs:
-        kinds = ", ".join(sorted({r.kind for r in results})) or "no result"
-        raise RandlidarError(f"{path.name}: nothing to plot for {kinds}")
+    pngs = [to_png(fig) for fig in figs]
     if len(pngs) == 1:
-        write_bytes(path, pngs[0])
+        path.write_bytes(pngs[0])
         return
     images = [plt.imread(io.BytesIO(png)) for png in pngs]
     width = max(im.shape[1] for im in images)
@@ -101,5 +139,37 @@ def draw(results: Sequence, path: str | Path) -> None:
         rgba = im if im.shape[2] == 4 else np.dstack([im, np.ones(im.shape[:2])])
         pad = np.ones((im.shape[0], width - im.shape[1], 4), dtype=rgba.dtype)
         rows.append(np.hstack([rgba, pad]))
-    with atomic_path(path) as tmp:  # a killed run leaves no half-written PNG
-        plt.imsave(tmp, np.vstack(rows), format="png")
+    plt.imsave(path, np.vstack(rows), format="png")
+
+
+def _pdf_pages(figs: list, path: Path) -> None:
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    with PdfPages(path) as pdf:
+        for fig in figs:
+            pdf.savefig(fig)
+
+
+def _stacked_svg(figs: list, path: Path) -> None:
+    """One SVG: each figure's own SVG as a nested ``<svg>`` placed below the previous."""
+    import io
+    import re
+
+    parts, width, height = [], 0.0, 0.0
+    for fig in figs:
+        buffer = io.StringIO()
+        fig.savefig(buffer, format="svg")
+        text = buffer.getvalue()
+        body = text[text.index("<svg"):]
+        w, h = (float(fig.get_figwidth()) * 72, float(fig.get_figheight()) * 72)
+        # nested <svg>: lengths in the parent's user units (points), no "pt" suffix
+        tag_end = body.index(">")
+        tag = re.sub(r'(width|height)="([0-9.]+)pt"', r'\1="\2"', body[:tag_end])
+        body = tag.replace("<svg ", f'<svg x="0" y="{height:g}" ', 1) + body[tag_end:]
+        parts.append(body)
+        width, height = max(width, w), height + h
+    head = ('<?xml version="1.0" encoding="utf-8" standalone="no"?>\n'
+            f'<svg xmlns="http://www.w3.org/2000/svg" '
+            f'xmlns:xlink="http://www.w3.org/1999/xlink" width="{width:g}pt" '
+            f'height="{height:g}pt" viewBox="0 0 {width:g} {height:g}" version="1.1">\n')
+    path.write_text(head + "\n".join(parts) + "</svg>\n", encoding="utf-8")
