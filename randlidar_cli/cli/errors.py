@@ -37,7 +37,7 @@ def spaced_quantity(args: list[str]) -> str | None:
     return None
 
 
-def _quiet_pipe_exit() -> None:
+def quiet_pipe_exit() -> None:
     """The reader of stdout went away: point stdout at /dev/null (so that the flush at
     exit does not fail again) and end with status 0, without a message."""
     try:
@@ -64,7 +64,7 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
         # click turns a closed pipe (EPIPE) into exit 1 after wrapping sys.stdout in its
         # _PacifyFlushWrapper; a reader going away is not an error of ours
         if type(sys.stdout).__name__ == "_PacifyFlushWrapper":
-            _quiet_pipe_exit()
+            quiet_pipe_exit()
         raise
     except click.UsageError as exc:  # one line, naming the option, and where help is
         where = f" (see {exc.ctx.command_path} --help)" if exc.ctx is not None else ""
@@ -82,7 +82,7 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
         click.echo("randlidar: interrupted", err=True)
         sys.exit(130)
     except BrokenPipeError:
-        _quiet_pipe_exit()
+        quiet_pipe_exit()
     except (RandlidarError, KeyError) as exc:
         if debug:
             raise

@@ -210,8 +210,8 @@ def stdout_console():
     """
     from rich.console import Console
 
-    from randlidar_cli.cli.errors import _quiet_pipe_exit
+    from randlidar_cli.cli.errors import quiet_pipe_exit
 
     console = Console()
-    console.on_broken_pipe = _quiet_pipe_exit
+    console.on_broken_pipe = quiet_pipe_exit
     return console

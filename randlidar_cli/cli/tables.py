@@ -150,11 +150,16 @@ def console(stderr: bool = False):
     """A rich console for people on stdout (or stderr), sized and styled as above."""
     from rich.console import Console
 
+    from randlidar_cli.cli.errors import quiet_pipe_exit
+
     stream = sys.stderr if stderr else sys.stdout
     if plain(stream):
-        return Console(file=stream, width=width(stream), color_system=None,
-                       force_terminal=False, highlight=False, emoji=False)
-    return Console(file=stream, width=width(stream), highlight=False, emoji=False)
+        out = Console(file=stream, width=width(stream), color_system=None,
+                      force_terminal=False, highlight=False, emoji=False)
+    else:
+        out = Console(file=stream, width=width(stream), highlight=False, emoji=False)
+    out.on_broken_pipe = quiet_pipe_exit  # `| head -1`: exit 0 quietly (rich's: 1)
+    return out
 
 
 def tsv_field(value: Any) -> str:

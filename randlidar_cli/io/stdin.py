@@ -55,7 +55,8 @@ def read(probe, **options) -> Capture:
             raise FormatError("standard input", exc.reason) from None
     finally:
         tmp.unlink(missing_ok=True)
-    capture = replace(capture, path=Path(NAME))
+    capture = replace(capture, path=Path(NAME), waveforms=tuple(
+        replace(w, source=Path(NAME)) for w in capture.waveforms))
     _cache.update(capture=capture, sha256=digest.hexdigest())
     return capture
 
