@@ -317,6 +317,19 @@ class Capture:
                        f"(the file has {', '.join(map(repr, self.labels)) or 'none'})")
 
 
+def record_kind(waveform) -> str:
+    """``"logic"``, ``"digital"`` (uint8), ``"counts"`` (int32) or the waveform type."""
+    if waveform.waveform_type == "logic":
+        return "logic"
+    return {"uint8": "digital", "int32": "counts"}.get(str(waveform.raw.dtype),
+                                                       waveform.waveform_type)
+
+
+def is_analog(waveform) -> bool:
+    """True for analog records (not logic/digital or counts buffers)."""
+    return waveform.waveform_type != "logic" and waveform.raw.dtype not in ("uint8", "int32")
+
+
 def normalise_label(label: str) -> str:
     """Canonical form of a channel label: ``"CH1"``, ``"1"``, ``"Channel 1"`` -> ``"channel 1"``."""
     text = label.strip().lower()

@@ -130,3 +130,40 @@ def test_docs_api_examples_run(monkeypatch):
                                        optionflags=doctest.ELLIPSIS
                                        | doctest.NORMALIZE_WHITESPACE)
     assert tried > 20 and failures == 0
+
+
+def test_crosstalk_summary_is_the_json_line(run_cli):
+    (line,) = json_lines(run_cli("crosstalk", PARALLEL, "--json"))
+    cap = rl.read(PARALLEL)
+    res = rl.crosstalk(cap)                                # pairs from the S<k>/R<k> labels
+    assert same(res.summary()) == line
+    assert same(rl.crosstalk(cap, pairs=[("S1", "R1"), ("S2", "R2")]).summary()) == line
+    m = np.array(line["max_correlation"])
+    assert line["signals"] == ["parallel.bin:S1", "parallel.bin:S2"]
+    assert m[0, 0] > 3 * m[0, 1] and m[1, 1] > 3 * m[1, 0]  # channels stand out
+
+
+def test_sweep_summary_is_the_json_line(run_cli):
+    (line,) = json_lines(run_cli("sweep", SINGLE, "--snr-db", "-10,0,10", "--windows", "5",
+                                 "--json"))
+    cap = rl.read(SINGLE)
+    res = rl.sweep([(cap["S1"], cap["R1"])], snr_db=[-10, 0, 10], windows=5)
+    assert same(res.summary()) == line
+    assert line["snr_db"] == [-10, 0, 10] and line["detection_probability"][-1] == 1.0
+
+
+def test_sweep_from_truth_json_and_a_noise_capture(run_cli, tmp_path):
+    (line,) = json_lines(run_cli("sweep", SINGLE, "--windows", "5", "--json"))
+    cap = rl.read(SINGLE)
+    res = rl.sweep([(cap["S1"], cap["R1"])], windows=5)
+    assert same(res.summary()) == line
+    truth = json.loads((SINGLE.parent / "truth.json").read_text())
+    assert line["snr_db"] == [truth["captures"][0]["traces"][1]["snr_db"]]
+    noise = rl.Waveform(np.random.default_rng(0).standard_normal(4096).astype(np.float32),
+                        cap["S1"].dt, label="N")
+    rl.write(noise, tmp_path / "noise.h5")
+    (line,) = json_lines(run_cli("sweep", SINGLE, "--windows", "5", "--noise",
+                                 tmp_path / "noise.h5", "--json"))
+    res = rl.sweep([(cap["S1"], cap["R1"])], windows=5, noise=rl.read(tmp_path / "noise.h5"))
+    assert same(res.summary()) == line
+    assert sorted(res.inputs) == sorted([SINGLE, tmp_path / "noise.h5"])

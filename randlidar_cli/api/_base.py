@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -131,3 +133,86 @@ def channel_record(kind: str, waveform, figures: dict, curves: dict,
     return Result(kind, summary, {**curves, "trace": trace_excerpt(waveform)},
                   parameters=parameters, inputs=sources(waveform),
                   instruments=instruments(waveform))
+
+
+def auto_pairs(labels: list[str]) -> list[tuple[str, str]]:
+    """``(signal, reference)`` labels from a capture's labels: ``S<k>`` with ``R<k>``; one
+    ``S..`` with every ``R..``; two records: the second is the signal; else none."""
+    sig = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"S(.+)", lab))}
+    ref = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"R(.+)", lab))}
+    matched = [(sig[k], ref[k]) for k in sig if k in ref]
+    if matched:
+        return matched
+    if len(sig) == 1 and ref:
+        return [(next(iter(sig.values())), r) for r in ref.values()]
+    if len(labels) == 2:
+        return [(labels[1], labels[0])]
+    return []
+
+
+def with_context(path: str | Path | None, label: str, exc: Exception) -> str:
+    """A one-line message naming the file (when known) and the channel."""
+    message = str(exc)
+    if not message.startswith(f"{label}:"):
+        message = f"{label}: {message}"
+    return f"{Path(path).name}: {message}" if path else message
+
+
+@contextmanager
+def pair_errors(s, r, prefix: str = "", *, s_path: str | Path | None = None,
+                r_path: str | Path | None = None) -> Iterator[None]:
+    """Re-raise a DataError as ``[prefix ]FILE: LABEL: message``.
+
+    The label is the signal's or the reference's when the message is about one of them
+    ("signal ...", "reference ..."), else both (``S1/R1``; ``a.npy:S / b.npy:R`` for two
+    files).  Files are the records' ``source`` unless given.
+    """
+    from randlidar_cli.errors import DataError
+
+    s_path = s_path if s_path is not None else getattr(s, "source", None)
+    r_path = r_path if r_path is not None else getattr(r, "source", None)
+    try:
+        yield
+    except DataError as exc:
+        text = str(exc)
+        if text.startswith("signal"):
+            message = with_context(s_path, s.label, exc)
+        elif text.startswith("reference"):
+            message = with_context(r_path, r.label, exc)
+        elif s_path == r_path or not (s_path and r_path):
+            message = with_context(s_path or r_path, f"{s.label}/{r.label}", exc)
+        else:
+            message = (f"{Path(s_path).name}: {s.label} / {Path(r_path).name}: {r.label}: "
+                       f"{text}")
+        raise DataError(f"{prefix}{message}") from None
+
+
+def noise_record(capture, label: str, channel: str | None = None):
+    """The record of a noise-only capture to hold against the trace labelled ``label``.
+
+    ``channel`` when given; else the record with the trace's label; else the capture's
+    only analog record.  Never a guess among several.
+
+    Raises
+    ------
+    randlidar_cli.errors.DataError
+        ``channel`` not in the capture, or no record labelled ``label`` and not exactly
+        one analog record to take instead (the message names them).
+    """
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.waveform import is_analog
+
+    name = capture.path.name
+    analog = [w.label for w in capture.waveforms if is_analog(w)]
+    if channel is not None:
+        if channel not in capture.labels:
+            raise DataError(f"{name}: no waveform labelled {channel!r} (labels: "
+                            f"{', '.join(capture.labels)})")
+        return capture.get(channel)
+    if label in capture.labels:
+        return capture.get(label)
+    if len(analog) == 1:
+        return capture.get(analog[0])
+    raise DataError(f"{name}: no waveform labelled {label!r} and {len(analog)} to choose "
+                    f"from ({', '.join(analog) or 'none'}): use --noise-channel LABEL "
+                    "(noise_channel= in Python)")

@@ -11,8 +11,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from randlidar_cli.api._base import with_context
 from randlidar_cli.cli.progress import progress_bar  # noqa: F401 - used by commands
 from randlidar_cli.errors import DataError
+from randlidar_cli.waveform import is_analog, record_kind  # noqa: F401 - used by commands
 
 
 def load_capture(path: str | Path, **options):
@@ -59,14 +61,6 @@ def select(capture, labels: Sequence[str] = ()) -> list:
             where = f"segment {bad[0]}, sample {bad[1]}" if len(bad) == 2 else f"sample {bad[0]}"
             raise DataError(f"{capture.path.name}: {w.label}: non-finite value at {where}")
     return chosen
-
-
-def with_context(path: str | Path, label: str, exc: Exception) -> str:
-    """A one-line message naming the file and the channel."""
-    message = str(exc)
-    if not message.startswith(f"{label}:"):
-        message = f"{label}: {message}"
-    return f"{Path(path).name}: {message}"
 
 
 def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None,
@@ -121,19 +115,6 @@ def plotter(plot: str | None) -> Callable[[list, str], None] | None:
     from randlidar_cli.plotting import draw
 
     return draw
-
-
-def record_kind(waveform) -> str:
-    """``"logic"``, ``"digital"`` (uint8), ``"counts"`` (int32) or the waveform type."""
-    if waveform.waveform_type == "logic":
-        return "logic"
-    return {"uint8": "digital", "int32": "counts"}.get(str(waveform.raw.dtype),
-                                                       waveform.waveform_type)
-
-
-def is_analog(waveform) -> bool:
-    """True for analog records (not logic/digital or counts buffers)."""
-    return waveform.waveform_type != "logic" and waveform.raw.dtype not in ("uint8", "int32")
 
 
 def emit(results: list, *, as_json: bool, output: str | None, force: bool,

@@ -44,43 +44,14 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     Records are put on one grid as for `range` (--resample; cropped to their common time
     span) and the gate applies to the true lag, t0 of each record included.
     """
-    from randlidar_cli.analysis.crosstalk import crosstalk_records
+    from randlidar_cli.api.crosstalk import crosstalk
     from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.cli.pairing import name, resolve_pairs
-    from randlidar_cli.errors import DataError
-    from randlidar_cli.results import Curve, Result
+    from randlidar_cli.cli.pairing import resolve_pairs
 
-    results = []
-    for paths, channel_pairs in resolve_pairs(inputs, signal, reference, pairs):
-        sigs, refs, index = [], [], []
-        for s, r in channel_pairs:
-            if s not in sigs:
-                sigs.append(s)
-            if r not in refs:
-                refs.append(r)
-            index.append((sigs.index(s), refs.index(r)))
-        records = sigs + refs
-        where = [paths[0]] * len(sigs) + [paths[-1]] * len(refs)
-        try:
-            res = crosstalk_records(
-                [w.samples for w in sigs], [w.samples for w in refs],
-                [w.dt for w in records], [w.t0 for w in records], pairs=index,
-                names=[name(p, w) for p, w in zip(where, records, strict=True)],
-                min_distance_m=min_distance, max_distance_m=max_distance, max_lag_s=max_lag,
-                offset_s=offset, n_group=group_index, window_s=window, resample=resample)
-        except DataError as exc:  # name the file unless the message already does
-            text = str(exc)
-            raise DataError(text if text.startswith(paths[0].name)
-                            else f"{paths[0].name}: {text}") from None
-        summary = {"signals": [name(paths[0], s) for s in sigs],
-                   "references": [name(paths[-1], r) for r in refs],
-                   "max_correlation": res.max_correlation, "lag_s": res.lag_s,
-                   "diagonal_min": res.diagonal_min, "off_diagonal_max": res.off_diagonal_max}
-        results.append(Result("crosstalk", summary,
-                              {"max_correlation": res.max_correlation,
-                               "lag_s": Curve(res.lag_s, "s")},
-                              {}, {"gate_s": list(res.gate_s), "window_s": window,
-                                   "resample": resample}, sorted(set(paths))))
+    results = [crosstalk(pairs=channel_pairs, window=window, min_distance=min_distance,
+                         max_distance=max_distance, max_lag=max_lag, offset=offset,
+                         group_index=group_index, resample=resample).record
+               for _, channel_pairs in resolve_pairs(inputs, signal, reference, pairs)]
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
 

@@ -8,9 +8,7 @@ their (signal, reference) Waveforms found), :func:`name` (``file:label`` as in J
 from __future__ import annotations
 
 import glob
-import re
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import click
@@ -35,19 +33,6 @@ def expand(inputs: tuple[str, ...]) -> list[Path]:
     return out
 
 
-def _auto_pairs(labels: list[str]) -> list[tuple[str, str]]:
-    sig = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"S(.+)", lab))}
-    ref = {m.group(1): lab for lab in labels if (m := re.fullmatch(r"R(.+)", lab))}
-    matched = [(sig[k], ref[k]) for k in sig if k in ref]
-    if matched:
-        return matched
-    if len(sig) == 1 and ref:
-        return [(next(iter(sig.values())), r) for r in ref.values()]
-    if len(labels) == 2:
-        return [(labels[1], labels[0])]
-    return []
-
-
 def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | None,
                   pairs: tuple[str, ...]) -> list[tuple[list[Path], list]]:
     """Groups of ``(paths, [(signal Waveform, reference Waveform), ...])``, one per capture.
@@ -57,6 +42,7 @@ def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | 
     ``--signal/--reference``, or from the labels (``S<k>`` with ``R<k>``; one ``S..`` with
     every ``R..``; two records: the second is the signal).
     """
+    from randlidar_cli.api._base import auto_pairs
     from randlidar_cli.cli.common import is_analog, load_capture, select
     from randlidar_cli.errors import DataError
 
@@ -76,7 +62,7 @@ def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | 
         return [(paths, [(s, r)])]
     groups = []
     for path, capture, records in zip(paths, captures, analog, strict=True):
-        wanted = explicit or _auto_pairs([w.label for w in records])
+        wanted = explicit or auto_pairs([w.label for w in records])
         if not wanted:
             raise DataError(f"{path.name}: cannot tell signal from reference among "
                             f"{', '.join(capture.labels)}: use --signal/--reference or --pair")
@@ -89,27 +75,8 @@ def name(path: Path, waveform) -> str:
     return f"{path.name}:{waveform.label}"
 
 
-@contextmanager
-def pair_errors(s_path: Path, s, r_path: Path, r, prefix: str = "") -> Iterator[None]:
-    """Re-raise a DataError as ``[prefix ]FILE: LABEL: message``.
+def pair_errors(s_path: Path, s, r_path: Path, r, prefix: str = ""):
+    """:func:`randlidar_cli.api._base.pair_errors` with the files named as given."""
+    from randlidar_cli.api._base import pair_errors as errors
 
-    The label is the signal's or the reference's when the message is about one of them
-    ("signal ...", "reference ..."), else both (``S1/R1``; ``a.npy:S / b.npy:R`` for two
-    files).
-    """
-    from randlidar_cli.cli.common import with_context
-    from randlidar_cli.errors import DataError
-
-    try:
-        yield
-    except DataError as exc:
-        text = str(exc)
-        if text.startswith("signal"):
-            message = with_context(s_path, s.label, exc)
-        elif text.startswith("reference"):
-            message = with_context(r_path, r.label, exc)
-        elif s_path == r_path:
-            message = with_context(s_path, f"{s.label}/{r.label}", exc)
-        else:
-            message = f"{s_path.name}: {s.label} / {r_path.name}: {r.label}: {text}"
-        raise DataError(f"{prefix}{message}") from None
+    return errors(s, r, prefix, s_path=s_path, r_path=r_path)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from randlidar_cli.cli.options import (
@@ -74,87 +72,19 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
     `range`.
     """
-    from randlidar_cli.analysis.snr import measured_snr_db
-    from randlidar_cli.analysis.sweep import sweep_added_noise, sweep_results
-    from randlidar_cli.api.ranging import range_records
-    from randlidar_cli.cli.common import emit, plotter
-    from randlidar_cli.cli.pairing import pair_errors, resolve_pairs
-    from randlidar_cli.errors import DataError
-    from randlidar_cli.io.truth import truth_for
-    from randlidar_cli.results import Result
+    from randlidar_cli.api.sweep import sweep
+    from randlidar_cli.cli.common import emit, load_capture, plotter
+    from randlidar_cli.cli.pairing import resolve_pairs
 
-    options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
-                   tolerance_m=tolerance)
-    groups = [(paths, p) for paths, ps in resolve_pairs(inputs, signal, reference, pairs)
-              for p in ps]
-    if snr_text is not None:
-        if len(groups) != 1:
-            raise DataError(f"--snr-db needs one clean pair, got {len(groups)}")
-        paths, (s, r) = groups[0]
-        with pair_errors(paths[0], s, paths[-1], r):
-            result = sweep_added_noise(s.samples, r.samples, s.dt, parse_snr_list(snr_text),
-                                       dt_reference=r.dt, t0_signal=s.t0, t0_reference=r.t0,
-                                       resample=resample, windows=windows, window_s=window,
-                                       noise=noise_shape, seed=seed, truth_m=truth,
-                                       **options)
-        inputs_used = sorted(set(paths))
-    else:
-        noise_of = None if noise_file is None else noise_records(noise_file, noise_channel)
-        snrs, ranged = [], []
-        for paths, (s, r) in groups:
-            info = truth_for(paths[0], s.label) if noise_of is None else {}
-            with pair_errors(paths[0], s, paths[-1], r):
-                snr = info.get("snr_db") if noise_of is None else measured_snr_db(
-                    s.samples, noise_of(s.label))
-                if snr is None:
-                    raise DataError("truth.json gives no SNR")
-                ranged.append(range_records(
-                    s, r, resample=resample, window_s=window, max_windows=windows,
-                    truth_m=truth if truth is not None else info.get("distance_m"),
-                    **options))
-            snrs.append(float(snr))
-        result = sweep_results(snrs, ranged)
-        inputs_used = sorted({p for paths, _ in groups for p in paths}
-                             | ({Path(noise_file)} if noise_file else set()))
-    emit([Result("sweep", result.summary(), {}, {"sweep": result.table()},
-                 {**options, "windows": windows, "window_s": window, "seed": seed,
-                  "noise_shape": noise_shape, "snr_db": snr_text, "truth_m": truth,
-                  "resample": resample, "noise_channel": noise_channel},
-                 inputs_used)],
-         as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
-
-
-def noise_records(noise_file: str, channel: str | None):
-    """``noise_of(signal_label)``: the samples of the noise capture's matching waveform.
-
-    ``--noise-channel`` when given; else the waveform with the signal's label; else the
-    capture's only analog waveform (several and none matching: an error naming them).
-    """
-    from randlidar_cli.cli.common import is_analog, load_capture, select
-    from randlidar_cli.errors import DataError
-
-    capture = load_capture(noise_file)
-    name = Path(noise_file).name
-    analog = [w.label for w in capture.waveforms if is_analog(w)]
-    if channel is not None and channel not in capture.labels:
-        raise DataError(f"{name}: no waveform labelled {channel!r} (labels: "
-                        f"{', '.join(capture.labels)})")
-
-    def noise_of(label: str):
-        if channel is not None:
-            wanted = channel
-        elif label in capture.labels:
-            wanted = label
-        elif len(analog) == 1:
-            wanted = analog[0]
-        else:
-            raise DataError(f"{name}: no waveform labelled {label!r} and "
-                            f"{len(analog)} to choose from ({', '.join(analog)}): "
-                            "use --noise-channel LABEL")
-        return select(capture, [wanted])[0].samples
-
-    return noise_of
+    channel_pairs = [p for _, ps in resolve_pairs(inputs, signal, reference, pairs) for p in ps]
+    noise = None if noise_file is None else load_capture(noise_file)
+    result = sweep(channel_pairs, snr_db=None if snr_text is None else parse_snr_list(snr_text),
+                   noise=noise, noise_channel=noise_channel, noise_shape=noise_shape,
+                   windows=windows, window=window, min_distance=min_distance,
+                   max_distance=max_distance, tolerance=tolerance, truth=truth, seed=seed,
+                   resample=resample)
+    emit([result.record], as_json=as_json, output=output, force=force, render=_render,
+         plot=plot, draw=plotter(plot))
 
 
 #: Columns of the sweep table: (--json key, heading), shown when the summary has them.

@@ -1,0 +1,123 @@
+"""``rl.sweep``: precision, PSL and detection probability against SNR (Fig. 5)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from randlidar_cli.api._base import (
+    AnalysisResult,
+    call_text,
+    instruments,
+    noise_record,
+    pair_errors,
+    sources,
+)
+from randlidar_cli.waveform import Capture, Waveform
+
+
+def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
+          snr_db: Sequence[float] | None = None, noise: Capture | Waveform | None = None,
+          noise_channel: str | None = None, noise_shape: str = "shaped",
+          windows: int = 100, window: float = 200e-9, min_distance: float | None = None,
+          max_distance: float | None = None, tolerance: float = 0.01,
+          truth: float | None = None, seed: int = 0, resample: bool = False
+          ) -> AnalysisResult:
+    """Ranging statistics against SNR, one row per SNR.
+
+    What ``randlidar sweep`` computes.  Either one clean pair and ``snr_db`` (noise added
+    at each SNR, ``windows`` windows each), or pairs captured at several attenuations whose
+    SNR is measured against a noise-only capture (``noise``), or else read from the
+    ``truth.json`` beside each signal's file.  Pairs are aligned and gated as by
+    :func:`~randlidar_cli.api.ranging.range_pair`.
+
+    Parameters
+    ----------
+    pairs : sequence of (signal, reference) Waveforms
+    snr_db : sequence of float, dB, optional
+        SNRs of the added noise (one clean pair).
+    noise : Capture or Waveform, optional
+        Noise-only capture (beam blocked); a Capture gives the record labelled
+        ``noise_channel``, else the signal's label, else its only analog record.
+    noise_shape : {"shaped", "white"}
+        Added noise: the signal's own spectrum, or white.
+    windows : int
+        Windows per SNR (at most).
+    window : float, seconds
+        Window length.
+    min_distance, max_distance : float, metres, optional
+        Range gate.
+    tolerance : float, metres
+        Detection window around the median distance (or the truth).
+    truth : float, metres, optional
+        True distance (default: ``truth.json``'s, where it is read).
+    seed : int
+        Seed of the added noise.
+    resample : bool
+        Resample to the finer sample interval when they differ.
+
+    Returns
+    -------
+    AnalysisResult
+        Kind ``"sweep"``; table ``sweep``; ``details`` is the
+        :class:`~randlidar_cli.analysis.sweep.SweepResult`.
+    """
+    from randlidar_cli.analysis.snr import measured_snr_db
+    from randlidar_cli.analysis.sweep import sweep_added_noise, sweep_results
+    from randlidar_cli.api.ranging import range_records
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.io.truth import truth_for
+    from randlidar_cli.results import Result
+
+    pairs = list(pairs)
+    options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
+                   tolerance_m=tolerance)
+    extra = []
+    if snr_db is not None:
+        if len(pairs) != 1:
+            raise DataError(f"added noise (--snr-db) needs one clean pair, got {len(pairs)}")
+        (s, r), = pairs
+        with pair_errors(s, r):
+            result = sweep_added_noise(s.samples, r.samples, s.dt, list(snr_db),
+                                       dt_reference=r.dt, t0_signal=s.t0, t0_reference=r.t0,
+                                       resample=resample, windows=windows, window_s=window,
+                                       noise=noise_shape, seed=seed, truth_m=truth,
+                                       **options)
+    else:
+        snrs, ranged = [], []
+        if isinstance(noise, Waveform) and noise.source is not None:
+            extra.append(noise.source)
+        elif isinstance(noise, Capture):
+            extra.append(noise.path)
+        for s, r in pairs:
+            if noise is None:
+                if s.source is None:
+                    raise DataError(f"{s.label}: made in memory, so no truth.json gives its "
+                                    "SNR: give snr_db or noise")
+                info = truth_for(s.source, s.label)
+            else:
+                info = {}
+            with pair_errors(s, r):
+                if noise is None:
+                    snr = info.get("snr_db")
+                else:
+                    record = noise if isinstance(noise, Waveform) else noise_record(
+                        noise, s.label, noise_channel)
+                    snr = measured_snr_db(s.samples, record.samples)
+                if snr is None:
+                    raise DataError("truth.json gives no SNR")
+                ranged.append(range_records(
+                    s, r, resample=resample, window_s=window, max_windows=windows,
+                    truth_m=truth if truth is not None else info.get("distance_m"),
+                    **options))
+            snrs.append(float(snr))
+        result = sweep_results(snrs, ranged)
+    waves = [w for pair in pairs for w in pair]
+    record = Result("sweep", result.summary(), {}, {"sweep": result.table()},
+                    {**options, "windows": windows, "window_s": window, "seed": seed,
+                     "noise_shape": noise_shape,
+                     "snr_db": None if snr_db is None else list(snr_db), "truth_m": truth,
+                     "resample": resample, "noise_channel": noise_channel},
+                    sources(*waves, extra=extra), instruments(*waves))
+    return AnalysisResult(record, result, call_text(
+        "sweep", pairs, snr_db=None if snr_db is None else list(snr_db),
+        noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))
