@@ -16,13 +16,17 @@ def main() -> int:
         label = result["signal"].rsplit(":", 1)[-1]
         measured = result["distance_m"]
         expected = true.get(label)
+        if measured is None:        # not detected: no distance
+            print(f"  {label}: not detected (mean PSL {result['mean_psl_db']:.1f} dB)")
+            worst = max(worst, float("inf")) if expected is not None else worst
+            continue
         if expected is None:
             print(f"  {label}: {measured * 100:8.3f} cm (no truth for this label)")
             continue
         error = measured - expected
         worst = max(worst, abs(error))
         print(f"  {label}: measured {measured * 100:8.3f} cm   true {expected * 100:8.3f} cm"
-              f"   error {error * 1000:+7.3f} mm   PSL {result['psl_db']:.1f} dB")
+              f"   error {error * 1000:+7.3f} mm   PSL {result['mean_psl_db']:.1f} dB")
     return 0 if worst < 2e-3 else 1
 
 

@@ -58,11 +58,15 @@ def test_distances_7_to_66_cm_within_2_mm_at_10_db(distance, tmp_path):
     out = run("range", tmp_path / "s.npy", tmp_path / "r.npy", "--json")
     assert out.exit_code == 0, out.output
     got = json.loads(out.output)
-    assert set(got) == {"signal", "reference", "lag_s", "distance_m", "psl_db", "detected",
-                        "fwhm_s", "resolution_m", "targets", "windows", "precision_m",
+    assert set(got) == {"signal", "reference", "lag_s", "distance_m", "detected",
+                        "mean_psl_db", "psl_averaged_db", "candidate_lag_s",
+                        "candidate_distance_m", "candidate_psl_db", "fwhm_s", "resolution_m",
+                        "targets", "windows", "detected_windows", "precision_m",
                         "detection_probability", "correlation_band_hz"}
     assert got["distance_m"] == pytest.approx(distance, abs=2e-3)
-    assert got["detected"] and got["psl_db"] > 3
+    assert got["detected"] and got["mean_psl_db"] > 3
+    assert got["psl_averaged_db"] == pytest.approx(got["mean_psl_db"])   # one window
+    assert got["candidate_distance_m"] is None and got["detected_windows"] == 1
     assert got["targets"][0]["distance_m"] == pytest.approx(distance, abs=2e-3)
     assert got["precision_m"] is None and got["detection_probability"] is None
     # resolution c FWHM / 2.  Light and in-band noise have amplitude spectra
@@ -79,7 +83,7 @@ def test_uncorrelated_trace_is_not_detected():
     rng = np.random.default_rng(5)
     r, s = traces(WINDOW, [0, 0], rng)[0], traces(WINDOW, [0], rng)[0]
     res = R.range_pair(s, r, DT, min_distance_m=0, max_distance_m=1.0)
-    assert not res.detected and res.psl_db < 3
+    assert not res.detected and res.mean_psl_db < 3
 
 
 def test_mixed_signal_gives_both_targets_strongest_first():
@@ -117,7 +121,7 @@ def test_windows_precision_and_detection_probability_fall_with_snr():
         assert stats[snr].detection_probability >= 0.95
         assert stats[snr].distance_m == pytest.approx(0.30, abs=2e-3)
     assert stats[-16].detection_probability < 0.5
-    assert stats[-16].psl_db < stats[4].psl_db < stats[10].psl_db
+    assert stats[-16].mean_psl_db < stats[4].mean_psl_db < stats[10].mean_psl_db
 
 
 def test_t0_of_each_trace_counts_and_segments_are_windows(tmp_path):
@@ -259,7 +263,8 @@ def test_peak_on_the_gate_edge_is_no_target(tmp_path):
     s = with_noise(s, 10, rng)
     res = R.range_pair(s, r, DT, min_distance_m=0.215, max_distance_m=0.50)
     assert not res.detected and res.targets == []
-    assert abs(res.distance_m - 0.215) > 0.003        # not the gate's first sample
+    assert np.isnan(res.distance_m)                   # no target is not a distance
+    assert abs(res.candidate_distance_m - 0.215) > 0.003   # nor the gate's first sample
     inside = R.range_pair(s, r, DT, min_distance_m=0.18, max_distance_m=0.50)
     assert inside.detected and inside.distance_m == pytest.approx(0.2054, abs=2e-3)
     assert np.isfinite(inside.fwhm_s)
@@ -298,7 +303,7 @@ def test_every_target_background_leaves_out_all_target_lobes():
         expected = 10 * np.log10(t.height / (3 * c[gate & ~lobes].std()))
         assert t.psl_db == pytest.approx(expected, abs=1e-4)
     # the single window's PSL is the first target's
-    assert res.psl_db == pytest.approx(first.psl_db, abs=1e-6)
+    assert res.mean_psl_db == pytest.approx(first.psl_db, abs=1e-6)
     own = gate.copy()
     i = int(np.argmin(np.abs(lags - first.lag_s)))
     lo, hi = R.corr.central_lobe(c, i)
@@ -369,6 +374,56 @@ def test_windows_without_a_peak_in_the_gate_leave_the_mean_psl_finite(run_cli):
                   "--json")
     assert out.exit_code == 0, out.output
     result = json.loads(out.stdout)
-    assert result["psl_db"] is not None and -20 < result["psl_db"] < 3
+    assert result["mean_psl_db"] is not None and -20 < result["mean_psl_db"] < 3
     assert result["detected"] is False
     assert result["detection_probability"] < 0.5
+
+
+# ---------------------------------------------------------------- no target, two PSLs
+
+
+def test_no_target_is_not_a_distance(tmp_path):
+    """Uncorrelated traces: JSON distance/lag null, the strongest peak as candidate; the
+    table prints a dash, not a number."""
+    rng = np.random.default_rng(30)
+    (r,), (s,) = traces(4 * WINDOW, [0], rng), traces(4 * WINDOW, [0], rng)
+    path = capture(tmp_path / "none.h5", [("R1", r, 0.0), ("S1", s, 0.0)])
+    for window in ((), ("--window", "200ns")):
+        got = json.loads(run("range", path, "--max-distance", "1m", "--json", *window).output)
+        assert got["detected"] is False and got["mean_psl_db"] < 3
+        assert got["distance_m"] is None and got["lag_s"] is None
+        assert got["fwhm_s"] is None and got["resolution_m"] is None and got["targets"] == []
+        assert 0 <= got["candidate_distance_m"] <= 1.0
+        assert got["candidate_psl_db"] == got["psl_averaged_db"] < 3
+    out = run("range", path, "--max-distance", "1m", "--window", "200ns")
+    assert out.exit_code == 0, out.output
+    cells = {line.split()[0]: line.split()[-1] for line in out.output.splitlines()
+             if line.strip()}                    # a narrow terminal stacks the one row
+    assert cells["distance"] == "—" and cells["detected"] == "no"
+    assert "mean PSL" in out.output and "PSL of mean corr." in out.output
+    assert cells["candidate"] == "mm"
+
+
+def test_window_statistics_over_detected_windows_with_their_count():
+    """5 windows hold the echo, 5 an unrelated trace: the mean distance and precision are
+    over the 5 detected ones and say so; the averaged correlation's PSL is not the mean."""
+    rng = np.random.default_rng(31)
+    r, s = traces(10 * WINDOW, [0, delay(0.30)], rng)
+    (other,) = traces(10 * WINDOW, [0], rng)
+    s = np.concatenate([s[:5 * WINDOW], other[5 * WINDOW:]])
+    res = R.range_pair(s, r, DT, window_s=200e-9, max_distance_m=1.0, truth_m=0.30)
+    table = res.window_table
+    assert res.windows == 10 and res.detected_windows == 5
+    assert table["detected"].tolist() == [True] * 5 + [False] * 5
+    assert np.isnan(table["distance_m"][5:]).all()
+    assert np.isfinite(table["candidate_distance_m"]).all()
+    assert res.distance_m == pytest.approx(np.mean(table["distance_m"][:5]), rel=1e-12)
+    assert res.distance_m == pytest.approx(0.30, abs=1e-3)
+    assert res.precision_m == pytest.approx(np.std(table["distance_m"][:5], ddof=1))
+    assert res.precision_m < 1e-3                       # the 5 failures are not in it
+    assert res.detection_probability == 0.5
+    assert res.mean_psl_db == pytest.approx(np.mean(table["psl_db"]))
+    # half the windows correlate: the averaged peak is half as high, its background
+    # ~sqrt(10) lower -- a different number from the windows' mean PSL
+    assert res.psl_averaged_db > res.mean_psl_db + 3
+    assert res.targets[0].psl_db == res.psl_averaged_db

@@ -221,8 +221,10 @@ def test_unisolated_echo_correlates_at_no_lag(tmp_path):
             # and the ranging command finds nothing, with its default gate and over 0-2 m
             for gate in ((), ("--min-distance", "0", "--max-distance", "2m")):
                 result = _range_json(path, *gate)
-                assert result["detected"] is False, (seed, d, gate, result["psl_db"])
-                assert result["psl_db"] < 3.0
+                assert result["detected"] is False, (seed, d, gate, result["mean_psl_db"])
+                assert result["mean_psl_db"] < 3.0
+                assert result["distance_m"] is None and result["lag_s"] is None
+                assert result["candidate_distance_m"] is not None
 
 
 @pytest.mark.parametrize("snr,band", [(3.0, "detector"), (10.0, "detector"),

@@ -37,12 +37,18 @@ def test_sweep_falls_at_low_snr_as_in_fig5(tmp_path, delayed_traces, run_cli):
               "--min-distance", "0", "--max-distance", "1m", "--json", "-o", tmp_path / "o.h5")
     assert out.exit_code == 0, out.output
     got = json.loads(out.output)
-    assert set(got) == {"snr_db", "precision_m", "psl_db", "detection_probability"}
+    assert set(got) == {"snr_db", "precision_m", "mean_psl_db", "psl_averaged_db",
+                        "detection_probability", "detected_windows", "windows", "distance_m"}
+    assert got["windows"] == [20, 20, 20]
     assert got["snr_db"] == [-16, 4, 10]
     low, mid, high = got["detection_probability"]
     assert mid >= 0.95 and high >= 0.95 and low < 0.5
     assert got["precision_m"][1] < 3e-3 and got["precision_m"][2] < got["precision_m"][1]
-    assert got["psl_db"][0] < got["psl_db"][1] < got["psl_db"][2]
+    assert got["mean_psl_db"][0] < got["mean_psl_db"][1] < got["mean_psl_db"][2]
+    # averaging 20 windows lowers the background ~sqrt(20): the averaged PSL is higher
+    assert all(a > m for a, m in zip(got["psl_averaged_db"][1:], got["mean_psl_db"][1:],
+                                     strict=True))
+    assert got["distance_m"][2] == pytest.approx(0.30, abs=2e-3)
     assert (tmp_path / "o.h5").exists()
 
 

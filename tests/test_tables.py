@@ -73,7 +73,7 @@ def test_range_tsv_is_the_json_keys_and_values():
     tsv = cli("range", sample, "--tsv").splitlines()
     header = tsv[0].split("\t")
     assert len(tsv) == 1 + len(rows)  # one header row, one row per pair
-    assert {"signal", "reference", "distance_m", "psl_db", "detected"} <= set(header)
+    assert {"signal", "reference", "distance_m", "mean_psl_db", "detected"} <= set(header)
     for line, obj in zip(tsv[1:], rows, strict=True):
         fields = dict(zip(header, line.split("\t"), strict=True))
         for key, text in fields.items():

@@ -58,7 +58,7 @@ from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_offset", "corr",
            "distance_from_lag", "find_targets", "lag_from_distance", "psl_db", "range_pair",
-           "split_windows", "window_peaks"]
+           "split_windows", "window_peaks", "window_statistics"]
 
 #: Lags (samples) correlated beyond each end of the gate: a peak must be a local maximum
 #: of the ungated curve, and its FWHM and lobe are measured there (a peak within MARGIN of
@@ -68,16 +68,34 @@ MARGIN = 64
 
 @dataclass
 class RangeResult:
-    """Ranging over one pair: per-window figures and their statistics (SI)."""
+    """Ranging over one pair: per-window figures and their statistics (SI).
+
+    Two PSLs, never to be compared with each other: ``mean_psl_db`` is the mean of the
+    windows' own PSLs (each window's correlation; the paper's Fig. 5(b)) and
+    ``psl_averaged_db`` the PSL of the strongest peak of the window-averaged correlation
+    (averaging N windows lowers its background by about sqrt(N)).  One window: both are
+    that window's PSL.
+
+    ``detected`` is ``mean_psl_db > threshold``.  Undetected, ``lag_s``, ``distance_m``,
+    ``fwhm_s`` and ``resolution_m`` are NaN (no target is not a distance) and the
+    strongest peak of the averaged correlation is the *candidate* (``candidate_*``,
+    NaN when detected).  Window statistics (``distance_m``, ``lag_s``, ``fwhm_s``,
+    ``precision_m``) are over the ``detected_windows`` detected windows.
+    """
 
     lag_s: float
     distance_m: float
-    psl_db: float
     detected: bool
+    mean_psl_db: float
+    psl_averaged_db: float
+    candidate_lag_s: float
+    candidate_distance_m: float
+    candidate_psl_db: float
     fwhm_s: float
     resolution_m: float
     targets: list[Target]
     windows: int
+    detected_windows: int
     precision_m: float | None
     detection_probability: float | None
     window_table: dict[str, np.ndarray] = field(default_factory=dict)
@@ -86,13 +104,23 @@ class RangeResult:
     correlation_band_hz: float | None = None
 
     def summary(self) -> dict:
-        """The JSON object of ``randlidar range --json`` (without signal/reference)."""
-        return {"lag_s": self.lag_s, "distance_m": self.distance_m, "psl_db": self.psl_db,
-                "detected": self.detected, "fwhm_s": self.fwhm_s,
-                "resolution_m": self.resolution_m,
+        """The JSON object of ``randlidar range --json`` (without signal/reference); a
+        value that does not exist (NaN: no target, no candidate) is None."""
+        return {k: None if isinstance(v, float) and math.isnan(v) else v
+                for k, v in self._summary().items()}
+
+    def _summary(self) -> dict:
+        return {"lag_s": self.lag_s, "distance_m": self.distance_m,
+                "detected": self.detected, "mean_psl_db": self.mean_psl_db,
+                "psl_averaged_db": self.psl_averaged_db,
+                "candidate_lag_s": self.candidate_lag_s,
+                "candidate_distance_m": self.candidate_distance_m,
+                "candidate_psl_db": self.candidate_psl_db,
+                "fwhm_s": self.fwhm_s, "resolution_m": self.resolution_m,
                 "targets": [{"distance_m": t.distance_m, "lag_s": t.lag_s,
-                             "psl_db": t.psl_db} for t in self.targets],
-                "windows": self.windows, "precision_m": self.precision_m,
+                             "psl_averaged_db": t.psl_db} for t in self.targets],
+                "windows": self.windows, "detected_windows": self.detected_windows,
+                "precision_m": self.precision_m,
                 "detection_probability": self.detection_probability,
                 "correlation_band_hz": self.correlation_band_hz}
 
@@ -154,7 +182,7 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     workers : int
         FFT threads (:func:`~randlidar_cli.analysis.correlation.xcorr_pairs`; 1 default).
     max_windows : int, optional
-        Use only the first this many windows.
+        Use only the first this many windows (more than the pair holds: an error).
     time_tags, segment_t0 : numpy.ndarray, seconds, optional
         The signal's per-segment trigger times and own ``t0`` (segmented records): the
         window table's ``start_s``.
@@ -169,10 +197,9 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     Returns
     -------
     RangeResult
-        Mean lag, distance, PSL and FWHM over windows (windows without any peak in the
-        gate count as undetected and are left out of the means); precision is the
-        standard deviation (ddof 1) of the window distances (None for one window);
-        ``targets`` are the detected peaks of the window-averaged correlation.
+        Statistics over the detected windows (:func:`window_statistics`), the two PSLs,
+        the candidate when not detected; ``targets`` are the detected peaks of the
+        window-averaged correlation.
     """
     a = align_records([np.asarray(signal), np.asarray(reference)],
                       [dt, dt if dt_reference is None else dt_reference],
@@ -188,6 +215,9 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     sw, rw = split_windows(s, points), split_windows(r, points)
     per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
     if max_windows is not None:
+        if max_windows > sw.shape[0]:
+            raise DataError(f"--windows {max_windows}: the pair holds only {sw.shape[0]} "
+                            "window(s)")
         sw, rw = sw[:max_windows], rw[:max_windows]
     lo, hi = lag_gate(min_distance_m, max_distance_m, sw.shape[1], dt, offset_s=offset_s,
                       n_group=n_group, lag_range_s=lag_range_s)
@@ -209,35 +239,73 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
                                      max_targets=max_targets, gate=gate)
     per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
                        gate=gate, exclude=lobes)
-    lag_w, dist_w = per["lag_s"], per["distance_m"]
-    psl_w, fwhm_w = per["psl_db"], per["fwhm_s"]
-    det_w = psl_w > threshold_db
-    n = len(lag_w)
-    has = np.isfinite(dist_w)
-    centre = truth_m if truth_m is not None else (
-        float(np.median(dist_w[has])) if has.any() else math.nan)
-    hits = det_w & has & (np.abs(np.where(has, dist_w, 0.0) - centre) <= tolerance_m)
-    fwhm_mean = float(np.nanmean(fwhm_w)) if np.isfinite(fwhm_w).any() else math.nan
-    # windows without a peak in the gate have PSL -inf: averaged in dB they would make the
-    # mean -inf, so the mean is over the windows that have a peak (undetected ones count)
-    finite = np.isfinite(psl_w)
-    psl_mean = float(np.mean(psl_w[finite])) if finite.any() else -math.inf
-    table = {"index": np.arange(n), "start_s": _window_starts(
-                 n, sw.shape[1], per_segment, dt, float(a.start_s[0]) - t0_signal,
-                 t0_signal, time_tags, segment_t0),
-             "lag_s": lag_w, "distance_m": dist_w, "psl_db": psl_w,
-             "detected": det_w, "fwhm_s": fwhm_w}
-    precision = float(np.std(dist_w[has], ddof=1)) if n > 1 and has.sum() > 1 else None
+    table = {"index": np.arange(per["psl_db"].size), "start_s": _window_starts(
+                 per["psl_db"].size, sw.shape[1], per_segment, dt,
+                 float(a.start_s[0]) - t0_signal, t0_signal, time_tags, segment_t0)}
+    stats = window_statistics(per, threshold_db, tolerance_m=tolerance_m, truth_m=truth_m)
+    table.update(stats.pop("table"))
+    candidate = found[0] if found else None
+    psl_averaged = candidate.psl_db if candidate is not None else -math.inf
+    undetected = not stats["detected"] and candidate is not None
+    nan = math.nan
     return RangeResult(
-        lag_s=float(lag_w[has].mean()) if has.any() else math.nan,
-        distance_m=float(dist_w[has].mean()) if has.any() else math.nan, psl_db=psl_mean,
-        detected=bool(psl_mean > threshold_db), fwhm_s=fwhm_mean,
-        resolution_m=C_LIGHT * fwhm_mean / (2 * n_group),
-        targets=[t for t in found if t.psl_db > threshold_db], windows=n,
-        precision_m=None if n == 1 else (math.nan if precision is None else precision),
-        detection_probability=float(hits.mean()) if n > 1 else None,
+        **stats, psl_averaged_db=psl_averaged,
+        candidate_lag_s=candidate.lag_s if undetected else nan,
+        candidate_distance_m=candidate.distance_m if undetected else nan,
+        candidate_psl_db=candidate.psl_db if undetected else nan,
+        resolution_m=C_LIGHT * stats["fwhm_s"] / (2 * n_group),
+        targets=[t for t in found if t.psl_db > threshold_db],
         window_table=table, lags_s=lags, correlation=mean_c.astype(np.float32),
         correlation_band_hz=band)
+
+
+def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
+                      tolerance_m: float = 0.01, truth_m: float | None = None) -> dict:
+    """The summary of the windows' strongest peaks (:func:`window_peaks` output).
+
+    A window is detected when its PSL exceeds ``threshold_db``; the pair is detected
+    when the mean of the windows' PSLs does (over the windows that have a peak in the
+    gate: a window without one has PSL -inf; one whose gate holds nothing but the peak's
+    lobe, +inf).  Means of lag, distance and FWHM and the
+    precision (std, ddof 1) are over the detected windows; lag, distance and FWHM are NaN
+    when the pair is not detected.  A window counts for the detection probability when
+    detected within ``tolerance_m`` of ``truth_m`` (default: the median distance of the
+    detected windows).
+
+    Returns
+    -------
+    dict
+        ``lag_s``, ``distance_m``, ``fwhm_s``, ``detected``, ``mean_psl_db``,
+        ``windows``, ``detected_windows``, ``precision_m`` (None for one window, NaN
+        for fewer than 2 detected), ``detection_probability`` (None for one window) and
+        ``table``: the per-window columns ``lag_s``/``distance_m`` (NaN where not
+        detected), ``candidate_distance_m`` (every window's strongest peak), ``psl_db``,
+        ``detected``, ``fwhm_s``.
+    """
+    psl_w = per["psl_db"]
+    n = psl_w.size
+    det_w = psl_w > threshold_db
+    peaked = psl_w > -math.inf      # +inf: the gate holds no background, only the peak
+    mean_psl = float(np.mean(psl_w[peaked])) if peaked.any() else -math.inf
+    detected = bool(mean_psl > threshold_db)
+    lag_d, dist_d, fwhm_d = (np.where(det_w, per[k], math.nan)
+                             for k in ("lag_s", "distance_m", "fwhm_s"))
+    count = int(det_w.sum())
+
+    def mean(x: np.ndarray) -> float:
+        return float(np.mean(x[det_w])) if detected and count else math.nan
+
+    centre = truth_m if truth_m is not None else (
+        float(np.median(dist_d[det_w])) if count else math.nan)
+    hits = det_w & (np.abs(np.where(det_w, dist_d, math.inf) - centre) <= tolerance_m)
+    precision = float(np.std(dist_d[det_w], ddof=1)) if count > 1 else math.nan
+    return {"lag_s": mean(lag_d), "distance_m": mean(dist_d), "fwhm_s": mean(fwhm_d),
+            "detected": detected, "mean_psl_db": mean_psl, "windows": n,
+            "detected_windows": count, "precision_m": None if n == 1 else precision,
+            "detection_probability": float(hits.mean()) if n > 1 else None,
+            "table": {"lag_s": lag_d, "distance_m": dist_d,
+                      "candidate_distance_m": per["distance_m"], "psl_db": psl_w,
+                      "detected": det_w, "fwhm_s": fwhm_d}}
 
 
 def _window_starts(n: int, points: int, per_segment: int, dt: float, skipped_s: float,
@@ -268,5 +336,6 @@ def calibrate_offset(signal: np.ndarray, reference: np.ndarray, dt: float,
     result = range_pair(signal, reference, dt, n_group=n_group, offset_s=0.0,
                         lag_range_s=(-math.inf, math.inf), **options)
     if not result.detected:
-        raise DataError(f"calibration: no target detected (PSL {result.psl_db:.2f} dB)")
+        raise DataError(f"calibration: no target detected (mean PSL "
+                        f"{result.mean_psl_db:.2f} dB)")
     return float(result.lag_s - lag_from_distance(distance_m, 0.0, n_group))

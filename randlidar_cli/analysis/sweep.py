@@ -23,23 +23,32 @@ from randlidar_cli.units import format_quantity as _q
 
 @dataclass
 class SweepResult:
-    """One row per SNR (lists, SI)."""
+    """One row per SNR (lists, SI), each from a :class:`~randlidar_cli.analysis.ranging.
+    RangeResult`: ``mean_psl_db`` is the mean of the windows' PSLs (Fig. 5(b)),
+    ``psl_averaged_db`` the PSL of the window-averaged correlation; precision and
+    distance are over the ``detected_windows`` (distance NaN when not detected)."""
 
     snr_db: list[float]
     precision_m: list[float | None]
-    psl_db: list[float]
+    mean_psl_db: list[float]
+    psl_averaged_db: list[float]
     detection_probability: list[float | None]
+    detected_windows: list[int]
+    windows: list[int]
     distance_m: list[float]
 
     def summary(self) -> dict:
         """The JSON object of ``randlidar sweep --json``."""
         return {"snr_db": self.snr_db, "precision_m": self.precision_m,
-                "psl_db": self.psl_db, "detection_probability": self.detection_probability}
+                "mean_psl_db": self.mean_psl_db, "psl_averaged_db": self.psl_averaged_db,
+                "detection_probability": self.detection_probability,
+                "detected_windows": self.detected_windows, "windows": self.windows,
+                "distance_m": self.distance_m}
 
     def table(self) -> dict[str, np.ndarray]:
         """Columns for the results file (``-o``)."""
         return {k: np.array([np.nan if v is None else v for v in vals], dtype=np.float64)
-                for k, vals in {**self.summary(), "distance_m": self.distance_m}.items()}
+                for k, vals in self.summary().items()}
 
 
 def shaped_noise(like: np.ndarray, rng: np.random.Generator, smooth_bins: int = 64
@@ -70,16 +79,18 @@ def add_noise(x: np.ndarray, snr_db: float, rng: np.random.Generator,
 
 def _row(results: list[tuple[float, RangeResult]]) -> SweepResult:
     results = sorted(results, key=lambda item: item[0])
-    return SweepResult([s for s, _ in results], [r.precision_m for _, r in results],
-                       [r.psl_db for _, r in results],
-                       [r.detection_probability for _, r in results],
-                       [r.distance_m for _, r in results])
+    rows = [r for _, r in results]
+    return SweepResult([s for s, _ in results], [r.precision_m for r in rows],
+                       [r.mean_psl_db for r in rows], [r.psl_averaged_db for r in rows],
+                       [r.detection_probability for r in rows],
+                       [r.detected_windows for r in rows], [r.windows for r in rows],
+                       [r.distance_m for r in rows])
 
 
 def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
                       snrs_db: list[float], *, dt_reference: float | None = None,
                       t0_signal: float = 0.0, t0_reference: float = 0.0,
-                      resample: bool = False, windows: int = 100, window_s: float = 200e-9,
+                      resample: bool = False, windows: int | None = None, window_s: float = 200e-9,
                       noise: str = "shaped", seed: int = 0, **options) -> SweepResult:
     """Add noise at each SNR to a clean pair and range it window by window.
 
@@ -100,9 +111,9 @@ def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
         Time of each record's first sample.
     resample : bool
         FFT-resample to the finer interval when the intervals differ (else an error).
-    windows : int
-        Windows per SNR (the first ``windows * window_s`` of the pair; fewer when the
-        pair is shorter, at least 2).
+    windows : int, optional
+        Windows per SNR: the first ``windows * window_s`` of the pair (default every
+        whole window of the pair; more than the pair holds, or fewer than 2: an error).
     window_s : float, seconds
     noise : {"shaped", "white"}
     seed : int
@@ -115,7 +126,10 @@ def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
                                t0_reference, resample)
     points = round(window_s / dt)
     available = min(np.size(s), np.size(r)) // max(points, 1)
-    use = min(windows, available)
+    use = available if windows is None else windows
+    if use > available:
+        raise DataError(f"--windows {windows}: the pair holds only {available} window(s) "
+                        f"of {_q(window_s, 's')}")
     if use < 2:
         raise DataError(f"the pair holds {available} window(s) of {_q(window_s, 's')}: "
                         "need at least 2")

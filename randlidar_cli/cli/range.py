@@ -155,9 +155,10 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
 #: Columns of the ranging table: (--json key, heading), shown when any result has it.
 RANGE_COLUMNS = (("signal", "signal"), ("reference", "reference"),
                  ("distance_m", "distance"), ("candidate_distance_m", "candidate"),
-                 ("lag_s", "lag"), ("psl_db", "PSL"), ("mean_psl_db", "mean PSL"),
+                 ("lag_s", "lag"), ("mean_psl_db", "mean PSL"),
                  ("psl_averaged_db", "PSL of mean corr."), ("detected", "detected"),
                  ("resolution_m", "resolution"), ("windows", "windows"),
+                 ("detected_windows", "det. windows"),
                  ("precision_m", "precision"), ("detection_probability", "P(det.)"),
                  ("targets_distance_m", "targets"))
 
@@ -175,21 +176,25 @@ def _render(results: list) -> None:
     one_file = len(files) == 1
 
     def shown(key: str) -> bool:
-        if key in ("signal", "reference", "distance_m", "psl_db", "detected"):
+        if key in ("signal", "reference", "distance_m", "mean_psl_db", "detected"):
             return True
         values = [s.get(key) for s in summaries]
         if key == "targets_distance_m":
             return any(len(v) > 1 for v in values)
-        if key in ("windows", "precision_m", "detection_probability"):
+        if key in ("windows", "detected_windows", "precision_m", "detection_probability",
+                   "psl_averaged_db"):
             return any((s.get("windows") or 1) > 1 for s in summaries)
         return any(v is not None for v in values)
 
     columns = [Column(k, h, "left" if k in ("signal", "reference") else "right")
                for k, h in RANGE_COLUMNS if shown(k)]
     table = Table(f"Ranging: {next(iter(files))}" if one_file else "Ranging", columns,
-                  caption="PSL = 10 log10(peak / (3 std background)); detected when the PSL "
-                          "is above the threshold; distance to its precision (1σ over "
-                          "windows) where there are several windows")
+                  caption="PSL = 10 log10(peak / (3 std background)); mean PSL: the mean "
+                          "of the windows' PSLs, detected when above the threshold; PSL of "
+                          "mean corr.: of the window-averaged correlation (its background "
+                          "falls ~√windows: not comparable); distance over the detected "
+                          "windows, to its precision (1σ); not detected: no distance, the "
+                          "strongest peak as candidate")
     for s in summaries:
         precision = s.get("precision_m")
         texts = {k: str(s.get(k, "")).rsplit(":", 1)[-1] if one_file else str(s.get(k, ""))

@@ -8,7 +8,7 @@ from randlidar_cli.cli.options import json_option
 from randlidar_cli.cli.tables import table_options
 
 #: Summary keys shown in the listing, first match first (at most three per result).
-HEADLINE = ("distance_m", "precision_m", "psl_db", "fsr_hz", "fwhm_s", "tds",
+HEADLINE = ("distance_m", "precision_m", "mean_psl_db", "psl_db", "fsr_hz", "fwhm_s", "tds",
             "diagonal_min", "off_diagonal_max", "hwhm_m", "channels_estimate",
             "slope_cross", "exponent_inc", "exponent_coh", "bandwidth_3db_hz")
 

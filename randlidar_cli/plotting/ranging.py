@@ -24,14 +24,21 @@ from randlidar_cli.units import SPEED_OF_LIGHT as C
 MAX_PAIRS = 16
 
 
+def _psl_averaged(d: dict):
+    """PSL of the window-averaged correlation (``psl_db`` in files older than the name)."""
+    return d.get("psl_averaged_db", d.get("psl_db"))
+
+
 def _targets(summary: dict) -> list[tuple[float, float, float]]:
-    """``(lag_s, distance_m, psl_db)`` of every reported target, strongest first."""
+    """``(lag_s, distance_m, psl_db)`` of every reported target, strongest first; the PSLs
+    are of the window-averaged correlation (the curve drawn)."""
     out = []
     for t in summary.get("targets") or []:
-        out.append((number(t.get("lag_s")), number(t.get("distance_m")), number(t.get("psl_db"))))
+        out.append((number(t.get("lag_s")), number(t.get("distance_m")),
+                    number(_psl_averaged(t))))
     if not out and summary.get("lag_s") is not None:
         out.append((number(summary.get("lag_s")), number(summary.get("distance_m")),
-                    number(summary.get("psl_db"))))
+                    number(_psl_averaged(summary))))
     return [t for t in out if np.isfinite(t[0])]
 
 
@@ -65,7 +72,10 @@ def xcorr_figure(result):
     scale, unit = prefix(lag, "s")
     fig, (ax,) = new_figure()
     xs, ys = decimate(lag, c)
-    ax.plot(xs / scale, ys, lw=0.8, color="C0", label="S ⋆ R")
+    band = number(s.get("correlation_band_hz"))
+    ax.plot(xs / scale, ys, lw=0.8, color="C0",
+            label="S ⋆ R" + (f", low-passed at {fmt(band, 'Hz')}" if np.isfinite(band) else "")
+            + (" (mean of windows)" if (s.get("windows") or 1) > 1 else ""))
     if lag.size and (lag[0] > full[0] or lag[-1] < full[1]):
         ax.text(0.98, 0.04, f"lags {fmt(full[0], 's')} to {fmt(full[1], 's')} computed; "
                 "shown near the targets", transform=ax.transAxes, ha="right",
@@ -73,7 +83,8 @@ def xcorr_figure(result):
     for i, (tl, dist, psl) in enumerate(targets):
         ax.axvline(tl / scale, color="C3", ls="--", lw=0.9,
                    label="detected target" if i == 0 else None)
-        text = f"D = {fmt(dist, 'm')}" + (f"\nPSL {psl:.1f} dB" if np.isfinite(psl) else "")
+        text = f"D = {fmt(dist, 'm')}" + (f"\nPSL of mean corr. {psl:.1f} dB"
+                                          if np.isfinite(psl) else "")
         ax.annotate(text, (tl / scale, 1.0), xycoords=("data", "axes fraction"),
                     xytext=(4, -4), textcoords="offset points", va="top", fontsize="x-small",
                     color="C3")
@@ -87,6 +98,14 @@ def xcorr_figure(result):
             "top", functions=(lambda x: C * (x * scale - tau0) / (2 * n_air) / dscale,
                               lambda d: (d * dscale * 2 * n_air / C + tau0) / scale))
         top.set_xlabel(label("distance D", dunit), fontsize="small")
+    candidate = number(s.get("candidate_lag_s"))
+    if not targets and np.isfinite(candidate):
+        ax.axvline(candidate / scale, color="0.5", ls=":", lw=0.9,
+                   label="strongest peak (not detected)")
+    mean_psl = number(s.get("mean_psl_db"))
+    if np.isfinite(mean_psl) and (s.get("windows") or 1) > 1:
+        ax.text(0.98, 0.96, f"mean PSL of the {s.get('windows')} windows {mean_psl:.1f} dB",
+                transform=ax.transAxes, ha="right", va="top", fontsize="x-small")
     fwhm = number(s.get("fwhm_s"))
     if np.isfinite(fwhm):
         ax.text(0.02, 0.10, f"peak FWHM {fmt(fwhm, 's')} → resolution "
@@ -161,19 +180,28 @@ def sweep_figure(result):
         return None
     fig, axes = new_figure(ncols=3, width=12.8, height=3.8)
     precision = col("precision_m")
+    mean_psl = col("mean_psl_db")
+    if mean_psl.size == 0:
+        mean_psl = col("psl_db")                                  # files before the name
+    averaged = col("psl_averaged_db")
     pscale, punit = prefix(precision, "m")
     panels = ((axes[0], precision / pscale if precision.size else precision,
                label("precision", punit), "(a) precision"),
-              (axes[1], col("psl_db"), "peak-sidelobe ratio (dB)", "(b) peak-sidelobe ratio"),
+              (axes[1], mean_psl, "mean PSL of the windows (dB)",
+               "(b) peak-sidelobe ratio"),
               (axes[2], col("detection_probability"), "detection probability",
                "(c) detection probability"))
     for ax, y, ylabel, name in panels:
         if y.size == snr.size:
-            ax.plot(snr, y, "o-", ms=4, lw=1)
+            ax.plot(snr, y, "o-", ms=4, lw=1,
+                    label="mean PSL of the windows" if ax is axes[1] else None)
         ax.set_xlabel("SNR (dB)")
         ax.set_ylabel(ylabel)
         ax.set_title(name, fontsize="medium")
         ax.grid(alpha=0.3)
+    if averaged.size == snr.size:
+        axes[1].plot(snr, averaged, "s--", ms=3, lw=0.8, color="0.45",
+                     label="PSL of the window-averaged correlation")
     threshold = number(getattr(result, "parameters", {}).get("threshold_db", 3.0))
     axes[1].axhline(threshold if np.isfinite(threshold) else 3.0, color="k", ls="--", lw=0.9,
                     label="detection threshold")
