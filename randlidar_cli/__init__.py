@@ -38,6 +38,7 @@ _PUBLIC: dict[str, tuple[str, str]] = {
     "range_pair": ("randlidar_cli.api.ranging", "range_pair"),
     "calibrate": ("randlidar_cli.api.ranging", "calibrate"),
     "crosstalk": ("randlidar_cli.api.crosstalk", "crosstalk"),
+    "image": ("randlidar_cli.api.image", "image"),
     "sweep": ("randlidar_cli.api.sweep", "sweep"),
     "spatial": ("randlidar_cli.api.spatial", "spatial"),
     "interference": ("randlidar_cli.api.interference", "interference"),

@@ -274,3 +274,25 @@ def test_command_refuses_and_explains(analytic, tmp_path, capsys):
     assert existing.read_text() == "mine"
     layout = tmp_path / "none.csv"
     assert "none.csv: no such layout file" in fails()
+
+
+def test_public_api_and_pickling(analytic, tmp_path):
+    """rl.image is what the command runs; the per-capture unit of work and the result
+    pickle (a Dask worker returns them)."""
+    import pickle
+
+    import randlidar_cli as rl
+    from randlidar_cli.analysis.image import range_capture
+
+    _, path, layout = analytic
+    res = rl.image(path, layout, window=WINDOW)
+    back = pickle.loads(pickle.dumps(res))
+    assert back.summary() == res.summary() and back.kind == "image"
+    np.testing.assert_array_equal(back.depth(), res.depth())
+    unit = range_capture(path, [("S1", "R1"), ("S2", "R2")], window_s=WINDOW)
+    again = pickle.loads(pickle.dumps(unit))
+    np.testing.assert_array_equal(again.distance_m, res.details.frames.distance_m[:2])
+    group = res.save(tmp_path / "r.h5")
+    assert group.startswith("/image/")
+    assert res.write_cloud(tmp_path / "p.csv").exists()
+    assert res.draw_depth(tmp_path / "d.svg").read_text().lstrip().startswith("<?xml")

@@ -47,7 +47,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
     -o stores the images (frames, ny, nx), tables and layout; --depth draws the median
     depth; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
     """
-    from randlidar_cli.analysis.image_result import image
+    from randlidar_cli.api.image import image
     from randlidar_cli.cli.pairing import expand
     from randlidar_cli.cli.progress import progress_bar
     from randlidar_cli.errors import DataError
@@ -59,26 +59,23 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: must end in {', '.join(suffixes)}")
         if path and Path(path).exists() and not force:
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
-    public = dict(window=window, min_distance=min_distance, max_distance=max_distance,
-                  group_index=group_index, threshold=threshold, method=method,
-                  lowpass=lowpass)
-    calibration = calibration_from(calibrate, at_distance, public, (None, None, ()))
-    tau0 = offset if calibration is None else calibration.offset_s
-    options = dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
-                   n_group=group_index, threshold_db=threshold, method=method,
-                   lowpass_hz=lowpass)
+    options = dict(window=window, min_distance=min_distance, max_distance=max_distance,
+                   group_index=group_index, threshold=threshold, method=method,
+                   lowpass=lowpass)
+    calibration = calibration_from(calibrate, at_distance, options, (None, None, ()))
     paths = expand(captures)
     with progress_bar(f"image: {len(paths)} capture(s)") as progress:
-        result = image(paths, layout, min_probability=min_probability, progress=progress,
-                       offset_s=tau0, workers=workers, **options)
+        result = image(paths, layout, offset=offset, calibration=calibration,
+                       min_probability=min_probability, workers=workers, progress=progress,
+                       **options)
     if output:
-        result.save(output, force=force)
-    if depth_path:
-        _draw(result, Path(depth_path))
-    if cloud_path:
-        from randlidar_cli.io.cloud import write_cloud
+        from randlidar_cli import results
 
-        write_cloud(result.points(), cloud_path, force=force)
+        results.append(output, result.record, force=force)   # command line as provenance
+    if depth_path:
+        result.draw_depth(depth_path, force=force)
+    if cloud_path:
+        result.write_cloud(cloud_path, force=force)
     if as_json:
         from randlidar_cli.cli.options import echo_json
 
@@ -86,20 +83,6 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             echo_json(line)
     else:
         _render(result.summary())
-
-
-def _draw(result, path: Path) -> None:
-    from randlidar_cli.atomic import atomic_path
-    from randlidar_cli.plotting._common import pyplot
-    from randlidar_cli.plotting.image import depth_figure
-
-    fig = depth_figure(result.to_result())
-    plt = pyplot()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=path.suffix[1:].lower(), dpi=150)
-    finally:
-        plt.close(fig)
 
 
 def _render(s: dict) -> None:
