@@ -124,3 +124,64 @@ def test_noise_capture_waveform_follows_the_signal_label(tmp_path, delayed_trace
     got = json.loads(run_cli(*base, "--noise", tmp_path / "n2.h5", "--noise-channel",
                              "B").output)
     assert got["snr_db"] == [pytest.approx(expected)]
+
+
+def test_sweep_takes_the_range_options_and_refuses_windows_it_lacks(tmp_path,
+                                                                    delayed_traces, run_cli):
+    """--calibrate/--at, --offset, --threshold, --method and the gate mean in sweep what
+    they mean in range; --windows beyond what the pair holds is refused, not shortened."""
+    rng = np.random.default_rng(7)
+    tau0 = 1.2e-9
+    r, s16, s40 = delayed_traces(5 * WINDOW, [0, tau0 + 2 * 0.16 / LIGHT,
+                                              tau0 + 2 * 0.40 / LIGHT], rng)
+    cal, meas = tmp_path / "cal.h5", tmp_path / "meas.h5"
+    for path, s in ((cal, s16), (meas, s40)):
+        io.write([Waveform(r.astype(np.float32), DT, label="R1"),
+                  Waveform(s.astype(np.float32), DT, label="S1")], path)
+    base = ["sweep", meas, "--snr-db", "10,20", "--json"]
+    got = json.loads(run_cli(*base, "--calibrate", cal, "--at", "16cm", "--max-distance",
+                             "1m", "--method", "fft").output)
+    assert got["windows"] == [5, 5]                   # every window by default
+    assert got["distance_m"] == [pytest.approx(0.40, abs=1e-3)] * 2
+    got = json.loads(run_cli(*base, "--offset", "1.2ns", "--min-distance", "30cm",
+                             "--max-distance", "50cm").output)
+    assert got["distance_m"] == [pytest.approx(0.40, abs=1e-3)] * 2
+    got = json.loads(run_cli(*base, "--offset", "1.2ns", "--threshold", "40dB").output)
+    assert got["detection_probability"] == [0.0, 0.0] and got["distance_m"] == [None, None]
+    assert got["detected_windows"] == [0, 0]
+    out = run_cli(*base, "--windows", "100")
+    assert out.exit_code == 1
+    assert "--windows 100" in str(out.exception) and "only 5" in str(out.exception)
+
+
+@pytest.mark.parametrize("command", ["range", "sweep"])
+def test_impossible_options_are_usage_errors_naming_them(command, run_cli, tmp_path):
+    path = tmp_path / "x.h5"
+    rng = np.random.default_rng(8)
+    io.write([Waveform(rng.standard_normal(4096).astype(np.float32), DT, label=k)
+              for k in ("R1", "S1")], path)
+    cases = [(("--group-index", "0"), "--group-index"),
+             (("--group-index", "-1.5"), "--group-index"),
+             (("--min-distance", "50cm", "--max-distance", "10cm"), "--min-distance"),
+             (("--tolerance", "0"), "--tolerance"),
+             (("--lowpass", "0Hz"), "--lowpass"),
+             (("--window", "0s"), "--window")]
+    for args, name in cases:
+        out = run_cli(command, path, *args)
+        assert out.exit_code == 2, (args, out.output)
+        assert name in out.output, (args, out.output)
+
+
+@pytest.mark.parametrize("command", ["range", "sweep"])
+def test_help_mentions_only_options_the_command_has(command, run_cli):
+    import re
+
+    from randlidar_cli.cli import cli
+
+    text = run_cli(command, "--help").output
+    import click
+
+    have = {o for p in cli.get_command(click.Context(cli), command).params
+            for o in getattr(p, "opts", [])}
+    mentioned = set(re.findall(r"(?<![\w-])--[a-z][a-z-]*", text))
+    assert mentioned and mentioned <= have | {"--help"}, mentioned - have

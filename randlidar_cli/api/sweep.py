@@ -18,10 +18,12 @@ from randlidar_cli.waveform import Capture, Waveform
 def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
           snr_db: Sequence[float] | None = None, noise: Capture | Waveform | None = None,
           noise_channel: str | None = None, noise_shape: str = "shaped",
-          windows: int = 100, window: float = 200e-9, min_distance: float | None = None,
-          max_distance: float | None = None, tolerance: float = 0.01,
-          truth: float | None = None, seed: int = 0, resample: bool = False
-          ) -> AnalysisResult:
+          windows: int | None = None, window: float = 200e-9,
+          min_distance: float | None = None, max_distance: float | None = None,
+          tolerance: float = 0.01, truth: float | None = None, seed: int = 0,
+          resample: bool = False, offset: float = 0.0, group_index: float = 1.0,
+          method: str = "gaussian", threshold: float = 3.0, lowpass: float | None = None,
+          calibration=None) -> AnalysisResult:
     """Ranging statistics against SNR, one row per SNR.
 
     What ``randlidar sweep`` computes.  Either one clean pair and ``snr_db`` (noise added
@@ -40,8 +42,8 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         ``noise_channel``, else the signal's label, else its only analog record.
     noise_shape : {"shaped", "white"}
         Added noise: the signal's own spectrum, or white.
-    windows : int
-        Windows per SNR (at most).
+    windows : int, optional
+        Windows per SNR (default: every window the pair holds; more: an error).
     window : float, seconds
         Window length.
     min_distance, max_distance : float, metres, optional
@@ -54,6 +56,9 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         Seed of the added noise.
     resample : bool
         Resample to the finer sample interval when they differ.
+    offset, group_index, method, threshold, lowpass, calibration
+        As for :func:`~randlidar_cli.api.ranging.range_pair` (``calibration`` sets the
+        zero offset instead of ``offset``).
 
     Returns
     -------
@@ -70,7 +75,9 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
 
     pairs = list(pairs)
     options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
-                   tolerance_m=tolerance)
+                   tolerance_m=tolerance, n_group=group_index, method=method,
+                   threshold_db=threshold, lowpass_hz=lowpass,
+                   offset_s=offset if calibration is None else calibration.offset_s)
     extra = []
     if snr_db is not None:
         if len(pairs) != 1:
@@ -117,7 +124,10 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
                      "noise_shape": noise_shape,
                      "snr_db": None if snr_db is None else list(snr_db), "truth_m": truth,
                      "resample": resample, "noise_channel": noise_channel},
-                    sources(*waves, extra=extra), instruments(*waves))
+                    sources(*waves, extra=extra + ([str(calibration.source)] if
+                                                   calibration is not None and
+                                                   calibration.source else [])),
+                    instruments(*waves))
     return AnalysisResult(record, result, call_text(
         "sweep", pairs, snr_db=None if snr_db is None else list(snr_db),
         noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))

@@ -215,3 +215,70 @@ def stdout_console():
     console = Console()
     console.on_broken_pipe = quiet_pipe_exit
     return console
+
+
+# -- the ranging options: one definition, shared by range, sweep and image ----------------
+
+def _apply(f: Callable, options: list) -> Callable:
+    for opt in reversed(options):
+        f = opt(f)
+    return f
+
+
+def range_options(window: float | None = None) -> Callable[[Callable], Callable]:
+    """Window, range gate, zero offset (``--offset``/``--calibrate``/``--at``), group
+    index, peak method, threshold and tolerance: the options of every ranging command.
+
+    ``window`` is the default ``--window`` (None: one window per record or segment).
+    """
+    window_help = ("Window length (e.g. 200ns); default one window per record or segment "
+                   "(segments are always separate windows)." if window is None else
+                   "Window length (e.g. 200ns).")
+    opts = [
+        click.option("--window", type=POSITIVE_SECONDS, default=window,
+                     show_default=window is not None, help=window_help),
+        click.option("--min-distance", type=METRES,
+                     help="Range gate: nearest distance (default 0)."),
+        click.option("--max-distance", type=METRES,
+                     help="Range gate: farthest distance (default: lag N*dt/2)."),
+        click.option("--offset", type=SECONDS, default=0.0, show_default=True,
+                     help="Zero offset tau0 in D = c (tau - tau0) / (2 n_g)."),
+        click.option("--calibrate", type=click.Path(dir_okay=False),
+                     help="Capture of a target at a known distance (--at): sets tau0.  "
+                          "Searched over lags +-N*dt/2 (not the range gate)."),
+        click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
+        click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
+                     help="Group index n_g of air (> 0; 1.000273 at 1064 nm, 15 C)."),
+        click.option("--method", type=click.Choice(["gaussian", "parabolic", "fft"]),
+                     default="gaussian", show_default=True, help="Sub-sample peak method."),
+        click.option("--threshold", type=DECIBELS, default=3.0, show_default=True,
+                     help="Detection threshold on the PSL (dB)."),
+        click.option("--tolerance", type=POSITIVE_METRES, default=0.01, show_default=True,
+                     help="Detection window around the median distance (or the truth)."),
+    ]
+    return lambda f: _apply(f, opts)
+
+
+#: :func:`range_options` with one window per record or segment by default.
+ranging_options = range_options()
+
+
+def lowpass_option(f: Callable) -> Callable:
+    """``--lowpass FREQ``: the optional pre-filter of both traces."""
+    return click.option(
+        "--lowpass", type=HERTZ,
+        help="Low-pass both traces at this frequency (e.g. 2GHz; zero-phase, order-8 "
+             "Butterworth magnitude) before correlating.  Not needed against noise beyond "
+             "the signal's band: the correlation is always filtered to the band estimated "
+             "from the data.")(f)
+
+
+def check_gate(min_distance: float | None, max_distance: float | None) -> None:
+    """A range gate that holds no distance is a usage error naming both options."""
+    if min_distance is not None and max_distance is not None and min_distance >= max_distance:
+        from randlidar_cli.units import format_quantity
+
+        raise click.UsageError(
+            f"--min-distance {format_quantity(min_distance, 'm')} is not below "
+            f"--max-distance {format_quantity(max_distance, 'm')}: the gate holds no "
+            "distance")

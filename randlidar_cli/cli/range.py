@@ -7,21 +7,18 @@ itself is in :mod:`randlidar_cli.cli.pairing`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 
 import click
 
 from randlidar_cli.cli.options import (
-    DECIBELS,
-    GROUP_INDEX,
-    HERTZ,
     METRES,
-    POSITIVE_SECONDS,
-    SECONDS,
+    check_gate,
     json_option,
+    lowpass_option,  # noqa: F401  (cli/image imports it from here)
     output_option,
     plot_option,
+    ranging_options,
 )
 from randlidar_cli.cli.pairing import pair_errors, pairing_options, resolve_pairs
 from randlidar_cli.cli.tables import table_options
@@ -39,46 +36,6 @@ PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak
             "(an echo cannot precede its reference) and lag <= N*dt/2 (N samples per "
             "window), where the correlation's taper 1 - |lag|/(N dt) is mild; "
             "--min-distance/--max-distance replace either end.")
-
-
-def ranging_options(f: Callable) -> Callable:
-    """Range gate, zero offset, group index, peak method, threshold, window."""
-    opts = [
-        click.option("--window", type=POSITIVE_SECONDS,
-                     help="Window length (e.g. 200ns); default one window per record or "
-                          "segment (segments are always separate windows)."),
-        click.option("--min-distance", type=METRES,
-                     help="Range gate: nearest distance (default 0)."),
-        click.option("--max-distance", type=METRES,
-                     help="Range gate: farthest distance (default: lag N*dt/2)."),
-        click.option("--offset", type=SECONDS, default=0.0, show_default=True,
-                     help="Zero offset tau0 in D = c (tau - tau0) / (2 n_g)."),
-        click.option("--calibrate", type=click.Path(dir_okay=False),
-                     help="Capture of a target at a known distance (--at): sets tau0.  "
-                          "Searched over lags +-N*dt/2 (not the range gate)."),
-        click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
-        click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
-                     help="Group index n_g of air (1.000273 at 1064 nm, 15 C)."),
-        click.option("--method", type=click.Choice(["gaussian", "parabolic", "fft"]),
-                     default="gaussian", show_default=True, help="Sub-sample peak method."),
-        click.option("--threshold", type=DECIBELS, default=3.0, show_default=True,
-                     help="Detection threshold on the PSL (dB)."),
-        click.option("--tolerance", type=METRES, default=0.01, show_default=True,
-                     help="Detection window around the median distance (or --truth)."),
-    ]
-    for opt in reversed(opts):
-        f = opt(f)
-    return f
-
-
-def lowpass_option(f: Callable) -> Callable:
-    """``--lowpass FREQ``: the optional pre-filter of both traces."""
-    return click.option(
-        "--lowpass", type=HERTZ,
-        help="Low-pass both traces at this frequency (e.g. 2GHz; zero-phase, order-8 "
-             "Butterworth magnitude) before correlating.  Not needed against noise beyond "
-             "the signal's band: the correlation is always filtered to the band estimated "
-             "from the data.")(f)
 
 
 def calibration_from(calibrate: str | None, at_distance: float | None, options: dict,
@@ -136,6 +93,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     from randlidar_cli.api.ranging import range_pair
     from randlidar_cli.cli.common import emit, plotter
 
+    check_gate(min_distance, max_distance)
     options = dict(resample=resample, window=window, min_distance=min_distance,
                    max_distance=max_distance, group_index=group_index, threshold=threshold,
                    method=method, tolerance=tolerance, lowpass=lowpass)

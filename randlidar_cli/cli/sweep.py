@@ -6,14 +6,16 @@ import click
 
 from randlidar_cli.cli.options import (
     METRES,
-    POSITIVE_SECONDS,
     SEED,
+    check_gate,
     json_option,
+    lowpass_option,
     output_option,
     plot_option,
+    range_options,
 )
 from randlidar_cli.cli.pairing import pairing_options
-from randlidar_cli.cli.range import PSL_HELP
+from randlidar_cli.cli.range import PSL_HELP, calibration_from
 from randlidar_cli.cli.tables import table_options
 
 
@@ -46,14 +48,11 @@ def parse_snr_list(text: str) -> list[float]:
                    "waveform).")
 @click.option("--noise-shape", type=click.Choice(["shaped", "white"]), default="shaped",
               show_default=True, help="Added noise: the signal's own spectrum, or white.")
-@click.option("--windows", type=click.IntRange(2), default=100, show_default=True,
-              help="Windows per SNR.")
-@click.option("--window", type=POSITIVE_SECONDS, default=200e-9, show_default=True,
-              help="Window length (seconds).")
-@click.option("--min-distance", type=METRES, help="Range gate: nearest distance.")
-@click.option("--max-distance", type=METRES, help="Range gate: farthest distance.")
-@click.option("--tolerance", type=METRES, default=0.01, show_default=True,
-              help="Detection window around the median distance (or the truth).")
+@click.option("--windows", type=click.IntRange(2),
+              help="Windows per SNR (default: every window the pair holds; more than it "
+                   "holds is refused).")
+@range_options(window=200e-9)
+@lowpass_option
 @click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Noise seed.")
 @json_option
@@ -61,9 +60,9 @@ def parse_snr_list(text: str) -> list[float]:
 @output_option
 @plot_option
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
-            noise_shape,
-            windows, window, min_distance, max_distance, tolerance, truth, seed, as_json,
-            output, force, plot):
+            noise_shape, windows, window, min_distance, max_distance, offset, calibrate,
+            at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
+            as_json, output, force, plot):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
 
     Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
@@ -76,13 +75,18 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     from randlidar_cli.cli.common import emit, load_capture, plotter
     from randlidar_cli.cli.pairing import resolve_pairs
 
+    check_gate(min_distance, max_distance)
+    ranging = dict(window=window, min_distance=min_distance, max_distance=max_distance,
+                   group_index=group_index, method=method, threshold=threshold,
+                   tolerance=tolerance, lowpass=lowpass, resample=resample)
+    calibration = calibration_from(calibrate, at_distance, ranging,
+                                   (signal, reference, pairs))
     channel_pairs = [p for _, ps in resolve_pairs(inputs, signal, reference, pairs) for p in ps]
     noise = None if noise_file is None else load_capture(noise_file)
     result = sweep(channel_pairs, snr_db=None if snr_text is None else parse_snr_list(snr_text),
                    noise=noise, noise_channel=noise_channel, noise_shape=noise_shape,
-                   windows=windows, window=window, min_distance=min_distance,
-                   max_distance=max_distance, tolerance=tolerance, truth=truth, seed=seed,
-                   resample=resample)
+                   windows=windows, truth=truth, seed=seed, offset=offset,
+                   calibration=calibration, **ranging)
     emit([result.record], as_json=as_json, output=output, force=force, render=_render,
          plot=plot, draw=plotter(plot))
 
@@ -90,6 +94,7 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
 #: Columns of the sweep table: (--json key, heading), shown when the summary has them.
 SWEEP_COLUMNS = (("snr_db", "SNR"), ("precision_m", "precision"), ("psl_db", "PSL"),
                  ("mean_psl_db", "mean PSL"), ("psl_averaged_db", "PSL of mean corr."),
+                 ("detected_windows", "det. windows"),
                  ("detection_probability", "P(detect)"))
 
 
