@@ -296,3 +296,14 @@ def test_public_api_and_pickling(analytic, tmp_path):
     assert group.startswith("/image/")
     assert res.write_cloud(tmp_path / "p.csv").exists()
     assert res.draw_depth(tmp_path / "d.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_constant_channel_is_named(tmp_path):
+    """A dead channel (constant samples) in the middle of a batch: one line naming it."""
+    path, layout = make_capture(tmp_path, [0.2, 0.3, 0.4])
+    cap = io.read(path)
+    records = [w if w.label != "S2" else Waveform(np.full(w.points, 0.5, np.float32), w.dt,
+                                                  label="S2") for w in cap.waveforms]
+    io.write(records, tmp_path / "dead.h5")
+    with pytest.raises(DataError, match=r"^dead.h5: S2/R2: signal.*no variance"):
+        image([tmp_path / "dead.h5"], layout, window_s=WINDOW)

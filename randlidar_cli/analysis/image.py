@@ -80,7 +80,10 @@ def range_capture(path: str | Path, pairs: Sequence[tuple[str, str]], **options
         raise DataError(f"{Path(path).name}: no record {missing[0]!r} (layout channel); "
                         f"the capture holds {', '.join(capture.labels[:8])}"
                         + (" ..." if len(capture.labels) > 8 else ""))
-    return range_pairs([(capture.get(s), capture.get(r)) for s, r in pairs], **options)
+    try:
+        return range_pairs([(capture.get(s), capture.get(r)) for s, r in pairs], **options)
+    except DataError as exc:
+        raise DataError(f"{Path(path).name}: {exc}") from None
 
 
 def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
@@ -153,7 +156,7 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         if batch and (batch[0][3:5] != key[:2] or used >= batch_bytes):
             rows.extend(_flush(batch, settings))
             batch, used = [], 0
-        batch.append((k, sw, rw, dt, sw.shape[1], np.array([residual, *start])))
+        batch.append((k, sw, rw, dt, sw.shape[1], np.array([residual, *start]), name))
         used += 8 * sw.size
         if progress is not None and (k + 1) % 8 == 0:
             progress(k, len(pairs))
@@ -179,8 +182,16 @@ def _flush(batch: list, settings: dict) -> list[dict]:
     margin = MARGIN * dt
     sw = np.concatenate([b[1] for b in batch])
     rw = np.concatenate([b[2] for b in batch])
-    lags, c = corr.xcorr_pairs(sw, rw, dt, (lo - residual - margin, hi - residual + margin),
-                               workers=settings["workers"])
+    span = (lo - residual - margin, hi - residual + margin)
+    try:
+        lags, c = corr.xcorr_pairs(sw, rw, dt, span, workers=settings["workers"])
+    except DataError:           # name the pair (the batch's row number means nothing)
+        for b in batch:
+            try:
+                corr.xcorr_pairs(b[1], b[2], dt, span)
+            except DataError as exc:
+                raise DataError(f"{b[6]}: {exc}") from None
+        raise
     lags = lags + residual
     tol = 1e-6 * dt
     gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
@@ -190,7 +201,7 @@ def _flush(batch: list, settings: dict) -> list[dict]:
     common = dict(offset_s=settings["offset_s"], n_group=settings["n_group"],
                   method=settings["method"])
     out, row0 = [], 0
-    for index, s_rows, rows_r, _, _, extra in batch:
+    for index, s_rows, rows_r, _, _, extra, _ in batch:
         frames = s_rows.shape[0]
         block = c[row0:row0 + frames]
         row0 += frames
