@@ -110,8 +110,9 @@ def run_gate(name: str, path: Path, layout: Path, truth: np.ndarray, options: di
     frames = CHANNELS * FRAMES
     for key in names:
         t = statistics.median(wall[key])
+        c = statistics.median(cpu[key])
         print(f"  {key:16s} wall {t:6.2f} s = {frames / t:6.0f} channel-frames/s, "
-              f"x{loop_t / t:.2f} vs loop; CPU {statistics.median(cpu[key]):6.2f} s "
+              f"x{loop_t / t:.2f} vs loop; CPU {c:6.2f} s = {frames / c:6.0f} per CPU-s "
               f"(wall repeats {', '.join(f'{v:.2f}' for v in wall[key])} s)")
     return frames / min(statistics.median(wall["ours, 1 thread"]),
                         statistics.median(wall["ours, 2 threads"]))
