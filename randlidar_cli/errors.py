@@ -52,3 +52,21 @@ class DataError(RandlidarError):
 
 class ResultsError(RandlidarError):
     """A results file that is not ours, is damaged, or would be overwritten."""
+
+
+def one_line(exc: BaseException) -> str:
+    """The one-line message the user sees for ``exc`` (after ``randlidar: error: ``).
+
+    Our errors and unknown labels (``KeyError``) give their own message; anything else is
+    a bug of ours and says so (``internal error: Type: message``).
+    """
+    if isinstance(exc, RandlidarError):
+        return str(exc)
+    if isinstance(exc, KeyError):
+        return str(exc.args[0]) if exc.args else "KeyError"
+    if isinstance(exc, MemoryError):
+        return "not enough memory for this request"
+    if isinstance(exc, OSError):
+        where = exc.filename if exc.filename is not None else "input"
+        return f"{where}: {exc.strerror or exc}"
+    return f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)"

@@ -23,7 +23,7 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
           tolerance: float = 0.01, truth: float | None = None, seed: int = 0,
           resample: bool = False, offset: float = 0.0, group_index: float = 1.0,
           method: str = "gaussian", threshold: float = 3.0, lowpass: float | None = None,
-          calibration=None) -> AnalysisResult:
+          calibration=None, measured: Sequence[tuple] | None = None) -> AnalysisResult:
     """Ranging statistics against SNR, one row per SNR.
 
     What ``randlidar sweep`` computes.  Either one clean pair and ``snr_db`` (noise added
@@ -60,24 +60,24 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         As for :func:`~randlidar_cli.api.ranging.range_pair` (``calibration`` sets the
         zero offset instead of ``offset``).
 
+    measured : sequence of (snr_db, ranging result), optional
+        :func:`sweep_point` of each pair, computed elsewhere (a campaign's workers).
+
     Returns
     -------
     AnalysisResult
         Kind ``"sweep"``; table ``sweep``; ``details`` is the
         :class:`~randlidar_cli.analysis.sweep.SweepResult`.
     """
-    from randlidar_cli.analysis.snr import measured_snr_db
     from randlidar_cli.analysis.sweep import sweep_added_noise, sweep_results
-    from randlidar_cli.api.ranging import range_records
     from randlidar_cli.errors import DataError
-    from randlidar_cli.io.truth import truth_for
     from randlidar_cli.results import Result
 
     pairs = list(pairs)
-    options = dict(min_distance_m=min_distance, max_distance_m=max_distance,
-                   tolerance_m=tolerance, n_group=group_index, method=method,
-                   threshold_db=threshold, lowpass_hz=lowpass,
-                   offset_s=offset if calibration is None else calibration.offset_s)
+    options = point_options(min_distance=min_distance, max_distance=max_distance,
+                            tolerance=tolerance, group_index=group_index, method=method,
+                            threshold=threshold, lowpass=lowpass, offset=offset,
+                            calibration=calibration)
     extra = []
     if snr_db is not None:
         if len(pairs) != 1:
@@ -90,34 +90,15 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
                                        noise=noise_shape, seed=seed, truth_m=truth,
                                        **options)
     else:
-        snrs, ranged = [], []
         if isinstance(noise, Waveform) and noise.source is not None:
             extra.append(noise.source)
         elif isinstance(noise, Capture):
             extra.append(noise.path)
-        for s, r in pairs:
-            if noise is None:
-                if s.source is None:
-                    raise DataError(f"{s.label}: made in memory, so no truth.json gives its "
-                                    "SNR: give snr_db or noise")
-                info = truth_for(s.source, s.label)
-            else:
-                info = {}
-            with pair_errors(s, r):
-                if noise is None:
-                    snr = info.get("snr_db")
-                else:
-                    record = noise if isinstance(noise, Waveform) else noise_record(
-                        noise, s.label, noise_channel)
-                    snr = measured_snr_db(s.samples, record.samples)
-                if snr is None:
-                    raise DataError("truth.json gives no SNR")
-                ranged.append(range_records(
-                    s, r, resample=resample, window_s=window, max_windows=windows,
-                    truth_m=truth if truth is not None else info.get("distance_m"),
-                    **options))
-            snrs.append(float(snr))
-        result = sweep_results(snrs, ranged)
+        if measured is None:
+            measured = [sweep_point(s, r, noise=noise, noise_channel=noise_channel,
+                                    windows=windows, window=window, truth=truth,
+                                    resample=resample, options=options) for s, r in pairs]
+        result = sweep_results([snr for snr, _ in measured], [r for _, r in measured])
     waves = [w for pair in pairs for w in pair]
     record = Result("sweep", result.summary(), {}, {"sweep": result.table()},
                     {**options, "windows": windows, "window_s": window, "seed": seed,
@@ -131,3 +112,56 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
     return AnalysisResult(record, result, call_text(
         "sweep", pairs, snr_db=None if snr_db is None else list(snr_db),
         noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))
+
+
+def point_options(*, min_distance: float | None = None, max_distance: float | None = None,
+                  tolerance: float = 0.01, group_index: float = 1.0, method: str = "gaussian",
+                  threshold: float = 3.0, lowpass: float | None = None, offset: float = 0.0,
+                  calibration=None) -> dict:
+    """The ranging keyword arguments (SI, unit-suffixed) of every pair of a sweep."""
+    return dict(min_distance_m=min_distance, max_distance_m=max_distance,
+                tolerance_m=tolerance, n_group=group_index, method=method,
+                threshold_db=threshold, lowpass_hz=lowpass,
+                offset_s=offset if calibration is None else calibration.offset_s)
+
+
+def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = None,
+                noise_channel: str | None = None, windows: int | None = None,
+                window: float = 200e-9, truth: float | None = None, resample: bool = False,
+                options: dict) -> tuple:
+    """One captured pair of a sweep: its SNR and its ranging statistics over windows.
+
+    The SNR is measured against ``noise`` (as for :func:`sweep`), else read from the
+    ``truth.json`` beside the signal's file; ``options`` from :func:`point_options`.
+
+    Returns
+    -------
+    tuple
+        ``(snr_db, ranging result)``, what :func:`sweep` takes as ``measured``.
+    """
+    from randlidar_cli.analysis.snr import measured_snr_db
+    from randlidar_cli.api.ranging import range_records
+    from randlidar_cli.campaign import local_path
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.io.truth import truth_for
+
+    if noise is None:
+        if s.source is None:
+            raise DataError(f"{s.label}: made in memory, so no truth.json gives its "
+                            "SNR: give snr_db or noise")
+        info = truth_for(local_path(s.source), s.label)  # on a worker too
+    else:
+        info = {}
+    with pair_errors(s, r):
+        if noise is None:
+            snr = info.get("snr_db")
+        else:
+            record = noise if isinstance(noise, Waveform) else noise_record(
+                noise, s.label, noise_channel)
+            snr = measured_snr_db(s.samples, record.samples)
+        if snr is None:
+            raise DataError("truth.json gives no SNR")
+        ranged = range_records(
+            s, r, resample=resample, window_s=window, max_windows=windows,
+            truth_m=truth if truth is not None else info.get("distance_m"), **options)
+    return float(snr), ranged

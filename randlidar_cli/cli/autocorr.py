@@ -7,6 +7,7 @@ import click
 from randlidar_cli.cli.options import (
     POSITIVE_SECONDS,
     channel_option,
+    cluster_option,
     json_option,
     max_lag_option,
     npy_dt_option,
@@ -31,9 +32,11 @@ from randlidar_cli.cli.tables import table_options
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(files: tuple[str, ...], max_lag: float, window: float | None,
             channels: tuple[str, ...], side_threshold: float, dt: str | None,
-            as_json: bool, output: str | None, force: bool, plot: str | None) -> None:
+            as_json: bool, output: str | None, force: bool, plot: str | None,
+            workers: int | None, scheduler: str | None) -> None:
     """Autocorrelation C_t of the mean-removed, variance-normalised intensity
     (C_t(0) = 1), by FFT, for lags 0 to --max-lag: the FWHM of the central peak
     (interpolated half-maximum crossings) and the axial resolution c·FWHM/2, the side
@@ -44,15 +47,23 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     (lag axis as start/step) and a 20 ns trace excerpt with those figures and
     provenance; --plot FILE.png draws the trace excerpt and the correlation."""
     from randlidar_cli.api.autocorr import autocorrelation
-    from randlidar_cli.cli.common import each_channel, emit, plotter
+    from randlidar_cli.cli.common import (
+        campaign_status,
+        each_channel,
+        emit,
+        plotter,
+        values,
+    )
 
     def one(path: str, w, progress) -> object:
         return autocorrelation(w, max_lag, window=window, side_threshold=side_threshold,
                                progress=progress).record
 
-    results = each_channel(files, channels, dt, one)
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
+    outcomes = each_channel(files, channels, dt, one, workers=workers, scheduler=scheduler,
+                            description="autocorr")
+    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
+         render=_render, plot=plot, draw=plotter(plot))
+    campaign_status(outcomes, "captures")
 
 
 def _render(results: list) -> None:

@@ -25,16 +25,27 @@ def load_capture(path: str | Path, **options):
     header states the sample interval, it is an error rather than silently ignored.
     """
     from randlidar_cli import io
+    from randlidar_cli.campaign import local_path, on_worker
     from randlidar_cli.errors import FormatError
     from randlidar_cli.io import stdin
 
     if stdin.is_stdin(path):
+        if on_worker():
+            raise DataError("-: standard input is read in the client only; give files "
+                            "with --workers/--scheduler")
         return stdin.read(io.probe, **options)
-    module = io.probe(path)
+    where = local_path(path)  # on a worker: relative to the client's directory
+    module = io.probe(where)
     if options.get("dt") is not None and module.NAME != "npy":
         raise FormatError(path, f"--dt applies only to .npy files; this {module.NAME} file "
                                 "states its own sample interval")
-    return io.read(path, **options)
+    capture = io.read(where, **options)
+    if where == Path(path):
+        return capture
+    from dataclasses import replace  # results name the path as the client gave it
+
+    return replace(capture, path=Path(path), waveforms=tuple(
+        replace(w, source=Path(path)) for w in capture.waveforms))
 
 
 def select(capture, labels: Sequence[str] = ()) -> list:
@@ -64,9 +75,13 @@ def select(capture, labels: Sequence[str] = ()) -> list:
 
 
 def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None,
-                 analyse: Callable[[str, object, Callable[[int, int], None]], object]
-                 ) -> list:
+                 analyse: Callable[[str, object, Callable[[int, int], None]], object], *,
+                 workers: int | None = None, scheduler: str | None = None,
+                 description: str = "channels") -> list:
     """Run a per-channel analysis over every selected channel of every file.
+
+    One task per file (:func:`run_campaign`: serially, or on a Dask cluster with
+    ``workers``/``scheduler``); a file that fails prints its error and the others go on.
 
     Parameters
     ----------
@@ -77,30 +92,46 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None
     dt : float or None, seconds
         ``--dt``: sample interval of a ``.npy`` file without its sidecar.
     analyse : callable
-        ``analyse(path, waveform, progress)``, returning one result; run with a
-        :func:`progress_bar` naming the file and channel.
+        ``analyse(path, waveform, progress)``, returning one result (pickled to the
+        workers on a cluster: a closure over plain values is fine).
+    workers, scheduler
+        ``--workers``/``--scheduler``.
+    description : str
+        Text beside the progress bar.
 
     Returns
     -------
-    list
-        What ``analyse`` returned, file by file, channel by channel.
+    list of Outcome
+        One per file; its value is the list of what ``analyse`` returned, channel by
+        channel (:func:`values` with ``flatten=True`` gives the results).
+    """
+    from functools import partial
+
+    task = partial(channels_of, channels=tuple(channels), dt=dt, analyse=analyse)
+    return run_campaign(task, list(files), workers=workers, scheduler=scheduler,
+                        description=description)
+
+
+def channels_of(path: str, progress: Callable[[int, int], None], *, channels: Sequence[str],
+                dt: float | None, analyse: Callable) -> list:
+    """``analyse(path, waveform, progress)`` of every selected channel of one capture.
 
     Raises
     ------
     DataError
         From ``analyse``, with the file and channel named in its one-line message.
     """
-
-    options = {"dt": dt} if dt else {}
+    capture = load_capture(path, **({"dt": dt} if dt else {}))
+    chosen = select(capture, channels)
     results = []
-    for path in files:
-        capture = load_capture(path, **options)
-        for w in select(capture, channels):
-            try:
-                with progress_bar(f"{capture.path.name} {w.label}") as progress:
-                    results.append(analyse(path, w, progress))
-            except DataError as exc:
-                raise DataError(with_context(path, w.label, exc)) from None
+    for k, w in enumerate(chosen):
+        def within(done: int, total: int, k: int = k) -> None:
+            progress(k * total + done, len(chosen) * total)
+
+        try:
+            results.append(analyse(path, w, within))
+        except DataError as exc:
+            raise DataError(with_context(path, w.label, exc)) from None
     return results
 
 
@@ -150,3 +181,69 @@ def emit(results: list, *, as_json: bool, output: str | None, force: bool,
             echo_json(result.summary)
     else:
         render(results)
+
+
+def run_campaign(func: Callable, items: Sequence, *, workers: int | None = None,
+                 scheduler: str | None = None, description: str = "inputs",
+                 raise_single: bool = True) -> list:
+    """Run ``func(item, progress)`` over the items (:func:`randlidar_cli.campaign.run`).
+
+    Serially, or on a Dask cluster with ``--workers``/``--scheduler``; one progress bar
+    over all items on stderr; a failing item prints its one-line error there and the
+    others go on (a single item's error is raised, as a DataError, unless not
+    ``raise_single``).  Call :func:`campaign_status` once the results are delivered.
+
+    Returns
+    -------
+    list of Outcome
+        One per item, in input order (``outcome.value`` or ``outcome.error``).
+    """
+    import click
+
+    from randlidar_cli import campaign
+    from randlidar_cli.cli.errors import error_line
+
+    ctx = click.get_current_context(silent=True)
+    debug = bool(ctx and ctx.find_root().obj and ctx.find_root().obj.get("debug"))
+    outcomes = []
+    with progress_bar(description) as bar:
+        for outcome in campaign.run(func, items, workers=workers, scheduler=scheduler,
+                                    progress=bar, debug=debug):
+            if not outcome.ok:
+                if len(items) == 1 and raise_single:  # the one input's error is the command's
+                    error = DataError(outcome.error)
+                    error.exit_code = outcome.exit_code
+                    raise error
+                click.echo(error_line(outcome.error), err=True)
+            outcomes.append(outcome)
+    return outcomes
+
+
+def values(outcomes: list, flatten: bool = False) -> list:
+    """The values of the outcomes that succeeded (lists concatenated with ``flatten``)."""
+    ok = [o.value for o in outcomes if o.ok]
+    return [v for value in ok for v in value] if flatten else ok
+
+
+def campaign_status(outcomes: list, what: str = "inputs", summary: bool = True) -> None:
+    """After the results are delivered: a non-zero exit when any item failed.
+
+    The status is the largest the failures ask for (1 for data, 2 for a wrong path).
+
+    Raises
+    ------
+    DataError
+        ``N of M inputs failed`` (their errors were printed as they came); without
+        ``summary``, ``click.exceptions.Exit`` (no further line).
+    """
+    failed = [o for o in outcomes if not o.ok]
+    if not failed:
+        return
+    code = max(o.exit_code for o in failed)
+    if not summary:
+        import click
+
+        raise click.exceptions.Exit(code)
+    error = DataError(f"{len(failed)} of {len(outcomes)} {what} failed (errors above)")
+    error.exit_code = code
+    raise error

@@ -9,6 +9,7 @@ from randlidar_cli.cli.options import (
     METRES,
     POSITIVE_SECONDS,
     SECONDS,
+    cluster_option,
     json_option,
     max_lag_option,
     output_option,
@@ -34,26 +35,42 @@ from randlidar_cli.cli.tables import table_options
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
-            max_lag, offset, group_index, as_json, output, force, plot):
+            max_lag, offset, group_index, as_json, output, force, plot, workers, scheduler):
     """Maximal cross-correlation (over the range gate) of every signal with every reference.
 
     Pairs as for `range` (--pair S1:R1 --pair S2:R2, or S<k>/R<k> labels); the listed pairs
     are the diagonal of the matrix, which must stand far above the rest.  Computed from
     each trace's FFT taken once (300 channels welcome).  --plot FILE.png draws the matrix.
     Records are put on one grid as for `range` (--resample; cropped to their common time
-    span) and the gate applies to the true lag, t0 of each record included.
+    span) and the gate applies to the true lag, t0 of each record included.  One matrix
+    per capture; --workers/--scheduler compute them on a Dask cluster.
     """
+    from functools import partial
+
+    from randlidar_cli.cli.common import campaign_status, emit, plotter, run_campaign, values
+    from randlidar_cli.cli.pairing import explicit_pairs, units
+
+    explicit_pairs(signal, reference, pairs)
+    task = partial(crosstalk_capture, pairing=(signal, reference, pairs), options=dict(
+        window=window, min_distance=min_distance, max_distance=max_distance,
+        max_lag=max_lag, offset=offset, group_index=group_index, resample=resample))
+    outcomes = run_campaign(task, units(inputs, signal, reference, pairs), workers=workers,
+                            scheduler=scheduler, description="crosstalk")
+    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
+         render=_render, plot=plot, draw=plotter(plot))
+    campaign_status(outcomes, "captures")
+
+
+def crosstalk_capture(unit: tuple, progress=None, *, pairing: tuple, options: dict) -> list:
+    """The crosstalk records of one capture (or of one SIGNAL REFERENCE pair of files):
+    :func:`randlidar_cli.api.crosstalk.crosstalk` with ``options``, one per group."""
     from randlidar_cli.api.crosstalk import crosstalk
-    from randlidar_cli.cli.common import emit, plotter
     from randlidar_cli.cli.pairing import resolve_pairs
 
-    results = [crosstalk(pairs=channel_pairs, window=window, min_distance=min_distance,
-                         max_distance=max_distance, max_lag=max_lag, offset=offset,
-                         group_index=group_index, resample=resample).record
-               for _, channel_pairs in resolve_pairs(inputs, signal, reference, pairs)]
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
+    return [crosstalk(pairs=channel_pairs, **options).record
+            for _, channel_pairs in resolve_pairs(unit, *pairing)]
 
 
 def _render(results: list) -> None:

@@ -14,7 +14,7 @@ import sys
 
 import click
 
-from randlidar_cli.errors import RandlidarError
+from randlidar_cli.errors import RandlidarError, one_line
 
 #: ``errno`` values of an OSError that mean the path is wrong (usage), not the data.
 _PATH_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EACCES, errno.EPERM,
@@ -108,3 +108,10 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
         click.echo(f"randlidar: internal error: {type(exc).__name__}: {exc} "
                    "(run with --debug for the traceback)", err=True)
         sys.exit(1)
+
+
+def error_line(exc: BaseException | str) -> str:
+    """``randlidar: error: ...`` (or ``randlidar: internal error: ...``) for ``exc``: the
+    line a failing campaign input prints (:func:`randlidar_cli.errors.one_line`)."""
+    message = exc if isinstance(exc, str) else one_line(exc)
+    return f"randlidar: {'' if message.startswith('internal error') else 'error: '}{message}"

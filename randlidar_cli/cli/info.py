@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from randlidar_cli.cli.options import json_option, npy_dt_option
+from randlidar_cli.cli.options import cluster_option, json_option, npy_dt_option
 from randlidar_cli.cli.tables import table_options
 
 
@@ -16,45 +16,66 @@ from randlidar_cli.cli.tables import table_options
 @click.option("--check", is_flag=True,
               help="Also scan every sample (block by block) for NaN or infinite values; "
                    "the first one is reported with its position and the exit status is 1.")
-def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool) -> None:
+@cluster_option
+def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool,
+            workers: int | None, scheduler: str | None) -> None:
     """Show each file's waveform records: label, points, segments, sample rate, duration,
     y units, instrument and date. With --json, one JSON object per file. A file that
     cannot be read gets one error line on stderr and the others are still shown; the
-    exit status is then 1.
+    exit status is then 1 (2 when a path is wrong).
 
     The header is read and the samples are memory-mapped, so even a multi-gigabyte capture
-    opens at once; --check reads every sample."""
-    from randlidar_cli.capture_info import describe
-    from randlidar_cli.cli.common import load_capture, select
+    opens at once; --check reads every sample (--workers/--scheduler: on a Dask cluster,
+    one file a task)."""
+    from functools import partial
+
+    from randlidar_cli.cli.common import campaign_status, run_campaign
     from randlidar_cli.cli.options import echo_json
     from randlidar_cli.cli.tables import show
-    from randlidar_cli.errors import RandlidarError
 
-    options = {"dt": dt} if dt else {}
-    failed = 0
-    tables = []
     # `info dir/*` lists a .npy and its .npy.json sidecar: the sidecar is the .npy's metadata
     files = [f for f in files if not (f.endswith(".npy.json") and f[:-5] in files)]
-    for path in files:  # a bad file gets its error line; the others are still shown
-        try:
-            capture = load_capture(path, **options)
-            if check:
-                select(capture, capture.labels)
-        except RandlidarError as exc:
-            if (click.get_current_context().find_root().obj or {}).get("debug"):
-                raise
-            click.echo(f"randlidar: error: {exc}", err=True)
-            failed = max(failed, exc.exit_code)  # 2 when a path is wrong, else 1
+    outcomes = run_campaign(partial(file_info, dt=dt, check=check), files, workers=workers,
+                            scheduler=scheduler, description="info", raise_single=False)
+    tables = []
+    for outcome in outcomes:
+        if not outcome.ok:
             continue
-        summary = describe(capture)
+        summary, records = outcome.value
         if as_json:
             echo_json(summary)
         else:
-            tables.append(_table(capture, summary))
+            tables.append(_table(records, summary))
     if tables:
         show(tables)
-    if failed:
-        raise click.exceptions.Exit(failed)
+    campaign_status(outcomes, "files", summary=False)
+
+
+def file_info(path: str, progress=None, *, dt: float | None, check: bool):
+    """``(describe(capture), capture without its samples)`` of one file.
+
+    The second is what the table shows (labels, sizes, sample rates, instruments): it
+    travels back from a worker, where the samples stay.
+
+    Raises
+    ------
+    randlidar_cli.errors.RandlidarError
+        The file cannot be read; with ``check``, a record holds NaN or infinite values.
+    """
+    from types import SimpleNamespace
+
+    from randlidar_cli.capture_info import describe
+    from randlidar_cli.cli.common import load_capture, select
+
+    capture = load_capture(path, **({"dt": dt} if dt else {}))
+    if check:
+        select(capture, capture.labels)
+    records = [SimpleNamespace(
+        label=w.label, points=w.points, segments=w.segments, dt=w.dt,
+        sample_rate=w.sample_rate, duration=w.duration, t0=w.t0, y_units=w.y_units,
+        waveform_type=w.waveform_type, instrument=w.instrument,
+        raw=SimpleNamespace(dtype=w.raw.dtype)) for w in capture.waveforms]
+    return describe(capture), SimpleNamespace(path=capture.path, waveforms=records)
 
 
 def _table(capture, summary: dict):

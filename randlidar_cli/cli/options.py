@@ -282,3 +282,25 @@ def check_gate(min_distance: float | None, max_distance: float | None) -> None:
             f"--min-distance {format_quantity(min_distance, 'm')} is not below "
             f"--max-distance {format_quantity(max_distance, 'm')}: the gate holds no "
             "distance")
+
+
+def cluster_option(f: Callable) -> Callable:
+    """``--workers N`` / ``--scheduler ADDRESS``: run the inputs on a Dask cluster.
+
+    Given without ``dask.distributed`` installed: one line naming the extra, exit 2
+    (checked without importing Dask; without either option nothing of Dask is imported).
+    """
+    def needs_dask(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
+        from randlidar_cli import campaign
+
+        if value is not None and not campaign.dask_available():
+            raise campaign.MissingExtra(f"--{param.name} needs Dask: {campaign.EXTRA}")
+        return value
+
+    f = click.option("--scheduler", metavar="ADDRESS", callback=needs_dask,
+                     help="Run the inputs on the Dask cluster of this scheduler (e.g. "
+                          "tcp://host:8786, from `dask scheduler` or dask-jobqueue); its "
+                          "workers must see the same files.")(f)
+    return click.option("--workers", type=click.IntRange(1), metavar="N", callback=needs_dask,
+                        help="Run the inputs on a local Dask cluster of N processes "
+                             "(pip install 'randlidar[cluster]').")(f)

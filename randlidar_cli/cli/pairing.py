@@ -24,13 +24,49 @@ def pairing_options(f: Callable) -> Callable:
     return click.option("--signal", metavar="LABEL", help="Signal (echo) label.")(f)
 
 
-def expand(inputs: tuple[str, ...]) -> list[Path]:
-    """Paths, with glob patterns expanded (sorted); a pattern matching nothing is kept."""
+def expand(inputs: tuple[str | Path, ...]) -> list[Path]:
+    """Paths, with glob patterns (str) expanded (sorted); a pattern matching nothing is
+    kept; ``Path`` items are taken as they are."""
     out: list[Path] = []
     for item in inputs:
-        matches = sorted(glob.glob(item)) if any(ch in item for ch in "*?[") else []
+        pattern = isinstance(item, str) and any(ch in item for ch in "*?[")
+        matches = sorted(glob.glob(item)) if pattern else []
         out.extend([Path(m) for m in matches] or [Path(item)])
     return out
+
+
+def explicit_pairs(signal: str | None, reference: str | None,
+                   pairs: tuple[str, ...]) -> list[tuple[str, str]]:
+    """The (signal, reference) labels given by ``--signal/--reference`` and ``--pair``.
+
+    Raises
+    ------
+    DataError
+        Only one of ``--signal``/``--reference``, or a ``--pair`` not ``S:R``.
+    """
+    from randlidar_cli.errors import DataError
+
+    if (signal is None) != (reference is None):
+        raise DataError("give both --signal and --reference (or --pair S:R)")
+    explicit = [tuple(p.split(":", 1)) for p in pairs]
+    if any(len(p) != 2 or not all(p) for p in explicit):
+        raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {pairs!r}")
+    if signal is not None:
+        explicit.insert(0, (signal, reference))
+    return explicit
+
+
+def units(inputs: tuple[str, ...], signal: str | None, reference: str | None,
+          pairs: tuple[str, ...]) -> list[tuple[Path, ...]]:
+    """The inputs as independent units of work for :func:`resolve_pairs`: one per capture.
+
+    Two inputs and no labels given may be a SIGNAL REFERENCE pair of files: they stay one
+    unit (:func:`resolve_pairs` of it decides, as for the whole list).  No file is read.
+    """
+    paths = expand(inputs)
+    if len(paths) == 2 and not explicit_pairs(signal, reference, pairs):
+        return [tuple(paths)]
+    return [(p,) for p in paths]
 
 
 def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | None,
@@ -47,13 +83,7 @@ def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | 
     from randlidar_cli.errors import DataError
 
     paths = expand(inputs)
-    if (signal is None) != (reference is None):
-        raise DataError("give both --signal and --reference (or --pair S:R)")
-    explicit = [tuple(p.split(":", 1)) for p in pairs]
-    if any(len(p) != 2 or not all(p) for p in explicit):
-        raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {pairs!r}")
-    if signal is not None:
-        explicit.insert(0, (signal, reference))
+    explicit = explicit_pairs(signal, reference, pairs)
     captures = [load_capture(p) for p in paths]
     analog = [[w for w in c.waveforms if is_analog(w)] for c in captures]
     if not explicit and len(paths) == 2 and all(len(a) == 1 for a in analog):

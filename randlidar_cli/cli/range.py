@@ -14,6 +14,7 @@ import click
 from randlidar_cli.cli.options import (
     METRES,
     check_gate,
+    cluster_option,
     json_option,
     lowpass_option,  # noqa: F401  (cli/image imports it from here)
     output_option,
@@ -77,10 +78,11 @@ def calibration_from(calibrate: str | None, at_distance: float | None, options: 
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
             offset, calibrate, at_distance, group_index, method, threshold, tolerance,
             lowpass, truth,
-            max_targets, as_json, output, force, plot):
+            max_targets, as_json, output, force, plot, workers, scheduler):
     """Distance from signal and reference traces by cross-correlation.
 
     INPUTS: SIGNAL REFERENCE files, or captures (globs welcome) with --signal/--reference,
@@ -88,26 +90,60 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     reference; D = c (tau - tau0) / (2 n_g); resolution c FWHM / 2.  With --window (or
     segments): mean distance, precision (std), mean PSL and detection probability over
     windows.  -o stores the correlation and 20 ns excerpts of both traces; --plot FILE.png
-    draws them.
+    draws them.  A capture that fails prints its error and the others go on (exit 1 at
+    the end); --workers/--scheduler range the captures on a Dask cluster.
     """
-    from randlidar_cli.api.ranging import range_pair
-    from randlidar_cli.cli.common import emit, plotter
+    from functools import partial
+
+    from randlidar_cli.cli.common import campaign_status, emit, plotter, run_campaign, values
+    from randlidar_cli.cli.pairing import explicit_pairs, units
 
     check_gate(min_distance, max_distance)
     options = dict(resample=resample, window=window, min_distance=min_distance,
                    max_distance=max_distance, group_index=group_index, threshold=threshold,
                    method=method, tolerance=tolerance, lowpass=lowpass)
     pairing = (signal, reference, pairs)
+    explicit_pairs(*pairing)
     calibration = calibration_from(calibrate, at_distance, options, pairing)
+    task = partial(range_capture, pairing=pairing, offset=offset, truth=truth,
+                   max_targets=max_targets, calibration=calibration, options=options)
+    outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
+                            scheduler=scheduler, description="range")
+    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
+         render=_render, plot=plot, draw=plotter(plot))
+    campaign_status(outcomes, "captures")
+
+
+def range_capture(paths: tuple[Path, ...], progress=None, *, pairing: tuple, offset: float,
+                  truth: float | None, max_targets: int, calibration, options: dict) -> list:
+    """The ``range`` results of one capture (or of one SIGNAL REFERENCE pair of files).
+
+    Parameters
+    ----------
+    paths : tuple of Path
+        One capture, or the signal and the reference file.
+    progress : callable, optional
+        Unused (a pair is ranged at once).
+    pairing : tuple
+        ``(signal, reference, pairs)`` labels, as for :func:`resolve_pairs`.
+    offset, truth, max_targets, calibration, options
+        As for :func:`randlidar_cli.api.ranging.range_pair`.
+
+    Returns
+    -------
+    list of randlidar_cli.results.Result
+        One per channel pair, in the capture's order.
+    """
+    from randlidar_cli.api.ranging import range_pair
+
     results = []
-    for paths, channel_pairs in resolve_pairs(inputs, *pairing):
+    for group, channel_pairs in resolve_pairs(paths, *pairing):
         for s, r in channel_pairs:
-            with pair_errors(paths[0], s, paths[-1], r):
+            with pair_errors(group[0], s, group[-1], r):
                 results.append(range_pair(s, r, offset=offset, truth=truth,
                                           max_targets=max_targets, calibration=calibration,
                                           **options).record)
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
+    return results
 
 
 #: Columns of the ranging table: (--json key, heading), shown when any result has it.

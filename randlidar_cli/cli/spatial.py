@@ -9,6 +9,7 @@ import click
 from randlidar_cli.cli.options import (
     METRES,
     POSITIVE_METRES,
+    cluster_option,
     json_option,
     max_lag_option,
     output_option,
@@ -48,11 +49,12 @@ EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, max_lag: float,
             bin_width: float | None, spacing_factor: float, spacing: float | None,
             beam_diameter: float | None, fixed_position: tuple[float, float] | None,
             noise: str | None, as_json: bool, output: str | None, force: bool,
-            plot: str | None) -> None:
+            plot: str | None, workers: int | None, scheduler: str | None) -> None:
     """Spatial correlation of the intensity fluctuations from scans, one result per scan.
 
     For every position: the maximum over lag of |C_s| between the fixed and the scanned
@@ -60,18 +62,58 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
     dr, a Gaussian-plus-constant fit (HWHM with its uncertainty), the channel width
     (2 HWHM), a suggested spacing and the number of channels in the beam.
     """
-    from randlidar_cli.cli.common import emit
+    from functools import partial
+
+    from randlidar_cli.cli.common import campaign_status, emit, run_campaign
+    from randlidar_cli.errors import DataError
+    from randlidar_cli.io.manifest import read_manifest
 
     noise_var = _noise_variance(noise, scanned_label) if noise else None
-    results = [_scan(Path(m), fixed_label, scanned_label, max_lag, noise_var, bin_width,
-                     spacing_factor, spacing, beam_diameter, fixed_position,
-                     [Path(noise)] if noise else [])
-               for m in manifests]
+    scans = [(Path(m), read_manifest(Path(m))) for m in manifests]
+    task = partial(position_figures, fixed_label=fixed_label, scanned_label=scanned_label,
+                   max_lag=max_lag, noise_var=noise_var)
+    outcomes = run_campaign(task, [f for _, manifest in scans for f in manifest.files],
+                            workers=workers, scheduler=scheduler, description="spatial")
+    results, first = [], 0
+    for path, manifest in scans:
+        mine = outcomes[first:first + len(manifest.files)]
+        first += len(manifest.files)
+        if not all(o.ok for o in mine):
+            if len(scans) == 1:
+                campaign_status(outcomes, "positions")
+            click.echo(f"randlidar: error: {path.name}: not analysed: "
+                       f"{sum(not o.ok for o in mine)} position(s) failed", err=True)
+            continue
+        results.append(_scan(path, manifest, [o.value for o in mine], fixed_label,
+                             scanned_label, max_lag, bin_width, spacing_factor, spacing,
+                             beam_diameter, fixed_position, [Path(noise)] if noise else []))
     draw = None
     if plot:
         from randlidar_cli.plotting import draw
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=draw)
+    if len(results) < len(scans):
+        raise DataError(f"{len(scans) - len(results)} of {len(scans)} scans not analysed "
+                        "(errors above)")
+
+
+def position_figures(file: Path, progress=None, *, fixed_label: str, scanned_label: str,
+                     max_lag: float, noise_var: float | None) -> tuple:
+    """One scan position: :func:`randlidar_cli.analysis.spatial.position_figures` of the
+    fixed and the scanned detector's traces in ``file`` (correlation, lag, mean, SNR)."""
+    import numpy as np
+
+    from randlidar_cli.analysis import spatial
+    from randlidar_cli.cli.common import load_capture, select
+    from randlidar_cli.errors import DataError
+
+    capture = load_capture(file)
+    fixed, scanned = select(capture, [fixed_label, scanned_label])
+    if not np.isclose(fixed.dt, scanned.dt, rtol=1e-9):
+        raise DataError(f"{Path(file).name}: {fixed.label} and {scanned.label} have "
+                        f"different sample intervals")
+    return spatial.position_figures(fixed.samples, scanned.samples, fixed.dt, max_lag,
+                                    noise_var)
 
 
 def _noise_variance(path: str, label: str) -> float:
@@ -87,29 +129,14 @@ def _noise_variance(path: str, label: str) -> float:
     return float(np.var(record.samples, dtype=np.float64))
 
 
-def _scan(path: Path, fixed_label, scanned_label, max_lag, noise_var, bin_width,
+def _scan(path: Path, manifest, figures: list, fixed_label, scanned_label, max_lag, bin_width,
           spacing_factor, spacing, beam_diameter, fixed_position, extra_inputs):
     import numpy as np
 
     from randlidar_cli.analysis import spatial
-    from randlidar_cli.cli.common import load_capture, select
-    from randlidar_cli.cli.progress import progress_bar
-    from randlidar_cli.errors import DataError
-    from randlidar_cli.io.manifest import read_manifest
 
-    manifest = read_manifest(path)
-    n = len(manifest.files)
-    corr, lag, mean_v, snr = (np.full(n, np.nan) for _ in range(4))
-    with progress_bar(path.name) as progress:
-        for i, file in enumerate(manifest.files):
-            capture = load_capture(file)
-            fixed, scanned = select(capture, [fixed_label, scanned_label])
-            if not np.isclose(fixed.dt, scanned.dt, rtol=1e-9):
-                raise DataError(f"{file.name}: {fixed.label} and {scanned.label} have "
-                                f"different sample intervals")
-            corr[i], lag[i], mean_v[i], snr[i] = spatial.position_figures(
-                fixed.samples, scanned.samples, fixed.dt, max_lag, noise_var)
-            progress(i + 1, n)
+    corr, lag, mean_v, snr = (np.array([f[k] for f in figures], dtype=float)
+                              for k in range(4))
     fixed_xy = fixed_position or manifest.fixed_m
     result = spatial.analyse_scan(manifest.xy_m, corr, fixed=fixed_xy, bin_width=bin_width,
                                   spacing_factor=spacing_factor, spacing=spacing,

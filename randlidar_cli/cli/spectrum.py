@@ -7,6 +7,7 @@ import click
 from randlidar_cli.cli.options import (
     HERTZ,
     channel_option,
+    cluster_option,
     json_option,
     npy_dt_option,
     output_option,
@@ -35,10 +36,11 @@ from randlidar_cli.cli.tables import table_options
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...],
             n_peaks: int, fmin: float | None, fmax: float | None, smooth: float | None,
             dt: str | None, as_json: bool, output: str | None, force: bool,
-            plot: str | None) -> None:
+            plot: str | None, workers: int | None, scheduler: str | None) -> None:
     """Power spectral density of the mean-removed intensity, in V²/Hz (peaks in dB re
     1 V²/Hz), with its strongest peaks and half-power linewidths, the free spectral
     range of a comb and the round-trip time 1/FSR, the -3 dB, -10 dB and 80%-power
@@ -49,15 +51,23 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     axis as start/step) and a 20 ns trace excerpt with those figures and provenance;
     --plot FILE.png draws the trace excerpt and the spectrum."""
     from randlidar_cli.api.spectrum import spectrum
-    from randlidar_cli.cli.common import each_channel, emit, plotter
+    from randlidar_cli.cli.common import (
+        campaign_status,
+        each_channel,
+        emit,
+        plotter,
+        values,
+    )
 
     def one(path: str, w, progress) -> object:
         return spectrum(w, rbw, peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth,
                         progress=progress).record
 
-    results = each_channel(files, channels, dt, one)
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
+    outcomes = each_channel(files, channels, dt, one, workers=workers, scheduler=scheduler,
+                            description="spectrum")
+    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
+         render=_render, plot=plot, draw=plotter(plot))
+    campaign_status(outcomes, "captures")
 
 
 def _render(results: list) -> None:

@@ -8,6 +8,7 @@ from randlidar_cli.cli.options import (
     METRES,
     SEED,
     check_gate,
+    cluster_option,
     json_option,
     lowpass_option,
     output_option,
@@ -59,10 +60,11 @@ def parse_snr_list(text: str) -> list[float]:
 @table_options
 @output_option
 @plot_option
+@cluster_option
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
             noise_shape, windows, window, min_distance, max_distance, offset, calibrate,
             at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
-            as_json, output, force, plot):
+            as_json, output, force, plot, workers, scheduler):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
 
     Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
@@ -71,24 +73,78 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
     `range`.
     """
-    from randlidar_cli.api.sweep import sweep
-    from randlidar_cli.cli.common import emit, load_capture, plotter
-    from randlidar_cli.cli.pairing import resolve_pairs
+    from functools import partial
+
+    from randlidar_cli.api.sweep import point_options, sweep
+    from randlidar_cli.cli.common import (
+        campaign_status,
+        emit,
+        load_capture,
+        plotter,
+        run_campaign,
+        values,
+    )
+    from randlidar_cli.cli.pairing import expand, explicit_pairs, resolve_pairs, units
 
     check_gate(min_distance, max_distance)
+    pairing = (signal, reference, pairs)
+    explicit_pairs(*pairing)
     ranging = dict(window=window, min_distance=min_distance, max_distance=max_distance,
                    group_index=group_index, method=method, threshold=threshold,
                    tolerance=tolerance, lowpass=lowpass, resample=resample)
-    calibration = calibration_from(calibrate, at_distance, ranging,
-                                   (signal, reference, pairs))
-    channel_pairs = [p for _, ps in resolve_pairs(inputs, signal, reference, pairs) for p in ps]
-    noise = None if noise_file is None else load_capture(noise_file)
-    result = sweep(channel_pairs, snr_db=None if snr_text is None else parse_snr_list(snr_text),
-                   noise=noise, noise_channel=noise_channel, noise_shape=noise_shape,
-                   windows=windows, truth=truth, seed=seed, offset=offset,
-                   calibration=calibration, **ranging)
-    emit([result.record], as_json=as_json, output=output, force=force, render=_render,
+    calibration = calibration_from(calibrate, at_distance, ranging, pairing)
+    every = dict(noise_channel=noise_channel, noise_shape=noise_shape, windows=windows,
+                 truth=truth, seed=seed, offset=offset, calibration=calibration, **ranging)
+    if snr_text is not None:  # one clean pair, noise added: one task
+        task = partial(sweep_inputs, pairing=pairing, noise_file=noise_file,
+                       options=dict(snr_db=parse_snr_list(snr_text), **every))
+        outcomes = run_campaign(task, [tuple(expand(inputs))], workers=workers,
+                                scheduler=scheduler, description="sweep")
+        record = outcomes[0].value
+    else:  # one task a capture: its pairs' SNR and ranging; the sweep from them all
+        point = dict(options=point_options(
+            min_distance=min_distance, max_distance=max_distance, tolerance=tolerance,
+            group_index=group_index, method=method, threshold=threshold, lowpass=lowpass,
+            offset=offset, calibration=calibration),
+            noise_channel=noise_channel, windows=windows, window=window, truth=truth,
+            resample=resample)
+        task = partial(sweep_capture, pairing=pairing, noise_file=noise_file, point=point)
+        outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
+                                scheduler=scheduler, description="sweep")
+        if not any(o.ok for o in outcomes):
+            campaign_status(outcomes, "captures")
+        channel_pairs = [p for o in outcomes if o.ok
+                         for _, ps in resolve_pairs(o.item, *pairing) for p in ps]
+        noise = None if noise_file is None else load_capture(noise_file)
+        record = sweep(channel_pairs, noise=noise, measured=values(outcomes, flatten=True),
+                       **every).record
+    emit([record], as_json=as_json, output=output, force=force, render=_render,
          plot=plot, draw=plotter(plot))
+    campaign_status(outcomes, "captures")
+
+
+def sweep_inputs(unit: tuple, progress=None, *, pairing: tuple, noise_file: str | None,
+                 options: dict):
+    """The sweep record of these inputs: :func:`randlidar_cli.api.sweep.sweep`."""
+    from randlidar_cli.api.sweep import sweep
+    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.pairing import resolve_pairs
+
+    channel_pairs = [p for _, ps in resolve_pairs(unit, *pairing) for p in ps]
+    noise = None if noise_file is None else load_capture(noise_file)
+    return sweep(channel_pairs, noise=noise, **options).record
+
+
+def sweep_capture(unit: tuple, progress=None, *, pairing: tuple, noise_file: str | None,
+                  point: dict) -> list:
+    """:func:`randlidar_cli.api.sweep.sweep_point` of every pair of one capture."""
+    from randlidar_cli.api.sweep import sweep_point
+    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.pairing import resolve_pairs
+
+    noise = None if noise_file is None else load_capture(noise_file)
+    return [sweep_point(s, r, noise=noise, **point)
+            for _, ps in resolve_pairs(unit, *pairing) for s, r in ps]
 
 
 #: Columns of the sweep table: (--json key, heading), shown when the summary has them.
