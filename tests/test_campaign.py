@@ -284,3 +284,79 @@ def test_ctrl_c_cancels_and_leaves_the_results_file_as_it_was(captures, tmp_path
     assert out == ""
     assert results.read_bytes() == before
     assert not list(tmp_path.glob(".results.h5.*.part"))
+
+
+def test_welch_sums_of_blocks_are_scipys_welch():
+    """Blocks of whole segments (any split, across record segments) summed: the Welch PSD
+    that scipy.signal.welch computes (Hann, 50% overlap, each segment's mean removed)."""
+    import scipy.signal
+
+    from randlidar_cli.analysis.spectrum import (
+        averaged_spectrum,
+        welch_segment_count,
+        welch_spectrum,
+        welch_sums,
+    )
+    from randlidar_cli.waveform import Waveform
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((3, 5000)).astype(np.float32) + 0.2
+    w = Waveform(x, 1e-9, label="A")
+    nperseg = 256
+    total = welch_segment_count(w, nperseg)
+    assert total == 3 * ((5000 - 256) // 128 + 1)
+    cuts = [0, 7, 8, 40, 41, 75, total]  # blocks that straddle record segments
+    parts = [welch_sums(w, nperseg, a, b - a) for a, b in zip(cuts, cuts[1:], strict=False)]
+    blocked = welch_spectrum(parts, w, nperseg)
+    _, ref = scipy.signal.welch(x.astype(np.float64), fs=1e9, window="hann",
+                                nperseg=nperseg, axis=-1)
+    np.testing.assert_allclose(blocked.psd, ref.mean(axis=0), rtol=2e-5,
+                               atol=1e-6 * ref.max())
+    whole = averaged_spectrum(w, nperseg=nperseg)  # float32 sums over other batches
+    np.testing.assert_allclose(blocked.psd, whole.psd, rtol=1e-6, atol=0)
+    assert blocked.averages == whole.averages == total
+    parts = [welch_sums(w, nperseg, a, b - a, precision=np.float64)
+             for a, b in zip(cuts, cuts[1:], strict=False)]
+    whole = averaged_spectrum(w, nperseg=nperseg, precision=np.float64)
+    np.testing.assert_allclose(welch_spectrum(parts, w, nperseg).psd, whole.psd, rtol=1e-13)
+
+
+def test_long_capture_spectrum_in_blocks_on_the_cluster(cluster, captures, tmp_path,
+                                                        monkeypatch):
+    from randlidar_cli.cli import spectrum as command
+
+    long = tmp_path / "long"
+    out = invoke("simulate", "degenerate", "-o", long, "--duration", "4us")
+    assert out.exit_code == 0, out.output
+    (capture,) = long.glob("*.bin")
+    serial = invoke("spectrum", capture, "--rbw", "100MHz", "--json", "-o", tmp_path / "s.h5")
+    from randlidar_cli.analysis import spectrum as analysis
+
+    monkeypatch.setattr(command, "BLOCK_SAMPLES", 60_000)  # 512k samples: 9 blocks each
+    blocks = []
+    combine = analysis.welch_spectrum
+
+    def counted(parts, waveform, nperseg):  # on the client, where the blocks meet
+        blocks.append(len(parts))
+        return combine(parts, waveform, nperseg)
+
+    monkeypatch.setattr(analysis, "welch_spectrum", counted)
+    dask = invoke("spectrum", capture, "--rbw", "100MHz", "--json", "-o", tmp_path / "d.h5",
+                  "--scheduler", cluster)
+    assert serial.exit_code == 0 and dask.exit_code == 0, (serial.output, dask.output)
+    assert blocks and all(n >= 8 for n in blocks)
+    a, b = jsonl(serial.stdout), jsonl(dask.stdout)
+    assert len(a) == len(b) >= 1
+    for x, y in zip(a, b, strict=True):
+        assert x.keys() == y.keys()
+        for key, value in x.items():
+            if isinstance(value, float):  # float32 sums over other batches: ~1e-7
+                assert y[key] == pytest.approx(value, rel=1e-5), key
+            elif key != "peaks":
+                assert y[key] == value, key
+        assert [p["frequency_hz"] for p in y["peaks"]] == pytest.approx(
+            [p["frequency_hz"] for p in x["peaks"]], rel=1e-6)
+    (s,), (d,) = stored(tmp_path / "s.h5")[:1], stored(tmp_path / "d.h5")[:1]
+    psd_s, psd_d = s["curves"]["psd"][0], d["curves"]["psd"][0]
+    np.testing.assert_allclose(psd_d, psd_s, rtol=1e-6, atol=1e-9 * psd_s.max())
+    assert s["parameters"] == d["parameters"]

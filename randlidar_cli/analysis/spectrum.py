@@ -127,29 +127,81 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
     DataError
         A record shorter than one segment, or with constant samples.
     """
-    import scipy.fft as sfft
-    from scipy.signal import get_window
-
-    from randlidar_cli.units import format_quantity as q
-
-    label = waveform.label
     if nperseg is None:
         if rbw is None or not rbw > 0:
             raise ValueError("give rbw (Hz) or nperseg")
         nperseg = segment_length(rbw, waveform.dt)
+    part = welch_sums(waveform, nperseg, batch=batch, precision=precision, workers=workers,
+                      progress=progress, rbw=rbw)
+    return welch_spectrum([part], waveform, nperseg)
+
+
+@dataclass(frozen=True)
+class WelchSums:
+    """Unnormalised Welch sums over some of a record's segments (:func:`welch_sums`).
+
+    Attributes
+    ----------
+    acc : numpy.ndarray
+        Sum over the segments of ``|rfft(hann * (x - mean))|^2`` per bin, float64.
+    dc : float
+        Largest ``|mean|`` of a segment (for the no-fluctuation check).
+    count : int
+        Number of segments summed.
+    window_power : float
+        ``sum(hann**2)`` of the window as applied (in the arithmetic's precision).
+    """
+
+    acc: np.ndarray
+    dc: float
+    count: int
+    window_power: float
+
+
+def welch_segment_count(waveform: Waveform, nperseg: int) -> int:
+    """Number of Welch segments (50% overlap) of the whole record, all its segments."""
+    step = nperseg - nperseg // 2
+    return ((waveform.points - nperseg) // step + 1) * waveform.segments
+
+
+def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | None = None, *,
+               batch: int = 16, precision: type = np.float32, workers: int | None = None,
+               progress: Progress | None = None, rbw: float | None = None) -> WelchSums:
+    """Welch sums over segments ``first .. first + count`` of the record (all by default).
+
+    Segments are numbered through the record's segments (record segment ``k`` holds
+    Welch segments ``k * n .. k * n + n - 1``); each is ``nperseg`` samples, 50%
+    overlap, its own mean removed, Hann window.  Summing the parts of disjoint ranges
+    covering every segment and :func:`welch_spectrum` of them give
+    :func:`averaged_spectrum` (to float rounding: the order of the sums).  Only the
+    samples of these segments are read.
+
+    Raises
+    ------
+    DataError
+        A segment too short, or a record shorter than one segment.
+    """
+    import scipy.fft as sfft
+    from scipy.signal import get_window
+
+    label = waveform.label
     if nperseg < 4:
-        raise DataError(f"{label}: a {nperseg}-sample segment (RBW {q(rbw or 0, 'Hz')}) is "
-                        f"too short for the sample rate {q(waveform.sample_rate, 'Sa/s')}")
+        raise DataError(f"{label}: a {nperseg}-sample segment (RBW {rbw or 0:.4g} Hz) is too "
+                        f"short for the sample rate {waveform.sample_rate:.4g} Sa/s")
     if waveform.points < nperseg:
-        raise DataError(f"{label}: {waveform.points} samples ({q(waveform.duration, 's')}) "
-                        f"are fewer than one {nperseg}-sample segment for this RBW")
+        raise DataError(f"{label}: {waveform.points} samples ({waveform.duration:.4g} s) are "
+                        f"fewer than one {nperseg}-sample segment for this RBW")
     step = nperseg - nperseg // 2
     per_record = (waveform.points - nperseg) // step + 1
-    total = per_record * waveform.segments
+    stop = per_record * waveform.segments if count is None else first + count
+    total = stop - first
     real = np.dtype(precision)
     win = get_window("hann", nperseg).astype(real)
-    jobs = [(seg if waveform.is_segmented else None, s0, min(batch, per_record - s0))
-            for seg in range(waveform.segments) for s0 in range(0, per_record, batch)]
+    jobs = []
+    for seg in range(first // per_record, (stop - 1) // per_record + 1):
+        lo, hi = max(first - seg * per_record, 0), min(stop - seg * per_record, per_record)
+        jobs += [(seg if waveform.is_segmented else None, s0, min(batch, hi - s0))
+                 for s0 in range(lo, hi, batch)]
     threads = max(1, min(_workers(workers), len(jobs)))
     done = [0]
 
@@ -181,13 +233,27 @@ def averaged_spectrum(waveform: Waveform, rbw: float | None = None, *,
 
         with ThreadPoolExecutor(threads) as pool:
             parts = list(pool.map(run, range(threads)))
-    acc = np.sum([a for a, _ in parts], axis=0)  # fixed order: deterministic
-    dc = max(d for _, d in parts)
     report(progress, total, total)
+    return WelchSums(np.sum([a for a, _ in parts], axis=0),  # fixed order: deterministic
+                     max(d for _, d in parts), total,
+                     float(np.sum(win.astype(np.float64) ** 2)))
+
+
+def welch_spectrum(parts: list[WelchSums], waveform: Waveform, nperseg: int) -> Spectrum:
+    """The averaged PSD from the Welch sums of parts of one record (in any order).
+
+    Raises
+    ------
+    DataError
+        Constant samples (no fluctuation).
+    """
+    acc = np.sum([p.acc for p in parts], axis=0)
+    dc = max(p.dc for p in parts)
+    total = sum(p.count for p in parts)
     fs = 1.0 / waveform.dt
-    acc *= 1.0 / (fs * float(np.sum(win.astype(np.float64) ** 2)) * total)
+    acc *= 1.0 / (fs * parts[0].window_power * total)
     acc[1:-1 if nperseg % 2 == 0 else None] *= 2.0
-    _check_power(acc, fs / nperseg, dc, label)
+    _check_power(acc, fs / nperseg, dc, waveform.label)
     return Spectrum(acc, fs / nperseg, HANN_ENBW_BINS * fs / nperseg, "hann", nperseg,
                     total, f"{waveform.y_units}^2/Hz")
 

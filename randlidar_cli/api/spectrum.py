@@ -9,8 +9,8 @@ from randlidar_cli.waveform import Waveform
 
 def spectrum(waveform: Waveform, rbw: float | None = None, *, peaks: int = 10,
              fmin: float | None = None, fmax: float | None = None,
-             smooth: float | None = None, progress: Progress | None = None
-             ) -> AnalysisResult:
+             smooth: float | None = None, progress: Progress | None = None,
+             computed=None) -> AnalysisResult:
     """Power spectral density of the mean-removed intensity and its figures.
 
     What ``randlidar spectrum`` computes for one channel: strongest peaks with their
@@ -32,6 +32,9 @@ def spectrum(waveform: Waveform, rbw: float | None = None, *, peaks: int = 10,
         Smoothing of the -3/-10 dB bandwidths (default band/200).
     progress : callable, optional
         ``progress(done, total)`` while the spectrum is computed.
+    computed : randlidar_cli.analysis.spectrum.Spectrum, optional
+        The spectrum of ``waveform`` at ``rbw``, computed elsewhere (e.g. from blocks on
+        a cluster's workers, :func:`~randlidar_cli.analysis.spectrum.welch_spectrum`).
 
     Returns
     -------
@@ -43,7 +46,9 @@ def spectrum(waveform: Waveform, rbw: float | None = None, *, peaks: int = 10,
     from randlidar_cli.analysis.spectral_features import analyse
     from randlidar_cli.results import Curve
 
-    if rbw is None:
+    if computed is not None:
+        spec = computed
+    elif rbw is None:
         spec = sp.periodogram(waveform, progress=progress)
     else:
         spec = sp.averaged_spectrum(waveform, rbw, progress=progress)

@@ -63,11 +63,121 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
         return spectrum(w, rbw, peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth,
                         progress=progress).record
 
-    outcomes = each_channel(files, channels, dt, one, workers=workers, scheduler=scheduler,
-                            description="spectrum")
-    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
-         render=_render, plot=plot, draw=plotter(plot))
+    if rbw is not None and (workers is not None or scheduler is not None):
+        results, outcomes = blocked_spectra(files, channels, dt, rbw, one, dict(
+            peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth), workers, scheduler)
+    else:
+        outcomes = each_channel(files, channels, dt, one, workers=workers,
+                                scheduler=scheduler, description="spectrum")
+        results = values(outcomes, flatten=True)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
     campaign_status(outcomes, "captures")
+
+
+#: On a cluster with --rbw, a record of more samples than this (all its segments) is
+#: split into blocks of whole Welch segments of about this many samples, one task each.
+BLOCK_SAMPLES = 1 << 26
+
+
+def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers,
+                    scheduler) -> tuple[list, list]:
+    """Welch spectra on a cluster, records longer than :data:`BLOCK_SAMPLES` in blocks.
+
+    The client reads each file's header (the samples are memory-mapped, not read) to
+    plan the tasks: a file whose records are all short is one task
+    (:func:`~randlidar_cli.cli.common.channels_of`); a long record is split into blocks
+    of whole Welch segments (each block's segments overlap as in the serial run, since
+    every segment is read whole), whose sums the client adds
+    (:func:`~randlidar_cli.analysis.spectrum.welch_spectrum`): the serial result to
+    float rounding.
+
+    Returns
+    -------
+    tuple
+        ``(results in serial order, outcomes)``.
+    """
+    from functools import partial
+
+    from randlidar_cli.analysis.spectrum import (
+        segment_length,
+        welch_segment_count,
+        welch_spectrum,
+    )
+    from randlidar_cli.api.spectrum import spectrum
+    from randlidar_cli.cli.common import is_analog, load_capture, run_campaign, with_context
+    from randlidar_cli.errors import DataError, RandlidarError
+
+    items, records = [], {}
+    for path in files:
+        try:
+            capture = load_capture(path, **({"dt": dt} if dt else {}))
+            chosen = ([capture.get(label) for label in channels] if channels
+                      else [w for w in capture.waveforms if is_analog(w)])
+        except (RandlidarError, KeyError):
+            chosen = []  # the task reports it
+        if all(w.points * w.segments <= BLOCK_SAMPLES for w in chosen):
+            items.append(("file", path))
+            continue
+        for w in chosen:
+            nperseg = segment_length(rbw, w.dt)
+            total = welch_segment_count(w, nperseg) if w.points >= nperseg else 0
+            if w.points * w.segments <= BLOCK_SAMPLES or total < 2:
+                items.append(("channel", path, w.label))
+                continue
+            records[(path, w.label)] = w
+            per_block = max(1, BLOCK_SAMPLES // (nperseg - nperseg // 2))
+            items += [("block", path, w.label, nperseg, first, min(per_block, total - first))
+                      for first in range(0, total, per_block)]
+    task = partial(spectrum_task, channels=tuple(channels), dt=dt, analyse=one)
+    outcomes = run_campaign(task, items, workers=workers, scheduler=scheduler,
+                            description="spectrum")
+    results, parts = [], []
+    for outcome in outcomes:
+        kind, path, *rest = outcome.item
+        if kind != "block":
+            results += outcome.value if outcome.ok else []
+            continue
+        label, nperseg, first, count = rest
+        parts.append(outcome)
+        if first + count < welch_segment_count(records[(path, label)], nperseg):
+            continue
+        if all(p.ok for p in parts):
+            w = records[(path, label)]
+            try:
+                spec = welch_spectrum([p.value for p in parts], w, nperseg)
+                results.append(spectrum(w, rbw, computed=spec, **figures).record)
+            except DataError as exc:
+                from click import echo
+
+                from randlidar_cli.cli.errors import error_line
+
+                echo(error_line(with_context(path, label, exc)), err=True)
+                outcomes.append(type(outcome)(outcome.item, error=str(exc), exit_code=1))
+        parts = []
+    return results, outcomes
+
+
+def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
+    """One task of :func:`blocked_spectra`: a file, one channel, or a block's Welch sums."""
+    import numpy as np
+
+    from randlidar_cli.analysis.spectrum import welch_sums
+    from randlidar_cli.cli.common import channels_of, load_capture, with_context
+    from randlidar_cli.errors import DataError
+
+    kind, path, *rest = item
+    if kind == "file":
+        return channels_of(path, progress, channels=channels, dt=dt, analyse=analyse)
+    if kind == "channel":
+        return channels_of(path, progress, channels=(rest[0],), dt=dt, analyse=analyse)
+    label, nperseg, first, count = rest
+    w = load_capture(path, **({"dt": dt} if dt else {})).get(label)
+    sums = welch_sums(w, nperseg, first, count, workers=1, progress=progress)
+    if not np.isfinite(sums.acc).all():
+        raise DataError(with_context(path, label, DataError(
+            f"non-finite samples in Welch segments {first}..{first + count - 1}")))
+    return sums
 
 
 def _render(results: list) -> None:
