@@ -40,7 +40,9 @@ def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int
 
             from randlidar_cli.cli.options import stderr_console
 
-            state["bar"] = Progress(console=stderr_console(), transient=True)
+            console = stderr_console()  # not a terminal: no bar (rich would end a line)
+            state["bar"] = Progress(console=console, transient=True,
+                                    disable=not console.is_terminal)
             state["bar"].start()
             state["task"] = state["bar"].add_task(description, total=total)
         state["bar"].update(state["task"], completed=done, total=total)
