@@ -307,3 +307,14 @@ def test_constant_channel_is_named(tmp_path):
     io.write(records, tmp_path / "dead.h5")
     with pytest.raises(DataError, match=r"^dead.h5: S2/R2: signal.*no variance"):
         image([tmp_path / "dead.h5"], layout, window_s=WINDOW)
+
+
+def test_command_tsv_is_one_row_per_channel(analytic):
+    _, path, layout = analytic
+    res = _run(["image", str(path), "--layout", str(layout), "--window", "50ns", "--tsv"])
+    assert res.exit_code == 0
+    rows = [line.split("\t") for line in res.stdout.strip().splitlines()]
+    assert rows[0][:3] == ["channel", "signal", "reference"] and len(rows) == 1 + 12
+    d = [float(r[rows[0].index("median_distance_m")] or "nan") for r in rows[1:]]
+    np.testing.assert_allclose(d[:-1], [x for x in DISTANCES if x is not None], atol=2e-4)
+    assert rows[-1][rows[0].index("detected")] == "false"

@@ -8,6 +8,7 @@ import click
 
 from randlidar_cli.cli.options import json_option, output_option
 from randlidar_cli.cli.range import PSL_HELP, calibration_from, lowpass_option, ranging_options
+from randlidar_cli.cli.tables import table_options
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -31,6 +32,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @click.option("--per-channel", is_flag=True,
               help="With --json: one line per channel instead of one per frame.")
 @json_option
+@table_options
 @output_option
 def command(captures, layout, window, min_distance, max_distance, offset, calibrate,
             at_distance, group_index, method, threshold, tolerance, lowpass, min_probability,
@@ -82,21 +84,24 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
         for line in (result.channel_summaries() if per_channel else result.frame_summaries()):
             echo_json(line)
     else:
-        _render(result.summary())
+        _render(result)
 
 
-def _render(s: dict) -> None:
-    from rich import box
-    from rich.table import Table
+#: Columns of the per-channel table (``--tsv``: one row per channel, the --json keys).
+CHANNEL_KEYS = ("channel", "signal", "reference", "ix", "iy", "detected", "median_distance_m",
+                "precision_m", "detection_probability", "mean_psl_db", "second_target",
+                "second_distance_m")
 
-    from randlidar_cli.cli.options import stdout_console
+
+def _render(result) -> None:
+    """The image's figures for people; ``--tsv``: one row per channel."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, show
     from randlidar_cli.units import format_quantity as q
 
-    table = Table(title=f"Depth image: {', '.join(s['captures'])}", title_justify="left",
-                  box=box.SIMPLE_HEAD, show_header=False, caption=s["gridding"],
-                  caption_justify="left")
-    table.add_column("figure", no_wrap=True)
-    table.add_column("value")
+    s = result.summary()
+    figures = Table(f"Depth image: {', '.join(s['captures'])}",
+                    [Column("figure", justify="left"), Column("value", justify="left")],
+                    caption=s["gridding"], tsv=False)
     rows = [("channels x frames", f"{s['channels']} x {s['frames']}"),
             ("image", f"{s['nx']} x {s['ny']} pixels "
                       f"({'regular' if s['regular_grid'] else 'binned'})"),
@@ -107,6 +112,9 @@ def _render(s: dict) -> None:
             ("median precision", q(s["median_precision_m"], "m")),
             ("mean detection probability", f"{s['mean_detection_probability']:.3f}"),
             ("mixed echoes (second target)", str(s["mixed_channels"]))]
-    for row in rows:
-        table.add_row(*row)
-    stdout_console().print(table)
+    for name, text in rows:
+        figures.add_row(Cell(name, name), Cell(text, text))
+    channels = Table("Channels", [Column(k) for k in CHANNEL_KEYS], people=False)
+    for row in result.channel_summaries():
+        channels.add_dict(row)
+    show([figures, channels])
