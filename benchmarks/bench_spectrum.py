@@ -16,13 +16,20 @@ allocation (``tracemalloc``: the arrays it allocates) and its peak resident set
 (``ru_maxrss``, which also counts the pages of the memory-mapped file that the streaming
 pass touched).  Then the spectra are compared bin by bin.
 
-Run: ``python benchmarks/bench_spectrum.py [--points N]`` (needs ~4 GB free for welch).
+Then the whole command a user runs, ``randlidar spectrum --rbw 1MHz --json``, on a 512 MiB
+and a 2 GiB capture, each in a fresh process: its peak resident set (``ru_maxrss`` of the
+child, mapped pages included) must stay under 400 MB and flat as the capture grows (the
+streaming pass gives each batch's mapped pages back, ``Waveform.release``).
+
+Run: ``python benchmarks/bench_spectrum.py [--points N] [--rss-points N ...]`` (needs
+~4 GB free for welch and 2 GiB of temporary disk).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -35,6 +42,8 @@ import numpy as np
 FS = 128e9
 RBW = 1e6
 POINTS = 128_000_000
+RSS_512MB = 1 << 27  #: float32 samples in a 512 MiB capture
+RSS_2GB = 1 << 29  #: float32 samples in a 2 GiB capture
 
 
 def make_capture(path: Path, points: int, block: int = 1 << 23) -> None:
@@ -84,6 +93,39 @@ def worker(kind: str, capture: Path, result: Path, repeat: int) -> dict:
             "nperseg": nperseg}
 
 
+def command_rss(capture: Path) -> dict:
+    """Peak resident set and wall time of the whole command a user runs:
+    ``randlidar spectrum --rbw 1MHz --json --dt 7.8125ps CAPTURE`` (``ru_maxrss`` of the
+    child from ``wait4``: the mapped pages of the capture it touched count)."""
+    argv = [sys.executable, "-m", "randlidar_cli", "spectrum", "--rbw", "1MHz", "--json",
+            "--dt", f"{1 / FS!r}", str(capture)]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    out, err = proc.communicate()
+    seconds = time.perf_counter() - t0
+    if proc.returncode:
+        raise RuntimeError(f"randlidar spectrum failed: {err.decode().strip()}")
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)  # the one child, reaped
+    return {"seconds": seconds, "maxrss_bytes": usage.ru_maxrss * 1024,
+            "capture_bytes": capture.stat().st_size,
+            "rbw_hz": json.loads(out.decode().splitlines()[0])["rbw_hz"]}
+
+
+def rss_runs(sizes: list[int], directory: Path) -> list[dict]:
+    """:func:`command_rss` for captures of each size (samples), each in a fresh process
+    (``RUSAGE_CHILDREN`` is a running maximum, so each size runs under its own parent)."""
+    out = []
+    for points in sizes:
+        capture = directory / f"rss_{points}.npy"
+        make_capture(capture, points)
+        text = subprocess.run([sys.executable, __file__, "--rss-worker", str(capture)],
+                              capture_output=True, text=True, check=True).stdout
+        out.append({"points": points, **json.loads(text.strip().splitlines()[-1])})
+        capture.unlink()
+    return out
+
+
 def _run(kind: str, capture: Path, result: Path, repeat: int) -> dict:
     out = subprocess.run([sys.executable, __file__, "--worker", kind, str(capture),
                           str(result), "--repeat", str(repeat)],
@@ -97,9 +139,17 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--points", type=int, default=POINTS)
     parser.add_argument("--repeat", type=int, default=2,
                         help="Runs of each method; the best time is reported.")
+    parser.add_argument("--rss-points", type=int, nargs="*",
+                        default=[RSS_512MB, RSS_2GB],
+                        help="Capture sizes (float32 samples) for the peak-RSS runs of the "
+                             "whole command (default: 512 MiB and 2 GiB; none to skip).")
     parser.add_argument("--worker", nargs=3, metavar=("KIND", "CAPTURE", "RESULT"),
                         help=argparse.SUPPRESS)
+    parser.add_argument("--rss-worker", metavar="CAPTURE", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.rss_worker:
+        print(json.dumps(command_rss(Path(args.rss_worker))))
+        return {}
     if args.worker:
         kind, capture, result = args.worker
         print(json.dumps(worker(kind, Path(capture), Path(result), args.repeat)))
@@ -143,6 +193,15 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"float64 reference (streaming, precision=float64): max per-bin difference "
           f"{figures['float64_vs_ours_per_bin']:.2e} from ours (float32), "
           f"{figures['float64_vs_welch_per_bin']:.2e} from welch (float32)")
+    if args.rss_points:
+        with tempfile.TemporaryDirectory(prefix="bench_spectrum_rss_") as tmp:
+            rss = rss_runs(args.rss_points, Path(tmp))
+        figures["command_rss"] = rss
+        print("peak RSS of the whole command `randlidar spectrum --rbw 1MHz --json` "
+              "(ru_maxrss, mapped pages included; goal < 400 MB and flat with length):")
+        for r in rss:
+            print(f"  capture {r['capture_bytes'] / 2**20:7.0f} MiB: peak RSS "
+                  f"{r['maxrss_bytes'] / 2**20:6.0f} MiB, {r['seconds']:6.1f} s wall")
     print(json.dumps(figures))
     return figures
 

@@ -242,19 +242,68 @@ class Waveform:
         return replace(self, raw=samples, y_increment=1.0, y_origin=0.0, **changes)
 
     def nonfinite(self) -> tuple[int, ...] | None:
-        """Index of the first NaN or infinite sample, or ``None`` (scans block by block)."""
+        """Index of the first NaN or infinite sample, or ``None`` (scans block by block,
+        releasing each block's mapped pages: resident memory stays flat)."""
         if self.raw.dtype.kind not in "fc":
             return None
         rows = self.raw if self.is_segmented else self.raw[np.newaxis]
         step = 1 << 22
         for seg in range(rows.shape[0]):
             for start in range(0, rows.shape[1], step):
-                chunk = np.asarray(rows[seg, start:start + step])
-                bad = np.flatnonzero(~np.isfinite(chunk))
+                view = rows[seg, start:start + step]
+                bad = np.flatnonzero(~np.isfinite(np.asarray(view)))
+                release_pages(view)
                 if bad.size:
                     index = start + int(bad[0])
                     return (seg, index) if self.is_segmented else (index,)
         return None
+
+    def release(self, start: int, stop: int, segment: int | None = None) -> None:
+        """Drop samples ``start:stop`` (of one segment) from resident memory.
+
+        For a memory-mapped record the pages are given back to the system
+        (``madvise(MADV_DONTNEED)``; they are read again from the file if touched
+        again), so that a streaming pass over a capture larger than memory keeps a
+        flat resident set (``ru_maxrss`` counts mapped pages).  No effect otherwise.
+        """
+        for raw in (self.raw, self.minimum):
+            if raw is not None:
+                release_pages(raw[segment, start:stop] if self.is_segmented
+                              else raw[start:stop])
+
+
+def release_pages(array: np.ndarray) -> None:
+    """Give the whole pages under a view of a memory map back to the system.
+
+    ``array`` is a (contiguous or strided) view into a :class:`numpy.memmap`; pages it
+    only partly covers are kept.  Arrays that are not memory maps are left alone, and
+    so is everything where ``madvise`` does not exist.
+    """
+    import mmap
+
+    try:
+        from numpy.lib.array_utils import byte_bounds
+    except ImportError:  # NumPy 1.26
+        byte_bounds = np.byte_bounds  # noqa: NPY201
+
+    mm = getattr(array, "_mmap", None)
+    if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
+        return
+    if array.size == 0:
+        return
+    try:
+        origin = np.frombuffer(mm, dtype=np.uint8).ctypes.data
+    except (TypeError, ValueError, BufferError):
+        return
+    low, high = byte_bounds(array)
+    page = mmap.PAGESIZE
+    first = -(-(low - origin) // page) * page  # whole pages only
+    last = ((high - origin) // page) * page
+    if last > first:
+        try:
+            mm.madvise(mmap.MADV_DONTNEED, first, last - first)
+        except (OSError, ValueError):
+            pass
 
 
 @dataclass(frozen=True, eq=False)

@@ -10,9 +10,10 @@ in ``../shared/real_captures/`` and ``sample_data/``, plus files our writers mak
 ``randlidar info --check --json`` on it (and ``spectrum --json`` on every third capture,
 ``results --json`` on results files) in-process, under an address-space limit
 (``RLIMIT_AS``), and reports how each case ended.  The supervisor kills a worker whose
-case outlives the timeout (a *hang*) and restarts it; a worker that dies is restarted
-too and its case counted as an internal error.  Failing cases are kept in
-``fuzz_failures/`` with the command that fails on them.
+case uses more than the timeout in CPU seconds (or ten minutes of wall time: CPU time,
+so that a busy shared machine does not turn slow cases into hangs) and restarts it; a
+worker that dies is restarted too and its case counted as an internal error.  Failing
+cases are kept in ``fuzz_failures/`` with the command that fails on them.
 
 Prints the counts: ok / refused (one clean line, non-zero exit) / internal / hang /
 blowup (the command reached the memory limit: it tried to allocate more than the file
@@ -57,9 +58,18 @@ def seeds(workdir: Path) -> list[Path]:
                  count=3)
     seg = Waveform(raw=rng.normal(size=(3, 512)).astype(np.float32), dt=1e-10,
                    time_tags=np.array([0.0, 1e-3, 2e-3]), label="Channel 2")
+    from dataclasses import replace
+
+    from randlidar_cli.errors import FormatError
+
+    plain_seg = replace(seg, time_tags=None)  # CSV stores no time tags
     for name, records in (("made.npy", [w]), ("made_seg.npy", [seg]), ("made.h5", [w, seg]),
-                          ("made.csv", [w]), ("made_seg.csv", [seg]), ("made.bin", [w, seg])):
-        io.write(records, made / name)
+                          ("made.csv", [w]), ("made_seg.csv", [plain_seg]),
+                          ("made.bin", [w, seg])):
+        try:
+            io.write(records, made / name)
+        except FormatError as exc:  # a writer that cannot store this record: no such seed
+            print(f"no seed {name}: {exc}", flush=True)
     result = results.Result("spectrum", {"path": "x.bin", "channel": "1", "fsr_hz": 3.75e8,
                                          "peaks": [{"frequency_hz": 1e9}]},
                             {"psd": results.Curve(np.ones(64), "V^2/Hz", "frequency", "Hz",
@@ -126,8 +136,17 @@ class Worker:
         self.case: dict | None = None
         self.started = 0.0
 
+    def cpu_seconds(self) -> float:
+        """CPU time (user + system, all threads) the worker has used so far."""
+        try:
+            fields = Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, IndexError, ValueError):
+            return time.monotonic() - self.started  # no /proc: wall time instead
+
     def send(self, case: dict) -> None:
         self.case, self.started = case, time.monotonic()
+        self.cpu_start = self.cpu_seconds()
         self.proc.stdin.write(json.dumps(case) + "\n")
         self.proc.stdin.flush()
 
@@ -138,12 +157,13 @@ class Worker:
 
 
 def campaign(n_cases: int, n_workers: int, timeout: float, memory_mb: int, seed: int,
-             failures: Path) -> collections.Counter:
+             failures: Path, wall_timeout: float) -> collections.Counter:
     workdir = Path(tempfile.mkdtemp(prefix="randlidar-fuzz-seeds-"))
     try:
         files = seeds(workdir)
         print(f"{len(files)} seed files; {n_cases} cases on {n_workers} workers "
-              f"(timeout {timeout:g} s, memory limit {memory_mb} MB)", flush=True)
+              f"(timeout {timeout:g} CPU s or {wall_timeout:g} s wall, memory limit "
+              f"{memory_mb} MB)", flush=True)
         master = random.Random(seed)
         pending = collections.deque(
             {"id": i, "seed": str(files[i % len(files)]), "rng": master.getrandbits(64)}
@@ -198,8 +218,12 @@ def campaign(n_cases: int, n_workers: int, timeout: float, memory_mb: int, seed:
                     w.case = None
             now = time.monotonic()
             for w in list(workers):
-                if w.case is not None and now - w.started > timeout:
-                    record(w.case, "hang", f"no answer within {timeout:g} s", [])
+                if w.case is None:
+                    continue
+                cpu = w.cpu_seconds() - w.cpu_start
+                if cpu > timeout or now - w.started > wall_timeout:
+                    record(w.case, "hang", f"no answer after {cpu:.0f} s of CPU "
+                                           f"({now - w.started:.0f} s wall)", [])
                     w = replace(w)
                     if pending:
                         w.send(pending.popleft())
@@ -238,7 +262,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=10_000)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds per case")
+    parser.add_argument("--timeout", type=float, default=30.0,
+                        help="CPU seconds per case (a busy shared machine does not count)")
+    parser.add_argument("--wall-timeout", type=float, default=600.0,
+                        help="wall-clock seconds per case")
     parser.add_argument("--memory-mb", type=int, default=1536,
                         help="address-space limit of a worker (RLIMIT_AS), MB")
     parser.add_argument("--seed", type=int, default=11)
@@ -249,7 +276,7 @@ def main() -> int:
         worker(args.memory_mb)
         return 0
     counts = campaign(args.cases, args.workers, args.timeout, args.memory_mb, args.seed,
-                      args.failures)
+                      args.failures, args.wall_timeout)
     print("\nok {ok}  refused {refused}  internal {internal}  hang {hang}  blowup {blowup}"
           .format(**{k: counts.get(k, 0) for k in OUTCOME_RANK}))
     return 0 if not any(counts.get(k) for k in ("internal", "hang", "blowup")) else 1

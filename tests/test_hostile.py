@@ -19,7 +19,7 @@ from randlidar_cli.analysis.spectral_features import analyse
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io import _keysight_bin_layout as lay
 from randlidar_cli.results import trace_excerpt
-from randlidar_cli.waveform import Waveform
+from randlidar_cli.waveform import Instrument, Waveform
 
 ROOT = Path(__file__).parents[1]
 
@@ -242,3 +242,117 @@ def test_spectrum_where_no_spacing_beats_chance(path: Path, rbw: float, truth_fs
         fig = analyse(sp.averaged_spectrum(w, rbw))
         assert fig.fsr is None or truth_fsr is not None and abs(fig.fsr / truth_fsr - 1) < 0.02
         assert fig.comb_power_fraction is None or 0 <= fig.comb_power_fraction <= 1
+
+
+# ------------------------------------------------------------------ resident memory
+def _rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
+def test_streaming_passes_give_mapped_pages_back(tmp_path: Path) -> None:
+    """ru_maxrss counts the mapped pages a pass touches: streaming passes release them."""
+    path = tmp_path / "big.npy"
+    out = np.lib.format.open_memmap(path, "w+", np.float32, (24 << 20,))  # 96 MiB
+    out[:] = np.float32(1.0)
+    out[-1] = np.nan
+    out.flush()
+    del out
+    w = io.read(path, dt=1e-9)["Channel 1"]
+    before = _rss_mb()
+    assert w.nonfinite() == ((24 << 20) - 1,)  # reads every sample
+    assert _rss_mb() - before < 32
+    clean = _without_last(io.read(path, dt=1e-9)["Channel 1"])
+    from dataclasses import replace
+
+    with pytest.raises(Exception, match="constant samples"):  # warm-up: imports, buffers
+        sp.averaged_spectrum(replace(clean, raw=clean.raw[:1 << 20]), nperseg=1 << 16,
+                             workers=1)
+    spectrum_before = _rss_mb()
+    with pytest.raises(Exception, match="constant samples"):  # every sample is 1.0
+        sp.averaged_spectrum(clean, nperseg=1 << 16, workers=1)
+    assert _rss_mb() - spectrum_before < 32  # 96 MiB were read
+    control = io.read(path, dt=1e-9)["Channel 1"]
+    touched = _rss_mb()
+    float(np.sum(control.raw[:-1], dtype=np.float64))  # not streaming: pages stay
+    assert _rss_mb() - touched > 64  # the measurement sees mapped pages
+
+
+def _without_last(w: Waveform) -> Waveform:
+    """The record without its last (NaN) sample, still memory-mapped."""
+    from dataclasses import replace
+
+    return replace(w, raw=w.raw[:-1])
+
+
+# ------------------------------------------------------------------ writers' metadata
+@pytest.mark.parametrize("change, match", [
+    ({"count": 2**40}, "count 1099511627776 does not fit 32 bits"),
+    ({"label": ""}, "a label must be non-empty text"),
+    ({"label": "a\ud800"}, "holds control characters or unpaired surrogates"),
+    ({"label": "tab\there"}, "holds control characters"),
+    ({"instrument": Instrument(model=5)}, "model 5 is not text"),
+    ({"instrument": Instrument(bandwidth_hz="x")}, "bandwidth 'x' is not a finite"),
+    ({"instrument": Instrument(bandwidth_hz=float("nan"))}, "bandwidth nan is not a finite"),
+    ({"instrument": Instrument(model="Ω-scope")}, "model 'Ω-scope' is not Latin-1 text"),
+    ({"count": 1.5}, "count 1.5 is not a whole number"),
+])
+def test_h5_writer_refuses_metadata_it_cannot_store(tmp_path: Path, change: dict,
+                                                    match: str) -> None:
+    from dataclasses import replace
+
+    w = replace(Waveform(raw=np.arange(8, dtype=np.float32), dt=1e-9), **change)
+    target = tmp_path / "w.h5"
+    with pytest.raises(FormatError, match=match) as info:
+        io.write(w, target)
+    assert str(info.value).startswith("w.h5: ") and not target.exists()
+    assert list(tmp_path.iterdir()) == []  # no temporary file left
+
+
+# ------------------------------------------------------------------ damaged results
+def _results(tmp_path: Path) -> Path:
+    from randlidar_cli import results
+
+    path = tmp_path / "r.h5"
+    results.append(path, results.Result("spectrum", {"fsr_hz": 3.75e8},
+                                        {"psd": np.ones(16)}), argv=["randlidar"])
+    return path
+
+
+@pytest.mark.parametrize("damage, match", [
+    (lambda g: g.attrs.__setitem__("summary_json", "[" * 100000), "summary_json is not JSON"),
+    (lambda g: g.attrs.__setitem__("summary_json", "7" * 5000), "summary_json is not JSON"),
+    (lambda g: g.attrs.__setitem__("summary_json", "[1, 2]"), "summary_json is not a JSON dict"),
+    (lambda g: g.attrs.__setitem__("sequence", np.float64(np.inf)), "sequence is not a whole"),
+    (lambda g: g.attrs.__setitem__("sequence", np.zeros(0)), "sequence is not a whole"),
+    (lambda g: g.attrs.__setitem__("kind", np.int32(3)), "attribute kind is not text"),
+    (lambda g: g.attrs.__setitem__("inputs_json", '[1]'), "inputs_json is not a list of obj"),
+    (lambda g: g["psd"].attrs.__setitem__("axis_step", np.float64(np.nan)),
+     "axis_step is not a finite number"),
+    (lambda g: (g.__delitem__("psd"), g.create_dataset("psd", shape=(2**40,), dtype="f8")),
+     "psd declares 8796093022208 bytes but stores 0"),
+    (lambda g: g.__setitem__("tables", np.arange(3)), "tables is not a group"),
+])
+def test_damaged_results_file_is_one_line(tmp_path: Path, damage, match: str) -> None:
+    from randlidar_cli import results
+    from randlidar_cli.errors import ResultsError
+
+    path = _results(tmp_path)
+    with h5py.File(path, "r+") as fh:
+        damage(next(iter(fh["spectrum"].values())))
+    with pytest.raises(ResultsError, match=match) as info:
+        results.load(path)
+    assert str(info.value).startswith("r.h5: damaged results") and "\n" not in str(info.value)
+
+
+def test_damaged_sequence_counter_does_not_collide(tmp_path: Path) -> None:
+    from randlidar_cli import results
+
+    path = _results(tmp_path)
+    with h5py.File(path, "r+") as fh:
+        fh.attrs["next_sequence"] = np.float64(np.nan)
+    results.append(path, results.Result("spectrum", {"fsr_hz": 1.0}), argv=["randlidar"])
+    assert [r.sequence for r in results.load(path)] == [0, 1]

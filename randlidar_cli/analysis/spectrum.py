@@ -221,6 +221,8 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
             spec = sfft.rfft(block, axis=1, workers=1).view(real)
             np.square(spec, out=spec)
             acc += spec.sum(axis=0).reshape(-1, 2).sum(axis=1, dtype=np.float64)
+            # the mapped pages of this batch leave the resident set (flat RSS at any length)
+            waveform.release(s0 * step, (s0 + k - 1) * step + nperseg, index)
             done[0] += k
             if first == 0:
                 report(progress, done[0], total)
