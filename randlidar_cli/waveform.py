@@ -286,7 +286,17 @@ def release_pages(array: np.ndarray) -> None:
     except ImportError:  # NumPy 1.26
         byte_bounds = np.byte_bounds  # noqa: NPY201
 
-    mm = getattr(array, "_mmap", None)
+    mm, owner = None, array
+    for _ in range(32):  # views of views (np.asarray drops the memmap subclass): walk .base
+        if isinstance(owner, mmap.mmap):
+            mm = owner
+            break
+        if getattr(owner, "_mmap", None) is not None:
+            mm = owner._mmap
+            break
+        owner = getattr(owner, "base", None)
+        if owner is None:
+            break
     if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
         return
     if array.size == 0:

@@ -256,15 +256,15 @@ def _rss_mb() -> float:
 def test_streaming_passes_give_mapped_pages_back(tmp_path: Path) -> None:
     """ru_maxrss counts the mapped pages a pass touches: streaming passes release them."""
     path = tmp_path / "big.npy"
-    out = np.lib.format.open_memmap(path, "w+", np.float32, (24 << 20,))  # 96 MiB
+    out = np.lib.format.open_memmap(path, "w+", np.float32, (16 << 20,))  # 64 MiB
     out[:] = np.float32(1.0)
     out[-1] = np.nan
     out.flush()
     del out
     w = io.read(path, dt=1e-9)["Channel 1"]
     before = _rss_mb()
-    assert w.nonfinite() == ((24 << 20) - 1,)  # reads every sample
-    assert _rss_mb() - before < 32
+    assert w.nonfinite() == ((16 << 20) - 1,)  # reads every sample
+    assert _rss_mb() - before < 24
     clean = _without_last(io.read(path, dt=1e-9)["Channel 1"])
     from dataclasses import replace
 
@@ -274,11 +274,18 @@ def test_streaming_passes_give_mapped_pages_back(tmp_path: Path) -> None:
     spectrum_before = _rss_mb()
     with pytest.raises(Exception, match="constant samples"):  # every sample is 1.0
         sp.averaged_spectrum(clean, nperseg=1 << 16, workers=1)
-    assert _rss_mb() - spectrum_before < 32  # 96 MiB were read
+    assert _rss_mb() - spectrum_before < 24  # 64 MiB were read
+    for ext in (".bin", ".h5", ".npy"):  # writers and their read-back check stream too
+        source = _without_last(io.read(path, dt=1e-9)["Channel 1"])
+        before = _rss_mb()
+        io.write(source, tmp_path / f"copy{ext}")
+        assert _rss_mb() - before < 24, ext
+        for p in tmp_path.glob("copy*"):
+            p.unlink()
     control = io.read(path, dt=1e-9)["Channel 1"]
     touched = _rss_mb()
     float(np.sum(control.raw[:-1], dtype=np.float64))  # not streaming: pages stay
-    assert _rss_mb() - touched > 64  # the measurement sees mapped pages
+    assert _rss_mb() - touched > 48  # the measurement sees mapped pages
 
 
 def _without_last(w: Waveform) -> Waveform:

@@ -140,6 +140,8 @@ def _first_sample_difference(want: Waveform, got: Waveform) -> str | None:
                 same = ((a == b) & (np.signbit(a) == np.signbit(b))) | (np.isnan(a)
                                                                        & np.isnan(b))
             bad = np.flatnonzero(~same)
+            want.release(start, stop, index)  # flat resident memory over a long record
+            got.release(start, stop, index)
             if bad.size:
                 k = int(bad[0])
                 at = f"sample {start + k}" + (f" of segment {seg}" if index is not None else "")

@@ -23,7 +23,7 @@ import numpy as np
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io import _keysight_bin_layout as lay
 from randlidar_cli.io._binary import check_span, header_dt, header_time, read_head
-from randlidar_cli.waveform import Capture, Instrument, Waveform
+from randlidar_cli.waveform import Capture, Instrument, Waveform, release_pages
 
 NAME = "keysight-bin"
 #: Format names :func:`read` gives a capture: Keysight/Agilent ``AG`` or Rigol ``RG`` files.
@@ -306,6 +306,7 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
                 fh.write(lay.pack_buffer_header(b"10", btype, array.itemsize, array.nbytes))
                 for start in range(0, array.size, _WRITE_CHUNK):
                     fh.write(np.ascontiguousarray(array[start:start + _WRITE_CHUNK]).data)
+                    release_pages(array[start:start + _WRITE_CHUNK])
 
 
 def _plan(path: Path, w: Waveform) -> list[tuple[lay.RecordHeader, list[tuple[int, np.ndarray]]]]:

@@ -248,6 +248,8 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
             block = np.column_stack([time] + [np.asarray(v, np.float64) for v in values])
             row = delimiter.join(["%.9E"] * block.shape[1]) + "\r\n"
             fh.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
+            for s in range(w.segments):
+                w.release(start, stop, s if w.is_segmented else None)
 
 
 def _exact(value: float) -> str:

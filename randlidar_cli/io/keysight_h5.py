@@ -403,6 +403,7 @@ def _write_group(group: h5py.Group, w: Waveform) -> None:
             finite = block[np.isfinite(block)] if block.dtype.kind == "f" else block
             if finite.size:
                 lo, hi = min(lo, float(finite.min())), max(hi, float(finite.max()))
+            w.release(start, stop, seg if w.is_segmented else None)  # after the last use
         if w.is_segmented and w.time_tags is not None:
             dset.attrs["SegmentedTimeTag"] = np.float64(w.time_tags[seg])
         if w.is_segmented and w.segment_t0 is not None:

@@ -27,7 +27,13 @@ from randlidar_cli.io._binary import (
     read_head,
     single_record,
 )
-from randlidar_cli.waveform import WAVEFORM_TYPES, Capture, Instrument, Waveform
+from randlidar_cli.waveform import (
+    WAVEFORM_TYPES,
+    Capture,
+    Instrument,
+    Waveform,
+    release_pages,
+)
 
 NAME = "npy"
 EXTENSIONS = (".npy",)
@@ -200,6 +206,8 @@ def write(waveforms: Sequence[Waveform], path: Path) -> None:
             stop = min(start + step, w.points)
             rows[seg, start:stop] = (source[seg, start:stop] if integers else
                                      w.block(start, stop, seg if w.is_segmented else None))
+            w.release(start, stop, seg if w.is_segmented else None)
+            release_pages(rows[seg, start:stop])  # written pages stay in the file
     out.flush()
     del rows, out
     meta = {
