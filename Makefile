@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench fuzz lint clean
+.PHONY: demo test bench fuzz lint clean paper paper-quick
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,8 +28,16 @@ bench: $(STAMP)
 fuzz: $(STAMP)
 	nice $(BIN)/python scripts/fuzz.py --cases $${FUZZ_CASES:-10000}
 
+# Every claim of the paper with our commands -> docs/paper.md (< 30 min on 2 cores);
+# paper-quick: the same steps on tiny captures (CI: checks the script, not the numbers).
+paper: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" nice $(BIN)/python scripts/paper.py
+
+paper-quick: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" nice $(BIN)/python scripts/paper.py --quick
+
 lint: $(STAMP)
 	$(BIN)/ruff check randlidar_cli tests benchmarks
 
 clean:
-	rm -rf $(VENV) build *.egg-info demo_output
+	rm -rf $(VENV) build *.egg-info demo_output paper_output

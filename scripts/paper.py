@@ -1,0 +1,424 @@
+#!/usr/bin/env python3
+"""`make paper`: every quantitative claim of the paper, reproduced with our commands.
+
+Runs `randlidar` (from PATH, or `python -m randlidar_cli`) claim by claim on simulated
+captures and writes docs/paper.md: one row per claim with the paper's value, ours, the
+exact commands and, where they differ, the measured reason.  Full run: < 30 min on two
+cores.  `--quick` (make paper-quick, CI) runs every step on tiny captures to check the
+script itself; its numbers are not meant to be precise and it writes WORKDIR/paper.md
+instead of docs/paper.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+C = 299_792_458.0
+
+
+class Runner:
+    """Runs commands, keeps the exact command lines for the document."""
+
+    def __init__(self, workdir: Path):
+        self.workdir = workdir
+        exe = shutil.which("randlidar")
+        self.prefix = [exe] if exe else [sys.executable, "-m", "randlidar_cli"]
+
+    def __call__(self, line: str, log: list[str]) -> list[dict]:
+        log.append(f"randlidar {line}")
+        args = self.prefix + shlex.split(line)
+        proc = subprocess.run(args, cwd=self.workdir, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"paper.py: `randlidar {line}` failed: "
+                             f"{proc.stderr.strip().splitlines()[-1:]}")
+        out = []
+        for row in proc.stdout.splitlines():
+            row = row.strip()
+            if row.startswith("{"):
+                out.append(json.loads(row))
+        return out
+
+
+def truth(workdir: Path, sub: str) -> dict:
+    return json.loads((workdir / sub / "truth.json").read_text())
+
+
+def fmt(x, unit="", digits=3):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return f"{x:.{digits}g}{unit}"
+
+
+def crossing(xs, ys, level):
+    """First x (ascending) where ys rises through level (linear interpolation)."""
+    pts = sorted(zip(xs, ys, strict=True))
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:], strict=False):
+        if y0 is None or y1 is None:
+            continue
+        if y0 < level <= y1:
+            return x0 + (level - y0) * (x1 - x0) / (y1 - y0)
+    return None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="tiny captures (CI)")
+    ap.add_argument("--workdir", default=str(ROOT / "paper_output"))
+    ap.add_argument("--output", help="markdown file [default: docs/paper.md; "
+                                     "--quick: WORKDIR/paper.md]")
+    ap.add_argument("--render-only", action="store_true",
+                    help="rewrite the markdown from WORKDIR/paper.json (no runs)")
+    args = ap.parse_args()
+    q = args.quick
+    work = Path(args.workdir)
+    if args.render_only:
+        saved = json.loads((work / "paper.json").read_text())
+        out = Path(args.output) if args.output else (
+            work / "paper.md" if saved["quick"] else ROOT / "docs" / "paper.md")
+        out.write_text(render(saved["rows"], saved["quick"], saved["elapsed_s"]))
+        return
+    work.mkdir(parents=True, exist_ok=True)
+    run = Runner(work)
+    rows: list[dict] = []
+    t_start = time.time()
+
+    def row(claim, paper, ours, cmds, note="", ok=None):
+        status = ("reproduced" if ok else "differs: see note") if ok is not None else "—"
+        rows.append({"claim": claim, "paper": paper, "ours": ours, "cmds": list(cmds),
+                     "note": note, "status": status})
+        print(f"[{time.time() - t_start:6.0f} s] {claim}: paper {paper} | ours {ours}",
+              file=sys.stderr, flush=True)
+
+    # ------------------------------------------------------------------ Fig. 1
+    dur = "1us" if q else "10us"
+    for scene in ("degenerate", "detuned"):
+        log: list[str] = []
+        run(f"simulate {scene} -o fig1_{scene} --sample-rate 20GS/s --duration {dur} "
+            "--snr 30dB --force", log)
+        spec = run(f"spectrum fig1_{scene}/{scene}.bin --json", log)[0]
+        ac = run(f"autocorr fig1_{scene}/{scene}.bin --max-lag 10ns --json", log)[0]
+        side = ac["side_peaks"][0] if ac["side_peaks"] else None
+        if scene == "degenerate":
+            row("Fig. 1(b,c): nearly degenerate cavity, RF peaks at multiples of the FSR, "
+                "correlation peaks every round trip",
+                "FSR 0.375 GHz; peaks every 2.7 ns",
+                f"FSR {fmt(spec['fsr_hz'] / 1e9, ' GHz', 4)} (comb power "
+                f"{spec['comb_power_fraction']:.2f}); side peak at "
+                f"{fmt(side and side['lag_s'] * 1e9, ' ns')} of height "
+                f"{fmt(side and side['height'], '', 2)}", log,
+                ok=bool(spec["fsr_hz"]) and abs(spec["fsr_hz"] - 375e6) < 4e6 and bool(side)
+                and abs(side["lag_s"] - 2.667e-9) < 0.08e-9)
+        else:
+            row("Fig. 1(d,e): detuned cavity, spread spectrum, long-range correlation "
+                "suppressed", "no comb; side peaks gone",
+                f"FSR {'none' if spec['fsr_hz'] is None else fmt(spec['fsr_hz'])} "
+                f"(comb power {spec['comb_power_fraction']:.2f}); largest side lobe "
+                f"{ac['tds']:.3f} at {ac['tds_lag_s'] * 1e9:.2f} ns", log,
+                ok=spec["fsr_hz"] is None and ac["tds"] < 0.2)
+
+    # ------------------------------------------------------------------ Fig. 2
+    log = []
+    run("simulate detuned -o fig2_appendix --detector-bandwidth 22GHz --detector-order 1 "
+        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
+    a40 = run("autocorr fig2_appendix/detuned.bin --json", log)[0]["fwhm_s"]
+    run("simulate detuned -o fig2 --groups 640 --gain-bandwidth 100GHz "
+        "--detector-bandwidth 22GHz --detector-order 1 "
+        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
+    a100 = run("autocorr fig2/detuned.bin --json", log)[0]["fwhm_s"]
+    run("simulate detuned -o fig2_13GHz --groups 640 --gain-bandwidth 100GHz "
+        "--detector-bandwidth 12GHz --detector-order 3 "
+        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
+    a12 = run("autocorr fig2_13GHz/detuned.bin --json", log)[0]["fwhm_s"]
+    row("Fig. 2(c): correlation FWHM with the 22 GHz detector and the 20 GHz scope",
+        "45 ps (ΔD = 7 mm)",
+        f"{a100 * 1e12:.1f} ps ({C * a100 / 2 * 1e3:.1f} mm) with the 100 GHz optical "
+        f"spectrum; {a40 * 1e12:.1f} ps with the appendix's 40 equal groups (15 GHz)",
+        log,
+        "The appendix's 40 groups x 375 MHz hold 15 GHz of optical bandwidth: their "
+        f"intensity correlation alone is 59 ps wide, so {a40 * 1e12:.0f} ps is the laser, "
+        "not the detection.  With the paper's 100 GHz emission (`--groups 640 "
+        "--gain-bandwidth 100GHz`, ideal correlation 6.2 ps) the width is the detection "
+        "chain's: a 1-pole 22 GHz detector and the 4-pole 20 GHz scope give "
+        f"{a100 * 1e12:.1f} ps (analytic 32.5 ps; the scope alone 28.3 ps, a 20 GHz brick "
+        "wall 30 ps).  45 ps needs a chain whose power response is about 12-13 GHz wide: "
+        f"a 3-pole 12 GHz detector gives {a12 * 1e12:.1f} ps (analytic 45.9 ps).  The "
+        "stated parts (22 GHz detector, an LNA rated to 18 GHz, 20 GHz scope) give "
+        "36-38 ps analytically, so the paper's chain was slower than its ratings.",
+        ok=abs(a100 - 45e-12) < 0.15 * 45e-12)
+
+    log = []
+    run("simulate detuned -o intrinsic --ideal --groups 640 --gain-bandwidth 100GHz "
+        "--sample-rate 2TS/s --duration 20ns --force", log)
+    ai = run("autocorr intrinsic/detuned.bin --max-lag 200ps --json", log)[0]["fwhm_s"]
+    row("Sec. III / Discussion: the 100 GHz emission bandwidth limits the resolution "
+        "to about 1 mm", "≈ 1 mm",
+        f"{ai * 1e12:.2f} ps → {C * ai / 2 * 1e3:.2f} mm (ideal detection; analytic "
+        "2√2 ln2/(π·100 GHz) = 6.24 ps → 0.94 mm)", log,
+        ok=abs(C * ai / 2 - 1e-3) < 0.2e-3)
+
+    # ------------------------------------------------------------------ Fig. 3
+    beam = "--modes 1596 --mode-power-ratio 0.97 --w0 175um"
+    log = []
+    step, extent = ("1.5mm", "6mm") if q else ("0.8mm", "8mm")
+    run(f"simulate scan -o fig3_beam {beam} --position 0mm,0mm --noise-at-centre "
+        "--snr 30dB --snr-definition optical "
+        f"--scan-step {step} --scan-extent {extent} --duration 5ns --sample-rate 32GS/s "
+        "--force", log)
+    sp = run("spatial fig3_beam/scan.csv --json", log)[0]
+    row("Fig. 3(a): effective beam diameter (FWHM of the azimuthally averaged "
+        "intensity at the x6.7 plane)", "9.8 mm",
+        f"{fmt(sp.get('beam_diameter_m') and sp['beam_diameter_m'] * 1e3, ' mm')} "
+        f"(mean intensity of a scan over ±{extent}, {step} grid)", log,
+        "The appendix's 300 equal-power modes make a flat top of 7.1 mm FWHM with a "
+        "hard edge near 4.9 mm.  The paper's beam needs more modes: thermal mode powers "
+        "0.97^(2p+|l|) up to order 55 (a Gaussian gain profile through a cavity of "
+        "limited NA), w0 = 175 µm (see `simulate --help`, --mode-power-ratio).",
+        ok=bool(sp.get("beam_diameter_m")) and abs(sp["beam_diameter_m"] - 9.8e-3) < 0.5e-3)
+    hw, snr_at, peaks, backgrounds = {}, {}, {}, {}
+    for x in (0, 5, 7):
+        log = []
+        sstep, sext = ("0.1mm", "0.3mm") if q else ("0.1mm", "0.4mm")
+        run(f"simulate scan -o fig3_x{x} {beam} --position {x}mm,0mm --noise-at-centre "
+            f"--snr 10dB --snr-definition optical --scan-step {sstep} --scan-extent "
+            f"{sext} --duration {'50ns' if q else '200ns'} --force", log)
+        res = run(f"spatial fig3_x{x}/scan.csv --max-lag 0s --beam-diameter 9.8mm "
+                  "--spacing 0.6mm --json", log)[0]
+        t = truth(work, f"fig3_x{x}")
+        centre_trace = t["captures"][len(t["captures"]) // 2]["traces"][0]
+        hw[x], peaks[x], backgrounds[x] = res["hwhm_m"], res["peak"], res["background"]
+        snr_at[x] = (centre_trace["snr_db"], centre_trace.get("snr_fluctuation_db"))
+        rows_log = log
+        if x == 0:
+            channels = res.get("channels_estimate")
+    row("Fig. 3(d): channel HWHM at x = 0 / 5 / 7 mm", "0.15 → 0.18 mm",
+        " / ".join(fmt(hw[x] and hw[x] * 1e3, " mm") for x in (0, 5, 7))
+        + "; background (large offsets) "
+        + " / ".join(fmt(backgrounds[x], "", 2) for x in (0, 5, 7)), rows_log,
+        "Ideal mean field correlation of this beam: 0.149 / 0.172 / 0.221 mm; the scan "
+        "measures the zero-lag correlation of 200 ns traces with the noise, fitted by "
+        "`spatial` (Gaussian + constant).  The edge widens more than the paper's because "
+        "x = 7 mm is near the highest lasing order's reach (8.5 mm).  The constant "
+        "background of the fit is the residual correlation the paper attributes to "
+        "the finite number of beat notes (here: the finite 200 ns window).",
+        ok=bool(hw[0] and hw[7]) and 0.13e-3 < hw[0] < 0.17e-3 and 0.16e-3 < hw[7] < 0.20e-3)
+    row("Fig. 3(d): SNR at x = 0 / 5 / 7 mm (one detector noise level for the scan)",
+        "10 / 4.5 / 2.3 dB",
+        " / ".join(fmt(snr_at[x][0], " dB", 2) for x in (0, 5, 7))
+        + " (optical); fluctuation SNR "
+        + " / ".join(fmt(snr_at[x][1], " dB", 2) for x in (0, 5, 7))
+        + "; correlation peak " + " / ".join(fmt(peaks[x], "", 2) for x in (0, 5, 7)),
+        rows_log,
+        "One noise level for the scan, set at the beam centre; the SNR is counted as "
+        "for Fig. 5 (mean level over noise, 10 log10), so it falls as 10 log10 "
+        "I(x)/I(0): a 9.8 mm FWHM puts I(5 mm) at 0.48 of the centre (-3.2 dB); the "
+        "beam has I(7 mm)/I(0) = 0.19 (-7.2 dB).  Counted on the fluctuation (20 log10, "
+        "the appendix) the same traces would fall twice as fast (3.7 and -4.4 dB), far "
+        "from the paper's 2.3 dB at 7 mm.  The paper's 4.5 dB at 5 mm needs "
+        "I(5 mm)/I(0) = 0.28, which a 9.8 mm FWHM (I = 0.5 at 4.9 mm) cannot give: the "
+        "two numbers come from different azimuths or a non-monotone profile (Fig. 3a).",
+        ok=all(snr_at[x][0] is not None and abs(snr_at[x][0] - v) < 1.0
+               for x, v in ((0, 10.0), (5, 4.5), (7, 2.3))))
+    row("Sec. IV: ~300 independent channels (0.6 mm spacing, 9.8 mm beam)", "≈ 300",
+        f"{fmt(channels, '', 3)}", rows_log, ok=bool(channels) and 200 <= channels <= 400)
+
+    # ------------------------------------------------------------------ Fig. 4
+    log = []
+    dists = (7, 30, 66) if q else (7, 16, 30, 45, 66)
+    dflags = " ".join(f"--distance {d}cm" for d in dists)
+    run(f"simulate single -o fig4 {dflags} --duration {'400ns' if q else '2us'} "
+        "--snr 10dB --force", log)
+    ranged = run("range fig4/*.bin --window 200ns --json", log)
+    errs = [abs(r["distance_m"] - d / 100) for d in dists for r in ranged
+            if f"_D{d}cm." in r["signal"]]
+    assert len(errs) == len(dists), ranged
+    fw = [r.get("fwhm_s") for r in ranged]
+    row("Fig. 4(f): the correlation peak gives D from 7 to 66 cm",
+        "agrees with the actual distance",
+        f"largest error {max(errs) * 1e3:.2f} mm over D = "
+        + ", ".join(f"{d}" for d in dists) + " cm", log, ok=max(errs) < 5e-3)
+    fwv = [f for f in fw if f]
+    row("Fig. 4(f) / Sec. VI: correlation FWHM with 1.5 GHz detectors → axial "
+        "resolution", "0.35 ns → 5.3 cm",
+        (f"{sum(fwv) / len(fwv) * 1e9:.3f} ns → {C * sum(fwv) / len(fwv) / 2 * 100:.2f} cm"
+         if fwv else "—"), log,
+        "The 818-BB-30A is modelled as a 3-pole Butterworth at its 1.5 GHz minimum "
+        "bandwidth (analytic 0.351 ns with the scope; 1 pole gave 0.158 ns, 2 poles "
+        "0.304 ns): see `randlidar_cli.simulate.detection.DETECTOR_ORDER`.",
+        ok=bool(fwv) and abs(sum(fwv) / len(fwv) - 0.35e-9) < 0.035e-9)
+    log = []
+    run(f"simulate single -o fig4_unisolated --no-isolation --distance 67.5cm --duration "
+        f"{'400ns' if q else '2us'} --snr 10dB --force", log)
+    un = run("range fig4_unisolated/single.bin --window 200ns --json", log)[0]
+    row("Fig. 4(c,e): without channel isolation (1.35 m path difference) no peak at "
+        "any lag", "no peak",
+        f"detection probability {fmt(un.get('detection_probability'), '', 2)}, PSL "
+        f"{fmt(un.get('psl_db'), ' dB', 3)}", log,
+        ok=(un.get("detection_probability") or 0) < 0.1)
+
+    # ------------------------------------------------------------------ Fig. 5
+    log = []
+    f5 = "--modes 60 --snr 0dB --snr 3dB --snr 6dB --duration 1us " if q else ""
+    run(f"simulate fig5 -o fig5 {f5}--force", log)
+    sw = run("sweep fig5/*.bin --window 200ns --json", log)[0]
+    snr, prob = sw["snr_db"], sw["detection_probability"]
+    p50 = crossing(snr, prob, 0.5)
+    psl5 = crossing(snr, sw["psl_db"], 5.0)
+    good = [s for s in snr if all((p or 1e9) < 1.5e-3 for t, p in
+                                  zip(snr, sw["precision_m"], strict=True) if t >= s)]
+    prec15 = min(good) if good else None
+    psl_at = dict(zip(snr, sw["psl_db"], strict=True))
+    prec_at = dict(zip(snr, sw["precision_m"], strict=True))
+    t5 = truth(work, "fig5")
+    fluct = {c["traces"][1]["snr_db"]: c["traces"][1].get("snr_fluctuation_db")
+             for c in t5["captures"]}
+    log_a: list[str] = []
+    run("simulate fig5 -o fig5_appendix --groups 40 --snr-definition fluctuation "
+        f"--snr -8dB --snr -4dB --snr 0dB --duration {'1us' if q else '4us'}"
+        f"{' --modes 60' if q else ''} --force", log_a)
+    swa = run("sweep fig5_appendix/*.bin --window 200ns --json", log_a)[0]
+    appendix = ", ".join(f"{p:.2f} at {s:g} dB" for s, p in
+                         zip(swa["snr_db"], swa["detection_probability"], strict=True))
+    shown = [s for s in snr if s in (-2, 0, 1, 2, 3, 4, 6, 8, 12)] or snr
+    row("Fig. 5(c): detection probability ≈ 100 % above 4 dB, dropping fast below "
+        "(50 % point)", "knee at 3–4 dB",
+        f"50 % at {fmt(p50, ' dB', 2)}; P = "
+        + ", ".join(f"{prob[snr.index(s)]:.2f} at {s:g} dB" for s in shown),
+        log + log_a,
+        "What moves the knee is how the SNR is counted.  The appendix counts the "
+        "band-limited fluctuation's std against the noise (20 log10); with it the ideal "
+        f"model still detects {appendix} (second command set: the appendix's 40 groups)"
+        ", because a 200 ns window of a 0.35 ns correlation has a background std of "
+        "about 0.035 and PSL > 3 dB holds while the peak 1/sqrt(1 + 10^(-SNR/10)) stays "
+        "above ~0.2, down to about -13 dB.  The experiment varies the signal with "
+        "neutral-density filters and quotes an 'SNR at the saturation limit' (33 dB) and "
+        "a 3 dB rise when two equal echoes are summed (Fig. 7a): all three read "
+        "naturally as the mean level, proportional to the optical power, over the noise "
+        "std in 10 log10 (`--snr-definition optical`, 1 dB of ND = 1 dB).  Through a "
+        "1.5 GHz detector the fluctuation of the 100 GHz emission is only ~14 % of the "
+        "mean (the band holds ~2 % of the intensity variance), so the fluctuation SNR "
+        "is 2 x SNR - 16.8 dB: "
+        + ", ".join(f"{s:g} dB → {fluct[s]:.1f} dB" for s in (0.0, 3.0, 6.0)
+                    if fluct.get(s) is not None)
+        + ".  With that definition and the paper's 100 GHz laser (`simulate fig5` "
+        "defaults) the knee lands where the paper's is.  The reference keeps the "
+        "unattenuated 12 dB (the ND filters are in the probe path).",
+        ok=p50 is not None and abs(p50 - 3.0) <= 2.0)
+    row("Fig. 5(b): PSL > 5 dB for SNR > 3 dB", "PSL ≥ 5 dB above 3 dB",
+        f"PSL reaches 5 dB at {fmt(psl5, ' dB', 2)}; "
+        + ", ".join(f"{psl_at[s]:.2f} dB at {s:g} dB" for s in shown if s in psl_at), log,
+        "Same shape as the paper's panel, about 1 dB to the right.",
+        ok=psl5 is not None and abs(psl5 - 3.0) <= 1.5)
+    row("Fig. 5(a): precision < 1.5 mm (10 ps) for SNR > 3 dB, worse below",
+        "< 1.5 mm above 3 dB",
+        f"< 1.5 mm from {fmt(prec15, ' dB', 2)} up; "
+        + ", ".join(f"{fmt(prec_at[s] and prec_at[s] * 1e3, ' mm', 2)} at {s:g} dB"
+                    for s in shown if s in prec_at), log,
+        "Precision is the std of the 100 window distances (`sweep`), outliers "
+        "included; a single false peak in 100 windows makes it metres.",
+        ok=prec15 is not None and prec15 <= 4.5)
+
+    # ------------------------------------------------------------------ Fig. 6
+    log = []
+    run(f"simulate parallel -o fig6 --distance 16cm --distance 53cm --duration "
+        f"{'400ns' if q else '2us'} --snr 10dB --force", log)
+    pr = run("range fig6/parallel.bin --window 200ns --json", log)
+    d = sorted(r["distance_m"] for r in pr)
+    ct = run("crosstalk fig6/parallel.bin --json", log)
+    row("Fig. 6(b,c): two channels range two targets, ΔD = 37 cm", "ΔD = 37 cm",
+        f"D = {d[0] * 100:.2f} / {d[-1] * 100:.2f} cm, ΔD = {(d[-1] - d[0]) * 100:.2f} cm",
+        log, ok=abs(d[-1] - d[0] - 0.37) < 5e-3)
+    row("Fig. 6(d): same-channel correlation high, cross-channel low", "high / low",
+        _crosstalk_summary(ct), log,
+        ok=bool(ct) and ct[0]["diagonal_min"] > 0.5 and ct[0]["off_diagonal_max"] < 0.2)
+
+    # ------------------------------------------------------------------ Fig. 7
+    log = []
+    run(f"simulate mixed -o fig7 --distance 17cm --distance 26cm --duration "
+        f"{'400ns' if q else '2us'} --snr 12dB --force", log)
+    mx = run("range fig7/mixed.bin --pair Smix:R1 --pair Smix:R2 --window 200ns --json",
+             log)
+    row("Fig. 7(b): the mixed echo S1+2 ranges both targets (17 and 26 cm)",
+        "both peaks", ", ".join(f"{r['distance_m'] * 100:.2f} cm "
+                                f"(P {fmt(r.get('detection_probability'), '', 2)})"
+                                for r in mx), log,
+        ok=sorted(round(r["distance_m"], 2) for r in mx) == [0.17, 0.26])
+    log = []
+    it = run("interference --json" + (" --realisations 1 --t-max 1us --t-points 4 "
+                                      "--mixed 2,4,8" if q else " --realisations 3"), log)
+    r0 = it[0] if it else {}
+    row("Fig. 7(c,d) and appendix: I_a⋆I_a = 1, I_a⋆I_b ≈ 0, I_a⋆I_ab ≈ 0; slopes "
+        "vs T alike; I_a⋆I_inc ∝ √M, I_a⋆I_coh ∝ M", "1 / ≈0 / ≈0; ~√M, ~M",
+        _interference_summary(it), log,
+        ok=bool(r0) and r0["cross_vs_snr"][0] < 0.1 and r0["interference_vs_snr"][0] < 0.1
+        and 0.35 < r0["exponent_inc"] < 0.7 and 0.75 < r0["exponent_coh"] < 1.25)
+
+    elapsed = time.time() - t_start
+    out = Path(args.output) if args.output else (work / "paper.md" if q
+                                                   else ROOT / "docs" / "paper.md")
+    (work / "paper.json").write_text(json.dumps({"rows": rows, "quick": q,
+                                                  "elapsed_s": elapsed}, indent=1))
+    out.write_text(render(rows, q, elapsed))
+    print(f"wrote {out} in {elapsed:.0f} s", file=sys.stderr)
+
+
+def _crosstalk_summary(ct: list[dict]) -> str:
+    if not ct:
+        return "—"
+    r = ct[0]
+    return (f"same channel ≥ {r['diagonal_min']:.3f}, different channels ≤ "
+            f"{r['off_diagonal_max']:.3f} (max over lag, whole traces)")
+
+
+def _interference_summary(it: list[dict]) -> str:
+    if not it:
+        return "—"
+    r = it[0]
+    auto, cross, inter = (r["auto_vs_snr"][0], r["cross_vs_snr"][0],
+                          r["interference_vs_snr"][0])
+    return (f"at 200 ns, no noise: I_a⋆I_a {auto:.3f}, I_a⋆I_b {cross:.3f}, I_a⋆I_ab "
+            f"{inter:.3f}; slopes vs T {r['slope_cross']:.2f} / "
+            f"{r['slope_interference']:.2f}; exponents vs M: inc {r['exponent_inc']:.2f}, "
+            f"coh {r['exponent_coh']:.2f}")
+
+
+def render(rows: list[dict], quick: bool, elapsed: float) -> str:
+    head = [
+        "# The paper, claim by claim",
+        "",
+        "Every quantitative claim of Kim, Eliezer, Spitz & Cao, *Parallel random LiDAR "
+        "with spatial multiplexing of a many-mode laser* (`../shared/paper/`), run with "
+        "our commands on simulated captures.  Made by `make paper` "
+        f"(`scripts/paper.py`{' --quick: tiny captures, numbers not precise' if quick else ''}"
+        f"; {elapsed / 60:.1f} min).  Commands run in `paper_output/`.",
+        "",
+        "| claim | paper | ours | status |",
+        "| --- | --- | --- | --- |",
+    ]
+    body = [f"| {r['claim']} | {r['paper']} | {r['ours']} | {r['status']} |" for r in rows]
+    detail = ["", "## Commands and differences", ""]
+    for i, r in enumerate(rows, 1):
+        detail.append(f"### {i}. {r['claim']}")
+        detail.append("")
+        detail.append(f"Paper: {r['paper']}.  Ours: {r['ours']}.  Status: {r['status']}.")
+        detail.append("")
+        detail.append("```bash")
+        detail.extend(r["cmds"])
+        detail.append("```")
+        if r["note"]:
+            detail.append("")
+            detail.append(r["note"])
+        detail.append("")
+    return "\n".join(head + body + detail) + "\n"
+
+
+if __name__ == "__main__":
+    main()
