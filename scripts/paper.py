@@ -237,7 +237,7 @@ def main() -> None:
     run(f"simulate single -o fig4 {dflags} --duration {'400ns' if q else '2us'} "
         "--snr 10dB --force", log)
     ranged = run("range fig4/*.bin --window 200ns --json", log)
-    errs = [abs(r["distance_m"] - d / 100) for d in dists for r in ranged
+    errs = [abs((r["distance_m"] or math.inf) - d / 100) for d in dists for r in ranged
             if f"_D{d}cm." in r["signal"]]
     assert len(errs) == len(dists), ranged
     fw = [r.get("fwhm_s") for r in ranged]
@@ -261,21 +261,23 @@ def main() -> None:
     row("Fig. 4(c,e): without channel isolation (1.35 m path difference) no peak at "
         "any lag", "no peak",
         f"detection probability {fmt(un.get('detection_probability'), '', 2)}, PSL "
-        f"{fmt(un.get('psl_db'), ' dB', 3)}", log,
+        f"{fmt(un.get('mean_psl_db'), ' dB', 3)} (strongest candidate "
+        f"{fmt(un.get('candidate_psl_db'), ' dB', 3)})", log,
         ok=(un.get("detection_probability") or 0) < 0.1)
 
     # ------------------------------------------------------------------ Fig. 5
     log = []
     f5 = "--modes 60 --snr 0dB --snr 3dB --snr 6dB --duration 1us " if q else ""
     run(f"simulate fig5 -o fig5 {f5}--force", log)
-    sw = run("sweep fig5/*.bin --window 200ns --json", log)[0]
+    sw = run(f"sweep fig5/*.bin --window 200ns{' --windows 5' if q else ''} --json",
+             log)[0]
     snr, prob = sw["snr_db"], sw["detection_probability"]
     p50 = crossing(snr, prob, 0.5)
-    psl5 = crossing(snr, sw["psl_db"], 5.0)
+    psl5 = crossing(snr, sw["mean_psl_db"], 5.0)
     good = [s for s in snr if all((p or 1e9) < 1.5e-3 for t, p in
                                   zip(snr, sw["precision_m"], strict=True) if t >= s)]
     prec15 = min(good) if good else None
-    psl_at = dict(zip(snr, sw["psl_db"], strict=True))
+    psl_at = dict(zip(snr, sw["mean_psl_db"], strict=True))
     prec_at = dict(zip(snr, sw["precision_m"], strict=True))
     t5 = truth(work, "fig5")
     fluct = {c["traces"][1]["snr_db"]: c["traces"][1].get("snr_fluctuation_db")
@@ -284,7 +286,8 @@ def main() -> None:
     run("simulate fig5 -o fig5_appendix --groups 40 --snr-definition fluctuation "
         f"--snr -8dB --snr -4dB --snr 0dB --duration {'1us' if q else '4us'}"
         f"{' --modes 60' if q else ''} --force", log_a)
-    swa = run("sweep fig5_appendix/*.bin --window 200ns --json", log_a)[0]
+    swa = run(f"sweep fig5_appendix/*.bin --window 200ns --windows {5 if q else 20} "
+              "--json", log_a)[0]
     appendix = ", ".join(f"{p:.2f} at {s:g} dB" for s, p in
                          zip(swa["snr_db"], swa["detection_probability"], strict=True))
     shown = [s for s in snr if s in (-2, 0, 1, 2, 3, 4, 6, 8, 12)] or snr
@@ -331,7 +334,7 @@ def main() -> None:
     run(f"simulate parallel -o fig6 --distance 16cm --distance 53cm --duration "
         f"{'400ns' if q else '2us'} --snr 10dB --force", log)
     pr = run("range fig6/parallel.bin --window 200ns --json", log)
-    d = sorted(r["distance_m"] for r in pr)
+    d = sorted(r["distance_m"] or math.nan for r in pr)
     ct = run("crosstalk fig6/parallel.bin --json", log)
     row("Fig. 6(b,c): two channels range two targets, ΔD = 37 cm", "ΔD = 37 cm",
         f"D = {d[0] * 100:.2f} / {d[-1] * 100:.2f} cm, ΔD = {(d[-1] - d[0]) * 100:.2f} cm",
@@ -347,10 +350,10 @@ def main() -> None:
     mx = run("range fig7/mixed.bin --pair Smix:R1 --pair Smix:R2 --window 200ns --json",
              log)
     row("Fig. 7(b): the mixed echo S1+2 ranges both targets (17 and 26 cm)",
-        "both peaks", ", ".join(f"{r['distance_m'] * 100:.2f} cm "
+        "both peaks", ", ".join(f"{fmt(r['distance_m'] and r['distance_m'] * 100, '')} cm "
                                 f"(P {fmt(r.get('detection_probability'), '', 2)})"
                                 for r in mx), log,
-        ok=sorted(round(r["distance_m"], 2) for r in mx) == [0.17, 0.26])
+        ok=sorted(round(r["distance_m"] or -1, 2) for r in mx) == [0.17, 0.26])
     log = []
     it = run("interference --json" + (" --realisations 1 --t-max 1us --t-points 4 "
                                       "--mixed 2,4,8" if q else " --realisations 3"), log)
