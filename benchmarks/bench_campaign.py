@@ -56,6 +56,13 @@ def nothing(item, progress):
     return item
 
 
+def timed(item, progress, task):
+    """``task``'s CPU time (this thread) and wall time for one item."""
+    wall, cpu = time.perf_counter(), time.thread_time()
+    task(item, progress)
+    return time.thread_time() - cpu, time.perf_counter() - wall
+
+
 def main() -> int:
     from distributed import Client, LocalCluster
 
@@ -109,6 +116,13 @@ def main() -> int:
         print(f"campaign of {CAPTURES} (cluster already up, median of {REPEATS}): serial "
               f"{serial_t:.2f} s ({1e3 * serial_t / CAPTURES:.0f} ms a capture), 2 workers "
               f"{dask_t:.2f} s: speed-up {statistics.median(ratios):.2f}x (goal >= 1.6x)")
+
+        probe = functools.partial(timed, task=task)
+        for name, run in (("serial", serially), ("worker", on_cluster)):
+            spent = [o.value for o in run(probe, units[:8])]
+            print(f"per task, {name}: CPU {1e3 * statistics.median(c for c, _ in spent):.0f} ms, "
+                  f"wall {1e3 * statistics.median(w for _, w in spent):.0f} ms (median of 8; "
+                  "wall >> CPU: the process waits for a core)")
 
         n = 400
         on_cluster(nothing, range(20))

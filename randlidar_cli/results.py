@@ -127,6 +127,9 @@ class Result:
     instruments : dict of str to str
         The instrument of each input (``str(path)``: model, serial, date), stored with
         the input so that a report never reads the input again.
+    digests : dict of str to str
+        SHA-256 of inputs (``str(path)``: hex) computed where they were read (a
+        campaign's worker); :func:`append` hashes the others itself.
     """
 
     kind: str
@@ -136,6 +139,7 @@ class Result:
     parameters: dict[str, Any] = field(default_factory=dict)
     inputs: list[Path] = field(default_factory=list)
     instruments: dict[str, str] = field(default_factory=dict)
+    digests: dict[str, str] = field(default_factory=dict)
 
 
 def sha256(path: str | Path, block: int = 1 << 22) -> str:
@@ -192,7 +196,8 @@ def append(path: str | Path, results: Result | list[Result], *, force: bool = Fa
     path = Path(path)
     results = [results] if isinstance(results, Result) else list(results)
     path.parent.mkdir(parents=True, exist_ok=True)
-    hashes = {Path(p): sha256(p) for result in results for p in result.inputs}
+    hashes = {Path(p): result.digests.get(str(p)) or sha256(p)
+              for result in results for p in result.inputs}
     with _exclusive(path):  # concurrent appends to one directory wait for each other
         return _append_locked(path, results, force, argv, hashes)
 

@@ -360,3 +360,21 @@ def test_long_capture_spectrum_in_blocks_on_the_cluster(cluster, captures, tmp_p
     psd_s, psd_d = s["curves"]["psd"][0], d["curves"]["psd"][0]
     np.testing.assert_allclose(psd_d, psd_s, rtol=1e-6, atol=1e-9 * psd_s.max())
     assert s["parameters"] == d["parameters"]
+
+
+def test_the_workers_hash_the_inputs_not_the_client(cluster, captures, tmp_path,
+                                                    monkeypatch):
+    import hashlib
+
+    from randlidar_cli import results
+
+    def refuse(path, *args, **kwargs):
+        raise AssertionError(f"the client hashed {path}")
+
+    monkeypatch.setattr(results, "sha256", refuse)
+    inputs = sorted((captures / "single").glob("*.bin"))[:2]
+    out = invoke("range", *inputs, "-o", tmp_path / "r.h5", "--scheduler", cluster)
+    assert out.exit_code == 0, out.output
+    for stored_result, path in zip(stored(tmp_path / "r.h5"), inputs, strict=True):
+        (entry,) = stored_result["inputs"]
+        assert entry["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()

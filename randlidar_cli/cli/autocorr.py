@@ -60,7 +60,7 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
                                progress=progress).record
 
     outcomes = each_channel(files, channels, dt, one, workers=workers, scheduler=scheduler,
-                            description="autocorr")
+                            description="autocorr", digests=output is not None)
     emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
          render=_render, plot=plot, draw=plotter(plot))
     campaign_status(outcomes, "captures")

@@ -77,7 +77,7 @@ def select(capture, labels: Sequence[str] = ()) -> list:
 def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None,
                  analyse: Callable[[str, object, Callable[[int, int], None]], object], *,
                  workers: int | None = None, scheduler: str | None = None,
-                 description: str = "channels") -> list:
+                 description: str = "channels", digests: bool = False) -> list:
     """Run a per-channel analysis over every selected channel of every file.
 
     One task per file (:func:`run_campaign`: serially, or on a Dask cluster with
@@ -98,6 +98,8 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None
         ``--workers``/``--scheduler``.
     description : str
         Text beside the progress bar.
+    digests : bool
+        Hash the results' inputs in the tasks (``-o`` given).
 
     Returns
     -------
@@ -109,7 +111,7 @@ def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None
 
     task = partial(channels_of, channels=tuple(channels), dt=dt, analyse=analyse)
     return run_campaign(task, list(files), workers=workers, scheduler=scheduler,
-                        description=description)
+                        description=description, digests=digests)
 
 
 def channels_of(path: str, progress: Callable[[int, int], None], *, channels: Sequence[str],
@@ -185,13 +187,15 @@ def emit(results: list, *, as_json: bool, output: str | None, force: bool,
 
 def run_campaign(func: Callable, items: Sequence, *, workers: int | None = None,
                  scheduler: str | None = None, description: str = "inputs",
-                 raise_single: bool = True) -> list:
+                 raise_single: bool = True, digests: bool = False) -> list:
     """Run ``func(item, progress)`` over the items (:func:`randlidar_cli.campaign.run`).
 
     Serially, or on a Dask cluster with ``--workers``/``--scheduler``; one progress bar
     over all items on stderr; a failing item prints its one-line error there and the
     others go on (a single item's error is raised, as a DataError, unless not
-    ``raise_single``).  Call :func:`campaign_status` once the results are delivered.
+    ``raise_single``).  With ``digests`` (``-o`` given) each task also hashes the inputs
+    of the results it returns, where it read them (:func:`with_digests`).  Call
+    :func:`campaign_status` once the results are delivered.
 
     Returns
     -------
@@ -203,6 +207,10 @@ def run_campaign(func: Callable, items: Sequence, *, workers: int | None = None,
     from randlidar_cli import campaign
     from randlidar_cli.cli.errors import error_line
 
+    if digests:
+        from functools import partial
+
+        func = partial(with_digests, func)
     ctx = click.get_current_context(silent=True)
     debug = bool(ctx and ctx.find_root().obj and ctx.find_root().obj.get("debug"))
     outcomes = []
@@ -247,3 +255,21 @@ def campaign_status(outcomes: list, what: str = "inputs", summary: bool = True) 
     error = DataError(f"{len(failed)} of {len(outcomes)} {what} failed (errors above)")
     error.exit_code = code
     raise error
+
+
+def with_digests(func: Callable, item, progress):
+    """``func(item, progress)``, its results' inputs hashed (SHA-256) in the task.
+
+    On a cluster the workers read the inputs anyway: the client, which writes ``-o``,
+    need not read every input once more to record its hash.
+    """
+    from randlidar_cli.campaign import local_path
+    from randlidar_cli.results import Result, sha256
+
+    value = func(item, progress)
+    for result in value if isinstance(value, list) else [value]:
+        if isinstance(result, Result):
+            for p in result.inputs:
+                if str(p) not in result.digests and str(p) != "-":
+                    result.digests[str(p)] = sha256(local_path(p))
+    return value

@@ -57,7 +57,8 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
         window=window, min_distance=min_distance, max_distance=max_distance,
         max_lag=max_lag, offset=offset, group_index=group_index, resample=resample))
     outcomes = run_campaign(task, units(inputs, signal, reference, pairs), workers=workers,
-                            scheduler=scheduler, description="crosstalk")
+                            scheduler=scheduler, description="crosstalk",
+                            digests=output is not None)
     emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
          render=_render, plot=plot, draw=plotter(plot))
     campaign_status(outcomes, "captures")

@@ -108,7 +108,8 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     task = partial(range_capture, pairing=pairing, offset=offset, truth=truth,
                    max_targets=max_targets, calibration=calibration, options=options)
     outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
-                            scheduler=scheduler, description="range")
+                            scheduler=scheduler, description="range",
+                            digests=output is not None)
     emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
          render=_render, plot=plot, draw=plotter(plot))
     campaign_status(outcomes, "captures")

@@ -68,7 +68,8 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
             peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth), workers, scheduler)
     else:
         outcomes = each_channel(files, channels, dt, one, workers=workers,
-                                scheduler=scheduler, description="spectrum")
+                                scheduler=scheduler, description="spectrum",
+                                digests=output is not None)
         results = values(outcomes, flatten=True)
     emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
          draw=plotter(plot))
