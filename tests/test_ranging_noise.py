@@ -169,3 +169,43 @@ def test_fwhm_and_lowpass_prefilter_against_the_model_spectrum(model):
 
     with pytest.raises(DataError, match="lowpass"):
         range_pair(s, r, DT, lowpass_hz=70e9, **kwargs)
+
+
+def test_one_window_alone_is_filtered_as_in_a_batch(model):
+    """A window ranged alone (``--windows 1``, one segment, a short capture) has one
+    correlation row: the band estimate must still find the white floor (it used to need
+    many rows, and a single row went unfiltered: RMS error 1.8 mm instead of 0.4 mm at
+    -10 dB on these windows)."""
+    s0, r0, noise = model
+    scale = 10 ** (10 / 20)                                     # -10 dB, both traces
+    kwargs = dict(min_distance_m=0.0, max_distance_m=GATE_M)
+    errors, bands = [], []
+    for w in range(10):
+        part = slice(w * N, (w + 1) * N)
+        res = range_pair(s0[part] + scale * noise["white"][0][part],
+                         r0[part] + scale * noise["white"][1][part], DT, **kwargs)
+        bands.append(res.correlation_band_hz)
+        errors.append(res.window_table["candidate_distance_m"][0] - TRUTH)
+    assert all(b is not None and 2e9 < b < 32e9 for b in bands), bands
+    n = 10 * N
+    batch = range_pair(s0[:n] + scale * noise["white"][0][:n],
+                       r0[:n] + scale * noise["white"][1][:n], DT, window_s=N * DT, **kwargs)
+    rms_alone = float(np.sqrt(np.mean(np.square(errors))))
+    rms_batch = float(np.sqrt(np.mean(np.square(batch.window_table["candidate_distance_m"]
+                                                - TRUTH))))
+    assert rms_alone < 1.5 * rms_batch + 5e-5, (rms_alone, rms_batch)
+
+
+def test_no_filter_when_the_band_reaches_past_a_quarter_of_nyquist(model):
+    """At 4 GS/s the model's (aliased) detector spectrum fills the whole Nyquist band and
+    its upper quarter is signal, not a white floor: nothing may be filtered (a spurious
+    0.83 GHz band used to widen the FWHM from 0.29 to 0.67 ns and cost 1.8 dB of PSL)."""
+    s0, r0, _ = model
+    step = 32                                               # 128 GS/s -> 4 GS/s
+    n = 16 * N
+    res = range_pair(s0[:n:step], r0[:n:step], DT * step, window_s=N * DT,
+                     min_distance_m=0.0, max_distance_m=2.0, truth_m=TRUTH)
+    assert res.correlation_band_hz is None
+    assert res.fwhm_s < 2 * correlation_fwhm()              # 0.29 ns; analytic 0.20 ns
+    assert res.distance_m == pytest.approx(TRUTH, abs=5e-4)
+    assert res.detection_probability == 1.0

@@ -8,12 +8,15 @@ window) lies inside the band of the traces' common fluctuation.  So the correlat
 smoothed to that band before its peaks are found and measured:
 
 * :func:`correlation_band` estimates the band from the data: the power spectrum (over
-  lag) of up to 16 correlation rows (their first 2048 lags), Hann-windowed; its white
+  lag) of up to 16 correlation rows (their first 2048 lags; fewer rows are cut into
+  chunks so that up to 16 spectra are still averaged), Hann-windowed; its white
   floor is the median over the top quarter of the Nyquist band; the cutoff is the
   highest frequency where the
   spectrum (smoothed over ~1 % of the band) still exceeds twice that floor, i.e. where
-  the signal's content falls to the level of the white noise.  A cutoff above half the
-  Nyquist frequency (no white floor: clean or band-limited noise) means no filtering.
+  the signal's content falls to the level of the white noise.  A cutoff above a quarter
+  of the Nyquist frequency means no filtering: no white floor (clean or band-limited
+  noise), or a signal band that reaches into the top quarter (a 1.5 GHz detector
+  sampled at 4 GS/s, whose aliased spectrum there is signal, not floor).
 * :func:`lowpass` applies a zero-phase filter with the magnitude of an order-8
   Butterworth, ``|H(f)| = 1 / sqrt(1 + (f / f_c)**16)`` (flat in band: 0.986 at
   0.8 f_c), by FFT along the last axis, the rows mirrored at both ends first so that
@@ -50,21 +53,30 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
     dt : float, seconds
         Lag step.
     rows, lags : int
-        At most this many rows (evenly spaced) and their first ``lags`` lags are used.
+        At most this many rows (evenly spaced) and their first ``lags`` lags are used;
+        with fewer rows, each is cut into chunks of at least 64 lags (up to ``lags``) so
+        that up to ``rows`` spectra are averaged.
 
     Returns
     -------
     float or None, Hz
         The highest frequency where the rows' mean power spectrum exceeds twice its
-        white floor (see the module docstring); None when that is above half the
-        Nyquist frequency or the curves are too short (fewer than 64 lags).
+        white floor (see the module docstring); None when that is above a quarter of
+        the Nyquist frequency or the curves are too short (fewer than 64 lags).
     """
     c = np.atleast_2d(c)
     n, width = c.shape
     if width < 64:
         return None
-    width = min(width, lags)
-    sub = np.array(c[:: max(1, n // rows)][:rows, :width], dtype=np.float32)
+    # fewer rows than ``rows``: each row is cut into chunks (more of its lags used), so
+    # that as many spectra are averaged and a lone noise excursion of the floor cannot
+    # pass for signal (one window must be filtered as it is in a batch of 100)
+    chunks = -(-rows // min(n, rows))
+    seg = max(64, min(lags, min(width, lags * chunks) // chunks))
+    chunks = max(1, min(chunks, width // seg))
+    width = seg
+    sub = np.array(c[:: max(1, n // rows)][:rows, :seg * chunks], dtype=np.float32)
+    sub = sub.reshape(-1, seg)
     sub -= sub.mean(axis=1, keepdims=True)
     sub *= np.hanning(width).astype(np.float32)
     spec = sfft.rfft(sub, axis=1)
@@ -80,7 +92,7 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
     if above.size == 0:
         return None
     cutoff = float(f[above[-1]])
-    return cutoff if cutoff < 0.5 * nyquist else None
+    return cutoff if cutoff < 0.25 * nyquist else None
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, *, pad: int = 64,
