@@ -42,7 +42,9 @@ _PUBLIC: dict[str, tuple[str, str]] = {
     "sweep": ("randlidar_cli.api.sweep", "sweep"),
     "spatial": ("randlidar_cli.api.spatial", "spatial"),
     "interference": ("randlidar_cli.api.interference", "interference"),
-    "simulate": ("randlidar_cli.api.simulate", "simulate"),
+    # the simulator package is itself callable as rl.simulate(scene, out_dir, **params)
+    # (importing randlidar_cli.simulate would rebind the name to the package anyway)
+    "simulate": ("randlidar_cli.simulate", ""),
 }
 
 __all__ = ["__version__", *_PUBLIC]
@@ -53,7 +55,8 @@ def __getattr__(name: str) -> Any:
         module, attribute = _PUBLIC[name]
     except KeyError:
         raise AttributeError(f"module 'randlidar_cli' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), attribute)
+    value = importlib.import_module(module)
+    value = getattr(value, attribute) if attribute else value
     globals()[name] = value  # later look-ups skip this function
     return value
 

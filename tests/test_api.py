@@ -167,3 +167,70 @@ def test_sweep_from_truth_json_and_a_noise_capture(run_cli, tmp_path):
     res = rl.sweep([(cap["S1"], cap["R1"])], windows=5, noise=rl.read(tmp_path / "noise.h5"))
     assert same(res.summary()) == line
     assert sorted(res.inputs) == sorted([SINGLE, tmp_path / "noise.h5"])
+
+
+def test_simulate_is_the_command(run_cli, tmp_path):
+    from randlidar_cli.api.simulate import DEFAULTS
+    from randlidar_cli.cli.simulate import command
+
+    ctx = command.make_context("simulate", ["single", "-o", str(tmp_path)])
+    params = {k: v for k, v in ctx.params.items()
+              if k not in ("scene", "output_dir", "force", "seed", "fmt")}
+    assert params == DEFAULTS                       # the library's defaults are the options'
+    args = ["--distance", "25cm", "--duration", "200ns", "--snr", "10dB", "--seed", "4"]
+    out = run_cli("simulate", "single", "-o", tmp_path / "cli", *args)
+    assert out.exit_code == 0, out.output
+    sim = rl.simulate("single", tmp_path / "lib", distances=(0.25,), duration=200e-9,
+                      snrs=(10.0,), seed=4)
+    truth = json.loads((tmp_path / "cli" / "truth.json").read_text())
+    assert same(sim.summary()) == truth == json.loads((tmp_path / "lib" / "truth.json")
+                                                      .read_text())
+    assert truth["channels"][0]["distance_m"] == 0.25
+    (path,) = sim.paths
+    assert path.read_bytes() == (tmp_path / "cli" / path.name).read_bytes()
+    with pytest.raises(rl_errors().DataError, match="unknown parameter"):
+        rl.simulate("single", tmp_path / "x", distance=0.3)
+
+
+def rl_errors():
+    from randlidar_cli import errors
+
+    return errors
+
+
+def test_spatial_summary_is_the_json_line(run_cli, tmp_path):
+    run_cli("simulate", "scan", "-o", tmp_path, "--duration", "100ns", "--scan-step", "0.3mm",
+            "--seed", "2")
+    manifest = tmp_path / "scan.csv"
+    (line,) = json_lines(run_cli("spatial", manifest, "--json"))
+    res = rl.spatial(manifest)
+    assert same(res.summary()) == line
+    assert line["hwhm_m"] > 0 and res.tables["positions"]["max_correlation"].size == 25
+
+
+def test_spatial_noise_capture_must_name_the_channel(run_cli, tmp_path):
+    from randlidar_cli.errors import DataError
+
+    run_cli("simulate", "scan", "-o", tmp_path, "--duration", "100ns", "--scan-step", "0.3mm")
+    noise = 1e-4 * np.random.default_rng(0).standard_normal(2048).astype(np.float32)
+    two = [rl.Waveform(noise, 1e-11, label="A"), rl.Waveform(noise, 1e-11, label="B")]
+    rl.write(two, tmp_path / "two.h5")
+    out = run_cli("spatial", tmp_path / "scan.csv", "--noise", tmp_path / "two.h5")
+    assert out.exit_code == 1 and "no waveform labelled 'Channel 2'" in str(out.exception)
+    with pytest.raises(DataError, match="2 to choose from"):
+        rl.spatial(tmp_path / "scan.csv", noise=tmp_path / "two.h5")
+    rl.write(two[:1], tmp_path / "one.h5")           # one record: it is the noise
+    res = rl.spatial(tmp_path / "scan.csv", noise=tmp_path / "one.h5")
+    assert np.isfinite(res.tables["positions"]["snr_db"]).all()
+
+
+def test_interference_summary_is_the_json_line(run_cli):
+    args = dict(modes=20, groups=4, channels=5, realisations=1, window="20ns", t_min="10ns",
+                t_max="40ns", t_points=2, snr="10", mixed="2,4,5", fit_min_mixed=4)
+    cli_args = [x for k, v in args.items() for x in (f"--{k.replace('_', '-')}", str(v))]
+    (line,) = json_lines(run_cli("interference", *cli_args, "--json"))
+    res = rl.interference(modes=20, groups=4, channels=5, realisations=1, window_s=20e-9,
+                          t_min=10e-9, t_max=40e-9, t_points=2, snr_db=(10.0,),
+                          mixed=(2, 4, 5), fit_min_mixed=4)
+    assert same(res.summary()) == line
+    assert line["M"] == [2, 4, 5] and line["snr_db"] == [None, 10.0]

@@ -9,7 +9,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from randlidar_cli.errors import DataError
 from randlidar_cli.results import Curve, Result
+from randlidar_cli.waveform import is_analog, record_kind
 
 
 @dataclass
@@ -167,8 +169,6 @@ def pair_errors(s, r, prefix: str = "", *, s_path: str | Path | None = None,
     ("signal ...", "reference ..."), else both (``S1/R1``; ``a.npy:S / b.npy:R`` for two
     files).  Files are the records' ``source`` unless given.
     """
-    from randlidar_cli.errors import DataError
-
     s_path = s_path if s_path is not None else getattr(s, "source", None)
     r_path = r_path if r_path is not None else getattr(r, "source", None)
     try:
@@ -199,9 +199,6 @@ def noise_record(capture, label: str, channel: str | None = None):
         ``channel`` not in the capture, or no record labelled ``label`` and not exactly
         one analog record to take instead (the message names them).
     """
-    from randlidar_cli.errors import DataError
-    from randlidar_cli.waveform import is_analog
-
     name = capture.path.name
     analog = [w.label for w in capture.waveforms if is_analog(w)]
     if channel is not None:
@@ -216,3 +213,29 @@ def noise_record(capture, label: str, channel: str | None = None):
     raise DataError(f"{name}: no waveform labelled {label!r} and {len(analog)} to choose "
                     f"from ({', '.join(analog) or 'none'}): use --noise-channel LABEL "
                     "(noise_channel= in Python)")
+
+
+def checked(capture, labels: Sequence[str] = ()) -> list:
+    """The waveforms named by ``labels`` (all analog ones when empty), NaN-checked.
+
+    Raises
+    ------
+    KeyError
+        Unknown label (message lists the file's labels).
+    DataError
+        A selected record holds NaN or infinite samples (position reported), or no
+        label was given and the file holds no analog record.
+    """
+    if labels:
+        chosen = [capture.get(label) for label in labels]
+    else:
+        chosen = [w for w in capture.waveforms if is_analog(w)]
+        if not chosen:
+            held = ", ".join(f"{w.label} ({record_kind(w)})" for w in capture.waveforms)
+            raise DataError(f"no analog record in {capture.path.name} (records: {held})")
+    for w in chosen:
+        bad = w.nonfinite()
+        if bad is not None:
+            where = f"segment {bad[0]}, sample {bad[1]}" if len(bad) == 2 else f"sample {bad[0]}"
+            raise DataError(f"{capture.path.name}: {w.label}: non-finite value at {where}")
+    return chosen

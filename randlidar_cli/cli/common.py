@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from randlidar_cli.api._base import checked as select  # noqa: F401 - used by commands
 from randlidar_cli.api._base import with_context
 from randlidar_cli.cli.progress import progress_bar  # noqa: F401 - used by commands
 from randlidar_cli.errors import DataError
@@ -46,32 +47,6 @@ def load_capture(path: str | Path, **options):
 
     return replace(capture, path=Path(path), waveforms=tuple(
         replace(w, source=Path(path)) for w in capture.waveforms))
-
-
-def select(capture, labels: Sequence[str] = ()) -> list:
-    """The waveforms named by ``labels`` (all analog ones when empty), NaN-checked.
-
-    Raises
-    ------
-    KeyError
-        Unknown label (message lists the file's labels).
-    DataError
-        A selected record holds NaN or infinite samples (position reported), or no
-        label was given and the file holds no analog record.
-    """
-    if labels:
-        chosen = [capture.get(label) for label in labels]
-    else:
-        chosen = [w for w in capture.waveforms if is_analog(w)]
-        if not chosen:
-            held = ", ".join(f"{w.label} ({record_kind(w)})" for w in capture.waveforms)
-            raise DataError(f"no analog record in {capture.path.name} (records: {held})")
-    for w in chosen:
-        bad = w.nonfinite()
-        if bad is not None:
-            where = f"segment {bad[0]}, sample {bad[1]}" if len(bad) == 2 else f"sample {bad[0]}"
-            raise DataError(f"{capture.path.name}: {w.label}: non-finite value at {where}")
-    return chosen
 
 
 def each_channel(files: Sequence[str], channels: Sequence[str], dt: float | None,

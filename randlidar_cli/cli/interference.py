@@ -15,7 +15,6 @@ from randlidar_cli.cli.options import (
     plot_option,
 )
 from randlidar_cli.cli.tables import table_options
-from randlidar_cli.units import format_quantity as _q
 
 EPILOG = ("Maximal correlation (appendix Eq. xcorr): max over lag of <dI_a(t) dI_x(t+dt)> in "
           "a window of T, single-channel fields scaled to unit intensity variance, mixed "
@@ -83,66 +82,27 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
     I_a*I_ab at T (with and without noise), I_a*I_b and I_a*I_ab against T with their
     log-log slopes, and I_a*I_inc, I_a*I_coh against the number of mixed channels M
     with their power-law exponents (the paper: about sqrt(M) and M)."""
-    import numpy as np
-
-    from randlidar_cli.analysis.interference import StudyParams
+    from randlidar_cli.api.interference import interference
     from randlidar_cli.cli.common import emit
-    from randlidar_cli.errors import DataError
+    from randlidar_cli.cli.progress import progress_bar
 
-    if t_max <= t_min:
-        raise DataError(f"--t-max ({_q(t_max, 's')}) must exceed --t-min ({_q(t_min, 's')})")
     try:
         mixed = tuple(int(v) for v in mixed_text.split(",") if v.strip()) if mixed_text else None
     except ValueError:
         raise click.BadParameter(f"{mixed_text!r} is not a list of integers",
                                  param_hint="--mixed") from None
-    params = StudyParams(
-        modes=modes, groups=groups, channels=channels, radius_w0=radius, dt_s=dt,
-        realisations=realisations, window_s=window,
-        windows_s=tuple(float(t) for t in np.geomspace(t_min, t_max, t_points)),
-        snr_db=_floats(snr_text, "dB"), mixed=mixed, fit_min_mixed=fit_min_mixed,
-        repeats=repeats, max_lag_s=max_lag, seed=seed, w0_m=w0, fsr_hz=fsr)
-    try:
-        params.check()
-    except ValueError as exc:
-        raise DataError(str(exc)) from None
-    study = _run(params)
+    with progress_bar("interference study") as progress:
+        result = interference(
+            modes=modes, groups=groups, channels=channels, radius_w0=radius, dt_s=dt,
+            realisations=realisations, window_s=window, t_min=t_min, t_max=t_max,
+            t_points=t_points, snr_db=_floats(snr_text, "dB"), mixed=mixed,
+            fit_min_mixed=fit_min_mixed, repeats=repeats, max_lag_s=max_lag, seed=seed,
+            w0_m=w0, fsr_hz=fsr, progress=progress)
     draw = None
     if plot:
         from randlidar_cli.plotting import draw
-    emit([_result(params, study)], as_json=as_json, output=output, force=force,
-         render=_render, plot=plot, draw=draw)
-
-
-def _run(params) -> dict:
-    from randlidar_cli.analysis.interference import run_study
-    from randlidar_cli.cli.progress import progress_bar
-
-    with progress_bar("interference study") as progress:
-        return run_study(params, progress)
-
-
-KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference", "M", "inc",
-        "coh", "exponent_inc", "exponent_coh", "snr_db", "auto_vs_snr", "cross_vs_snr",
-        "interference_vs_snr")
-
-
-def _result(params, study: dict):
-    from randlidar_cli.results import Result
-
-    summary = {key: study[key] for key in KEYS}
-    tables = {
-        "vs_T": {"T_s": study["T_s"], "cross": study["cross"],
-                 "interference": study["interference"], "cross_sem": study["cross_sem"],
-                 "interference_sem": study["interference_sem"]},
-        "vs_M": {"M": study["M"], "inc": study["inc"], "coh": study["coh"],
-                 "inc_sem": study["inc_sem"], "coh_sem": study["coh_sem"]},
-        "vs_snr": {"snr_db": study["snr_db"], "auto": study["auto_vs_snr"],
-                   "cross": study["cross_vs_snr"], "interference": study["interference_vs_snr"],
-                   "auto_sem": study["auto_vs_snr_sem"], "cross_sem": study["cross_vs_snr_sem"],
-                   "interference_sem": study["interference_vs_snr_sem"]},
-    }
-    return Result("interference", summary, {}, tables, params.as_dict(), [])
+    emit([result.record], as_json=as_json, output=output, force=force, render=_render,
+         plot=plot, draw=draw)
 
 
 def _render(results) -> None:

@@ -167,71 +167,19 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     """
     import sys
 
+    from randlidar_cli.api.simulate import simulate
     from randlidar_cli.cli.progress import progress_bar
-    from randlidar_cli.simulate import DetectionParams, LaserParams, run_scene
-    from randlidar_cli.simulate.scenes import SceneConfig, SimulationError
 
-    o = opts
-    ideal = o["ideal"]
-    if o["no_noise"] or ideal:
-        snrs: tuple = (None,)
-    else:
-        from randlidar_cli.simulate.scenes import FIG5_SNRS
-
-        snrs = tuple(o["snrs"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
-    fig5 = scene == "fig5"
-    if o["groups"] is None:
-        o["groups"] = 640 if fig5 else 40
-    if o["gain_bandwidth"] is None and fig5:
-        o["gain_bandwidth"] = 100e9
-    if o["snr_definition"] is None:
-        o["snr_definition"] = "optical" if fig5 else "fluctuation"
-    if o["duration"] is None:
-        from randlidar_cli.simulate.scenes import FIG5_DURATION
-
-        o["duration"] = FIG5_DURATION if scene == "fig5" else 1e-6
-    detection = DetectionParams(
-        detector_bandwidth_hz=None if (o["no_detector"] or ideal) else o["detector_bandwidth"],
-        detector_order=o["detector_order"],
-        scope_bandwidth_hz=None if (o["no_scope"] or ideal) else o["scope_bandwidth"],
-        responsivity_a_per_w=None if (o["no_gain"] or ideal) else o["responsivity"],
-        gain_v_per_a=None if (o["no_gain"] or ideal) else o["gain"],
-        power_w=o["power"],
-        bits=None if (o["no_quantisation"] or ideal) else o["bits"],
-        full_scale_v=o["full_scale"], noise_band=o["noise_band"],
-        snr_definition=o["snr_definition"])
-    if o["detector_order"] < 1:
-        raise SimulationError("--detector-order must be at least 1")
-    cfg = SceneConfig(
-        scene=scene, seed=seed,
-        laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],
-                          wavelength_m=o["wavelength"], w0_m=o["w0"],
-                          gain_bandwidth_hz=o["gain_bandwidth"],
-                          mode_power_ratio=o["mode_power_ratio"]),
-        spread=o["transverse_spread"], detection=detection,
-        sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
-        reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],
-        channels=o["channels"], distances_m=tuple(o["distances"]),
-        positions_m=tuple(o["positions"]), magnification=o["magnification"],
-        radius_w0=o["radius"], attenuation_db=o["attenuation"],
-        group_index=o["group_index"], isolation=not o["no_isolation"],
-        coherent=not o["incoherent"], scan_step_m=o["scan_step"],
-        scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"],
-        noise_at_centre=o["noise_at_centre"], fmt=fmt)
-
+    what = "traces" if scene == "image" else "captures"
+    with progress_bar(f"simulate {scene}: {what}") as progress:
+        truth = simulate(scene, output_dir, seed=seed, fmt=fmt, force=force,
+                         progress=progress, **opts).truth
     if scene == "image":
-        from randlidar_cli.simulate.image_scene import ImageScene, run_image_scene
-
-        image = ImageScene(cfg, o["target"], o["spacing"], o["spot"], o["crosstalk"])
-        with progress_bar("simulate image: traces") as progress:
-            truth = run_image_scene(image, output_dir, force=force, progress=progress)
         on = sum(c["on_target"] for c in truth["channels"])
         sys.stdout.write(f"{output_dir.rstrip('/')}/{truth['files']['capture']}\n")
-        click.echo(f"{len(truth['channels'])} channels ({on} on the {o['target']}), layout "
-                   f"in layout.csv, true depths in truth.json", err=True)
+        click.echo(f"{len(truth['channels'])} channels ({on} on the {opts['target']}), "
+                   "layout in layout.csv, true depths in truth.json", err=True)
         return
-    with progress_bar(f"simulate {scene}: captures") as progress:
-        truth = run_scene(cfg, output_dir, force=force, progress=progress)
     for capture in truth["captures"]:
         sys.stdout.write(f"{output_dir.rstrip('/')}/{capture['file']}\n")
     channels = truth["channels"]

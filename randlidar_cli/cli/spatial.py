@@ -64,14 +64,15 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
     """
     from functools import partial
 
+    from randlidar_cli.api.spatial import noise_variance, position, scan_result
     from randlidar_cli.cli.common import campaign_status, emit, run_campaign
     from randlidar_cli.errors import DataError
     from randlidar_cli.io.manifest import read_manifest
 
-    noise_var = _noise_variance(noise, scanned_label) if noise else None
+    noise_var, noise_path = noise_variance(noise, scanned_label) if noise else (None, None)
     scans = [(Path(m), read_manifest(Path(m))) for m in manifests]
-    task = partial(position_figures, fixed_label=fixed_label, scanned_label=scanned_label,
-                   max_lag=max_lag, noise_var=noise_var)
+    task = partial(position, fixed=fixed_label, scanned=scanned_label, max_lag=max_lag,
+                   noise_variance=noise_var)
     outcomes = run_campaign(task, [f for _, manifest in scans for f in manifest.files],
                             workers=workers, scheduler=scheduler, description="spatial")
     results, first = [], 0
@@ -84,9 +85,12 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
             click.echo(f"randlidar: error: {path.name}: not analysed: "
                        f"{sum(not o.ok for o in mine)} position(s) failed", err=True)
             continue
-        results.append(_scan(path, manifest, [o.value for o in mine], fixed_label,
-                             scanned_label, max_lag, bin_width, spacing_factor, spacing,
-                             beam_diameter, fixed_position, [Path(noise)] if noise else []))
+        results.append(scan_result(
+            path, manifest, [o.value[:4] for o in mine], fixed=fixed_label,
+            scanned=scanned_label, max_lag=max_lag, bin_width=bin_width,
+            spacing_factor=spacing_factor, spacing=spacing, beam_diameter=beam_diameter,
+            fixed_position=fixed_position, noise_path=noise_path,
+            instruments=mine[0].value[4] if mine else {}).record)
     draw = None
     if plot:
         from randlidar_cli.plotting import draw
@@ -95,100 +99,6 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
     if len(results) < len(scans):
         raise DataError(f"{len(scans) - len(results)} of {len(scans)} scans not analysed "
                         "(errors above)")
-
-
-def position_figures(file: Path, progress=None, *, fixed_label: str, scanned_label: str,
-                     max_lag: float, noise_var: float | None) -> tuple:
-    """One scan position: :func:`randlidar_cli.analysis.spatial.position_figures` of the
-    fixed and the scanned detector's traces in ``file`` (correlation, lag, mean, SNR)."""
-    import numpy as np
-
-    from randlidar_cli.analysis import spatial
-    from randlidar_cli.cli.common import load_capture, select
-    from randlidar_cli.errors import DataError
-
-    capture = load_capture(file)
-    fixed, scanned = select(capture, [fixed_label, scanned_label])
-    if not np.isclose(fixed.dt, scanned.dt, rtol=1e-9):
-        raise DataError(f"{Path(file).name}: {fixed.label} and {scanned.label} have "
-                        f"different sample intervals")
-    return spatial.position_figures(fixed.samples, scanned.samples, fixed.dt, max_lag,
-                                    noise_var)
-
-
-def _noise_variance(path: str, label: str) -> float:
-    import numpy as np
-
-    from randlidar_cli.cli.common import load_capture, select
-
-    capture = load_capture(path)
-    try:
-        record = select(capture, [label])[0]
-    except KeyError:
-        record = select(capture)[0]
-    return float(np.var(record.samples, dtype=np.float64))
-
-
-def _scan(path: Path, manifest, figures: list, fixed_label, scanned_label, max_lag, bin_width,
-          spacing_factor, spacing, beam_diameter, fixed_position, extra_inputs):
-    import numpy as np
-
-    from randlidar_cli.analysis import spatial
-
-    corr, lag, mean_v, snr = (np.array([f[k] for f in figures], dtype=float)
-                              for k in range(4))
-    fixed_xy = fixed_position or manifest.fixed_m
-    result = spatial.analyse_scan(manifest.xy_m, corr, fixed=fixed_xy, bin_width=bin_width,
-                                  spacing_factor=spacing_factor, spacing=spacing,
-                                  beam_diameter=beam_diameter, mean_intensity=mean_v)
-    return _result(path, manifest, result, corr, lag, mean_v, snr, dict(
-        fixed_label=fixed_label, scanned_label=scanned_label, max_lag_s=max_lag,
-        bin_width_m=bin_width, spacing_factor=spacing_factor, spacing_m=spacing,
-        beam_diameter_m=beam_diameter, fixed_position_given=fixed_xy is not None,
-        noise=str(extra_inputs[0]) if extra_inputs else None), extra_inputs)
-
-
-def _result(path, manifest, res, corr, lag, mean_v, snr, parameters, extra_inputs):
-    import numpy as np
-
-    from randlidar_cli.analysis.spatial import regular_grid
-    from randlidar_cli.results import Curve, Result
-
-    fit = res.fit
-    summary = {
-        "manifest": str(path), "fixed_position_m": list(res.fixed_m),
-        "hwhm_m": fit.hwhm_m, "hwhm_err_m": fit.hwhm_err_m,
-        "channel_width_m": res.channel_width_m, "spacing_m": res.spacing_m,
-        "background": fit.background, "peak": fit.peak,
-        "channels_estimate": res.channels_estimate, "beam_diameter_m": res.beam_diameter_m,
-    }
-    xy = manifest.xy_m
-    positions = {"x_m": xy[:, 0], "y_m": xy[:, 1], "dx_m": xy[:, 0] - res.fixed_m[0],
-                 "dy_m": xy[:, 1] - res.fixed_m[1], "dr_m": res.dr_m, "max_correlation": corr,
-                 "lag_s": lag, "mean_v": mean_v}
-    if np.isfinite(snr).any():
-        positions["snr_db"] = snr
-    prof = res.profile
-    tables = {"positions": positions,
-              "radial": {"centre_m": prof["centre_m"], "dr_m": prof["dr_m"],
-                         "mean": prof["mean"], "sem": prof["sem"], "count": prof["count"]},
-              "fit": {k: np.array([getattr(fit, k)]) for k in (
-                  "amplitude", "amplitude_err", "hwhm_m", "hwhm_err_m", "background",
-                  "background_err")}}
-    width = float(np.median(np.diff(prof["centre_m"]))) if prof["centre_m"].size > 1 else 0.0
-    curves = {}
-    if width > 0 and np.allclose(np.diff(prof["centre_m"]), width):
-        curves["radial_profile"] = Curve(prof["mean"], "", "dr", "m", 0.0, width)
-    r_max = float(res.dr_m.max())
-    curves["radial_fit"] = Curve(fit(np.linspace(0.0, r_max, 201)), "", "dr", "m", 0.0,
-                                 r_max / 200)
-    grid = regular_grid(xy, corr)
-    if grid is not None:
-        values, x0, step, y0, ystep = grid
-        curves["map"] = Curve(values, "", "x", "m", x0, step)
-        parameters = {**parameters, "map_y_start_m": y0, "map_y_step_m": ystep}
-    return Result("spatial", summary, curves, tables, parameters,
-                  [path, *manifest.files, *extra_inputs])
 
 
 def _render(results) -> None:

@@ -11,6 +11,8 @@ gain, scope, noise, ADC; :mod:`.noise` gives the noise its band) -> this module'
 from __future__ import annotations
 
 import os
+import sys
+import types
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -309,3 +311,16 @@ def _scan_truth(cfg, laser: Laser) -> dict:
 
     return scan_truth(cfg, laser)
 
+
+class _CallableModule(types.ModuleType):
+    """This package is also the public ``rl.simulate(scene, out_dir, **params)``
+    (:func:`randlidar_cli.api.simulate.simulate`): ``randlidar_cli.simulate`` is this
+    package as soon as anything imports it, so the one name means both."""
+
+    def __call__(self, scene: str, out_dir, **params):
+        from randlidar_cli.api.simulate import simulate
+
+        return simulate(scene, out_dir, **params)
+
+
+sys.modules[__name__].__class__ = _CallableModule
