@@ -25,8 +25,7 @@ DAMAGED = {"rigol/MSO5074-A.bin": "declared file size 4168 bytes, file has 2336"
 _SKIP = (".txt", ".md")
 #: Real files whose reader is still being written (issue 12): expected to fail, strictly,
 #: so an entry must go as soon as its reader lands.
-NO_READER_YET = {"lecroy-waverunner64xi/lecroy_3.trc", "rigol-wfm/DS1054Z-A.wfm",
-                 "tektronix/T0000CH1.ISF", "tektronix/analog_waveform.wfm"}
+NO_READER_YET = {"rigol-wfm/DS1054Z-A.wfm"}
 
 
 def real_files() -> list[str]:

@@ -1,0 +1,240 @@
+"""Tektronix ``.wfm`` and ``.isf`` readers.
+
+Truth from outside the readers: the MSO64's own CSV export of the same record
+(``analog_waveform.csv`` in tektronix/tm_data_types ``tests/waveforms/``: "Sample
+Interval 4.00000000e-11", "Record Length 50000", "Zero Index 24999.16015625", first row
+``-9.99966406e-07,-1.48e-01``, last row ``9.99993594e-07,1.44e-01``), the ISF preamble's
+own text (``WFI "Ch1, DC coupling, 5.000V/div, 1.000ms/div, 1250000 points"``, ``HDELAY``),
+fields parsed here with ``struct`` at the offsets of Tektronix manual 077-0220, and files
+built to that layout (versions 1-3, big-endian, FastFrame, digital, damaged).
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import randlidar_cli.io as rio
+from randlidar_cli.errors import FormatError
+from randlidar_cli.io import tek_isf, tek_wfm
+
+#: (explicit dim, implicit dim, curve info) offsets by version (manual 077-0220: v2 adds
+#: a 2-byte summary-frame field at 154, v3 widens four view fields by 4 bytes).
+LAYOUT = {1: (166, 478, 790), 2: (168, 480, 792), 3: (168, 488, 808)}
+
+
+def test_real_mso64_wfm_matches_the_scopes_csv(real_captures):
+    path = real_captures / "tektronix/analog_waveform.wfm"
+    data = path.read_bytes()
+    assert data[:10] == b"\x0f\x0f:WFM#003"
+    x, t, c = LAYOUT[3]
+    scale, offset = struct.unpack_from("<dd", data, x)
+    dt, t_off = struct.unpack_from("<dd", data, t)
+    tt_offset = struct.unpack_from("<d", data, c - 20)[0]
+    buffer = struct.unpack_from("<i", data, 16)[0]
+    pre, start, post, stop, end = struct.unpack_from("<5I", data, c + 10)
+    assert (buffer, start, post) == (838, 64, 100064)  # 32 pre-charge points, 50000 data
+
+    w = rio.read(path).waveforms[0]
+    assert rio.read(path).format == "tek-wfm"
+    assert w.raw.dtype == np.dtype("<i2") and w.points == 50_000  # CSV: Record Length
+    assert w.dt == dt == 4e-11  # CSV: Sample Interval
+    # CSV: Zero Index 24999.16015625 -> first time -24999.16015625 * dt = -9.99966406e-07
+    assert w.t0 == pytest.approx(-24999.16015625 * 4e-11, abs=1e-18)
+    assert w.t0 == t_off + tt_offset * dt and tt_offset == pytest.approx(0.83984375)
+    assert f"{w.time[-1]:.8e}" == "9.99993594e-07"  # the CSV's last row
+    assert np.allclose(w.samples[:6], [-0.148, -0.148, -0.152, -0.152, -0.152, -0.152],
+                       atol=1e-7)
+    assert np.allclose(w.samples[-3:], 0.144, atol=1e-7)
+    codes = np.frombuffer(data, "<i2", count=50_000, offset=buffer + start)
+    assert np.array_equal(w.raw, codes)
+    assert np.array_equal(w.samples, (codes * np.float32(scale) + np.float32(offset)))
+    assert w.y_units == "V" and w.label == "Waveform 1"  # the file's label is empty
+
+
+def wfm(version=3, order="<", codes=(1, -2, 3, 4), frames=1, digital=False, pre=2, post=2,
+        scale=0.5, offset=0.25, dt=1e-9, t_off=-2e-9, tt=(0.25,), stamps=((0.0, 100),),
+        fmt_code=0, storage=0, curve_override=None, label=b"CH2") -> bytes:
+    """A .wfm file built at the manual's offsets (``codes``: one frame, or a list)."""
+    x, t, c = LAYOUT[version]
+    end_of_header = c + 30
+    dtype = np.dtype(order + {0: "i2", 6: "u1", 7: "i1", 4: "f4"}[fmt_code])
+    rows = np.atleast_2d(np.asarray(codes)).astype(dtype)
+    n = rows.shape[1]
+    size = dtype.itemsize
+    curve = (0, pre * size, (pre + n) * size, (pre + n + post) * size,
+             (pre + n + post) * size)
+    if curve_override:
+        curve = curve_override
+    head = bytearray(end_of_header)
+    head[0:2] = b"\x0f\x0f" if order == "<" else b"\xf0\xf0"
+    head[2:10] = b":WFM#00%d" % version
+    head[15] = size
+    p = lambda f, o, v: struct.pack_into(order + f, head, o, v)  # noqa: E731
+    tables = (frames - 1) * (24 + 30)
+    p("i", 16, end_of_header + tables)
+    head[40:40 + len(label)] = label
+    p("I", 72, frames - 1)
+    p("i", 78, 1 if frames > 1 else 0)
+    p("I", 114, 1)
+    p("I", 118, 1)
+    p("i", 122, 6 if digital else 2)
+    p("d", x, scale)
+    p("d", x + 8, offset)
+    head[x + 20:x + 21] = b"V"
+    p("i", x + 72, fmt_code)
+    p("i", x + 76, storage)
+    p("d", t, dt)
+    p("d", t + 8, t_off)
+    head[t + 20:t + 21] = b"s"
+    p("i", c - 40, 0)  # base: time
+    struct.pack_into(order + "Iddi", head, c - 24, 0, tt[0], stamps[0][0], stamps[0][1])
+    struct.pack_into(order + "5I", head, c + 10, *curve)
+    extra = b"".join(struct.pack(order + "Iddi", 0, tt[k], *stamps[k])
+                     for k in range(1, frames))
+    extra += b"".join(b"\0" * 10 + struct.pack(order + "5I", *curve)
+                      for _ in range(1, frames))
+    body = b""
+    for row in rows:
+        full = np.concatenate([np.full(pre, 99, dtype), row, np.full(post, 77, dtype)])
+        body += full.astype(dtype).tobytes()
+    return bytes(head) + extra + body
+
+
+def _read(tmp_path: Path, blob: bytes, name: str = "x.wfm"):
+    path = tmp_path / name
+    path.write_bytes(blob)
+    return rio.read(path)
+
+
+@pytest.mark.parametrize("version", [1, 2, 3])
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_versions_and_byte_orders(tmp_path, version, order):
+    capture = _read(tmp_path, wfm(version=version, order=order))
+    (w,) = capture.waveforms
+    assert capture.format == "tek-wfm" and w.label == "CH2"
+    assert w.raw.tolist() == [1, -2, 3, 4]  # pre-charge (99) and post-charge (77) left out
+    assert w.samples.tolist() == [0.75, -0.75, 1.75, 2.25]
+    assert (w.dt, w.t0) == (1e-9, -2e-9 + 0.25e-9)
+
+
+def test_int8_format_of_version_3_only(tmp_path):
+    w = _read(tmp_path, wfm(fmt_code=7, codes=[-128, 127], scale=1.0, offset=0.0))["CH2"]
+    assert w.raw.dtype == np.int8 and w.samples.tolist() == [-128.0, 127.0]
+    with pytest.raises(FormatError, match="sample format code 7 is not supported"):
+        _read(tmp_path, wfm(version=2, fmt_code=7, codes=[1, 2]), "v2.wfm")
+
+
+def test_fastframe_becomes_segments_with_trigger_times(tmp_path):
+    codes = [[1, 2, 3], [4, 5, 6], [7, 8, 9]]
+    blob = wfm(codes=codes, frames=3, tt=(0.25, 0.5, -0.5), scale=1.0, offset=0.0,
+               stamps=((0.1, 100), (0.35, 100), (0.05, 101)))
+    w = _read(tmp_path, blob).waveforms[0]
+    assert w.raw.shape == (3, 3) and w.samples[2].tolist() == [7, 8, 9]
+    assert np.allclose(w.segment_t0, [-2e-9 + 0.25e-9, -2e-9 + 0.5e-9, -2e-9 - 0.5e-9])
+    assert np.allclose(w.time_tags, [0.0, 0.25, 0.95])
+
+
+def test_digital_record_is_logic(tmp_path):
+    w = _read(tmp_path, wfm(digital=True, fmt_code=6, codes=[0, 1, 5, 255]))["CH2"]
+    assert (w.waveform_type, w.raw.dtype, w.y_units) == ("logic", np.uint8, "")
+    assert w.samples.tolist() == [0, 1, 5, 255]
+    assert [(int(v) >> 2) & 1 for v in w.samples] == [0, 0, 1, 1]  # line D2 = bit 2
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    (dict(storage=1), "envelope"),
+    (dict(curve_override=(0, 8, 4, 12, 12)), "curve offsets out of order"),
+    (dict(curve_override=(0, 3, 11, 15, 15)), "not multiples of 2 bytes"),
+    (dict(curve_override=(0, 4, 12, 4000, 4000)), "curve buffer"),
+    (dict(scale=float("nan")), "vertical scale is not finite"),
+    (dict(dt=-1e-9), "must be positive"),
+    (dict(tt=(7.0,)), "tt_offset"),
+])
+def test_damaged_wfm_is_refused(tmp_path, kwargs, message):
+    with pytest.raises(FormatError, match=message):
+        _read(tmp_path, wfm(**kwargs))
+
+
+def test_truncated_real_wfm_is_refused(tmp_path, real_captures):
+    whole = (real_captures / "tektronix/analog_waveform.wfm").read_bytes()
+    for cut in (len(whole) - 200, 900, 700, 12):
+        with pytest.raises(FormatError) as info:
+            _read(tmp_path, whole[:cut], f"cut{cut}.wfm")
+        assert str(info.value).startswith(f"cut{cut}.wfm: ")
+
+
+# ------------------------------------------------------------------------------ .isf
+def test_real_isf_matches_its_own_preamble(real_captures):
+    path = real_captures / "tektronix/T0000CH1.ISF"
+    data = path.read_bytes()
+    curve = data.index(b":CURV #7") + len(b":CURV #7")
+    assert data[curve:curve + 7] == b"1250000"
+    codes = np.frombuffer(data, "i1", count=1_250_000, offset=curve + 7)
+    capture = rio.read(path)
+    assert capture.format == "tek-isf"
+    (w,) = capture.waveforms  # the second (envelope) block is not a record
+    assert w.label == "Ch1" and w.points == 1_250_000 and w.raw.dtype == np.int8
+    # volts = (code - YOFF) * YMULT + YZERO with YMU 200.0000E-3, YOF -500.0000E-3, YZE 0
+    assert np.allclose(w.samples, (codes + 0.5) * 0.2, atol=1e-6)
+    assert w.dt == 8e-9  # XIN; 1.000ms/div x 10 div = 10 ms = 1250000 x 8 ns
+    assert w.points * w.dt == pytest.approx(10 * 1e-3)
+    # XZE 34.6048E-3 = HDELAY 39.6048E-3 - 5 div x 1 ms: the record is centred on HDELAY
+    assert w.t0 == pytest.approx(39.6048e-3 - 5e-3, abs=1e-12)
+    assert 0.3 - 1e-6 <= float(w.samples.min()) and float(w.samples.max()) <= 4.9 + 1e-6
+
+
+def isf(preamble: str, curve: bytes, digits: int | None = None, tail: bytes = b"") -> bytes:
+    n = str(len(curve))
+    return (preamble.encode() + b":CURV #" + str(digits or len(n)).encode() + n.encode()
+            + curve + tail)
+
+
+LONG = (':WFMPRE:BYT_NR 2;BIT_NR 16;ENCDG BIN;BN_FMT RI;BYT_OR LSB;CH2:WFID "Ch2, DC";'
+        'NR_PT 3;PT_FMT Y;XUNIT "s";XINCR 1.0E-9;XZERO -1.0E-9;PT_OFF 1;YUNIT "V";'
+        'YMULT 0.5;YOFF 2.0;YZERO 0.25;')
+
+
+def test_long_keys_lsb_int16_and_pt_off(tmp_path):
+    blob = isf(LONG, np.array([2, 4, -6], "<i2").tobytes(), tail=b"\n")
+    w = _read(tmp_path, blob, "a.isf").waveforms[0]
+    assert w.label == "Ch2" and w.raw.tolist() == [2, 4, -6]
+    assert w.samples.tolist() == [0.25, 1.25, -3.75]  # (code - 2) * 0.5 + 0.25
+    assert (w.dt, w.t0) == (1e-9, -2e-9)  # XZERO - PT_OFF * XINCR
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (("ENCDG BIN", "ENCDG ASC"), "encoding 'ASC'"),
+    (("NR_PT 3", "NR_PT 4"), "curve block is 6 bytes but 4 points"),
+    (("YMULT 0.5", "YMULT 0"), "YMULT is 0"),
+    (("XINCR 1.0E-9", "XINCR nan"), "XINCR is not finite"),
+    (("BYT_NR 2", "BYT_NR 3"), "BYT_N must be within"),
+    (("BN_FMT RI", "BN_FMT FP"), "binary format"),
+    (("YOFF 2.0;", ""), "preamble has no YOF"),
+])
+def test_damaged_isf_is_refused(tmp_path, change, message):
+    blob = isf(LONG.replace(*change), np.array([2, 4, -6], "<i2").tobytes())
+    with pytest.raises(FormatError, match=message):
+        _read(tmp_path, blob, "b.isf")
+
+
+def test_isf_junk_after_the_curve_and_truncation(tmp_path, real_captures):
+    good = isf(LONG, np.array([2, 4, -6], "<i2").tobytes())
+    with pytest.raises(FormatError, match="4 unexpected bytes after the curve"):
+        _read(tmp_path, good + b"junk", "c.isf")
+    whole = (real_captures / "tektronix/T0000CH1.ISF").read_bytes()
+    with pytest.raises(FormatError, match=r"curve \(1250000 points\) needs bytes"):
+        _read(tmp_path, whole[:1_000_000], "cut.isf")
+
+
+def test_probes(tmp_path, real_captures):
+    assert tek_wfm.probe(real_captures / "tektronix/analog_waveform.wfm")
+    assert tek_isf.probe(real_captures / "tektronix/T0000CH1.ISF")
+    assert not tek_wfm.probe(real_captures / "tektronix/T0000CH1.ISF")
+    assert not tek_isf.probe(real_captures / "tektronix/analog_waveform.wfm")
+    other = tmp_path / "x"
+    other.write_bytes(b"\x0f\x0f:WFM#004" + bytes(900))
+    assert not tek_wfm.probe(other)
