@@ -25,7 +25,7 @@ DAMAGED = {"rigol/MSO5074-A.bin": "declared file size 4168 bytes, file has 2336"
 _SKIP = (".txt", ".md")
 #: Real files whose reader is still being written (issue 12): expected to fail, strictly,
 #: so an entry must go as soon as its reader lands.
-NO_READER_YET = {"rigol-wfm/DS1054Z-A.wfm"}
+NO_READER_YET: set[str] = set()
 
 
 def real_files() -> list[str]:
