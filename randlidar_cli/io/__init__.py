@@ -38,7 +38,7 @@ from randlidar_cli.waveform import Capture, Waveform
 # Probe order matters only for formats whose magic could overlap (MATLAB v7.3 files are
 # HDF5 with a 512-byte text preamble; plain HDF5 starts with the HDF5 signature).
 _MODULES = ("keysight_bin", "keysight_h5", "npy", "lecroy_trc", "tek_wfm", "tek_isf",
-            "rigol_wfm", "keysight_csv")
+            "rigol_wfm", "rs_bin", "keysight_csv")
 
 
 def formats() -> list[ModuleType]:

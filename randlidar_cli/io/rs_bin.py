@@ -1,0 +1,192 @@
+"""Rohde & Schwarz RTP/RTO waveform exports: an XML ``.bin`` header and its ``.Wfm.bin``.
+
+Layout (as RigolWFM's ``rohde_schwarz_rtp_wfm_bin.ksy`` and its R&S adapter describe
+it, checked there against the instrument's CSV exports): ``NAME.bin`` is XML, a
+``<Database>`` of ``<Prop Name=… Value=…/>`` items; ``NAME.Wfm.bin`` holds a little-endian
+``uint32`` format code (0 int8, 1 int16, 4 float32, 6 XY double/float) and ``uint32``
+hardware record length, then ``SignalHardwareRecordLength`` rows of one sample per
+exported channel.  Each row's record starts ``LeadingSettlingSamples`` rows in and is
+``RecordLength`` long.  Times: ``XStart + i * (XStop - XStart) / RecordLength``.
+Float samples are volts; integer codes are ``code * StepFactor * VerticalScale /
+NofQuantisationLevels + VerticalOffset - VerticalPosition * VerticalScale`` (per channel
+from the ``MultiChannel…`` items when ``MultiChannelExport`` is on).
+
+Single acquisitions of normal or average traces are read (samples memory-mapped);
+history (several acquisitions) and XY exports are refused.  Either file may be given:
+the XML header is recognised by content, the ``.Wfm.bin`` by its companion XML.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from randlidar_cli.errors import FormatError
+from randlidar_cli.io._binary import (
+    check_span,
+    header_dt,
+    header_float,
+    header_int,
+    header_text,
+    header_time,
+    read_head,
+)
+from randlidar_cli.waveform import Capture, Instrument, Waveform
+
+NAME = "rs-bin"
+EXTENSIONS: tuple[str, ...] = ()  # not written
+_FORMATS = {"eRS_SIGNAL_FORMAT_INT8BIT": (0, "i1"), "eRS_SIGNAL_FORMAT_INT16BIT": (1, "<i2"),
+            "eRS_SIGNAL_FORMAT_FLOAT": (4, "<f4")}
+_MAX_XML = 8 << 20
+_SOURCE = re.compile(r"(?:CH|C)(\d)")
+
+
+def _is_header(head: bytes) -> bool:
+    return head.lstrip().startswith(b"<?xml") and b"<Database" in head and (
+        b"SignalFormat" in head or b"ReferenceCurveAttributes" in head)
+
+
+def header_of(path: Path) -> Path:
+    """The XML header of ``path``: itself, or ``NAME.bin`` for ``NAME.Wfm.bin``."""
+    path = Path(path)
+    if path.name.lower().endswith(".wfm.bin"):
+        return path.with_name(path.name[:-len(".Wfm.bin")] + ".bin")
+    return path
+
+
+def probe(path: Path) -> bool:
+    """True for an R&S XML waveform header, or a ``.Wfm.bin`` beside one."""
+    path = Path(path)
+    try:
+        head = read_head(header_of(path), 4096)
+    except OSError:
+        return False
+    return _is_header(head)
+
+
+def read(path: Path, **options) -> Capture:
+    """Read the channels of an R&S export (give the ``.bin`` or the ``.Wfm.bin``).
+
+    Raises
+    ------
+    FormatError
+        Damaged XML, a missing or inconsistent item, a payload whose format code or
+        length disagrees with the XML, history or XY exports.
+    """
+    path = Path(path)
+    xml_path = header_of(path)
+    data_path = xml_path.with_name(xml_path.name[:-len(".bin")] + ".Wfm.bin") \
+        if xml_path.name.lower().endswith(".bin") else xml_path.with_suffix(".Wfm.bin")
+    try:
+        if xml_path.stat().st_size > _MAX_XML:
+            raise FormatError(xml_path, f"XML header larger than {_MAX_XML >> 20} MiB")
+        root = ET.fromstring(xml_path.read_bytes())
+    except OSError as exc:
+        raise FormatError(xml_path, f"cannot be read ({exc.strerror})") from exc
+    except ET.ParseError as exc:
+        raise FormatError(xml_path, f"damaged XML header ({exc})") from exc
+    props: dict[str, dict[str, str]] = {}
+    for elem in root.iter("Prop"):
+        props.setdefault(elem.attrib.get("Name", ""), elem.attrib)
+
+    def value(key: str) -> str:
+        if key not in props or "Value" not in props[key]:
+            raise FormatError(xml_path, f"XML header has no {key} value")
+        return props[key]["Value"]
+
+    fmt = value("SignalFormat")
+    if fmt not in _FORMATS:
+        raise FormatError(xml_path, f"signal format {fmt} is not supported "
+                                    "(int8, int16 or float)")
+    code, dtype = _FORMATS[fmt]
+    trace = value("TraceType")
+    if trace not in ("eRS_TRACE_TYPE_NORMAL", "eRS_TRACE_TYPE_AVERAGE"):
+        raise FormatError(xml_path, f"trace type {trace} is not supported")
+    if header_int(xml_path, value("NumberOfAcquisitions"), "NumberOfAcquisitions") != 1:
+        raise FormatError(xml_path, "history exports (several acquisitions) are not supported")
+    rows = header_int(xml_path, value("SignalHardwareRecordLength"),
+                      "SignalHardwareRecordLength", low=1, high=2**40)
+    points = header_int(xml_path, value("RecordLength"), "RecordLength", low=1, high=2**40)
+    lead = header_int(xml_path, value("LeadingSettlingSamples"), "LeadingSettlingSamples",
+                      high=2**40)
+    if lead + points > rows:
+        raise FormatError(xml_path, f"LeadingSettlingSamples {lead} + RecordLength {points} "
+                                    f"exceed SignalHardwareRecordLength {rows}")
+    channels = _channels(xml_path, props, value)
+    x_start = header_time(xml_path, value("XStart"), "XStart")
+    x_stop = header_time(xml_path, value("XStop"), "XStop")
+    dt = header_dt(xml_path, (x_stop - x_start) / points, "(XStop - XStart) / RecordLength")
+
+    try:
+        size = data_path.stat().st_size
+        head = read_head(data_path, 8)
+    except OSError as exc:
+        raise FormatError(data_path, f"the samples file cannot be read ({exc.strerror})") \
+            from exc
+    if len(head) < 8:
+        raise FormatError(data_path, "samples file shorter than its 8-byte header")
+    stored_code, stored_rows = struct.unpack("<II", head)
+    if (stored_code, stored_rows) != (code, rows):
+        raise FormatError(data_path, f"header says format {stored_code} and {stored_rows} "
+                                     f"rows, the XML {code} ({fmt}) and {rows}")
+    width = np.dtype(dtype).itemsize * len(channels)
+    check_span(data_path, size, 8, rows * width, f"samples ({rows} rows x {len(channels)} "
+                                                 "channel(s))")
+    if size != 8 + rows * width:
+        raise FormatError(data_path, f"{size - 8 - rows * width} bytes beyond the "
+                                     f"{rows} rows the XML states")
+    table = np.memmap(data_path, dtype=dtype, mode="r", offset=8,
+                      shape=(rows, len(channels)))
+    model = header_text(xml_path, props.get("InstrumentModel", {}).get("Value", ""), "model") \
+        if "InstrumentModel" in props else ""
+    instrument = Instrument(model=model)
+    waveforms = []
+    for k, (label, increment, origin) in enumerate(channels):
+        scale = {} if dtype == "<f4" else {"y_increment": increment, "y_origin": origin}
+        waveforms.append(Waveform(raw=table[lead:lead + points, k], dt=dt, t0=x_start,
+                                  label=label, instrument=instrument, **scale))
+    return Capture(path=path, format=NAME, waveforms=tuple(waveforms))
+
+
+def _channels(path: Path, props: dict, value) -> list[tuple[str, float, float]]:
+    """``[(label, y_increment, y_origin)]`` of the exported channels, in payload order."""
+    levels = header_float(path, value("NofQuantisationLevels"), "NofQuantisationLevels",
+                          low=1.0)
+    step = header_float(path, props.get("VerticalScale", {}).get("StepFactor", "10"),
+                        "VerticalScale StepFactor", low=1e-6)
+
+    def scaling(vscale: float, position: float, offset: float) -> tuple[float, float]:
+        if vscale <= 0:
+            raise FormatError(path, f"vertical scale {vscale!r} V/div")
+        return step * vscale / levels, offset - position * vscale
+
+    if value("MultiChannelExport") != "eRS_ONOFF_ON":
+        label = _label(value("Source"), "CH1")
+        return [(label, *scaling(header_float(path, value("VerticalScale"), "VerticalScale"),
+                                 header_float(path, value("VerticalPosition"),
+                                              "VerticalPosition"),
+                                 header_float(path, value("VerticalOffset"), "VerticalOffset")))]
+    state, source = props.get("MultiChannelExportState", {}), props.get("MultiChannelSource", {})
+    out = []
+    for key in ("I_0", "I_1", "I_2", "I_3"):
+        if state.get(key) != "eRS_ONOFF_ON":
+            continue
+        item = {name: props.get(f"MultiChannel{name}", {}).get(key) for name in
+                ("VerticalScale", "VerticalPosition", "VerticalOffset")}
+        if None in item.values():
+            raise FormatError(path, f"multi-channel export lacks the scale of {key}")
+        out.append((_label(source.get(key, ""), f"CH{len(out) + 1}"), *scaling(
+            *(header_float(path, item[n], f"MultiChannel{n} {key}") for n in
+              ("VerticalScale", "VerticalPosition", "VerticalOffset")))))
+    if not out:
+        raise FormatError(path, "multi-channel export with no channel switched on")
+    return out
+
+
+def _label(source: str, fallback: str) -> str:
+    match = _SOURCE.search(source.replace("eRS_SIGNAL_SOURCE_", ""))
+    return f"CH{match[1]}" if match else fallback
