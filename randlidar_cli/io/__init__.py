@@ -36,8 +36,9 @@ from randlidar_cli.io._binary import check_metadata
 from randlidar_cli.waveform import Capture, Waveform
 
 # Probe order matters only for formats whose magic could overlap (MATLAB v7.3 files are
-# HDF5 with a 512-byte text preamble; plain HDF5 starts with the HDF5 signature).
-_MODULES = ("keysight_bin", "keysight_h5", "npy", "lecroy_trc", "tek_wfm", "tek_isf",
+# HDF5 with a 512-byte text preamble; plain HDF5 starts with the HDF5 signature; the
+# Tektronix HDF5 export is told from Keysight's by its /Data, /Spacing and /StartTime).
+_MODULES = ("keysight_bin", "tek_h5", "keysight_h5", "npy", "lecroy_trc", "tek_wfm", "tek_isf",
             "rigol_wfm", "rs_bin", "keysight_csv")
 
 
