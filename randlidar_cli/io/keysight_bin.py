@@ -238,7 +238,9 @@ def _logic_from_float_counts(path: Path, label: str, raw: np.ndarray) -> np.ndar
     flat_in, flat_out = raw.reshape(-1), out.reshape(-1)
     for start in range(0, flat_in.size, _WRITE_CHUNK):
         block = np.asarray(flat_in[start:start + _WRITE_CHUNK])
-        bad = np.flatnonzero(~((block >= 0) & (block <= 255) & (block == np.floor(block))))
+        with np.errstate(invalid="ignore"):  # NaN and inf are refused below, not warned
+            bad = np.flatnonzero(~((block >= 0) & (block <= 255)
+                                   & (block == np.floor(block))))
         if bad.size:
             raise FormatError(path, f"{label!r}: logic sample {start + int(bad[0])} is "
                                     f"{float(block[bad[0]])!r}, not a whole number 0..255")

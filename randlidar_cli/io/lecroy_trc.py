@@ -41,6 +41,8 @@ from randlidar_cli.waveform import Capture, Instrument, Waveform
 
 NAME = "lecroy-trc"
 EXTENSIONS: tuple[str, ...] = ()  # not written
+#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
+_VOLTS = {"low": -1e30, "high": 1e30}
 TEMPLATES = (b"LECROY_2_3", b"LECROY_1_0")
 WAVEDESC_SIZE = 346
 _PREFIX = re.compile(rb"#9(\d{9})")
@@ -158,8 +160,8 @@ def read(path: Path, **options) -> Capture:
             raise FormatError(path, f"the #9 prefix states {stated} bytes, the file has "
                                     f"{size - o} after it")
 
-    gain = header_float(path, field("f", 156), "VERTICAL_GAIN")
-    offset = header_float(path, field("f", 160), "VERTICAL_OFFSET")
+    gain = header_float(path, field("f", 156), "VERTICAL_GAIN", **_VOLTS)
+    offset = header_float(path, field("f", 160), "VERTICAL_OFFSET", **_VOLTS)
     if gain == 0:
         raise FormatError(path, "VERTICAL_GAIN is 0")
     dt = header_dt(path, field("f", 176), "HORIZ_INTERVAL")

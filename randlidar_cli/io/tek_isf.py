@@ -33,6 +33,8 @@ from randlidar_cli.waveform import Capture, Waveform
 
 NAME = "tek-isf"
 EXTENSIONS: tuple[str, ...] = ()  # not written
+#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
+_VOLTS = {"low": -1e30, "high": 1e30}
 _MAGIC = (b":WFMP", b"WFMP")
 _MAX_PREAMBLE = 8192
 _LONG = {"BYT_NR": "BYT_N", "BIT_NR": "BIT_N", "ENCDG": "ENC", "BN_FMT": "BN_F",
@@ -131,15 +133,16 @@ def read(path: Path, **options) -> Capture:
                                 f"{width} bytes = {points * width}")
     check_span(path, size, start, nbytes, f"curve ({points} points)")
     _check_after(path, start + nbytes, size)
-    ymult = header_float(path, need("YMU"), "YMULT")
+    ymult = header_float(path, need("YMU"), "YMULT", **_VOLTS)
     if ymult == 0:
         raise FormatError(path, "YMULT is 0")
-    yoff = header_float(path, need("YOF"), "YOFF")
-    yzero = header_float(path, fields.get("YZE", "0"), "YZERO")
+    yoff = header_float(path, need("YOF"), "YOFF", **_VOLTS)
+    yzero = header_float(path, fields.get("YZE", "0"), "YZERO", **_VOLTS)
     dt = header_dt(path, need("XIN"), "XINCR")
     pt_off = header_float(path, fields.get("PT_O", "0"), "PT_OFF", low=-2**40, high=2**40)
     t0 = header_time(path, header_float(path, need("XZE"), "XZERO") - pt_off * dt,
                      "time of the first sample")
+    origin = header_float(path, yzero - yoff * ymult, "YZERO - YOFF * YMULT", **_VOLTS)
     dtype = np.dtype(f"{order}{'i' if signed else 'u'}{width}")
     raw = np.memmap(path, dtype=dtype, mode="r", offset=start, shape=(points,))
     wfid = header_text(path, fields.get("WFI", ""), "WFID", max_length=1024)
@@ -148,7 +151,7 @@ def read(path: Path, **options) -> Capture:
         return Capture(path=path, format=NAME, waveforms=(Waveform(
             raw=raw, dt=dt, t0=t0, label=label,
             y_units=header_text(path, fields.get("YUN", "V"), "YUNIT"),
-            y_increment=ymult, y_origin=yzero - yoff * ymult),))
+            y_increment=ymult, y_origin=origin),))
     except ValueError as exc:
         raise FormatError(path, str(exc)) from exc
 

@@ -38,6 +38,8 @@ from randlidar_cli.waveform import Capture, Waveform
 
 NAME = "tek-wfm"
 EXTENSIONS: tuple[str, ...] = ()  # not written
+#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
+_VOLTS = {"low": -1e30, "high": 1e30}
 VERSIONS = {b":WFM#001": 1, b":WFM#002": 2, b":WFM#003": 3}
 _ORDERS = {b"\x0f\x0f": "<", b"\xf0\xf0": ">"}
 #: Explicit-dimension storage formats (6 and 7 exist from version 3).
@@ -130,8 +132,8 @@ def read(path: Path, **options) -> Capture:
     if field("i", at["base"]) != 0:
         raise FormatError(path, "the horizontal base is not time (spectral records are "
                                 "not supported)")
-    scale = header_float(path, field("d", x), "vertical scale")
-    offset = header_float(path, field("d", x + 8), "vertical offset")
+    scale = header_float(path, field("d", x), "vertical scale", **_VOLTS)
+    offset = header_float(path, field("d", x + 8), "vertical offset", **_VOLTS)
     if data_type == _DATA_VECTOR and scale == 0:
         raise FormatError(path, "vertical scale is 0")
     dt = header_dt(path, field("d", t), "horizontal scale (sample interval)")
