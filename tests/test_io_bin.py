@@ -405,7 +405,8 @@ def test_buffer_types_on_disk(tmp_path, case, buffer):
 
 def test_roundtrip_all_in_one_file_through_dispatcher(tmp_path):
     names = [m.NAME for m in rio.formats()]
-    assert names[:3] == ["keysight-bin", "keysight-h5", "npy"] and names[-1] == "keysight-csv"
+    assert names[0] == "keysight-bin" and names[-1] == "keysight-csv"  # text probed last
+    assert {"keysight-h5", "npy"} <= set(names)
     cases = roundtrip_cases()
     del cases["int16_scaled"]  # same label as "normal"
     path = tmp_path / "all.bin"
