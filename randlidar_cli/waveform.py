@@ -377,16 +377,20 @@ class Capture:
 
 
 def record_kind(waveform) -> str:
-    """``"logic"``, ``"digital"`` (uint8), ``"counts"`` (int32) or the waveform type."""
+    """``"logic"``, ``"digital"`` (unscaled uint8), ``"counts"`` (unscaled int32) or the
+    waveform type (analog records, including scaled uint8 codes such as a Rigol DS1000Z's)."""
     if waveform.waveform_type == "logic":
         return "logic"
-    return {"uint8": "digital", "int32": "counts"}.get(str(waveform.raw.dtype),
-                                                       waveform.waveform_type)
+    if not waveform.is_scaled:
+        kind = {"uint8": "digital", "int32": "counts"}.get(str(waveform.raw.dtype))
+        if kind:
+            return kind
+    return waveform.waveform_type
 
 
 def is_analog(waveform) -> bool:
-    """True for analog records (not logic/digital or counts buffers)."""
-    return waveform.waveform_type != "logic" and waveform.raw.dtype not in ("uint8", "int32")
+    """True for analog records (not logic, unscaled digital bytes or counts buffers)."""
+    return record_kind(waveform) not in ("logic", "digital", "counts")
 
 
 def normalise_label(label: str) -> str:

@@ -42,9 +42,11 @@ FAST = settings(max_examples=EXAMPLES, deadline=None,
 
 
 def _candidates() -> list[Path]:
-    files = [p for base in (REAL, ROOT / "sample_data") if base.is_dir()
+    bases = (REAL, ROOT / "sample_data", ROOT / "tests" / "fixtures")  # fixtures: no real file
+    files = [p for base in bases if base.is_dir()
              for p in sorted(base.rglob("*")) if p.is_file() and p.stat().st_size < 5 << 20]
-    return [p for p in files if not p.name.startswith("LICENSE") and p.suffix != ".md"]
+    return [p for p in files if not p.name.startswith("LICENSE")
+            and p.suffix not in (".md", ".py")]
 
 
 def _made(module, directory: Path) -> list[Path]:

@@ -52,6 +52,11 @@ def test_real_ds1054z(real_captures):
         assert np.allclose(w.samples[:3], volts0, atol=5e-6)
         assert np.allclose(w.samples[-2:], volts1, atol=5e-6)
         assert w.instrument.model == "DS1054Z" and w.y_units == "V"
+    # scaled uint8 codes are analog records: analyses take all four by default
+    from randlidar_cli.cli.common import record_kind, select
+
+    assert [w.label for w in select(capture)] == ["CH1", "CH2", "CH3", "CH4"]
+    assert {record_kind(w) for w in capture.waveforms} == {"normal"}
 
 
 def build(mask: int, depth: int, codes: bytes, vdiv=(1.0,) * 4, shift=(0.0,) * 4,

@@ -80,6 +80,7 @@ def file_info(path: str, progress=None, *, dt: float | None, check: bool):
 
 def _table(capture, summary: dict):
     """The records of one capture (with --tsv: the same columns for every file)."""
+    from randlidar_cli.cli.common import record_kind
     from randlidar_cli.cli.tables import Cell, Column, Table, tsv_mode
     from randlidar_cli.report.numbers import quantity_text as q
 
@@ -107,7 +108,7 @@ def _table(capture, summary: dict):
                Cell(w.dt, q(w.sample_rate, "Sa/s", zeros=False)),
                Cell(w.duration, q(w.duration, "s", zeros=False)),
                Cell(w.t0, q(w.t0, "s", zeros=False)), w.y_units or "-",
-               "digital" if w.raw.dtype == "uint8" else w.waveform_type]
+               record_kind(w)]
         if tsv:
             row = [str(capture.path), *row]
         if tsv or not shared:
