@@ -123,13 +123,58 @@ def test_byte_orders_widths_and_prefix(tmp_path, order, comm_type, prefix):
     assert w.label == "C3" and (w.dt, w.t0) == (np.float32(2e-10), -1e-9)
 
 
-def test_lecroy_1_0_does_not_subtract_acq_vert_offset(tmp_path):
-    """ACQ_VERT_OFFSET is in divisions; volts = gain * code - VERTICAL_OFFSET only."""
-    blob = build(template=b"LECROY_1_0", codes=[0, 10, 20], gain=0.5, offset=0.25,
-                 acq_vert_offset=3.0)
-    assert parse(blob)["acq_vert_offset"] == 3.0
+def build_1_0(codes=(0, 10, 20), gain=0.5, offset=0.25, acq_vert_offset=3.0, order="<",
+              comm_type=0, trigtimes=None, segments=0, source=3, user_text=b"") -> bytes:
+    """A LECROY_1_0 file: 320-byte WAVEDESC at that template's own offsets (RigolWFM's
+    ``lecroy_1_0_le_trc.ksy``): block lengths at 36..56, name 56, count 92, subarrays 108,
+    gain 120, offset 124, interval 134, horizontal offset 138, stamp 250, source 296
+    (counted from 1), ACQ_VERT_OFFSET 290."""
+    samples = np.asarray(codes, f"{order}i{1 + comm_type}").tobytes()
+    trig = b"" if trigtimes is None else np.asarray(trigtimes, f"{order}f8").tobytes()
+    d = bytearray(320)
+    d[0:8], d[16:26] = b"WAVEDESC", b"LECROY_1_0"
+    p = lambda fmt, off, v: struct.pack_into(order + fmt, d, off, v)  # noqa: E731
+    p("h", 32, comm_type)
+    p("h", 34, 1 if order == "<" else 0)
+    for off, v in ((36, 320), (40, len(user_text)), (44, len(trig)), (48, len(samples)),
+                   (52, 0)):
+        p("l", off, v)
+    d[56:63] = b"LT374L\0"
+    p("l", 72, 4321)
+    p("l", 92, len(codes))
+    p("l", 108, segments)
+    p("l", 116, 1)
+    p("f", 120, gain)
+    p("f", 124, offset)
+    p("f", 134, 1e-9)
+    p("d", 138, -5e-9)
+    d[154:155] = b"V"
+    struct.pack_into(order + "dbbbbh", d, 250, 7.25, 30, 8, 15, 6, 2003)
+    p("h", 270, 0)
+    p("f", 290, acq_vert_offset)
+    p("h", 296, source)
+    return bytes(d) + user_text + trig + samples
+
+
+@pytest.mark.parametrize("order", ["<", ">"])
+def test_lecroy_1_0_layout_and_vertical_offset(tmp_path, order):
+    """Its own offsets; volts = gain * code - VERTICAL_OFFSET, ACQ_VERT_OFFSET unused."""
+    blob = build_1_0(order=order, user_text=b"note" * 3)
     w = _read(tmp_path, blob).waveforms[0]
-    assert w.samples.tolist() == [-0.25, 4.75, 9.75]
+    assert w.samples.tolist() == [-0.25, 4.75, 9.75]  # not [-3.25, 1.75, 6.75]
+    assert (w.label, w.dt, w.t0) == ("C3", np.float32(1e-9), -5e-9)  # source 3 = C3
+    assert (w.instrument.model, w.instrument.serial) == ("LT374L", "4321")
+    assert (w.instrument.date, w.instrument.time) == ("2003-06-15", "08:30:07.250000")
+    # read with the 2_3 offsets the same bytes would give another record entirely
+    assert struct.unpack_from(order + "l", blob, 116)[0] != 3
+
+
+def test_lecroy_1_0_sequence(tmp_path):
+    times = [[0.0, -5e-9], [2e-3, -5.5e-9]]
+    w = _read(tmp_path, build_1_0(codes=range(6), segments=2, trigtimes=times, gain=1.0,
+                                  offset=0.0, comm_type=1)).waveforms[0]
+    assert w.raw.shape == (2, 3) and w.samples[1].tolist() == [3.0, 4.0, 5.0]
+    assert w.time_tags.tolist() == [0.0, 2e-3] and w.segment_t0.tolist() == [-5e-9, -5.5e-9]
 
 
 def test_user_text_block_and_trace_label(tmp_path):

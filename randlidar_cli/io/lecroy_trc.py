@@ -5,8 +5,9 @@ digits, then the 346-byte ``WAVEDESC`` block, then the blocks whose lengths it s
 in this order: ``USERTEXT``, ``RES_DESC1``, ``TRIGTIME`` (16 bytes a segment: trigger
 time since the first trigger and time of the first point after the trigger, float64
 seconds), ``RIS_TIME``, ``RES_ARRAY1`` and ``WAVE_ARRAY_1`` (int8 or int16 codes, as
-``COMM_TYPE`` says, in the byte order ``COMM_ORDER`` says).  The two templates place
-these fields identically.
+``COMM_TYPE`` says, in the byte order ``COMM_ORDER`` says).  ``LECROY_1_0`` has a
+320-byte WAVEDESC with other offsets (no RIS or reserved blocks; :data:`LAYOUTS`):
+reading it with the 2_3 offsets, as one public reader does, gives wrong values.
 
 Volts are ``VERTICAL_GAIN * code - VERTICAL_OFFSET``; ``ACQ_VERT_OFFSET`` is a display
 offset in divisions and is *not* subtracted (a public reader does, and is wrong by
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import re
 import struct
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +46,51 @@ EXTENSIONS: tuple[str, ...] = ()  # not written
 #: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
 _VOLTS = {"low": -1e30, "high": 1e30}
 TEMPLATES = (b"LECROY_2_3", b"LECROY_1_0")
-WAVEDESC_SIZE = 346
+WAVEDESC_SIZE = 346  # the larger of the two templates' WAVEDESC blocks
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Byte offsets of the WAVEDESC fields read, per template (within the block)."""
+
+    size: int
+    blocks: tuple[str, ...]  # int32 block lengths from byte 36, in file order
+    before_data: tuple[str, ...]  # the blocks between WAVEDESC and WAVE_ARRAY_1
+    name: int
+    number: int
+    label: int
+    count: int
+    subarrays: int
+    sweeps: int
+    gain: int
+    offset: int
+    interval: int
+    horiz_offset: int
+    vert_unit: int
+    stamp: int
+    record_type: int
+    source: int
+    first_source: int  # WAVE_SOURCE of channel 1
+
+
+#: LECROY_2_3 (LeCroy's template, 346 bytes) and the older LECROY_1_0 (320 bytes, other
+#: offsets, no RIS or reserved blocks, WAVE_SOURCE counted from 1).
+LAYOUTS = {
+    b"LECROY_2_3": _Layout(
+        346, ("WAVE_DESCRIPTOR", "USER_TEXT", "RES_DESC1", "TRIGTIME_ARRAY", "RIS_TIME_ARRAY",
+              "RES_ARRAY1", "WAVE_ARRAY_1", "WAVE_ARRAY_2", "RES_ARRAY2", "RES_ARRAY3"),
+        ("USER_TEXT", "RES_DESC1", "TRIGTIME_ARRAY", "RIS_TIME_ARRAY", "RES_ARRAY1"),
+        name=76, number=92, label=96, count=116, subarrays=144, sweeps=148, gain=156,
+        offset=160, interval=176, horiz_offset=180, vert_unit=196, stamp=296,
+        record_type=316, source=344, first_source=0),
+    b"LECROY_1_0": _Layout(
+        320, ("WAVE_DESCRIPTOR", "USER_TEXT", "TRIGTIME_ARRAY", "WAVE_ARRAY_1",
+              "WAVE_ARRAY_2"),
+        ("USER_TEXT", "TRIGTIME_ARRAY"),
+        name=56, number=72, label=76, count=92, subarrays=108, sweeps=116, gain=120,
+        offset=124, interval=134, horiz_offset=138, vert_unit=154, stamp=250,
+        record_type=270, source=296, first_source=1),
+}
 _PREFIX = re.compile(rb"#9(\d{9})")
 #: WAVE_SOURCE codes (others: the trace label, or "Trace").
 _SOURCES = {0: "C1", 1: "C2", 2: "C3", 3: "C4"}
@@ -99,17 +145,18 @@ def read(path: Path, **options) -> Capture:
     path = Path(path)
     try:
         size = path.stat().st_size
-        head = read_head(path, 11 + WAVEDESC_SIZE)
+        head = read_head(path, 11 + WAVEDESC_SIZE)  # room for either template
     except OSError as exc:
         raise FormatError(path, f"cannot be read ({exc.strerror})") from exc
     o = _start(head)
     if o is None or head[o + 16:o + 26] not in TEMPLATES:
         raise FormatError(path, "not a LeCroy .trc file (no WAVEDESC block with template "
                                 "LECROY_2_3 or LECROY_1_0)")
-    if len(head) < o + WAVEDESC_SIZE:
+    lay = LAYOUTS[head[o + 16:o + 26]]
+    if len(head) < o + lay.size:
         raise FormatError(path, f"WAVEDESC block truncated ({len(head) - o} of "
-                                f"{WAVEDESC_SIZE} bytes)")
-    d = head[o:o + WAVEDESC_SIZE]
+                                f"{lay.size} bytes)")
+    d = head[o:o + lay.size]
     order = struct.unpack_from("<h", d, 34)[0]
     if order not in (0, 1) and struct.unpack_from(">h", d, 34)[0] not in (0, 1):
         raise FormatError(path, f"COMM_ORDER {order} is neither HIFIRST (0) nor LOFIRST (1)")
@@ -122,20 +169,18 @@ def read(path: Path, **options) -> Capture:
     if comm_type not in (0, 1):
         raise FormatError(path, f"COMM_TYPE {comm_type} is neither byte (0) nor word (1)")
     width = 1 + comm_type
-    names = ("WAVE_DESCRIPTOR", "USER_TEXT", "RES_DESC1", "TRIGTIME_ARRAY", "RIS_TIME_ARRAY",
-             "RES_ARRAY1", "WAVE_ARRAY_1", "WAVE_ARRAY_2", "RES_ARRAY2", "RES_ARRAY3")
-    blocks = {n: header_int(path, field("l", 36 + 4 * i), n) for i, n in enumerate(names)}
-    if blocks["WAVE_DESCRIPTOR"] < WAVEDESC_SIZE:
+    blocks = {n: header_int(path, field("l", 36 + 4 * i), n) for i, n in enumerate(lay.blocks)}
+    if blocks["WAVE_DESCRIPTOR"] < lay.size:
         raise FormatError(path, f"WAVE_DESCRIPTOR {blocks['WAVE_DESCRIPTOR']} bytes "
-                                f"(at least {WAVEDESC_SIZE})")
+                                f"(at least {lay.size})")
     if blocks["WAVE_ARRAY_2"]:
         raise FormatError(path, f"a second data array ({blocks['WAVE_ARRAY_2']} bytes: "
                                 "extrema or complex data) is not supported")
-    record_type = field("h", 316)
+    record_type = field("h", lay.record_type)
     if record_type not in _PLAIN_RECORDS:
         name = _RECORD_NAMES.get(record_type, f"code {record_type}")
         raise FormatError(path, f"record type {name} is not supported")
-    count = header_int(path, field("l", 116), "WAVE_ARRAY_COUNT")
+    count = header_int(path, field("l", lay.count), "WAVE_ARRAY_COUNT")
     nbytes = blocks["WAVE_ARRAY_1"]
     if count and not nbytes:
         raise FormatError(path, f"declares {count} points and holds none (WAVE_ARRAY_1 is 0)")
@@ -144,7 +189,7 @@ def read(path: Path, **options) -> Capture:
     if nbytes != count * width:
         raise FormatError(path, f"WAVE_ARRAY_1 is {nbytes} bytes but {count} points x "
                                 f"{width} bytes = {count * width}")
-    segments = header_int(path, field("l", 144), "SUBARRAY_COUNT", low=0) or 1
+    segments = header_int(path, field("l", lay.subarrays), "SUBARRAY_COUNT", low=0) or 1
     trigtime = blocks["TRIGTIME_ARRAY"]
     if segments > 1 or trigtime:
         if trigtime != 16 * segments:
@@ -152,7 +197,7 @@ def read(path: Path, **options) -> Capture:
                                     f"segments (16 bytes each = {16 * segments})")
         if count % segments:
             raise FormatError(path, f"{count} points do not divide into {segments} segments")
-    data = o + sum(blocks[n] for n in names[:6])
+    data = o + blocks["WAVE_DESCRIPTOR"] + sum(blocks[n] for n in lay.before_data)
     check_span(path, size, data, nbytes, f"WAVE_ARRAY_1 ({count} points)")
     if o == 11:  # the SCPI prefix states the block length that follows it
         stated = int(head[2:11])
@@ -160,35 +205,36 @@ def read(path: Path, **options) -> Capture:
             raise FormatError(path, f"the #9 prefix states {stated} bytes, the file has "
                                     f"{size - o} after it")
 
-    gain = header_float(path, field("f", 156), "VERTICAL_GAIN", **_VOLTS)
-    offset = header_float(path, field("f", 160), "VERTICAL_OFFSET", **_VOLTS)
+    gain = header_float(path, field("f", lay.gain), "VERTICAL_GAIN", **_VOLTS)
+    offset = header_float(path, field("f", lay.offset), "VERTICAL_OFFSET", **_VOLTS)
     if gain == 0:
         raise FormatError(path, "VERTICAL_GAIN is 0")
-    dt = header_dt(path, field("f", 176), "HORIZ_INTERVAL")
-    t0 = header_time(path, field("d", 180), "HORIZ_OFFSET")
+    dt = header_dt(path, field("f", lay.interval), "HORIZ_INTERVAL")
+    t0 = header_time(path, field("d", lay.horiz_offset), "HORIZ_OFFSET")
     points = count // segments
     dtype = np.dtype(f"{e}i{width}")
     raw = np.memmap(path, dtype=dtype, mode="r", offset=data, shape=(count,))
     time_tags = segment_t0 = None
     if segments > 1:
         raw = raw.reshape(segments, points)
-        start = o + sum(blocks[n] for n in names[:3])
+        ahead = lay.before_data[:lay.before_data.index("TRIGTIME_ARRAY")]
+        start = o + blocks["WAVE_DESCRIPTOR"] + sum(blocks[n] for n in ahead)
         times = np.frombuffer(_read(path, start, trigtime), dtype=f"{e}f8").reshape(-1, 2)
         if not np.isfinite(times).all():
             raise FormatError(path, "TRIGTIME_ARRAY holds a non-finite time")
         time_tags = times[:, 0].astype(np.float64)
         segment_t0 = times[:, 1].astype(np.float64)
-    label = header_text(path, d[96:112], "TRACE_LABEL") or _SOURCES.get(
-        field("h", 344), "Trace")
+    label = header_text(path, d[lay.label:lay.label + 16], "TRACE_LABEL") or _SOURCES.get(
+        field("h", lay.source) - lay.first_source, "Trace")
     try:
         return Capture(path=path, format=NAME, waveforms=(Waveform(
             raw=raw, dt=dt, t0=t0, label=label,
-            y_units=header_text(path, d[196:244], "VERTUNIT"),
+            y_units=header_text(path, d[lay.vert_unit:lay.vert_unit + 48], "VERTUNIT"),
             y_increment=gain, y_origin=-offset,
-            count=header_int(path, field("l", 148), "SWEEPS_PER_ACQ", low=0),
-            instrument=Instrument(model=header_text(path, d[76:92], "INSTRUMENT_NAME"),
-                                  serial=str(field("l", 92)),
-                                  **_trigger_time(path, d, e)),
+            count=header_int(path, field("l", lay.sweeps), "SWEEPS_PER_ACQ", low=0),
+            instrument=Instrument(
+                model=header_text(path, d[lay.name:lay.name + 16], "INSTRUMENT_NAME"),
+                serial=str(field("l", lay.number)), **_trigger_time(d, e, lay.stamp)),
             time_tags=time_tags, segment_t0=segment_t0),))
     except ValueError as exc:
         raise FormatError(path, str(exc)) from exc
@@ -200,9 +246,9 @@ def _read(path: Path, offset: int, n: int) -> bytes:
         return fh.read(n)
 
 
-def _trigger_time(path: Path, d: bytes, e: str) -> dict:
+def _trigger_time(d: bytes, e: str, at: int) -> dict:
     """``date`` (YYYY-MM-DD) and ``time`` (hh:mm:ss.ssssss) of TRIGGER_TIME, if plausible."""
-    seconds, minutes, hours, day, month, year = struct.unpack_from(e + "dbbbbh", d, 296)
+    seconds, minutes, hours, day, month, year = struct.unpack_from(e + "dbbbbh", d, at)
     if not (np.isfinite(seconds) and 0 <= seconds < 61 and 0 <= minutes < 60
             and 0 <= hours < 24 and 1 <= day <= 31 and 1 <= month <= 12 and year > 0):
         return {}
