@@ -65,7 +65,7 @@ def file_info(path: str, progress=None, *, dt: float | None, check: bool):
     from types import SimpleNamespace
 
     from randlidar_cli.capture_info import describe
-    from randlidar_cli.cli.common import load_capture, select
+    from randlidar_cli.cli.common import load_capture, record_kind, select
 
     capture = load_capture(path, **({"dt": dt} if dt else {}))
     if check:
@@ -73,14 +73,13 @@ def file_info(path: str, progress=None, *, dt: float | None, check: bool):
     records = [SimpleNamespace(
         label=w.label, points=w.points, segments=w.segments, dt=w.dt,
         sample_rate=w.sample_rate, duration=w.duration, t0=w.t0, y_units=w.y_units,
-        waveform_type=w.waveform_type, instrument=w.instrument,
+        waveform_type=w.waveform_type, instrument=w.instrument, kind=record_kind(w),
         raw=SimpleNamespace(dtype=w.raw.dtype)) for w in capture.waveforms]
     return describe(capture), SimpleNamespace(path=capture.path, waveforms=records)
 
 
 def _table(capture, summary: dict):
     """The records of one capture (with --tsv: the same columns for every file)."""
-    from randlidar_cli.cli.common import record_kind
     from randlidar_cli.cli.tables import Cell, Column, Table, tsv_mode
     from randlidar_cli.report.numbers import quantity_text as q
 
@@ -108,7 +107,7 @@ def _table(capture, summary: dict):
                Cell(w.dt, q(w.sample_rate, "Sa/s", zeros=False)),
                Cell(w.duration, q(w.duration, "s", zeros=False)),
                Cell(w.t0, q(w.t0, "s", zeros=False)), w.y_units or "-",
-               record_kind(w)]
+               w.kind]
         if tsv:
             row = [str(capture.path), *row]
         if tsv or not shared:
