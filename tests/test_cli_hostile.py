@@ -117,6 +117,9 @@ def test_dash_reads_standard_input(tmp_path: Path, small: Path) -> None:
 
     inputs = load(results)[0].inputs
     assert inputs == [{"path": "-", "sha256": sha256(small)}]
+    piped = subprocess.run(f"cat {small} | {sys.executable} -m randlidar_cli info --json "
+                           "/dev/stdin", shell=True, capture_output=True, timeout=300)
+    assert piped.returncode == 0 and json.loads(piped.stdout)["path"] == "-", piped.stderr
     out = _run("info", "-", stdin=b"hello\n")
     assert out.returncode == 1 and "standard input: not a supported capture format" in _line(out)
     assert not [p for p in Path(os.environ.get("TMPDIR", "/tmp")).glob("randlidar-stdin-*")

@@ -26,8 +26,19 @@ _cache: dict[str, object] = {}
 
 
 def is_stdin(path: str | Path) -> bool:
-    """True for ``-``."""
-    return str(path) == NAME
+    """True for ``-``, and for ``/dev/stdin`` when standard input is a pipe (a pipe has no
+    size and cannot be mapped: ``cat f | randlidar info /dev/stdin`` said "file is empty")."""
+    import stat
+
+    text = str(path)
+    if text == NAME:
+        return True
+    if text in ("/dev/stdin", "/dev/fd/0", "/proc/self/fd/0"):
+        try:
+            return not stat.S_ISREG(os.fstat(0).st_mode)
+        except OSError:
+            return False
+    return False
 
 
 def read(probe, **options) -> Capture:
