@@ -50,6 +50,14 @@ class DataError(RandlidarError):
     """Samples that cannot be analysed (no variance, NaN, too short, ...)."""
 
 
+class OptionError(DataError):
+    """An option value impossible for the data it is applied to (e.g. ``--window``
+    shorter than the analysis needs at the file's sample rate): a usage error, exit
+    status 2; the message names the option."""
+
+    exit_code = 2
+
+
 class ResultsError(RandlidarError):
     """A results file that is not ours, is damaged, or would be overwritten."""
 

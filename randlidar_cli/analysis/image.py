@@ -147,7 +147,7 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
             sw = split_windows(traces[0], points)
             rw = split_windows(traces[1], points)
         except DataError as exc:
-            raise DataError(f"{name}: {exc}") from None
+            raise type(exc)(f"{name}: {exc}") from None
         residual = float(a.residual_s[0] - a.residual_s[1])
         per_segment = sw.shape[0] // np.atleast_2d(a.samples[0]).shape[0]
         start = _window_starts(sw.shape[0], sw.shape[1], per_segment, dt,

@@ -16,7 +16,10 @@ Peak-sidelobe ratio (the paper's definition)::
 ``c_peak`` is the correlation at the peak sample; the background is the gated correlation
 outside the peak's own lobe (first minima / zero crossings on both sides,
 :func:`~randlidar_cli.analysis.peakshape.central_lobe`) and outside the lobes of every
-other detected target.
+other detected target.  A PSL needs a background: when that leaves fewer than
+:data:`MIN_BACKGROUND` lags (a narrow gate holding little but the peak), the background
+is the whole correlated span instead (the gate and the margin beyond it, still outside
+every lobe); fewer still, the PSL is undefined (NaN: not detected).
 """
 
 from __future__ import annotations
@@ -33,6 +36,12 @@ from randlidar_cli.analysis.peakshape import resolved_fwhm
 from randlidar_cli.errors import DataError
 
 Gate = tuple[int, int]
+
+#: Fewest background lags a PSL is computed from.  The std of n Gaussian values has a
+#: relative error of about 1/sqrt(2 n): 32 lags give ~13 % (0.5 dB on the PSL) if they
+#: were independent; neighbouring lags are correlated over the FWHM (a few samples on
+#: the ranging path), so fewer than 32 cannot make 3 std mean anything.
+MIN_BACKGROUND = 32
 
 
 @dataclass
@@ -61,10 +70,21 @@ def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
     return idx[np.argsort(-c[idx], kind="stable")]
 
 
+def _background(in_gate: np.ndarray, lobes: np.ndarray) -> np.ndarray:
+    """The PSL background: gated lags outside ``lobes``, or, when fewer than
+    :data:`MIN_BACKGROUND`, every lag of the curve outside ``lobes``."""
+    inside = in_gate & ~lobes
+    return inside if np.count_nonzero(inside) >= MIN_BACKGROUND else ~lobes
+
+
 def _psl(c: np.ndarray, i: int, background: np.ndarray) -> float:
+    """PSL (dB) against ``c[background]``: -inf for a peak <= 0, NaN (undefined) for a
+    background of fewer than :data:`MIN_BACKGROUND` lags, +inf for a constant one."""
     values = c[background]
-    if values.size < 2 or c[i] <= 0:
-        return -math.inf if c[i] <= 0 else math.inf
+    if c[i] <= 0:
+        return -math.inf
+    if values.size < MIN_BACKGROUND:
+        return math.nan
     spread = float(values.std())
     return 10.0 * math.log10(c[i] / (3.0 * spread)) if spread > 0 else math.inf
 
@@ -149,7 +169,7 @@ def _find(c: np.ndarray, dt: float, threshold_db: float, max_targets: int, gate:
             continue
         trial = lobes.copy()
         trial[lo:hi] = True
-        if kept and (c[i] <= 0 or _psl(c, i, in_gate & ~trial) <= threshold_db):
+        if kept and (c[i] <= 0 or not _psl(c, i, _background(in_gate, trial)) > threshold_db):
             break
         kept.append((i, lo, hi, width))
         lobes = trial
@@ -158,7 +178,7 @@ def _find(c: np.ndarray, dt: float, threshold_db: float, max_targets: int, gate:
         lobes[:] = False
         for _, lo, hi, _ in kept:
             lobes[lo:hi] = True
-        psls = [_psl(c, i, in_gate & ~lobes) for i, *_ in kept]
+        psls = [_psl(c, i, _background(in_gate, lobes)) for i, *_ in kept]
         keep = [k == 0 or p > threshold_db for k, p in enumerate(psls)]
         if all(keep):
             break
@@ -175,7 +195,8 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     ``max_targets=1``; the background standard deviation of the PSL comes from row sums
     (float64) minus the lobe's own sums, so the rows are never copied or masked (equal to
     the direct ``std`` to ~1e-12 relative).  A row without any peak in the gate gives NaN
-    lag, distance, height and FWHM and a PSL of ``-inf`` (not detected).
+    lag, distance, height and FWHM and a PSL of ``-inf`` (not detected); a PSL without
+    a background (fewer than :data:`MIN_BACKGROUND` lags even over the whole span) is NaN.
 
     Parameters
     ----------
@@ -203,10 +224,10 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     mid = c[:, a:b]
     peak = np.where((mid > c[:, a - 1:b - 1]) & (mid > c[:, a + 1:b + 1]), mid,
                     -np.inf).argmax(axis=1) + a
-    background = np.zeros(width, bool)
-    background[g0:g1] = True
-    if exclude is not None:
-        background &= ~np.asarray(exclude, bool)
+    in_gate = np.zeros(width, bool)
+    in_gate[g0:g1] = True
+    others = np.zeros(width, bool) if exclude is None else np.asarray(exclude, bool)
+    background = in_gate & ~others
     cols = np.flatnonzero(~background[g0:g1]) + g0
     gated = c[:, g0:g1]
     total1 = gated.sum(axis=1, dtype=np.float64)
@@ -227,9 +248,9 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             found = _find(curve64, dt, math.inf, 1, (g0, g1))
             if found:
                 j, lo, hi, fw, _ = found[0]
-                mask = background.copy()
-                mask[lo:hi] = False
-                out["psl_db"][row] = _psl(curve64, j, mask)
+                lobes = others.copy()
+                lobes[lo:hi] = True
+                out["psl_db"][row] = _psl(curve64, j, _background(in_gate, lobes))
                 out["height"][row], out["fwhm_s"][row] = curve64[j], fw
                 out["lag_s"][row] = lags_s[j] + corr.peak_offset(curve64, j, method) * dt
             else:
@@ -237,7 +258,7 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             continue
         lo, hi = corr.central_lobe(curve, i)
         out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
-                                            background)
+                                            background, in_gate, others)
         out["height"][row] = height
         out["fwhm_s"][row] = fw
         out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
@@ -247,20 +268,23 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
 
 
 def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,
-                   total2: float, background: np.ndarray) -> float:
-    """:func:`_psl` with the lobe ``lo:hi`` also excluded, from the background's sums."""
+                   total2: float, background: np.ndarray, in_gate: np.ndarray,
+                   others: np.ndarray) -> float:
+    """:func:`_psl` with the lobe ``lo:hi`` also excluded, from the background's sums
+    (``background`` = ``in_gate`` outside the ``others`` lobes)."""
     height = float(curve[i])
     inside = background[lo:hi]
     count = int(background.sum()) - int(inside.sum())
-    if count < 2 or height <= 0:
-        return -math.inf if height <= 0 else math.inf
+    if height <= 0:
+        return -math.inf
     lobe = np.asarray(curve[lo:hi], dtype=np.float64)[inside]
-    mean = (total1 - lobe.sum()) / count
-    var = (total2 - lobe @ lobe) / count - mean * mean
-    if not var > 1e-6 * (mean * mean + 1e-300):   # (near-)constant background: direct
-        mask = background.copy()
-        mask[lo:hi] = False
-        return _psl(np.asarray(curve, dtype=np.float64), i, mask)
+    mean = (total1 - lobe.sum()) / max(count, 1)
+    var = (total2 - lobe @ lobe) / max(count, 1) - mean * mean
+    if count < MIN_BACKGROUND or not var > 1e-6 * (mean * mean + 1e-300):
+        # too few gated lags (wider background) or (near-)constant one: direct
+        lobes = others.copy()
+        lobes[lo:hi] = True
+        return _psl(np.asarray(curve, dtype=np.float64), i, _background(in_gate, lobes))
     return 10.0 * math.log10(height / (3.0 * math.sqrt(var)))
 
 
@@ -269,7 +293,7 @@ def psl_db(c: np.ndarray, i: int, gate: Gate | None = None) -> float:
     c = np.asarray(c, dtype=np.float64)
     g0, g1 = _gate(gate, c.size)
     lo, hi = corr.central_lobe(c, i)
-    mask = np.zeros(c.size, bool)
-    mask[g0:g1] = True
-    mask[lo:hi] = False
-    return _psl(c, i, mask)
+    in_gate, lobe = np.zeros(c.size, bool), np.zeros(c.size, bool)
+    in_gate[g0:g1] = True
+    lobe[lo:hi] = True
+    return _psl(c, i, _background(in_gate, lobe))

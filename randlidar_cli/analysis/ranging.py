@@ -15,7 +15,9 @@ Peak-sidelobe ratio (the paper's definition)::
 
 ``c_peak`` is the correlation at the peak sample and the background is every correlation
 value inside the range gate outside the peak's own lobe (first minima / zero crossings on
-both sides) and outside the lobes of every other detected target.  A target is detected
+both sides) and outside the lobes of every other detected target (fewer than
+``MIN_BACKGROUND`` such lags: the whole correlated span, see
+:mod:`~randlidar_cli.analysis.peaks`).  A target is detected
 when PSL exceeds 3 dB (``threshold_db``).  Peaks, lags, FWHM and PSL are measured on the
 correlation low-passed to the signal's own band, estimated from the data
 (:mod:`~randlidar_cli.analysis.bandlimit`: noise beyond it, white at the sample rate,
@@ -47,13 +49,14 @@ from randlidar_cli.analysis.alignment import (
     lag_gate,
 )
 from randlidar_cli.analysis.peaks import (
+    MIN_BACKGROUND,
     Target,
     find_targets,
     psl_db,
     targets_and_lobes,
     window_peaks,
 )
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import DataError, OptionError
 from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_offset", "corr",
@@ -64,6 +67,11 @@ __all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_off
 #: of the ungated curve, and its FWHM and lobe are measured there (a peak within MARGIN of
 #: the gate edge whose lobe runs past the margin counts as unresolved).
 MARGIN = 64
+
+#: Fewest samples in a window (``--window``) or record: the lags the peak search
+#: correlates (the default gate up to ``N / 2`` and :data:`MARGIN` beyond it) must be
+#: lags the ``N`` samples actually have (``|k| < N``), not the zeros beyond them.
+MIN_WINDOW = 2 * MARGIN
 
 
 @dataclass
@@ -102,6 +110,7 @@ class RangeResult:
     lags_s: np.ndarray | None = None
     correlation: np.ndarray | None = None
     correlation_band_hz: float | None = None
+    psl_undefined_reason: str | None = None
 
     def summary(self) -> dict:
         """The JSON object of ``randlidar range --json`` (without signal/reference); a
@@ -122,19 +131,25 @@ class RangeResult:
                 "windows": self.windows, "detected_windows": self.detected_windows,
                 "precision_m": self.precision_m,
                 "detection_probability": self.detection_probability,
-                "correlation_band_hz": self.correlation_band_hz}
+                "correlation_band_hz": self.correlation_band_hz,
+                **({"psl_undefined_reason": self.psl_undefined_reason}
+                   if self.psl_undefined_reason else {})}
 
 
 def split_windows(x: np.ndarray, points: int | None) -> np.ndarray:
     """Rows of ``points`` consecutive samples (segments: each row split; tail dropped)."""
     rows = np.atleast_2d(x)
     if points is None:
+        if rows.shape[1] < MIN_WINDOW:
+            raise DataError(f"the record ({rows.shape[1]} samples) is shorter than "
+                            f"{MIN_WINDOW} samples: too short for a correlation background")
         return rows
     if points > rows.shape[1]:
         raise DataError(f"the window ({points} samples) is longer than the trace "
                         f"({rows.shape[1]} samples)")
-    if points < 3:
-        raise DataError("the window is shorter than 3 samples")
+    if points < MIN_WINDOW:
+        raise OptionError(f"--window: {points} samples, fewer than {MIN_WINDOW}: too short "
+                          "for a correlation with a background")
     count = rows.shape[1] // points
     return rows[:, :count * points].reshape(-1, points)
 
@@ -265,8 +280,9 @@ def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
 
     A window is detected when its PSL exceeds ``threshold_db``; the pair is detected
     when the mean of the windows' PSLs does (over the windows that have a peak in the
-    gate: a window without one has PSL -inf; one whose gate holds nothing but the peak's
-    lobe, +inf).  Means of lag, distance and FWHM and the
+    gate: a window without one has PSL -inf; one without a background for its PSL, NaN,
+    and when no window has a PSL, ``mean_psl_db`` is NaN and ``psl_undefined_reason``
+    says why).  Means of lag, distance and FWHM and the
     precision (std, ddof 1) are over the detected windows; lag, distance and FWHM are NaN
     when the pair is not detected.  A window counts for the detection probability when
     detected within ``tolerance_m`` of ``truth_m`` (default: the median distance of the
@@ -280,13 +296,16 @@ def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
         for fewer than 2 detected), ``detection_probability`` (None for one window) and
         ``table``: the per-window columns ``lag_s``/``distance_m`` (NaN where not
         detected), ``candidate_distance_m`` (every window's strongest peak), ``psl_db``,
+        ``psl_undefined_reason`` (None unless no window has a PSL),
         ``detected``, ``fwhm_s``.
     """
     psl_w = per["psl_db"]
     n = psl_w.size
     det_w = psl_w > threshold_db
-    peaked = psl_w > -math.inf      # +inf: the gate holds no background, only the peak
-    mean_psl = float(np.mean(psl_w[peaked])) if peaked.any() else -math.inf
+    peaked = psl_w > -math.inf      # NaN (no background, see peaks.MIN_BACKGROUND): out
+    undefined = bool(np.isnan(psl_w).any() and not peaked.any())
+    mean_psl = (float(np.mean(psl_w[peaked])) if peaked.any() else
+                math.nan if undefined else -math.inf)
     detected = bool(mean_psl > threshold_db)
     lag_d, dist_d, fwhm_d = (np.where(det_w, per[k], math.nan)
                              for k in ("lag_s", "distance_m", "fwhm_s"))
@@ -301,11 +320,16 @@ def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
     precision = float(np.std(dist_d[det_w], ddof=1)) if count > 1 else math.nan
     return {"lag_s": mean(lag_d), "distance_m": mean(dist_d), "fwhm_s": mean(fwhm_d),
             "detected": detected, "mean_psl_db": mean_psl, "windows": n,
+            "psl_undefined_reason": _NO_BACKGROUND if undefined else None,
             "detected_windows": count, "precision_m": None if n == 1 else precision,
             "detection_probability": float(hits.mean()) if n > 1 else None,
             "table": {"lag_s": lag_d, "distance_m": dist_d,
                       "candidate_distance_m": per["distance_m"], "psl_db": psl_w,
                       "detected": det_w, "fwhm_s": fwhm_d}}
+
+
+_NO_BACKGROUND = (f"fewer than {MIN_BACKGROUND} correlation lags outside the peak's lobe, "
+                  "in the gate or in the whole correlated span: no background for a PSL")
 
 
 def _window_starts(n: int, points: int, per_segment: int, dt: float, skipped_s: float,

@@ -184,7 +184,7 @@ def pair_errors(s, r, prefix: str = "", *, s_path: str | Path | None = None,
         else:
             message = (f"{Path(s_path).name}: {s.label} / {Path(r_path).name}: {r.label}: "
                        f"{text}")
-        raise DataError(f"{prefix}{message}") from None
+        raise type(exc)(f"{prefix}{message}") from None  # keeps exit 2 of OptionError
 
 
 def noise_record(capture, label: str, channel: str | None = None):

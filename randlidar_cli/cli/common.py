@@ -108,7 +108,7 @@ def channels_of(path: str, progress: Callable[[int, int], None], *, channels: Se
         try:
             results.append(analyse(path, w, within))
         except DataError as exc:
-            raise DataError(with_context(path, w.label, exc)) from None
+            raise type(exc)(with_context(path, w.label, exc)) from None
     return results
 
 
