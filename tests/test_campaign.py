@@ -378,3 +378,60 @@ def test_the_workers_hash_the_inputs_not_the_client(cluster, captures, tmp_path,
     for stored_result, path in zip(stored(tmp_path / "r.h5"), inputs, strict=True):
         (entry,) = stored_result["inputs"]
         assert entry["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def image_captures(tmp_path_factory):
+    """Two small 6-channel captures (4 frames of 50 ns at 128 GS/s, distances known by
+    construction, one channel without echo) and their layout (tests/test_image.py)."""
+    from test_image import make_capture
+
+    root = tmp_path_factory.mktemp("image-campaign")
+    paths = []
+    for seed in (1, 2):
+        (root / str(seed)).mkdir()
+        path, layout = make_capture(root / str(seed), IMAGE_DISTANCES, seed=seed,
+                                    coords=[[0.6e-3 * (i % 3), 0.6e-3 * (i // 3)]
+                                            for i in range(len(IMAGE_DISTANCES))])
+        paths.append(path)
+    return paths, layout
+
+
+IMAGE_DISTANCES = [0.20, 0.23, 0.26, 0.29, 0.32, None]
+
+
+def test_image_on_the_cluster_equals_serial(cluster, image_captures, tmp_path):
+    paths, layout = image_captures
+    args = ("image", *paths, "--layout", layout, "--window", "50ns", "--json")
+    serial = invoke(*args, "-o", tmp_path / "serial.h5")
+    dask = invoke(*args, "-o", tmp_path / "dask.h5", "--scheduler", cluster)
+    assert serial.exit_code == 0 and dask.exit_code == 0, (serial.output, dask.output)
+    assert dask.stdout == serial.stdout  # one line per frame, captures in input order
+    lines = jsonl(dask.stdout)
+    assert len(lines) == 8 and all(x["detected_channels"] == 5 for x in lines)
+    assert_same(stored(tmp_path / "serial.h5"), stored(tmp_path / "dask.h5"))
+    (record,) = stored(tmp_path / "dask.h5")
+    assert [i["path"] for i in record["inputs"]] == [str(p) for p in paths]
+    assert record["tables"]["frames"]["capture"].tolist() == [0] * 4 + [1] * 4
+    median = record["tables"]["channels"]["median_distance_m"]
+    np.testing.assert_allclose(median[:5], IMAGE_DISTANCES[:5], atol=2e-4)  # construction
+    assert np.isnan(median[5])
+
+
+def test_image_failing_capture_is_named_and_the_others_make_the_image(
+        cluster, image_captures, tmp_path):
+    paths, layout = image_captures
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"\x00junk" * 20)
+    args = ("image", paths[0], bad, paths[1], "--layout", layout, "--window", "50ns",
+            "--json")
+    alone = invoke("image", paths[0], paths[1], "--layout", layout, "--window", "50ns",
+                   "--json")
+    for extra in ((), ("--scheduler", cluster)):
+        res = invoke(*args, *extra)
+        assert res.exit_code == 1, res.output
+        assert res.stdout == alone.stdout  # the image of the two good captures
+        errors = res.stderr.strip().splitlines()
+        assert len(errors) == 1 and errors[0].startswith("randlidar: error: bad.h5: "), \
+            res.stderr
+        assert str(res.exception) == "1 of 3 captures failed (errors above)"

@@ -198,17 +198,13 @@ def image(captures: Sequence[str | Path], layout: Layout | str | Path, *,
     **options
         Ranging options of :func:`randlidar_cli.analysis.image.range_pairs`
         (``window_s``, ``min_distance_m``, ``max_distance_m``, ``offset_s``, ``n_group``,
-        ``threshold_db``, ``method``, ``workers``, ...).
+        ``threshold_db``, ``method``, ``workers`` (FFT threads), ...).
 
     Returns
     -------
     ImageResult
     """
-    from randlidar_cli.io.layout import read_layout
-
-    if not isinstance(layout, Layout):
-        layout = read_layout(layout)
-    grid = grid_channels(layout.coords)
+    layout = as_layout(layout)
     paths = [Path(p) for p in captures]
     n = len(layout) * len(paths)
     parts = []
@@ -218,11 +214,33 @@ def image(captures: Sequence[str | Path], layout: Layout | str | Path, *,
                 progress(i * len(layout) + done, n)
 
         parts.append(range_capture(path, layout.pairs, progress=step, **options))
+    return assemble(layout, paths, parts, min_probability=min_probability, **options)
+
+
+def as_layout(layout: Layout | str | Path) -> Layout:
+    """``layout``, read from its CSV when given as a path."""
+    from randlidar_cli.io.layout import read_layout
+
+    return layout if isinstance(layout, Layout) else read_layout(layout)
+
+
+def assemble(layout: Layout, captures: Sequence[str | Path], parts: Sequence[ChannelFrames],
+             *, min_probability: float = 0.5, **options) -> ImageResult:
+    """The image of the captures from their per-capture :func:`.image.range_capture`
+    results (in capture order; computed here or on a cluster's workers).
+
+    ``options`` are the ranging options used, stored as parameters (except ``workers``,
+    the FFT threads, which do not change a number).
+    """
+    if not parts:
+        raise ValueError("an image needs at least one capture")
+    grid = grid_channels(layout.coords)
     frames = concat_frames(parts)
     owner = np.concatenate([np.full(p.psl_db.shape[1], i) for i, p in enumerate(parts)])
     stats = channel_statistics(frames, min_probability)
-    return ImageResult(layout, grid, frames, stats, paths, owner,
-                       {**options, "min_probability": min_probability,
+    stored = {k: v for k, v in options.items() if k != "workers"}
+    return ImageResult(layout, grid, frames, stats, [Path(p) for p in captures], owner,
+                       {**stored, "min_probability": min_probability,
                         "layout_kind": layout.kind})
 
 

@@ -72,7 +72,7 @@ def image(captures: Sequence[str | Path] | str | Path, layout, *,
           max_distance: float | None = None, offset: float = 0.0, group_index: float = 1.0,
           method: str = "gaussian", threshold: float = 3.0, lowpass: float | None = None,
           min_probability: float = 0.5, calibration: Calibration | None = None,
-          workers: int = 1, progress: Progress | None = None, **options: Any
+          threads: int = 1, progress: Progress | None = None, **options: Any
           ) -> ImageAnalysis:
     """Depth images from every channel of a layout, frame by frame (``randlidar image``).
 
@@ -91,7 +91,7 @@ def image(captures: Sequence[str | Path] | str | Path, layout, *,
         A channel is detected (drawn) when detected in at least this fraction of frames.
     calibration : Calibration, optional
         Sets ``tau0`` (instead of ``offset``) and adds its capture to the inputs.
-    workers : int
+    threads : int
         FFT threads.
     progress : callable, optional
         ``progress(pairs done, pairs)``.
@@ -104,15 +104,68 @@ def image(captures: Sequence[str | Path] | str | Path, layout, *,
     ImageAnalysis
         Kind ``"image"``: images ``(frames, ny, nx)``, per-channel tables, the layout and
         provenance (``docs/results.md``).
+
+    See Also
+    --------
+    capture_frames, image_from : the same, one capture per task (``--workers``).
     """
     from randlidar_cli.analysis.image_result import image as run
 
     paths = [captures] if isinstance(captures, str | Path) else list(captures)
+    ranging = ranging_options(window=window, min_distance=min_distance,
+                              max_distance=max_distance, offset=offset,
+                              group_index=group_index, method=method, threshold=threshold,
+                              lowpass=lowpass, calibration=calibration, threads=threads,
+                              **options)
+    res = run(paths, layout, min_probability=min_probability, progress=progress, **ranging)
+    return _analysis(res, paths, layout, calibration, window)
+
+
+def ranging_options(*, window: float | None = None, min_distance: float | None = None,
+                    max_distance: float | None = None, offset: float = 0.0,
+                    group_index: float = 1.0, method: str = "gaussian",
+                    threshold: float = 3.0, lowpass: float | None = None,
+                    calibration: Calibration | None = None, threads: int = 1,
+                    **options: Any) -> dict:
+    """:func:`image`'s options (SI) as :func:`randlidar_cli.analysis.image.range_pairs`
+    keywords, for :func:`capture_frames` and :func:`image_from`."""
     tau0 = offset if calibration is None else calibration.offset_s
-    res = run(paths, layout, min_probability=min_probability, progress=progress,
-              window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
-              offset_s=tau0, n_group=group_index, threshold_db=threshold, method=method,
-              lowpass_hz=lowpass, workers=workers, **options)
+    return dict(window_s=window, min_distance_m=min_distance, max_distance_m=max_distance,
+                offset_s=tau0, n_group=group_index, threshold_db=threshold, method=method,
+                lowpass_hz=lowpass, workers=threads, **options)
+
+
+def capture_frames(path: str | Path, progress: Progress | None = None, *,
+                   pairs: Sequence[tuple[str, str]], options: dict):
+    """One capture's channels ranged frame by frame: the unit of work of ``image`` on a
+    cluster (:func:`randlidar_cli.campaign.run`; relative paths mean the client's
+    directory).
+
+    ``options`` come from :func:`ranging_options`; returns the picklable
+    :class:`~randlidar_cli.analysis.image.ChannelFrames`.
+    """
+    from randlidar_cli.analysis.image import range_capture
+    from randlidar_cli.campaign import local_path
+
+    return range_capture(local_path(path), pairs, progress=progress, **options)
+
+
+def image_from(captures: Sequence[str | Path], parts: Sequence, layout, *,
+               options: dict, min_probability: float = 0.5,
+               calibration: Calibration | None = None, window: float | None = None
+               ) -> ImageAnalysis:
+    """The :func:`image` of the captures from their :func:`capture_frames` results
+    (in capture order), e.g. computed on a cluster's workers."""
+    from randlidar_cli.analysis.image_result import as_layout, assemble
+
+    paths = list(captures)
+    res = assemble(as_layout(layout), paths, parts, min_probability=min_probability,
+                   **options)
+    return _analysis(res, paths, layout, calibration, window)
+
+
+def _analysis(res, paths: list, layout, calibration: Calibration | None,
+              window: float | None) -> ImageAnalysis:
     record = res.to_result()
     if calibration is not None and calibration.source is not None:
         record.inputs.append(Path(calibration.source))

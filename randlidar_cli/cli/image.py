@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from randlidar_cli.cli.options import json_option, output_option
+from randlidar_cli.cli.options import cluster_option, json_option, output_option
 from randlidar_cli.cli.range import PSL_HELP, calibration_from, lowpass_option, ranging_options
 from randlidar_cli.cli.tables import table_options
 
@@ -23,7 +23,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @click.option("--min-probability", type=click.FloatRange(0, 1), default=0.5,
               show_default=True,
               help="A channel is detected (drawn) when detected in this fraction of frames.")
-@click.option("--workers", type=click.IntRange(1, 64), default=1, show_default=True,
+@click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True,
               help="FFT threads.")
 @click.option("--depth", "depth_path", type=click.Path(dir_okay=False),
               help="Draw the median depth image to this .png, .pdf or .svg file.")
@@ -34,10 +34,11 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @json_option
 @table_options
 @output_option
+@cluster_option
 def command(captures, layout, window, min_distance, max_distance, offset, calibrate,
             at_distance, group_index, method, threshold, tolerance, lowpass, min_probability,
-            workers,
-            depth_path, cloud_path, per_channel, as_json, output, force):
+            threads, depth_path, cloud_path, per_channel, as_json, output, force, workers,
+            scheduler):
     """Depth images from the S<k>/R<k> pairs of hundreds of channels.
 
     CAPTURES (globs welcome) are consecutive acquisitions of the layout's channels; every
@@ -48,10 +49,15 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
     per channel; scattered channels are binned (the method is stored and printed).
     -o stores the images (frames, ny, nx), tables and layout; --depth draws the median
     depth; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
+    One task per capture (--workers/--scheduler: on a Dask cluster); a capture that
+    fails is named on stderr and the image is made of the others (exit 1 at the end).
     """
-    from randlidar_cli.api.image import image
+    from functools import partial
+
+    from randlidar_cli.analysis.image_result import as_layout
+    from randlidar_cli.api.image import capture_frames, image_from, ranging_options
+    from randlidar_cli.cli.common import campaign_status, run_campaign
     from randlidar_cli.cli.pairing import expand
-    from randlidar_cli.cli.progress import progress_bar
     from randlidar_cli.errors import DataError
 
     del tolerance   # detection here is per frame (PSL); no distance window applies
@@ -66,10 +72,18 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
                    lowpass=lowpass)
     calibration = calibration_from(calibrate, at_distance, options, (None, None, ()))
     paths = expand(captures)
-    with progress_bar(f"image: {len(paths)} capture(s)") as progress:
-        result = image(paths, layout, offset=offset, calibration=calibration,
-                       min_probability=min_probability, workers=workers, progress=progress,
-                       **options)
+    grid = as_layout(layout)
+    ranging = ranging_options(offset=offset, calibration=calibration, threads=threads,
+                              **options)
+    task = partial(capture_frames, pairs=grid.pairs, options=ranging)
+    outcomes = run_campaign(task, paths, workers=workers, scheduler=scheduler,
+                            description=f"image: {len(paths)} capture(s)")
+    done = [o for o in outcomes if o.ok]
+    if not done:
+        campaign_status(outcomes, "captures")
+    result = image_from([o.item for o in done], [o.value for o in done], layout,
+                        options=ranging, min_probability=min_probability,
+                        calibration=calibration, window=window)
     if output:
         from randlidar_cli import results
 
@@ -85,6 +99,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             echo_json(line)
     else:
         _render(result)
+    campaign_status(outcomes, "captures")
 
 
 #: Columns of the per-channel table (``--tsv``: one row per channel, the --json keys).
