@@ -248,10 +248,11 @@ def test_html_report_embeds_every_figure(results_file, tmp_path, png_size):
         width, height = png_size(base64.b64decode(src.split(",", 1)[1], validate=True))
         assert width > 100 and height > 100
     text = " ".join(parser.text)
-    for number in ("375 MHz", "45 ps", "300 mm", "2.667 ns", "9.50 dB", "randlidar demo",
+    for number in ("375.000 MHz", "45.00 ps", "300.0 mm", "2.667 ns", "9.50 dB",
+                   "randlidar demo",
                    store.sha256(results_file.parent / "capture.bin")):
         assert number in text, number
-    assert "1.2 ns" in text  # a kind without figures still reports its numbers
+    assert "1.200 ns" in text  # a kind without figures still reports its numbers
 
 
 def test_markdown_report_writes_the_pngs_beside_it(tmp_path, png_size):
@@ -268,7 +269,12 @@ def test_markdown_report_writes_the_pngs_beside_it(tmp_path, png_size):
     for link in links:
         width, height = png_size((out.parent / link).read_bytes())
         assert width > 100 and height > 100
-    assert "## 1. sweep" in text and "## 2. autocorr" in text and "| fwhm_s | 45 ps |" in text
+    assert "## 1. sweep" in text and "## 2. autocorr" in text
+    assert "| FWHM | 45.00 ps | `fwhm_s` |" in text  # label, value with unit, --json key
+    # the summary (one row per result, headline numbers) comes before any section
+    assert text.index("| # | command | input | result |") < text.index("## 1. sweep")
+    assert "| [2](#r2) | autocorr |" in text and "FWHM 45.00 ps" in text
+    assert text.index("FWHM 45.00 ps") < text.index("<details>")
     again = CliRunner().invoke(cli, ["report", str(path), "-o", str(out)])
     assert again.exit_code == 1 and "exists already" in str(again.exception)
 

@@ -113,7 +113,7 @@ def test_appending_two_runs_keeps_both(tmp_path):
                              "summary"}
     listing = CliRunner().invoke(cli, ["results", str(path)])
     assert listing.exit_code == 0 and "2 results" in listing.output
-    assert "range" in listing.output and "160 mm" in listing.output
+    assert "range" in listing.output and "distance 160.0 mm" in listing.output
 
 
 KILLED_WRITER = textwrap.dedent("""

@@ -7,11 +7,6 @@ import click
 from randlidar_cli.cli.options import json_option
 from randlidar_cli.cli.tables import table_options
 
-#: Summary keys shown in the listing, first match first (at most three per result).
-HEADLINE = ("distance_m", "precision_m", "mean_psl_db", "psl_db", "fsr_hz", "fwhm_s", "tds",
-            "diagonal_min", "off_diagonal_max", "hwhm_m", "channels_estimate",
-            "slope_cross", "exponent_inc", "exponent_coh", "bandwidth_3db_hz")
-
 
 @click.command(name="results")
 @click.argument("path", type=click.Path(dir_okay=False))
@@ -38,7 +33,7 @@ def command(path: str, as_json: bool) -> None:
                        "summary": r.summary})
         return
     from randlidar_cli.cli.tables import Cell, Column, Table, show
-    from randlidar_cli.report.numbers import value_text
+    from randlidar_cli.report.numbers import HEADLINES, headline
 
     table = Table(f"{Path(path).name}: {len(stored)} result"
                   f"{'' if len(stored) == 1 else 's'}",
@@ -49,12 +44,11 @@ def command(path: str, as_json: bool) -> None:
         names = [Path(i.get("path", "")).name for i in r.inputs]
         inputs = ", ".join(names[:3]) + (f" (+{len(names) - 3} more)" if len(names) > 3
                                          else "") or "—"
-        shown = [k for k in HEADLINE
-                 if isinstance(r.summary.get(k), int | float)][:3]
-        if not shown:  # a sweep or a study: its first curve's extent
-            shown = [k for k, v in r.summary.items() if isinstance(v, list)][:1]
-        figures = "; ".join(f"{k} {value_text(k, r.summary[k])}" for k in shown) or "—"
+        figures = "; ".join(f"{label} {text}" for label, text in
+                            headline(r.kind, r.summary)) or "—"
+        shown = [k for k in HEADLINES.get(r.kind, ()) if k in r.summary]
         table.add_row(r.sequence, r.group,
                       Cell([str(i.get("path", "")) for i in r.inputs], inputs),
-                      Cell(" ".join(f"{k}={r.summary[k]}" for k in shown), figures))
+                      Cell(" ".join(f"{k}={r.summary[k]}" for k in shown
+                                    if not isinstance(r.summary[k], list)), figures))
     show(table)

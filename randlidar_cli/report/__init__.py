@@ -1,8 +1,10 @@
 """Reports of a results file: one self-contained HTML page, or Markdown with PNGs beside it.
 
-Each result becomes one section, in the order the results were written: what was analysed
-(inputs with their SHA-256, the instrument, the dates, the command line), the analysis
-parameters, the numbers of its summary and its figures (:mod:`randlidar_cli.plotting`).
+The page opens with a summary: one row per result (command, input, headline numbers with
+units).  Each result then has a section, in the order the results were written, physics
+first: its numbers (to the precision they have) and its figures with captions
+(:mod:`randlidar_cli.plotting`); what was analysed (inputs with their SHA-256, the
+instrument, the dates, the command line, the parameters) is folded in a ``<details>``.
 The HTML page embeds every figure as a base64 PNG and has no external link, script or
 style sheet: it opens anywhere, offline.  Files are written to a temporary file beside the
 target and renamed, so a killed run leaves no half-written report.
@@ -18,7 +20,7 @@ from randlidar_cli import __version__
 from randlidar_cli.atomic import write_bytes
 from randlidar_cli.errors import ResultsError
 from randlidar_cli.report.inputs import FROM_INPUT, instrument_of, with_excerpts
-from randlidar_cli.report.numbers import rows, value_text
+from randlidar_cli.report.numbers import headline, rows, value_text
 from randlidar_cli.report.render import Section, render_html, render_markdown
 
 __all__ = ["FORMATS", "Section", "instrument_of", "render_html", "render_markdown", "rows",
@@ -57,9 +59,14 @@ def sections(results_path: str | Path) -> list[Section]:
         drawn = [(caption + (FROM_INPUT if result is not stored and "trace" in caption
                              else ""), png)
                  for caption, png in plotting.captioned_png(result)]
+        names = [Path(str(item.get("path", ""))).name for item in stored.inputs]
+        shown = ", ".join(names[:2]) + (f" (+{len(names) - 2} more)" if len(names) > 2
+                                        else "")
         out.append(Section(f"r{i}", f"{i}. {result.kind}" + (f" — {name}" if name else ""),
                            about, inputs, rows(result.parameters), rows(result.summary),
-                           [png for _, png in drawn], [caption for caption, _ in drawn]))
+                           [png for _, png in drawn], [caption for caption, _ in drawn],
+                           kind=result.kind, input_text=name or shown or "—",
+                           headline=headline(result.kind, result.summary)))
     return out
 
 

@@ -121,22 +121,110 @@ def value_text(key: str, value: Any) -> str:
     return str(value)
 
 
+#: How a person names a key's quantity (the key without its unit suffix otherwise).
+LABELS = {"fsr_hz": "FSR", "round_trip_s": "round trip 1/FSR", "rbw_hz": "RBW",
+          "bandwidth_3db_hz": "−3 dB bandwidth", "bandwidth_10db_hz": "−10 dB bandwidth",
+          "bandwidth_80pct_hz": "80%-power bandwidth", "comb_power_fraction":
+          "comb power fraction", "fwhm_s": "FWHM", "axial_resolution_m":
+          "axial resolution c·FWHM/2", "tds": "time-delay signature", "tds_lag_s": "TDS lag",
+          "psl_db": "PSL", "mean_psl_db": "mean PSL of the windows",
+          "psl_averaged_db": "PSL of the averaged correlation", "distance_m": "distance",
+          "candidate_distance_m": "candidate distance", "precision_m": "precision (1σ)",
+          "detection_probability": "P(detection)", "hwhm_m": "HWHM", "hwhm_err_m": "HWHM 1σ",
+          "channels_estimate": "channels", "diagonal_min": "diagonal min",
+          "off_diagonal_max": "off-diagonal max", "snr_db": "SNR", "lag_s": "lag",
+          "resolution_m": "resolution", "frequency_hz": "f", "power_db": "density",
+          "linewidth_hz": "linewidth", "slope_cross": "slope (cross)",
+          "slope_interference": "slope (interference)", "exponent_inc":
+          "exponent (incoherent)", "exponent_coh": "exponent (coherent)"}
+
+#: Headline figures of each result kind, for the report's summary (first found first).
+HEADLINES = {
+    "range": ("distance_m", "candidate_distance_m", "precision_m", "psl_db", "detected"),
+    "spectrum": ("fsr_hz", "round_trip_s", "bandwidth_3db_hz", "flatness"),
+    "autocorr": ("fwhm_s", "axial_resolution_m", "tds"),
+    "crosstalk": ("diagonal_min", "off_diagonal_max"),
+    "sweep": ("snr_db", "precision_m"),
+    "spatial": ("hwhm_m", "channels_estimate"),
+    "interference": ("slope_cross", "slope_interference", "exponent_inc", "exponent_coh"),
+}
+
+
+def label_of(key: str) -> str:
+    """A key's quantity as a person names it: ``"fsr_hz"`` -> ``"FSR"``."""
+    if key in LABELS:
+        return LABELS[key]
+    unit = unit_of(key)
+    suffix = {"s": "_s", "m": "_m", "Hz": "_hz", "dB": "_db", "V": "_v"}.get(unit, "")
+    base = key[: -len(suffix)] if suffix and key.endswith(suffix) else key
+    return base.replace("_", " ")
+
+
+def precise_text(key: str, value: Any, context: dict[str, Any]) -> str:
+    """``value_text`` to the precision the sibling values support: a distance to its
+    ``precision_m``, an HWHM to its ``hwhm_err_m``, a frequency to the ``rbw_hz``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return value_text(key, value)
+    unit = unit_of(key)
+    precision = context.get("precision_m")
+    if key in ("distance_m", "candidate_distance_m") and isinstance(precision, float):
+        return quantity_text(value, "m", uncertainty=precision)
+    if key in ("hwhm_m", "channel_width_m") and isinstance(context.get("hwhm_err_m"), float):
+        return quantity_text(value, "m", uncertainty=context["hwhm_err_m"])
+    if key in ("frequency_hz", "linewidth_hz") and isinstance(context.get("rbw_hz"), float):
+        return quantity_text(value, "Hz", resolution=context["rbw_hz"])
+    if key == "precision_m":
+        return quantity_text(value, "m", digits=2)
+    if key == "fsr_hz":
+        return quantity_text(value, "Hz", digits=6)
+    if unit and unit != "dB":
+        return quantity_text(value, unit, digits=4)
+    return value_text(key, value)
+
+
+def headline(kind: str, summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """``(label, text)`` of a result's headline figures (:data:`HEADLINES`; for another
+    kind, its first three numbers); lists are written as their first-to-last range."""
+    keys = [k for k in HEADLINES.get(kind, ()) if k in summary]
+    if not keys:
+        keys = [k for k, v in summary.items()
+                if isinstance(v, int | float) and not isinstance(v, bool)][:3]
+    out = []
+    for key in keys:
+        value = summary[key]
+        if isinstance(value, list):
+            finite = [v for v in value if isinstance(v, int | float)]
+            if not finite:
+                continue
+            text = (f"{precise_text(key, finite[0], summary)} … "
+                    f"{precise_text(key, finite[-1], summary)}")
+        elif value is None and key in ("candidate_distance_m", "precision_m"):
+            continue
+        else:
+            text = precise_text(key, value, summary)
+        out.append((label_of(key), text))
+    return out
+
+
 def rows(obj: dict[str, Any], limit: int = 10) -> list[tuple[str, str]]:
-    """``(quantity, value)`` rows of a summary or parameters object.
+    """``(key, value)`` rows of a summary or parameters object.
 
     Lists of objects (peaks, targets, side peaks) give one row per item (``peaks [1]``),
-    at most ``limit`` of them; nested objects give ``key.subkey`` rows.
+    at most ``limit`` of them; nested objects give ``key.subkey`` rows; ``notes`` (why a
+    figure is null) are rows of their own.  Values are written to the precision their
+    siblings support (:func:`precise_text`).
     """
     out: list[tuple[str, str]] = []
     for key, value in obj.items():
         if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
             for n, item in enumerate(value[:limit], start=1):
-                text = ", ".join(f"{k} {value_text(k, v)}" for k, v in item.items())
+                text = ", ".join(f"{label_of(k)} {precise_text(k, v, {**obj, **item})}"
+                                 for k, v in item.items())
                 out.append((f"{key} [{n}]", text))
             if len(value) > limit:
                 out.append((key, f"… {len(value) - limit} more"))
         elif isinstance(value, dict):
             out += [(f"{key}.{k}", v) for k, v in rows(value, limit)]
         else:
-            out.append((key, value_text(key, value)))
+            out.append((key, precise_text(key, value, obj)))
     return out

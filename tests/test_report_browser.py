@@ -1,0 +1,126 @@
+"""The ``make demo`` report in a real browser: Debian's headless Chromium.
+
+The report is rendered as ``make demo`` makes it (the bundled sample captures through
+range, crosstalk, spectrum and autocorr), then opened by ``chromium --headless`` at a
+desktop and a phone width.  A copy of the page with a measuring script appended (the
+report itself has no script) writes what the browser laid out into the DOM, read back
+with ``--dump-dom``: nothing wider than the page, every figure decoded, the summary
+before the first section.  Screenshots are kept in ``tests/artifacts/`` for a person.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from randlidar_cli.cli import cli
+
+ROOT = Path(__file__).parents[1]
+SAMPLES = ROOT / "sample_data"
+ARTIFACTS = Path(__file__).parent / "artifacts"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--hide-scrollbars"]
+
+MEASURE = """<script>
+window.addEventListener('load', function () {
+  var w = document.documentElement.clientWidth, over = [];
+  document.querySelectorAll('body *').forEach(function (el) {
+    var r = el.getBoundingClientRect();
+    if (r.width > 0 && (r.right > w + 1 || r.left < -1) && !el.closest('.wide')) {
+      over.push(el.tagName + ' ' + Math.round(r.left) + '..' + Math.round(r.right));
+    }
+  });
+  var imgs = Array.prototype.map.call(document.images, function (im) {
+    return {ok: im.complete && im.naturalWidth > 0, w: im.getBoundingClientRect().width};
+  });
+  var summary = document.getElementById('summary');
+  var first = document.querySelector('section');
+  var out = document.createElement('pre');
+  out.id = 'measurements';
+  out.textContent = JSON.stringify({
+    viewport: w, scroll_width: document.documentElement.scrollWidth, overflowing: over,
+    images: imgs, height: document.documentElement.scrollHeight,
+    summary_rows: summary ? summary.querySelectorAll('tr').length - 1 : 0,
+    summary_first: !!(summary && first &&
+      (summary.compareDocumentPosition(first) & Node.DOCUMENT_POSITION_FOLLOWING) &&
+      summary.getBoundingClientRect().top < first.getBoundingClientRect().top),
+    details_closed: Array.prototype.every.call(document.querySelectorAll('details'),
+      function (d) { return !d.open; }),
+    sections: document.querySelectorAll('section').length});
+  document.body.appendChild(out);
+});
+</script>"""
+
+
+def _have_browser() -> bool:
+    if Path(CHROMIUM).exists():
+        return True
+    if os.environ.get("RANDLIDAR_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"chromium required (RANDLIDAR_REQUIRE_BROWSER=1) but not at {CHROMIUM}")
+    pytest.skip("Debian's chromium is not installed (.ci/run installs it)")
+    return False
+
+
+@pytest.fixture(scope="module")
+def demo_report(tmp_path_factory) -> Path:
+    """The report of the ``make demo`` runs (scripts/demo.sh) on the sample captures."""
+    tmp = tmp_path_factory.mktemp("demo")
+    results = tmp / "results.h5"
+    runs = [["range", SAMPLES / "single/single.bin"],
+            ["range", SAMPLES / "parallel/parallel.bin"],
+            ["crosstalk", SAMPLES / "parallel/parallel.bin"]]
+    for cavity in ("degenerate", "detuned"):
+        capture = SAMPLES / cavity / f"{cavity}.bin"
+        runs += [["spectrum", capture, "--rbw", "10MHz"], ["autocorr", capture]]
+    for args in runs:
+        run = CliRunner().invoke(cli, [*map(str, args), "-o", str(results), "--json"])
+        assert run.exit_code == 0, run.output
+    out = tmp / "report.html"
+    run = CliRunner().invoke(cli, ["report", str(results), "-o", str(out)])
+    assert run.exit_code == 0, run.output
+    return out
+
+
+def _chromium(args: list[str], profile: Path) -> str:
+    out = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
+                         capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout
+
+
+@pytest.mark.parametrize(("width", "name"), [(1280, "report-desktop"), (500, "report-phone")])
+def test_report_in_chromium(demo_report, tmp_path, width, name):
+    _have_browser()
+    page = tmp_path / "measured.html"
+    page.write_text(demo_report.read_text(encoding="utf-8")
+                    .replace("</body>", MEASURE + "</body>"), encoding="utf-8")
+    dom = _chromium([f"--window-size={width},1000", "--virtual-time-budget=10000",
+                     "--dump-dom", page.as_uri()], tmp_path / "profile")
+    found = re.search(r'<pre id="measurements">(.*?)</pre>', dom, re.S)
+    assert found, "the measuring script did not run"
+    m = json.loads(found.group(1).replace("&quot;", '"').replace("&amp;", "&"))
+    assert m["viewport"] <= width
+    assert m["scroll_width"] <= m["viewport"], m  # no horizontal scrolling of the page
+    assert m["overflowing"] == [], m["overflowing"][:10]
+    assert m["sections"] == 8 and m["summary_rows"] == 8  # one summary row per result
+    assert m["summary_first"]
+    assert m["details_closed"]  # provenance folded away
+    # every figure of the page was decoded by the browser (trace + analysis per result)
+    assert len(m["images"]) == demo_report.read_text(encoding="utf-8").count("<img ") >= 14
+    assert all(im["ok"] for im in m["images"]), m["images"]
+    assert all(0 < im["w"] <= m["viewport"] for im in m["images"])
+    # a person looks at this one: kept as a test artefact (tests/artifacts/ is gitignored)
+    ARTIFACTS.mkdir(exist_ok=True)
+    shot = ARTIFACTS / f"{name}.png"
+    _chromium([f"--window-size={width},{min(m['height'], 16000)}",
+               f"--screenshot={shot}", demo_report.as_uri()], tmp_path / "profile2")
+    assert shot.stat().st_size > 10_000
