@@ -112,7 +112,7 @@ def test_detuned_scene_has_no_comb_and_a_small_tds(scenes):
     (degenerate,) = autocorr_json(scenes["degenerate"], "--window", "200ns")
     assert detuned["tds"] < 0.25 * degenerate["tds"]
     assert set(detuned) == {"path", "channel", "fwhm_s", "axial_resolution_m", "side_peaks",
-                            "tds", "tds_lag_s"}
+                            "tds", "tds_lag_s", "notes"}
     assert 0 < detuned["fwhm_s"] < 1e-9
 
 

@@ -223,7 +223,9 @@ def test_simulated_comb_gives_its_fsr_not_a_subharmonic(cavity, name, rbw, fsr):
 def test_simulated_detuned_cavity_is_no_comb(cavity, rbw):
     w = cavity["detuned"]
     fig = sf.analyse(sp.periodogram(w) if rbw is None else sp.averaged_spectrum(w, rbw))
-    assert fig.fsr is None and fig.comb_power_fraction < 0.3
+    # no comb: no comb power fraction either, and the reason is given (issue 14)
+    assert fig.fsr is None and fig.comb_power_fraction is None
+    assert "FSR null" in fig.notes["comb_power_fraction"]
 
 
 def test_spread_beat_notes_are_no_comb():
@@ -231,7 +233,7 @@ def test_spread_beat_notes_are_no_comb():
     w = Waveform(raw=comb_intensity(1 << 19, fs, None), dt=1 / fs)
     fig = sf.analyse(sp.averaged_spectrum(w, rbw=1e6))
     assert fig.fsr is None
-    assert fig.comb_power_fraction < 0.35
+    assert fig.comb_power_fraction is None and "fsr_hz" in fig.notes
 
 
 # ------------------------------------------------------------------ command line
@@ -243,7 +245,7 @@ def test_sine_peak_from_every_format(tmp_path, ext):
     (out,) = spectrum_json(path)
     assert set(out) == {"path", "channel", "rbw_hz", "peaks", "fsr_hz", "round_trip_s",
                         "bandwidth_3db_hz", "bandwidth_10db_hz", "bandwidth_80pct_hz",
-                        "flatness", "comb_power_fraction"}
+                        "flatness", "comb_power_fraction", "notes"}
     assert out["channel"] == "Channel 1" and out["rbw_hz"] == pytest.approx(fs / 20_000)
     assert abs(out["peaks"][0]["frequency_hz"] - f0) < out["rbw_hz"]
     assert set(out["peaks"][0]) == {"frequency_hz", "power_db", "linewidth_hz"}

@@ -82,6 +82,7 @@ class Autocorrelation:
     side_peaks: list[SidePeak] = field(default_factory=list)
     tds: float = math.nan
     tds_lag: float = math.nan
+    notes: dict[str, str] = field(default_factory=dict)
 
     @property
     def lags(self) -> np.ndarray:
@@ -187,18 +188,46 @@ def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 
     full = np.concatenate([c[:0:-1], c])
     width = fwhm(full, k, dt)
     _, hi = central_lobe(full, k)
-    beyond = c[hi - k:]
+    end = lobe_end(c, hi - k)
+    beyond = c[end:]
     side: list[SidePeak] = []
     tds = tds_lag = math.nan
+    notes: dict[str, str] = {}
+    if not math.isfinite(width):
+        notes["fwhm_s"] = (f"C_t does not fall to 1/2 within the {_q(k * dt, 's')} of lags "
+                           "computed: raise --max-lag (or the record is too short)")
     if beyond.size:
         j = int(np.argmax(np.abs(beyond)))
-        tds, tds_lag = float(abs(beyond[j])), (hi - k + j) * dt
+        tds, tds_lag = float(abs(beyond[j])), (end + j) * dt
         found = local_maxima(beyond)
         found = found[beyond[found] >= side_threshold]
+        # a side peak rises out of a dip: half the threshold above the lowest value
+        # between the lobe and it (a wiggle on the lobe's slow decay is no peak)
+        lows = np.minimum.accumulate(beyond)
+        found = found[beyond[found] - lows[found] >= 0.5 * side_threshold]
         keep = np.sort(found[np.argsort(beyond[found])[::-1][:max_side_peaks]])
         for i in keep:
-            at = hi - k + int(i)
+            at = end + int(i)
             shift = peak_offset(c, at, "parabolic") if 0 < at < k else 0.0
             side.append(SidePeak((at + shift) * dt, float(c[at])))
+    else:
+        notes["tds"] = (f"no lag beyond the central lobe within the {_q(k * dt, 's')} "
+                        "computed: raise --max-lag")
     return Autocorrelation(c, dt, windows, window_points, width,
-                           SPEED_OF_LIGHT * width / 2, side, tds, tds_lag)
+                           SPEED_OF_LIGHT * width / 2, side, tds, tds_lag, notes)
+
+
+def lobe_end(c: np.ndarray, first: int) -> int:
+    """Index where the central lobe of a one-sided correlation ends.
+
+    ``first`` is the first minimum or zero crossing (:func:`central_lobe`); when it lies
+    above half maximum (noise on a slowly decaying peak makes early minima), the lobe
+    goes on to the first minimum or zero crossing after the half-maximum crossing.
+    """
+    below = np.flatnonzero(c[: c.size] < 0.5 * c[0])
+    if first >= c.size or not below.size or first >= below[0]:
+        return min(first, c.size)
+    j = int(below[0])
+    while j + 1 < c.size and c[j] > 0 and c[j + 1] < c[j]:
+        j += 1
+    return j

@@ -19,6 +19,12 @@ _CHUNK = 1 << 22
 
 def level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
                     base: float, averages: int) -> float:
+    """The -``db`` bandwidth (Hz); see :func:`level_bandwidth_kind`."""
+    return level_bandwidth_kind(band, df, k0, width, db, base, averages)[0]
+
+
+def level_bandwidth_kind(band: np.ndarray, df: float, k0: int, width: int, db: float,
+                         base: float, averages: int) -> tuple[float, bool]:
     """Width (Hz) from the lowest to the highest frequency where the smoothed band is
     within ``db`` of the reference (:func:`_reference_level`, at most the smoothed
     maximum; the maximum itself when the two differ by more than 5 noise standard
@@ -37,6 +43,14 @@ def level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
         Lower edge when the band's first bin is above the level.
     averages : int
         Periodograms averaged per bin (sets the noise of the smoothed band).
+
+    Returns
+    -------
+    width : float, Hz
+        The bandwidth.
+    lines : bool
+        True when the reference is the smoothed maximum of a spectrum of lines (the
+        smoothed maximum stands more than 5 noise deviations above the continuum's top).
     """
     g = max(1, width // 8)
     coarse = np.add.reduceat(band, np.arange(0, band.size, g), dtype=np.float64)
@@ -64,7 +78,7 @@ def level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
 
     low = base if first == 0 else edge(first, first - 1)
     high = (k0 + band.size - 0.5) * df if last == coarse.size - 1 else edge(last, last + 1)
-    return float(max(high - low, 0.0))
+    return float(max(high - low, 0.0)), bool(lines)
 
 
 def _refine_edge(fine: np.ndarray, x: np.ndarray, level: float, guess: float,

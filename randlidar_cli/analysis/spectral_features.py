@@ -27,13 +27,18 @@ COMB_SLACK = 0.15  #: a larger spacing wins if its excess is within this share o
 _CHUNK = 1 << 22
 
 
+#: False-alarm probability of the peak threshold over a whole band of noise.
+FALSE_PEAKS = 1e-3
+
+
 @dataclass(frozen=True)
 class Peak:
-    """A spectral line: frequency (Hz), density in dB re 1 unit²/Hz, linewidth (Hz)."""
+    """A spectral line: frequency (Hz), density in dB re 1 unit²/Hz, linewidth (Hz;
+    ``None`` when its half-power level is lost in the noise floor)."""
 
     frequency: float
     power_db: float
-    linewidth: float
+    linewidth: float | None
 
 
 @dataclass(frozen=True)
@@ -43,11 +48,12 @@ class SpectrumFigures:
     peaks: list[Peak] = field(default_factory=list)
     fsr: float | None = None
     round_trip: float | None = None
-    bandwidth_3db: float = math.nan
-    bandwidth_10db: float = math.nan
+    bandwidth_3db: float | None = math.nan
+    bandwidth_10db: float | None = math.nan
     bandwidth_80pct: float = math.nan
     flatness: float = math.nan
     comb_power_fraction: float | None = None
+    notes: dict[str, str] = field(default_factory=dict)
 
 
 def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
@@ -111,23 +117,75 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
                         f"than 8 bins of {_q(df, 'Hz')}")
     band = psd[k_lo:k_hi + 1]
     base = fmin if fmin > 0 else 0.0
-    peaks = find_peaks(band, df, k_lo, max(n_peaks, 200))
-    fsr, fraction = comb_spacing(band, df, k_lo, [p.frequency for p in peaks], spectrum.rbw)
-    width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
     averages = spectrum.averages
+    floor = local_floor(band)
+    factor = peak_factor(averages, band.size)
+    peaks = find_peaks(band, df, k_lo, max(n_peaks, 200), floor=floor, factor=factor)
+    notes: dict[str, str] = {}
+    if not peaks:
+        notes["peaks"] = (f"no peak stands {10 * math.log10(factor):.1f} dB above the local "
+                          "noise floor (the level noise alone exceeds once in "
+                          f"{1 / FALSE_PEAKS:.0f} spectra)")
+    elif any(p.linewidth is None for p in peaks[:n_peaks]):
+        notes["linewidth_hz"] = ("null for peaks whose half-power level is below the noise "
+                                 "threshold: their width would be read in the noise")
+    fsr, fraction = comb_spacing(band, df, k_lo, [p.frequency for p in peaks], spectrum.rbw)
+    if fsr is None:
+        fraction = None
+        notes["fsr_hz"] = ("no comb: no spacing puts enough power near its multiples (fewer "
+                           "than 3 harmonics above chance)")
+        notes["comb_power_fraction"] = "null: there is no comb (FSR null) to measure it on"
+    width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
+    bw3, lines = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 3.0, base, averages)
+    bw10, _ = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 10.0, base, averages)
+    if lines and fsr is None:
+        bw3 = bw10 = None
+        notes["bandwidth_3db_hz"] = ("null: a spectrum of isolated lines (no continuum, no "
+                                     "comb) has no -3 dB bandwidth; a line's width is its "
+                                     "linewidth in the peak table")
+        notes["bandwidth_10db_hz"] = "null: a spectrum of isolated lines, as for -3 dB"
     return SpectrumFigures(
         peaks=peaks[:n_peaks], fsr=fsr, round_trip=None if fsr is None else 1.0 / fsr,
-        bandwidth_3db=bandwidth.level_bandwidth(band, df, k_lo, width, 3.0, base, averages),
-        bandwidth_10db=bandwidth.level_bandwidth(band, df, k_lo, width, 10.0, base, averages),
+        bandwidth_3db=bw3, bandwidth_10db=bw10,
         bandwidth_80pct=bandwidth.power_bandwidth(band, df, k_lo, 0.8, base),
-        flatness=bandwidth.flatness(band, averages), comb_power_fraction=fraction)
+        flatness=bandwidth.flatness(band, averages), comb_power_fraction=fraction,
+        notes=notes)
+
+
+def local_floor(band: np.ndarray, blocks: int = 128) -> np.ndarray:
+    """The noise floor under each bin: the median of blocks of ``band.size / blocks``
+    bins (lines occupy few bins of a block, so the median is the floor between them),
+    interpolated linearly between block centres."""
+    size = max(16, band.size // blocks)
+    starts = np.arange(0, band.size, size)
+    medians = np.array([np.median(band[i:i + size]) for i in starts], dtype=np.float64)
+    centres = np.minimum(starts + size / 2, band.size - 1)
+    return np.interp(np.arange(band.size), centres, medians)
+
+
+def peak_factor(averages: int, bins: int) -> float:
+    """How far above the local median a peak must stand (a factor on the density) so
+    that noise alone crosses it with probability :data:`FALSE_PEAKS` over ``bins`` bins:
+    an average of ``N`` periodograms is distributed as chi²(2N)/2N times the mean."""
+    from scipy.stats import chi2
+
+    dof = 2 * max(1, int(averages))
+    return float(chi2.isf(FALSE_PEAKS / max(bins, 1), dof) / chi2.median(dof))
 
 
 def find_peaks(band: np.ndarray, df: float, k0: int, count: int,
-               candidates: int = 4000) -> list[Peak]:
-    """The ``count`` strongest distinct peaks of ``band`` (bin 0 at ``k0 * df``)."""
+               candidates: int = 4000, floor: np.ndarray | None = None,
+               factor: float = 1.0) -> list[Peak]:
+    """The ``count`` strongest distinct peaks of ``band`` (bin 0 at ``k0 * df``).
+
+    With ``floor`` (the local noise floor, same length), only peaks above
+    ``factor * floor`` count, and a peak's linewidth is ``None`` when its half-power
+    level is below that threshold (the crossing would be read in the noise).
+    """
     p = band
     inner = local_maxima(p)
+    if floor is not None:
+        inner = inner[p[inner] > factor * floor[inner]]
     if inner.size > candidates:
         inner = inner[np.argpartition(p[inner], -candidates)[-candidates:]]
     out: list[Peak] = []
@@ -141,8 +199,9 @@ def find_peaks(band: np.ndarray, df: float, k0: int, count: int,
         if min(a, b, c) > 0:
             a, b, c = math.log(a), math.log(b), math.log(c)
             offset = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+        resolved = floor is None or 0.5 * float(p[i]) > factor * float(floor[i])
         out.append(Peak((k0 + i + offset) * df, 10 * math.log10(float(p[i])),
-                        (right - left) * df))
+                        (right - left) * df if resolved else None))
         if len(out) >= count:
             break
     return out

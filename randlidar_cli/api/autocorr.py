@@ -45,6 +45,7 @@ def autocorrelation(waveform: Waveform, max_lag: float = 10e-9, *,
         "fwhm_s": ac.fwhm, "axial_resolution_m": ac.axial_resolution,
         "side_peaks": [{"lag_s": p.lag, "height": p.height} for p in ac.side_peaks],
         "tds": ac.tds, "tds_lag_s": ac.tds_lag,
+        "notes": ac.notes,  # why a figure is null, by its key
     }
     parameters = {"max_lag_s": max_lag, "window_s": window,
                   "window_points": ac.window_points, "windows": ac.windows,

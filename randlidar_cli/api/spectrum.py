@@ -61,6 +61,7 @@ def spectrum(waveform: Waveform, rbw: float | None = None, *, peaks: int = 10,
         "bandwidth_3db_hz": fig.bandwidth_3db, "bandwidth_10db_hz": fig.bandwidth_10db,
         "bandwidth_80pct_hz": fig.bandwidth_80pct, "flatness": fig.flatness,
         "comb_power_fraction": fig.comb_power_fraction,
+        "notes": fig.notes,  # why a figure is null, by its key
     }
     parameters = {"window": spec.window, "nperseg": spec.nperseg,
                   "noverlap": spec.nperseg // 2 if spec.window == "hann" else 0,

@@ -170,6 +170,9 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     from randlidar_cli.api.simulate import simulate
     from randlidar_cli.cli.progress import progress_bar
 
+    if scene != "image":
+        _warn_beyond_record(opts.get("distances") or (), opts.get("group_index") or 1.0,
+                            opts.get("duration") or 1e-6)
     what = "traces" if scene == "image" else "captures"
     with progress_bar(f"simulate {scene}: {what}") as progress:
         truth = simulate(scene, output_dir, seed=seed, fmt=fmt, force=force,
@@ -190,3 +193,20 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     for channel in channels:
         click.echo(f"channel {channel['channel']}: D = {channel['distance_m']:.4g} m, "
                    f"delay = {channel['delay_s'] * 1e9:.5g} ns", err=True)
+
+
+def _warn_beyond_record(distances, group_index: float, duration: float) -> None:
+    """A stderr warning for a target whose round trip 2 n_g D / c is not inside the first
+    half of the record (what ``range`` searches by default): the capture is written, but
+    no ranging of it can find the target."""
+    from randlidar_cli.cli.tables import warn
+    from randlidar_cli.report.numbers import quantity_text as q
+    from randlidar_cli.units import SPEED_OF_LIGHT
+
+    for d in distances:
+        delay = 2 * group_index * d / SPEED_OF_LIGHT
+        if delay >= duration / 2:
+            warn(f"--distance {q(d, 'm', zeros=False)}: the round trip {q(delay, 's')} is not "
+                 f"within half the {q(duration, 's', zeros=False)} record (--duration): range "
+                 f"cannot find this target; use --duration {q(2.2 * delay, 's', digits=2)} "
+                 "or more")
