@@ -128,6 +128,7 @@ LABELS = {"fsr_hz": "FSR", "round_trip_s": "round trip 1/FSR", "rbw_hz": "RBW",
           "comb power fraction", "fwhm_s": "FWHM", "axial_resolution_m":
           "axial resolution c·FWHM/2", "tds": "time-delay signature", "tds_lag_s": "TDS lag",
           "psl_db": "PSL", "mean_psl_db": "mean PSL of the windows",
+          "candidate_psl_db": "candidate PSL", "detected_windows": "detected windows",
           "psl_averaged_db": "PSL of the averaged correlation", "distance_m": "distance",
           "candidate_distance_m": "candidate distance", "precision_m": "precision (1σ)",
           "detection_probability": "P(detection)", "hwhm_m": "HWHM", "hwhm_err_m": "HWHM 1σ",
@@ -140,7 +141,8 @@ LABELS = {"fsr_hz": "FSR", "round_trip_s": "round trip 1/FSR", "rbw_hz": "RBW",
 
 #: Headline figures of each result kind, for the report's summary (first found first).
 HEADLINES = {
-    "range": ("distance_m", "candidate_distance_m", "precision_m", "psl_db", "detected"),
+    "range": ("distance_m", "candidate_distance_m", "precision_m", "mean_psl_db",
+              "detected"),
     "spectrum": ("fsr_hz", "round_trip_s", "bandwidth_3db_hz", "flatness"),
     "autocorr": ("fwhm_s", "axial_resolution_m", "tds"),
     "crosstalk": ("diagonal_min", "off_diagonal_max"),
