@@ -86,7 +86,10 @@ def test_results_store_trace_excerpts_and_crosstalk_lags_in_seconds(tmp_path, ru
             assert trace.attrs["unit"] == "V" and trace.attrs["axis_unit"] == "s"
             assert trace.attrs["axis_start"] == 0.0
             assert trace.attrs["axis_step"] == pytest.approx(dt)
-            assert trace.shape == (round(20e-9 / dt),)  # the first 20 ns
+            if kind == "range":
+                assert trace.shape == (round(20e-9 / dt),)  # the first 20 ns
+            else:  # at least 20 ns, and eight periods/correlation times (issue 14)
+                assert round(20e-9 / dt) <= trace.shape[0] <= 4096
         assert "trace_signal" in groups["range"]
         reference = groups["range"]["trace_reference"][()]
         np.testing.assert_array_equal(reference, io.read(SINGLE).get("R1").samples[:2560])

@@ -120,19 +120,32 @@ def instruments(*waveforms) -> dict[str, str]:
     return out
 
 
+#: A trace excerpt shows this many periods or correlation times.
+EXCERPT_TIMESCALES = 8
+
+
 def channel_record(kind: str, waveform, figures: dict, curves: dict,
-                   parameters: dict) -> Result:
+                   parameters: dict, timescale: float | None = None) -> Result:
     """The record of a per-channel analysis (``spectrum``, ``autocorr``).
 
     The summary starts with ``path`` (the file, or ``None`` for a record made in
-    memory) and ``channel``; the channel's 20 ns excerpt is added as curve ``trace``.
+    memory) and ``channel``; an excerpt of the channel is added as curve ``trace``:
+    20 ns, or :data:`EXCERPT_TIMESCALES` times ``timescale`` (a period, a correlation
+    time) when that is longer, at least 256 and at most 4096 samples.
     """
-    from randlidar_cli.results import trace_excerpt
+    import math
+
+    from randlidar_cli.results import TRACE_EXCERPT_S, trace_excerpt
+
+    duration = TRACE_EXCERPT_S
+    if timescale is not None and math.isfinite(timescale) and timescale > 0:
+        duration = max(duration, EXCERPT_TIMESCALES * timescale)
+    duration = min(max(duration, 256 * waveform.dt), 4096 * waveform.dt)
 
     source = getattr(waveform, "source", None)
     summary = {"path": None if source is None else str(source), "channel": waveform.label,
                **figures}
-    return Result(kind, summary, {**curves, "trace": trace_excerpt(waveform)},
+    return Result(kind, summary, {**curves, "trace": trace_excerpt(waveform, duration)},
                   parameters=parameters, inputs=sources(waveform),
                   instruments=instruments(waveform))
 

@@ -52,7 +52,7 @@ def autocorrelation(waveform: Waveform, max_lag: float = 10e-9, *,
                   "estimator": "biased, per-window mean and variance removed, averaged"}
     curve = Curve(ac.c, "", "lag", "s", 0.0, ac.dt)
     record = channel_record("autocorr", waveform, figures, {"autocorrelation": curve},
-                            parameters)
+                            parameters, timescale=ac.fwhm)
     return AnalysisResult(record, ac, call_text("autocorrelation", waveform,
                                                 max_lag=max_lag, window=window,
                                                 side_threshold=side_threshold))

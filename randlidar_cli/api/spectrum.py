@@ -66,8 +66,14 @@ def spectrum(waveform: Waveform, rbw: float | None = None, *, peaks: int = 10,
     parameters = {"window": spec.window, "nperseg": spec.nperseg,
                   "noverlap": spec.nperseg // 2 if spec.window == "hann" else 0,
                   "averages": spec.averages, "bin_hz": spec.df, "rbw_hz": spec.rbw,
-                  "psd_unit": spec.unit, "power_db_reference": f"1 {spec.unit}"}
+                  "psd_unit": spec.unit, "power_db_reference": f"1 {spec.unit}",
+                  "fmin_hz": fmin, "fmax_hz": fmax}
     psd = Curve(spec.psd, spec.unit, "frequency", "Hz", 0.0, spec.df)
-    record = channel_record("spectrum", waveform, figures, {"psd": psd}, parameters)
+    # the trace excerpt shows several periods of the strongest line (or of the band)
+    scale = (1 / fig.peaks[0].frequency if fig.peaks else
+             1 / fig.bandwidth_80pct if fig.bandwidth_80pct and fig.bandwidth_80pct > 0
+             else None)
+    record = channel_record("spectrum", waveform, figures, {"psd": psd}, parameters,
+                            timescale=scale)
     return AnalysisResult(record, fig, call_text("spectrum", waveform, rbw=rbw, peaks=peaks,
                                                  fmin=fmin, fmax=fmax, smooth=smooth))

@@ -120,9 +120,16 @@ def plotter(plot: str | None) -> Callable[[list, str], None] | None:
     """
     if not plot:
         return None
+    import functools
+
+    import click
+
     from randlidar_cli.plotting import draw
 
-    return draw
+    ctx = click.get_current_context(silent=True)
+    meta = ctx.meta if ctx is not None else {}
+    return functools.partial(draw, dpi=meta.get("randlidar.dpi"),
+                             log_frequency=bool(meta.get("randlidar.log_frequency")))
 
 
 def emit(results: list, *, as_json: bool, output: str | None, force: bool,

@@ -172,7 +172,16 @@ def npy_dt_option(f: Callable) -> Callable:
 
 
 def plot_option(f: Callable) -> Callable:
-    """``--plot FILE.png``: a quick-look figure of the result."""
+    """``--plot FILE.png`` and ``--dpi N``: a figure of the result (the resolution is
+    kept in the click context for :func:`randlidar_cli.cli.common.plotter`)."""
+
+    def keep(ctx: click.Context, param: click.Parameter, value: int | None) -> None:
+        if value is not None:
+            ctx.meta["randlidar.dpi"] = value
+
+    f = click.option("--dpi", type=click.IntRange(30, 1200), default=None, expose_value=False,
+                     callback=keep, help="Resolution of a PNG --plot, dots per inch "
+                                         "[default: 100; 300 for print].")(f)
     return click.option("--plot", type=OutputPath((".png", ".pdf", ".svg"), what="--plot file"),
                         help="Draw the result to this file: PNG, PDF or SVG by extension.")(f)
 

@@ -31,6 +31,10 @@ from randlidar_cli.cli.tables import table_options
               help="Upper edge of the analysed band [default: Nyquist].")
 @click.option("--smooth", type=HERTZ, default=None, metavar="FREQ",
               help="Smoothing for the -3/-10 dB bandwidths [default: band/200].")
+@click.option("--log-frequency", is_flag=True, expose_value=False,
+              callback=lambda ctx, param, value: value and ctx.meta.update(
+                  {"randlidar.log_frequency": True}),
+              help="--plot: logarithmic frequency axis.")
 @npy_dt_option
 @json_option
 @table_options

@@ -88,8 +88,12 @@ def plot_format(path: str | Path) -> str:
     return PLOT_FORMATS[suffix]
 
 
-def draw(results: Sequence, path: str | Path) -> None:
+def draw(results: Sequence, path: str | Path, *, dpi: int | None = None,
+         log_frequency: bool = False) -> None:
     """Write the figures of ``results`` to one file (``--plot FILE``), atomically.
+
+    ``dpi`` sets the PNG resolution (``--dpi``; default 100, 640 × 400 px a figure);
+    ``log_frequency`` draws spectra on a logarithmic frequency axis.
 
     The format follows the extension: PNG (figures stacked top to bottom, pixel for
     pixel, in one image), PDF (one page per figure) or SVG (the figures stacked in one
@@ -101,14 +105,24 @@ def draw(results: Sequence, path: str | Path) -> None:
         When no result has anything to draw, matplotlib is missing, or the extension is
         not .png, .pdf or .svg.
     """
-    from randlidar_cli.atomic import atomic_path
-    from randlidar_cli.errors import RandlidarError
-    from randlidar_cli.plotting._common import pyplot
+    from randlidar_cli.plotting._common import OPTIONS, pyplot
 
     fmt = plot_format(path)
     plt = pyplot()
+    saved = dict(OPTIONS)
+    OPTIONS.update(dpi=dpi, log_frequency=log_frequency)
+    try:
+        _draw(results, Path(path), fmt, plt)
+    finally:
+        OPTIONS.clear()
+        OPTIONS.update(saved)
+
+
+def _draw(results: Sequence, path: Path, fmt: str, plt) -> None:
+    from randlidar_cli.atomic import atomic_path
+    from randlidar_cli.errors import RandlidarError
+
     figs = [fig for result in results for _, fig in figures(result)]
-    path = Path(path)
     if not figs:
         kinds = ", ".join(sorted({r.kind for r in results})) or "no result"
         raise RandlidarError(f"{path.name}: nothing to plot for {kinds}")

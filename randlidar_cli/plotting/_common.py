@@ -19,6 +19,9 @@ from randlidar_cli.units import DISPLAY_PREFIXES
 #: Figure size in inches and resolution in dots per inch of every figure (640 × 400 px).
 SIZE = (6.4, 4.0)
 DPI = 100
+#: Drawing options of the running ``--plot`` (set by :func:`randlidar_cli.plotting.draw`):
+#: ``dpi`` (PNG resolution) and ``log_frequency`` (spectra on a log frequency axis).
+OPTIONS: dict[str, Any] = {}
 
 #: Units that take SI prefixes on an axis (dB, dimensionless values do not).
 _PREFIXABLE = {"s", "Hz", "m", "V", "W", "A"}
@@ -56,12 +59,12 @@ def new_figure(ncols: int = 1, nrows: int = 1, width: float | None = None,
     return fig, axes.ravel()
 
 
-def to_png(fig) -> bytes:
-    """The figure as PNG bytes; the figure is closed."""
+def to_png(fig, fmt: str = "png") -> bytes:
+    """The figure as PNG (or ``fmt``: pdf, svg) bytes; the figure is closed."""
     plt = pyplot()
     buffer = io.BytesIO()
     try:
-        fig.savefig(buffer, format="png", dpi=DPI)
+        fig.savefig(buffer, format=fmt, dpi=OPTIONS.get("dpi") or DPI)
     finally:
         plt.close(fig)
     return buffer.getvalue()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from randlidar_cli.plotting._common import (
+    OPTIONS,
     axis,
     decimate,
     find_curve,
@@ -59,52 +60,93 @@ def trace_figure(result):
 
 
 def spectrum_figure(result):
-    """RF power spectrum in dB against frequency, the FSR comb and the strongest peaks.
+    """RF power spectrum: the density in dB re 1 V²/Hz against frequency, the FSR comb
+    and the strongest peaks, up to where the spectrum meets its noise floor.
 
-    Uses the curve ``spectrum`` (or ``psd``, or the first curve on a hertz axis).
-    Returns ``None`` when there is none.
+    Uses the curve ``spectrum`` (or ``psd``, or the first curve on a hertz axis).  The
+    frequency axis ends at the analysed band's ``fmax_hz`` when one was given, else a
+    little beyond the last frequency standing above the floor (:func:`upper_frequency`);
+    logarithmic with ``--log-frequency``.  Returns ``None`` when there is no spectrum.
     """
     curve = find_curve(result, ("spectrum", "psd", "power_spectrum"), axis_unit="Hz")
     if curve is None:
         return None
     s = result.summary
+    parameters = getattr(result, "parameters", {}) or {}
     f = axis(curve)
     p = np.asarray(curve.values, dtype=float).reshape(-1, f.size)[0]
     if "dB" in (curve.unit or ""):
-        db, ylabel = p, f"power ({curve.unit})"
+        db, ylabel = p, f"PSD ({curve.unit})"
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
             db = 10 * np.log10(np.maximum(p, np.finfo(float).tiny))
-        unit = curve.unit.replace("^2", "²")
-        ylabel = f"power (dB re 1 {unit})" if unit else "power (dB)"
-    fscale, funit = prefix(f, "Hz")
+        unit = (curve.unit or "").replace("^2", "²")
+        ylabel = f"PSD (dB re 1 {unit})" if unit else "PSD (dB)"
+    log_f = bool(OPTIONS.get("log_frequency"))
+    lo = float(parameters.get("fmin_hz") or 0.0)
+    hi = number(parameters.get("fmax_hz"))
+    if not np.isfinite(hi):
+        hi = upper_frequency(f, db, [number(pk.get("frequency_hz"))
+                                     for pk in s.get("peaks") or []])
+    inside = (f >= lo) & (f <= hi) & ((f > 0) if log_f else True)
+    if inside.sum() < 2:
+        inside = np.ones(f.size, bool)
+    fi, dbi = f[inside], db[inside]
+    fscale, funit = prefix(fi, "Hz")
     fig, (ax,) = new_figure()
-    xs, ys = decimate(f, db, mode="max")
+    xs, ys = decimate(fi, dbi, mode="max")
     ax.plot(xs / fscale, ys, lw=0.7, color="C0")
-    floor = np.nanpercentile(db, 1) if db.size else 0.0
-    ax.set_ylim(bottom=max(floor - 5, np.nanmax(db) - 80) if db.size else None)
+    if dbi.size:
+        floor = np.nanpercentile(dbi, 1)
+        ax.set_ylim(bottom=max(floor - 5, np.nanmax(dbi) - 80), top=np.nanmax(dbi) + 5)
     fsr = number(s.get("fsr_hz"))
-    if np.isfinite(fsr) and fsr > 0 and f.size:
-        k = np.arange(1, int(f[-1] // fsr) + 1)
+    if np.isfinite(fsr) and fsr > 0 and fi.size:
+        k = np.arange(max(1, int(np.ceil(fi[0] / fsr))), int(fi[-1] // fsr) + 1)
         for i, fk in enumerate(k[:200] * fsr):
             ax.axvline(fk / fscale, color="C3", ls=":", lw=0.8, alpha=0.6,
                        label="FSR multiples" if i == 0 else None)
-        ax.text(0.98, 0.95, f"FSR = {fmt(fsr, 'Hz')}\nround trip = "
-                f"{fmt(number(s.get('round_trip_s', 1 / fsr)), 's')}",
+        ax.text(0.98, 0.95, f"FSR = {fmt(fsr, 'Hz', 5)}\nround trip = "
+                f"{fmt(number(s.get('round_trip_s', 1 / fsr)), 's', 4)}",
                 transform=ax.transAxes, ha="right", va="top", fontsize="small",
                 bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     peaks = [number(pk.get("frequency_hz")) for pk in s.get("peaks") or []]
-    peaks = [fp for fp in peaks if np.isfinite(fp)]
+    peaks = [fp for fp in peaks if np.isfinite(fp) and fi.size and fi[0] <= fp <= fi[-1]]
     if peaks and f.size > 1:
         idx = np.clip(np.rint((np.array(peaks) - f[0]) / (f[1] - f[0])).astype(int),
                       0, f.size - 1)
         ax.plot(f[idx] / fscale, db[idx], "v", color="C1", ms=5, label="strongest peaks")
+    if log_f:
+        ax.set_xscale("log")
+    else:
+        ax.set_xlim(left=fi[0] / fscale if lo > 0 else 0.0, right=fi[-1] / fscale)
     ax.set_xlabel(label("frequency", funit))
     ax.set_ylabel(ylabel)
+    rbw = number(s.get("rbw_hz"))
+    if np.isfinite(rbw):
+        ax.text(0.02, 0.97, f"RBW {fmt(rbw, 'Hz')}", transform=ax.transAxes,
+                fontsize="small", color="0.3", va="top")
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower left", fontsize="small")
+        ax.legend(loc="upper center", fontsize="small")
     ax.set_title(f"RF spectrum — {title(result)}".rstrip(" —"), fontsize="medium")
     return fig
+
+
+def upper_frequency(f: np.ndarray, db: np.ndarray, peaks=()) -> float:
+    """Where the spectrum meets its noise floor: 15% beyond the last frequency whose
+    peak-held density stands 6 dB above the floor (the median of the top tenth of the
+    band) and beyond the last reported peak; the whole band when that is near its end."""
+    if f.size < 16:
+        return float(f[-1]) if f.size else 0.0
+    xs, ys = decimate(f, db, points=2000, mode="max")
+    tail = ys[-max(4, ys.size // 10):]
+    floor = float(np.nanmedian(tail))
+    spread = float(np.nanstd(tail))
+    above = np.flatnonzero(ys > floor + max(6.0, 3 * spread))
+    edge = float(xs[above[-1]]) if above.size else float(f[-1])
+    finite = [fp for fp in peaks if np.isfinite(fp)]
+    edge = max([edge, *finite])
+    top = 1.15 * edge
+    return float(f[-1]) if top >= 0.8 * f[-1] else top
 
 
 def autocorr_figure(result):
@@ -144,10 +186,13 @@ def autocorr_figure(result):
         near = np.abs(lag) <= 4 * fwhm
         if near.sum() >= 2:
             iscale, iunit = prefix(4 * fwhm, "s")
-            zoom.plot(lag[near] / iscale, c[near], ".-", lw=0.8, ms=3, color="C0")
-            lo = -fwhm / 2 if lag[0] < 0 else 0.0
-            zoom.plot([lo / iscale, fwhm / 2 / iscale], [0.5, 0.5], "|-", color="C3", lw=1.2,
-                      label="FWHM")
+            x, y = lag[near], c[near]
+            if lag[0] >= 0:  # one-sided curve: C_t(-Δt) = C_t(Δt) drawn for the full peak
+                x, y = np.concatenate([-x[:0:-1], x]), np.concatenate([y[:0:-1], y])
+            zoom.plot(x / iscale, y, ".-", lw=0.8, ms=3, color="C0")
+            # the bar spans the full width at half maximum, -FWHM/2 to +FWHM/2
+            zoom.plot([-fwhm / 2 / iscale, fwhm / 2 / iscale], [0.5, 0.5], "|-", color="C3",
+                      lw=1.2, ms=10, label="FWHM")
             zoom.set_xlabel(label("lag Δt", iunit))
             zoom.legend(loc="upper right", fontsize="small")
     zoom.set_title("central peak", fontsize="medium")

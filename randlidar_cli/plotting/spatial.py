@@ -161,7 +161,9 @@ def interference_figure(result):
     if not panels:
         return None
     fig, axes = new_figure(ncols=len(panels), width=4.4 * len(panels), height=3.9)
+    letters = iter("abc")  # panels lettered in the order drawn: (a), (b), (c)
     for ax, panel in zip(axes, panels, strict=True):
+        letter = f"({next(letters)})"
         if panel == "snr":
             for key, style, name in (("auto_vs_snr", "ks-", r"$I_\alpha\star I_\alpha$"),
                                      ("cross_vs_snr", "o:", r"$I_\alpha\star I_\beta$"),
@@ -174,7 +176,7 @@ def interference_figure(result):
             ax.set_xlabel("SNR (dB)")
             ax.set_ylabel("maximal correlation")
             ax.set_ylim(-0.05, 1.1)
-            ax.set_title("(c) correlations vs detection SNR", fontsize="medium")
+            ax.set_title(f"{letter} correlations vs detection SNR", fontsize="medium")
         elif panel == "T":
             tscale, tunit = prefix(t, "s")
             _loglog_fit(ax, t / tscale, array(s.get("cross")), number(s.get("slope_cross")),
@@ -184,7 +186,8 @@ def interference_figure(result):
                         r"$I_\alpha\star I_{\alpha,\beta}$", array(s.get("interference_sem")))
             ax.set_xlabel(label("accumulation time T", tunit))
             ax.set_ylabel("maximal correlation")
-            ax.set_title("(d) decay with accumulation time", fontsize="medium")
+            ax.set_title(f"{letter} decay with accumulation time", fontsize="medium")
+            _sparse_log_ticks(ax.xaxis, t[np.isfinite(t) & (t > 0)] / tscale)
         else:
             _loglog_fit(ax, m, array(s.get("inc")), number(s.get("exponent_inc")), "C2",
                         r"$I_\alpha\star I_{inc}$", array(s.get("inc_sem")), "exponent")
@@ -193,12 +196,27 @@ def interference_figure(result):
             from matplotlib.ticker import NullFormatter
 
             ok = m[np.isfinite(m) & (m > 0)]
-            ax.set_xticks(ok, [f"{v:g}" for v in ok])
+            _sparse_log_ticks(ax.xaxis, ok)
             ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xlabel("overlapping channels M")
             ax.set_ylabel("maximal correlation")
-            ax.set_title("growth with channel count", fontsize="medium")
+            ax.set_title(f"{letter} growth with channel count", fontsize="medium")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="x-small")
         ax.grid(alpha=0.3, which="both")
     return fig
+
+
+def _sparse_log_ticks(axis, values: np.ndarray, most: int = 6) -> None:
+    """Label at most ``most`` of the data's abscissae on a log axis, spread evenly in
+    log (all of them ran together when there were many); no minor labels."""
+    from matplotlib.ticker import NullFormatter
+
+    values = np.unique(values[np.isfinite(values) & (values > 0)])
+    if values.size == 0:
+        return
+    if values.size > most:
+        wanted = np.geomspace(values[0], values[-1], most)
+        values = np.unique([values[np.argmin(np.abs(np.log(values / w)))] for w in wanted])
+    axis.set_ticks(values, [f"{v:.3g}" for v in values])
+    axis.set_minor_formatter(NullFormatter())
