@@ -49,6 +49,20 @@ SCOPE_ORDER = 4
 #: 233 ps), the overshoot 8 %.  ``--detector-order 1`` gives the single-pole RC response.
 DETECTOR_ORDER = 3
 
+#: The spectra of detection noise (:mod:`.noise` draws them).
+NOISE_BANDS = ("detector", "scope", "white")
+
+#: The sentence ``truth.json`` writes beside ``detection.noise_band``.
+NOISE_BAND_DEFINITIONS = {
+    "detector": "Gaussian noise shaped by the photodetector response, then the scope "
+                "filter (the amplifier's own noise, band-limited like the signal), scaled "
+                "to the SNR's standard deviation after shaping",
+    "scope": "white Gaussian noise through the scope filter only, scaled to the SNR's "
+             "standard deviation after shaping",
+    "white": "white Gaussian noise at the ADC sample rate, up to its Nyquist frequency "
+             "(the paper's simulation)",
+}
+
 
 @dataclass(frozen=True)
 class DetectionParams:
@@ -75,7 +89,7 @@ class DetectionParams:
         ADC full scale (peak to peak); ``None`` chooses it from the trace.
     noise_band : str
         Spectrum of the detection noise: ``"detector"``, ``"scope"`` or ``"white"``
-        (:data:`randlidar_cli.simulate.noise.NOISE_BANDS`).
+        (:data:`NOISE_BANDS`).
     snr_definition : str
         What the SNR in dB counts (:data:`SNR_DEFINITIONS`): ``"fluctuation"`` (the
         appendix: band-limited fluctuation std over noise std, 20 log10), ``"mean"``
@@ -110,8 +124,6 @@ class DetectionParams:
         out["scope_response"] = (f"Butterworth low-pass, order {SCOPE_ORDER}"
                                  if self.scope_bandwidth_hz else "off")
         out["volts_per_unit_intensity"] = self.volts_per_intensity
-        from randlidar_cli.simulate.noise import NOISE_BAND_DEFINITIONS
-
         out["noise_band_definition"] = NOISE_BAND_DEFINITIONS.get(self.noise_band, "")
         return out
 

@@ -23,20 +23,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from randlidar_cli.simulate.detection import SCOPE_ORDER, DetectionParams, settle_filters
-
-NOISE_BANDS = ("detector", "scope", "white")
-
-#: The sentence ``truth.json`` writes beside ``detection.noise_band``.
-NOISE_BAND_DEFINITIONS = {
-    "detector": "Gaussian noise shaped by the photodetector response, then the scope "
-                "filter (the amplifier's own noise, band-limited like the signal), scaled "
-                "to the SNR's standard deviation after shaping",
-    "scope": "white Gaussian noise through the scope filter only, scaled to the SNR's "
-             "standard deviation after shaping",
-    "white": "white Gaussian noise at the ADC sample rate, up to its Nyquist frequency "
-             "(the paper's simulation)",
-}
+from randlidar_cli.simulate.detection import (  # noqa: F401  (NOISE_BAND*: re-exported)
+    NOISE_BAND_DEFINITIONS,
+    NOISE_BANDS,
+    SCOPE_ORDER,
+    DetectionParams,
+    settle_filters,
+)
 
 
 def noise_filters(params: DetectionParams, band: str | None = None) -> list[tuple[float, int]]:

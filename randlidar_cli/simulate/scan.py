@@ -23,17 +23,17 @@ from __future__ import annotations
 import numpy as np
 
 from randlidar_cli.simulate import TraceSpec
-from randlidar_cli.simulate.laser import Laser, Term
-from randlidar_cli.simulate.modes import mode_order
-from randlidar_cli.simulate.scenes import (
+from randlidar_cli.simulate.config import (
     Job,
     Output,
     SceneConfig,
-    _channel,
-    _ext,
-    _snr_tag,
     channel_positions,
+    channel_record,
+    file_extension,
+    snr_tag,
 )
+from randlidar_cli.simulate.laser import Laser, Term
+from randlidar_cli.simulate.modes import mode_order
 
 BEAM_PROFILE_DEFINITION = (
     "true: Channel 2 keeps the physical mean intensity I(r)/I(r_fixed), "
@@ -91,12 +91,13 @@ def scan_jobs(cfg: SceneConfig, laser: Laser) -> list[Job]:
             weights = weights * np.sqrt(level)[:, None]
         traces = []
         for i, label in enumerate(("Channel 1", "Channel 2")):
-            info = {**_channel(cfg, laser, positions, i), "channel": i + 1,
+            info = {**channel_record(cfg, laser, positions, i), "channel": i + 1,
                     "role": "fixed" if i == 0 else "scanned", "delay_s": 0.0,
                     "mean_intensity": float(level[i])}
             traces.append(TraceSpec(label, [[Term(weights[i])]], info))
         t_start = k * cfg.points / cfg.sample_rate_hz
-        outputs = [Output(f"scan_{k:03d}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0, 1], [snr, snr],
+        outputs = [Output(f"scan_{k:03d}{snr_tag(cfg, snr)}{file_extension(cfg)}",
+                          [0, 1], [snr, snr],
                           {"offset_m": [float(dx), float(dy)],
                            "x_m": float(positions[1, 0]), "y_m": float(positions[1, 1]),
                            "fixed_x_m": float(fixed[0]), "fixed_y_m": float(fixed[1]),

@@ -32,102 +32,38 @@ square grid of 0.6 mm (detector plane) nearest the axis.  Echo delays are
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
-from randlidar_cli.errors import RandlidarError
 from randlidar_cli.simulate import TraceSpec, available_memory, render_plan
-from randlidar_cli.simulate.detection import SNR_DEFINITIONS, DetectionParams
-from randlidar_cli.simulate.laser import Laser, LaserParams, Term
-from randlidar_cli.simulate.modes import grid_positions, ring_positions
-from randlidar_cli.simulate.noise import NOISE_BANDS
+from randlidar_cli.simulate.config import (  # noqa: F401  (re-exported: the scene API)
+    DEGENERATE_SPREAD,
+    FIG5_DURATION,
+    FIG5_SNRS,
+    GRID_SPACING_M,
+    MAX_CHANNELS,
+    SCENES,
+    SCOPE_CAP,
+    Job,
+    Output,
+    SceneConfig,
+    SimulationError,
+    channel_positions,
+    channel_record,
+    file_extension,
+    snr_tag,
+)
+from randlidar_cli.simulate.detection import (  # noqa: F401  (re-exported)
+    NOISE_BANDS,
+    SNR_DEFINITIONS,
+    DetectionParams,
+)
+from randlidar_cli.simulate.laser import Laser, LaserParams, Term  # noqa: F401
 from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
+from randlidar_cli.simulate.scan import scan_jobs
 from randlidar_cli.units import SPEED_OF_LIGHT
 from randlidar_cli.units import format_quantity as _q
-
-SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5")
-#: fig5's SNR steps (dB) when none are given: one capture each, as the ND filters did.
-FIG5_SNRS = tuple(float(v) for v in range(-4, 13))
-#: fig5's capture length: 100 windows of 200 ns (the paper's 100 measurements).
-FIG5_DURATION = 20e-6
-DEGENERATE_SPREAD = 0.02
-MAX_CHANNELS = 300
-GRID_SPACING_M = 0.6e-3
-SCOPE_CAP = 0.4
-
-
-class SimulationError(RandlidarError):
-    """Options that describe no simulation this program can run (caught before work)."""
-
-
-@dataclass(frozen=True)
-class SceneConfig:
-    """Everything a scene needs (SI units).  ``None`` spread: the scene's default."""
-
-    scene: str
-    seed: int = 0
-    laser: LaserParams = field(default_factory=LaserParams)
-    spread: float | None = None
-    detection: DetectionParams = field(default_factory=DetectionParams)
-    sample_rate_hz: float = 128e9
-    duration_s: float = 1e-6
-    snr_db: tuple[float | None, ...] = (20.0,)
-    reference_snr_db: float | None = None
-    channels: int | None = None
-    distances_m: tuple[float, ...] = ()
-    positions_m: tuple[tuple[float, float], ...] = ()
-    magnification: float = 6.7
-    radius_w0: float = 2.9
-    attenuation_db: float = 0.7
-    group_index: float = 1.0
-    isolation: bool = True
-    coherent: bool = True
-    scan_step_m: float = 0.2e-3
-    scan_extent_m: float = 0.6e-3
-    beam_profile: bool = False
-    noise_at_centre: bool = False
-    fmt: str = "bin"
-
-    @property
-    def points(self) -> int:
-        """Samples per trace."""
-        return int(round(self.duration_s * self.sample_rate_hz))
-
-    def effective_detection(self) -> DetectionParams:
-        """The chain with the scope bandwidth capped at 0.4 x the sample rate.
-
-        A real-time oscilloscope at a reduced sample rate narrows its bandwidth in the same
-        way; the cap is stated in ``truth.json`` (``scope_bandwidth_hz``).
-        """
-        band = self.detection.scope_bandwidth_hz
-        if band is None or band <= SCOPE_CAP * self.sample_rate_hz:
-            return self.detection
-        return replace(self.detection, scope_bandwidth_hz=SCOPE_CAP * self.sample_rate_hz)
-
-    def effective_laser(self) -> LaserParams:
-        """Laser parameters with the scene's spread (degenerate: 0.02, else 1)."""
-        default = DEGENERATE_SPREAD if self.scene == "degenerate" else 1.0
-        return replace(self.laser, spread=default if self.spread is None else self.spread)
-
-
-@dataclass
-class Output:
-    """One capture file: which rendered traces it holds and at which SNR each."""
-
-    file: str
-    traces: list[int]
-    snr_db: list[float | None]
-    info: dict = field(default_factory=dict)
-
-
-@dataclass
-class Job:
-    """Traces rendered together (one acquisition window) and the files made from them."""
-
-    t_start_s: float
-    traces: list[TraceSpec]
-    outputs: list[Output]
 
 
 def validate(cfg: SceneConfig) -> None:
@@ -170,23 +106,8 @@ def validate(cfg: SceneConfig) -> None:
             f"bandwidth ({band / 1e9:g} GHz): raise --sample-rate or lower the bandwidth")
 
 
-def channel_positions(cfg: SceneConfig, count: int) -> np.ndarray:
-    """Detector-plane positions (metres, shape ``(count, 2)``) of the first channels."""
-    if cfg.positions_m:
-        if len(cfg.positions_m) < count:
-            raise SimulationError(f"{count} channels need {count} --position values, "
-                                  f"got {len(cfg.positions_m)}")
-        return np.asarray(cfg.positions_m[:count], dtype=np.float64)
-    w0_detector = cfg.laser.w0_m * cfg.magnification
-    if count <= 15:
-        return ring_positions(15, cfg.radius_w0, w0_detector)[:count]
-    return grid_positions(count, GRID_SPACING_M)
-
-
 def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
     """The laser realisation and the render jobs of a scene (no rendering yet)."""
-    from randlidar_cli.simulate.scan import scan_jobs
-
     validate(cfg)
     laser = Laser(cfg.effective_laser(), np.random.default_rng([cfg.seed, 0]))
     builder = {"single": _single, "fig5": _fig5, "parallel": _parallel, "mixed": _mixed,
@@ -212,31 +133,13 @@ def _echo_amplitude(cfg: SceneConfig) -> float:
     return float(10.0 ** (-cfg.attenuation_db / 20.0))
 
 
-def _channel(cfg: SceneConfig, laser: Laser, positions: np.ndarray, index: int) -> dict:
-    pos = positions[index]
-    waist = pos / cfg.magnification
-    return {"channel": index + 1, "position_detector_m": pos.tolist(),
-            "position_waist_m": waist.tolist(),
-            "r_over_w0": float(np.hypot(*waist) / laser.params.w0_m)}
-
-
-def _snr_tag(cfg: SceneConfig, snr: float | None) -> str:
-    if len(cfg.snr_db) < 2:
-        return ""
-    return "_nonoise" if snr is None else f"_snr{snr:g}dB"
-
-
 def _ref_snr(cfg: SceneConfig, snr: float | None) -> float | None:
     return snr if cfg.reference_snr_db is None else cfg.reference_snr_db
 
 
-def _ext(cfg: SceneConfig) -> str:
-    return "." + cfg.fmt
-
-
 def _reference_and_echo(cfg: SceneConfig, laser: Laser, positions: np.ndarray, i: int,
                         weights: np.ndarray, distance: float) -> tuple[TraceSpec, TraceSpec]:
-    base = _channel(cfg, laser, positions, i)
+    base = channel_record(cfg, laser, positions, i)
     tau = _delay(cfg, distance)
     echo_w = _echo_amplitude(cfg) * weights[i]
     if not cfg.isolation:  # a different mix of the same modes (see .propagation)
@@ -273,9 +176,9 @@ def _single(cfg: SceneConfig, laser: Laser, prefix: str = "single",
         traces.append(echo)
         tag = f"_D{d * 100:g}cm" if len(distances) > 1 else ""
         for snr in cfg.snr_db:
-            snr_tag = _snr_tag(cfg, snr) or (f"_snr{snr:g}dB" if always_tag and snr
-                                             is not None else "")
-            outputs.append(Output(f"{prefix}{tag}{snr_tag}{_ext(cfg)}",
+            step_tag = snr_tag(cfg, snr) or (f"_snr{snr:g}dB" if always_tag and snr
+                                              is not None else "")
+            outputs.append(Output(f"{prefix}{tag}{step_tag}{file_extension(cfg)}",
                                   [0, len(traces) - 1], [_ref_snr(cfg, snr), snr],
                                   {"distance_m": d}))
     return [Job(0.0, traces, outputs)]
@@ -286,7 +189,7 @@ def _parallel(cfg: SceneConfig, laser: Laser) -> list[Job]:
     traces: list[TraceSpec] = []
     for i in range(n):
         traces.extend(_reference_and_echo(cfg, laser, positions, i, weights, distances[i]))
-    outputs = [Output(f"parallel{_snr_tag(cfg, snr)}{_ext(cfg)}", list(range(2 * n)),
+    outputs = [Output(f"parallel{snr_tag(cfg, snr)}{file_extension(cfg)}", list(range(2 * n)),
                       [_ref_snr(cfg, snr), snr] * n) for snr in cfg.snr_db]
     return [Job(0.0, traces, outputs)]
 
@@ -303,17 +206,17 @@ def _mixed(cfg: SceneConfig, laser: Laser) -> list[Job]:
     traces.append(TraceSpec("Smix", groups, {
         "role": "mixed signal", "coherent": cfg.coherent, "members": members,
         "power_ratio_each": _echo_amplitude(cfg) ** 2, "isolated": cfg.isolation}))
-    outputs = [Output(f"mixed{_snr_tag(cfg, snr)}{_ext(cfg)}", list(range(n + 1)),
+    outputs = [Output(f"mixed{snr_tag(cfg, snr)}{file_extension(cfg)}", list(range(n + 1)),
                       [_ref_snr(cfg, snr)] * n + [snr]) for snr in cfg.snr_db]
     return [Job(0.0, traces, outputs)]
 
 
 def _cavity(cfg: SceneConfig, laser: Laser) -> list[Job]:
     positions, weights = _placed(cfg, laser, 1)
-    info = {**_channel(cfg, laser, positions, 0), "role": "emission",
+    info = {**channel_record(cfg, laser, positions, 0), "role": "emission",
             "delay_s": 0.0}
     traces = [TraceSpec("Channel 1", [[Term(weights[0])]], info)]
-    outputs = [Output(f"{cfg.scene}{_snr_tag(cfg, snr)}{_ext(cfg)}", [0], [snr])
+    outputs = [Output(f"{cfg.scene}{snr_tag(cfg, snr)}{file_extension(cfg)}", [0], [snr])
                for snr in cfg.snr_db]
     return [Job(0.0, traces, outputs)]
 

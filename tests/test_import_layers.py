@@ -1,0 +1,99 @@
+"""Imports between the library's modules point one way (no import circles).
+
+The graph is read from the source with :mod:`ast` (every ``import``, also those inside
+functions), so a circle is caught even when a lazy import would hide it at run time.
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import randlidar_cli
+
+PACKAGE = Path(randlidar_cli.__file__).parent
+
+
+def _imports(path: Path, package: str) -> set[str]:
+    """Dotted names of the ``randlidar_cli`` modules a file imports (anywhere in it)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: resolve against the file's package
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                mod = f"{base}.{node.module}" if node.module else base
+            else:
+                mod = node.module or ""
+            out.add(mod)
+            out.update(f"{mod}.{a.name}" for a in node.names)  # `from pkg import module`
+    return {m for m in out if m.startswith("randlidar_cli")}
+
+
+def _graph(subpackage: str) -> dict[str, set[str]]:
+    """Import edges among the modules of a sub-package (its ``__init__`` left out)."""
+    root = PACKAGE / subpackage
+    names = {f"randlidar_cli.{subpackage}.{p.stem}": p for p in root.glob("*.py")
+             if p.stem != "__init__"}
+    return {name: _imports(path, f"randlidar_cli.{subpackage}") & set(names)
+            for name, path in names.items()}
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import circle of ``graph`` as a list of modules, or ``None``."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+def test_cycle_finder_finds_a_planted_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycle(graph) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_import_reader_sees_lazy_and_relative_imports(tmp_path):
+    src = tmp_path / "m.py"
+    src.write_text("from . import noise\n"
+                   "def f():\n    from randlidar_cli.simulate.scan import scan_jobs\n")
+    found = _imports(src, "randlidar_cli.simulate")
+    assert "randlidar_cli.simulate.noise" in found
+    assert "randlidar_cli.simulate.scan" in found
+
+
+def test_simulate_modules_import_one_way():
+    graph = _graph("simulate")
+    # the two circles issue 13 removed, by name, so the graph is known to be read
+    assert "randlidar_cli.simulate.detection" in graph["randlidar_cli.simulate.noise"]
+    assert "randlidar_cli.simulate.scan" in graph["randlidar_cli.simulate.scenes"]
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+@pytest.mark.parametrize("module", sorted(p.stem for p in (PACKAGE / "simulate").glob("*.py")
+                                          if p.stem != "__init__"))
+def test_each_simulate_module_imports_alone(module):
+    """Imported first, in a fresh interpreter (a circle through top-level names fails)."""
+    run = subprocess.run([sys.executable, "-c", f"import randlidar_cli.simulate.{module}"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
