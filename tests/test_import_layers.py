@@ -97,3 +97,11 @@ def test_each_simulate_module_imports_alone(module):
     run = subprocess.run([sys.executable, "-c", f"import randlidar_cli.simulate.{module}"],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
+
+
+def test_analysis_does_not_import_the_simulator():
+    """Analyses take arrays; the simulator is apart (its fields are passed in)."""
+    offenders = {p.name: sorted(m for m in _imports(p, "randlidar_cli.analysis")
+                                if m.startswith("randlidar_cli.simulate"))
+                 for p in (PACKAGE / "analysis").glob("*.py")}
+    assert {k: v for k, v in offenders.items() if v} == {}

@@ -16,6 +16,7 @@ from click.testing import CliRunner
 from randlidar_cli.analysis import interference as study
 from randlidar_cli.analysis import interference_terms as terms
 from randlidar_cli.analysis.correlation import xcorr
+from randlidar_cli.api.interference import study_fields
 from randlidar_cli.cli import cli
 from randlidar_cli.errors import RandlidarError
 
@@ -25,7 +26,8 @@ def small_study():
     params = study.StudyParams(realisations=2, windows_s=tuple(np.geomspace(10e-9, 1e-6, 5)),
                                snr_db=(0.0, 10.0))
     calls = []
-    result = study.run_study(params, lambda done, total: calls.append((done, total)))
+    result = study.run_study(params, lambda done, total: calls.append((done, total)),
+                             channel_fields=study_fields(params))
     assert calls[-1] == (study.work_units(params),) * 2
     assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
     return result

@@ -1,8 +1,9 @@
 """Cross-channel interference: the numerical study of the paper's Fig. 7(c, d).
 
-The fields ``E_alpha(t)`` of the channels come from the simulator's laser model
-(:mod:`randlidar_cli.simulate.laser`, exact mode sum by NUFFT).  In every window of
-``n = T / dt`` samples:
+The fields ``E_alpha(t)`` of the channels are given by the caller, one array per
+realisation (:func:`randlidar_cli.interference` passes the simulator's,
+:func:`randlidar_cli.simulate.fields.ring_fields`, exact mode sum by NUFFT).  In every
+window of ``n = T / dt`` samples:
 
 * each single-channel field is scaled so that its intensity fluctuation has unit
   variance, ``<dI_alpha^2> = 1`` (``dI = I - <I>``, means and variances in the window);
@@ -130,24 +131,6 @@ class StudyParams:
 
 
 # ----------------------------------------------------------------------------- fields
-def channel_fields(params: StudyParams, realisation: int) -> np.ndarray:
-    """Baseband fields of every channel for one realisation, complex64 ``(P, points)``."""
-    from randlidar_cli.simulate.laser import Laser, LaserParams, Term, field_blocks
-    from randlidar_cli.simulate.modes import ring_positions
-
-    laser = Laser(LaserParams(modes=params.modes, groups=params.groups, fsr_hz=params.fsr_hz,
-                              spread=params.spread, w0_m=params.w0_m),
-                  np.random.default_rng([params.seed, realisation]))
-    xy = ring_positions(params.channels, params.radius_w0, params.w0_m)
-    weights = laser.weights_at(xy)
-    coeffs = np.vstack([laser.static_coefficients([Term(w)]) for w in weights])
-    points = params.total_points()
-    out = np.empty((params.channels, points), dtype=np.complex64)
-    for start, block in field_blocks(laser, coeffs, 0.0, params.dt_s, points, 1 << 18):
-        out[:, start:start + block.shape[1]] = block
-    return out
-
-
 def unit_fields(fields: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fields scaled so that each intensity fluctuation has unit variance.
 
@@ -185,8 +168,8 @@ def work_units(params: StudyParams) -> int:
     return params.realisations * (fields + params.repeats * (sum(per_t) + fixed))
 
 
-def run_study(params: StudyParams, progress: Callable[[int, int], None] | None = None
-              ) -> dict:
+def run_study(params: StudyParams, progress: Callable[[int, int], None] | None = None, *,
+              channel_fields: Callable[[int], np.ndarray]) -> dict:
     """Run the whole study.
 
     Parameters
@@ -194,6 +177,10 @@ def run_study(params: StudyParams, progress: Callable[[int, int], None] | None =
     params : StudyParams
     progress : callable, optional
         Called as ``progress(done, total)`` in work units (:func:`work_units`).
+    channel_fields : callable
+        ``channel_fields(k)``: complex fields of realisation ``k``, shape
+        ``(params.channels, params.total_points())`` (e.g.
+        :func:`randlidar_cli.api.interference.study_fields`).
 
     Returns
     -------
@@ -224,7 +211,10 @@ def run_study(params: StudyParams, progress: Callable[[int, int], None] | None =
     c_fields, c_t, c_fixed = _costs(params)
     c_t = dict(zip(params.windows_s, c_t, strict=True))
     for k in range(r):
-        fields = channel_fields(params, k)
+        fields = np.asarray(channel_fields(k))
+        if fields.shape != (params.channels, params.total_points()):
+            raise ValueError(f"fields of realisation {k} have shape {fields.shape}, the "
+                             f"study needs {(params.channels, params.total_points())}")
         step(c_fields)
         for j, t in enumerate(t_values):
             n = params.points(t)

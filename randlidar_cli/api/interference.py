@@ -70,7 +70,7 @@ def interference(*, t_min: float | None = None, t_max: float | None = None,
         study_params.check()
     except (TypeError, ValueError) as exc:
         raise DataError(str(exc)) from None
-    study = run_study(study_params, progress)
+    study = run_study(study_params, progress, channel_fields=study_fields(study_params))
     summary = {key: study[key] for key in KEYS}
     tables = {
         "vs_T": {"T_s": study["T_s"], "cross": study["cross"],
@@ -86,3 +86,29 @@ def interference(*, t_min: float | None = None, t_max: float | None = None,
     record = Result("interference", summary, {}, tables, study_params.as_dict(), [])
     return AnalysisResult(record, study, call_text("interference", t_min=t_min, t_max=t_max,
                                                    t_points=t_points, **params))
+
+
+def study_fields(params):
+    """The simulator's fields for :func:`~randlidar_cli.analysis.interference.run_study`.
+
+    Parameters
+    ----------
+    params : randlidar_cli.analysis.interference.StudyParams
+
+    Returns
+    -------
+    callable
+        ``k -> complex64 (channels, total_points)``: realisation ``k`` of the laser
+        (seed ``[params.seed, k]``) on the study's ring of channels.
+    """
+    from randlidar_cli.simulate.fields import ring_fields
+    from randlidar_cli.simulate.laser import LaserParams
+
+    laser = LaserParams(modes=params.modes, groups=params.groups, fsr_hz=params.fsr_hz,
+                        spread=params.spread, w0_m=params.w0_m)
+
+    def fields(k: int):
+        return ring_fields(laser, params.channels, params.radius_w0, params.dt_s,
+                           params.total_points(), (params.seed, k))
+
+    return fields
