@@ -272,7 +272,10 @@ def test_ctrl_c_cancels_and_leaves_the_results_file_as_it_was(captures, tmp_path
     process = subprocess.Popen([sys.executable, "-m", "randlidar_cli", "range",
                                 *[str(one)] * 3000, "--workers", "2", "--json", "-o",
                                 str(results)], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, env=env)
+                               stderr=subprocess.PIPE, text=True, env=env,
+                               # a shell that runs this suite in the background ignores
+                               # SIGINT, and children inherit that: restore Ctrl-C
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         time.sleep(5)  # starting or ranging (3000 captures take a minute); either way:
         assert process.poll() is None, "the campaign ended before it could be interrupted"
