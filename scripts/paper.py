@@ -112,7 +112,7 @@ def main() -> None:
                 "correlation peaks every round trip",
                 "FSR 0.375 GHz; peaks every 2.7 ns",
                 f"FSR {fmt(spec['fsr_hz'] / 1e9, ' GHz', 4)} (comb power "
-                f"{spec['comb_power_fraction']:.2f}); side peak at "
+                f"{fmt(spec['comb_power_fraction'], '', 2)}); side peak at "
                 f"{fmt(side and side['lag_s'] * 1e9, ' ns')} of height "
                 f"{fmt(side and side['height'], '', 2)}", log,
                 ok=bool(spec["fsr_hz"]) and abs(spec["fsr_hz"] - 375e6) < 4e6 and bool(side)
@@ -121,7 +121,7 @@ def main() -> None:
             row("Fig. 1(d,e): detuned cavity, spread spectrum, long-range correlation "
                 "suppressed", "no comb; side peaks gone",
                 f"FSR {'none' if spec['fsr_hz'] is None else fmt(spec['fsr_hz'])} "
-                f"(comb power {spec['comb_power_fraction']:.2f}); largest side lobe "
+                f"(comb power {fmt(spec['comb_power_fraction'], '', 2)}); largest side lobe "
                 f"{ac['tds']:.3f} at {ac['tds_lag_s'] * 1e9:.2f} ns", log,
                 ok=spec["fsr_hz"] is None and ac["tds"] < 0.2)
 
