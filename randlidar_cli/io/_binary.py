@@ -70,6 +70,11 @@ DT_MIN, DT_MAX = 1e-15, 86400.0
 T_MAX = 1e9
 
 
+#: Bounds of a scale or offset (V) read from a header: float32 samples stay finite
+#: for every code (used as ``header_float(..., **VOLT_BOUNDS)``).
+VOLT_BOUNDS = {"low": -1e30, "high": 1e30}
+
+
 def header_float(path: Path, value, what: str, *, low: float = -math.inf,
                  high: float = math.inf) -> float:
     """A header value as a finite float within ``[low, high]``, or :class:`FormatError`.

@@ -31,6 +31,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
+    VOLT_BOUNDS,
     check_span,
     header_dt,
     header_float,
@@ -43,8 +44,6 @@ from randlidar_cli.waveform import Capture, Instrument, Waveform
 
 NAME = "lecroy-trc"
 EXTENSIONS: tuple[str, ...] = ()  # not written
-#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
-_VOLTS = {"low": -1e30, "high": 1e30}
 TEMPLATES = (b"LECROY_2_3", b"LECROY_1_0")
 WAVEDESC_SIZE = 346  # the larger of the two templates' WAVEDESC blocks
 
@@ -205,8 +204,8 @@ def read(path: Path, **options) -> Capture:
             raise FormatError(path, f"the #9 prefix states {stated} bytes, the file has "
                                     f"{size - o} after it")
 
-    gain = header_float(path, field("f", lay.gain), "VERTICAL_GAIN", **_VOLTS)
-    offset = header_float(path, field("f", lay.offset), "VERTICAL_OFFSET", **_VOLTS)
+    gain = header_float(path, field("f", lay.gain), "VERTICAL_GAIN", **VOLT_BOUNDS)
+    offset = header_float(path, field("f", lay.offset), "VERTICAL_OFFSET", **VOLT_BOUNDS)
     if gain == 0:
         raise FormatError(path, "VERTICAL_GAIN is 0")
     dt = header_dt(path, field("f", lay.interval), "HORIZ_INTERVAL")

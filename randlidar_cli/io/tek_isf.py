@@ -21,6 +21,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
+    VOLT_BOUNDS,
     check_span,
     header_dt,
     header_float,
@@ -33,8 +34,6 @@ from randlidar_cli.waveform import Capture, Waveform
 
 NAME = "tek-isf"
 EXTENSIONS: tuple[str, ...] = ()  # not written
-#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
-_VOLTS = {"low": -1e30, "high": 1e30}
 _MAGIC = (b":WFMP", b"WFMP")
 _MAX_PREAMBLE = 8192
 _LONG = {"BYT_NR": "BYT_N", "BIT_NR": "BIT_N", "ENCDG": "ENC", "BN_FMT": "BN_F",
@@ -133,16 +132,16 @@ def read(path: Path, **options) -> Capture:
                                 f"{width} bytes = {points * width}")
     check_span(path, size, start, nbytes, f"curve ({points} points)")
     _check_after(path, start + nbytes, size)
-    ymult = header_float(path, need("YMU"), "YMULT", **_VOLTS)
+    ymult = header_float(path, need("YMU"), "YMULT", **VOLT_BOUNDS)
     if ymult == 0:
         raise FormatError(path, "YMULT is 0")
-    yoff = header_float(path, need("YOF"), "YOFF", **_VOLTS)
-    yzero = header_float(path, fields.get("YZE", "0"), "YZERO", **_VOLTS)
+    yoff = header_float(path, need("YOF"), "YOFF", **VOLT_BOUNDS)
+    yzero = header_float(path, fields.get("YZE", "0"), "YZERO", **VOLT_BOUNDS)
     dt = header_dt(path, need("XIN"), "XINCR")
     pt_off = header_float(path, fields.get("PT_O", "0"), "PT_OFF", low=-2**40, high=2**40)
     t0 = header_time(path, header_float(path, need("XZE"), "XZERO") - pt_off * dt,
                      "time of the first sample")
-    origin = header_float(path, yzero - yoff * ymult, "YZERO - YOFF * YMULT", **_VOLTS)
+    origin = header_float(path, yzero - yoff * ymult, "YZERO - YOFF * YMULT", **VOLT_BOUNDS)
     dtype = np.dtype(f"{order}{'i' if signed else 'u'}{width}")
     raw = np.memmap(path, dtype=dtype, mode="r", offset=start, shape=(points,))
     wfid = header_text(path, fields.get("WFI", ""), "WFID", max_length=1024)

@@ -26,6 +26,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
+    VOLT_BOUNDS,
     check_span,
     header_dt,
     header_float,
@@ -38,8 +39,6 @@ from randlidar_cli.waveform import Capture, Waveform
 
 NAME = "tek-wfm"
 EXTENSIONS: tuple[str, ...] = ()  # not written
-#: Bounds of a scale or offset (V): the float32 samples stay finite for every code.
-_VOLTS = {"low": -1e30, "high": 1e30}
 VERSIONS = {b":WFM#001": 1, b":WFM#002": 2, b":WFM#003": 3}
 _ORDERS = {b"\x0f\x0f": "<", b"\xf0\xf0": ">"}
 #: Explicit-dimension storage formats (6 and 7 exist from version 3).
@@ -132,8 +131,8 @@ def read(path: Path, **options) -> Capture:
     if field("i", at["base"]) != 0:
         raise FormatError(path, "the horizontal base is not time (spectral records are "
                                 "not supported)")
-    scale = header_float(path, field("d", x), "vertical scale", **_VOLTS)
-    offset = header_float(path, field("d", x + 8), "vertical offset", **_VOLTS)
+    scale = header_float(path, field("d", x), "vertical scale", **VOLT_BOUNDS)
+    offset = header_float(path, field("d", x + 8), "vertical offset", **VOLT_BOUNDS)
     if data_type == _DATA_VECTOR and scale == 0:
         raise FormatError(path, "vertical scale is 0")
     dt = header_dt(path, field("d", t), "horizontal scale (sample interval)")
