@@ -272,8 +272,12 @@ def test_command_refuses_and_explains(analytic, tmp_path, capsys):
     assert "must end in .las" in fails("--cloud", tmp_path / "p.xyz")
     assert "must end in .png" in fails("--depth", tmp_path / "d.jpg")
     assert existing.read_text() == "mine"
-    layout = tmp_path / "none.csv"
-    assert "none.csv: no such layout file" in fails()
+    missing = tmp_path / "none.csv"  # a missing path: usage error (2), named in full
+    with pytest.raises(SystemExit) as stop:
+        main(["image", str(path), "--layout", str(missing)])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert err.strip() == f"randlidar: error: {missing}: no such layout file"
 
 
 def test_public_api_and_pickling(analytic, tmp_path):

@@ -228,7 +228,7 @@ def error_line(out) -> str:
     return message
 
 
-def test_manifest_errors_are_one_line(tmp_path):
+def test_manifest_errors_are_one_line(tmp_path, capsys):
     manifest = write_scan(tmp_path, grid(0.1e-3, 1), np.random.default_rng(5))
     (tmp_path / "p004.bin").unlink()
     line = error_line(run("spatial", manifest))
@@ -245,8 +245,13 @@ def test_manifest_errors_are_one_line(tmp_path):
     line = error_line(run("spatial", few))
     assert "few.csv" in line and "4 positions" in line
 
-    line = error_line(run("spatial", tmp_path / "absent.csv"))
-    assert "absent.csv: no such file" in line
+    absent = tmp_path / "absent.csv"  # a missing path: usage error (2), named in full
+    from randlidar_cli.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["spatial", str(absent)])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.strip() == f"randlidar: error: {absent}: no such manifest"
 
 
 def test_long_traces_are_correlated_window_by_window():

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
+from randlidar_cli.io._text import read_text_file
 
 #: Coordinate columns of each kind of layout.
 KINDS = {"xy": ("x_m", "y_m"), "angle": ("azimuth_rad", "elevation_rad")}
@@ -70,13 +71,7 @@ class Layout:
 def read_layout(path: str | Path) -> Layout:
     """Read and check a layout CSV file (see the module docstring)."""
     path = Path(path)
-    if not path.is_file():
-        raise FormatError(path, "no such layout file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(path, f"cannot be read as text ({exc})") from None
-    return parse_layout(text, path)
+    return parse_layout(read_text_file(path, "layout file"), path)
 
 
 def parse_layout(text: str, path: str | Path = "layout.csv") -> Layout:

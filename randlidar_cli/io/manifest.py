@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
+from randlidar_cli.io._text import read_text_file
 
 #: Fewest positions a scan may have (a 3 x 3 grid).
 MIN_POSITIONS = 9
@@ -174,13 +175,7 @@ def read_manifest(path: Path) -> Manifest:
         capture it names does not exist.
     """
     path = Path(path)
-    if not path.exists():
-        raise FormatError(path, "no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FormatError(path, f"cannot be read as a text manifest ({exc})") from None
-    manifest = parse_manifest(text, path.name, path.parent)
+    manifest = parse_manifest(read_text_file(path, "manifest"), path.name, path.parent)
     for file, line in zip(manifest.files, manifest.lines, strict=True):
         if not file.is_file():
             raise FormatError(path, f"line {line}: {file.name}: no such file")
