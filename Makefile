@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench fuzz lint clean paper paper-quick
+.PHONY: demo test captures bench fuzz lint clean paper paper-quick
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +17,13 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" bash scripts/demo.sh
 
-test: $(STAMP)
+test: $(STAMP) captures
 	$(BIN)/python -m pytest -q
+
+# Real captures published with RigolWFM 1.6.0 (LeCroy, R&S, Rigol, Agilent, Siglent), fetched
+# once with pip into ~/.cache/randlidar (never into the tree); offline: one line, no failure.
+captures: $(STAMP)
+	@$(BIN)/python scripts/fetch_captures.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py

@@ -7,8 +7,24 @@ from pathlib import Path
 
 import pytest
 
-#: Real captures from Keysight, Agilent and Rigol instruments (see its ``SOURCES.md``).
+#: Real captures from Keysight, Agilent, Rigol, LeCroy and Tektronix instruments (see its
+#: ``SOURCES.md``).
 REAL = Path(__file__).parents[1].parent / "shared" / "real_captures"
+
+
+#: RigolWFM 1.6.0's real files, fetched by ``scripts/fetch_captures.py`` (``make test``)
+#: into a cache outside the repository; ``tests/files/`` as in its sdist.
+RIGOLWFM = Path(os.environ.get("RANDLIDAR_CAPTURE_CACHE")
+                or Path.home() / ".cache" / "randlidar") / "rigolwfm-1.6.0" / "tests" / "files"
+
+
+def _required(folder: Path, what: str, how: str) -> Path:
+    """``folder``, or a skip (a fail under ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``)."""
+    if not folder.is_dir():
+        if os.environ.get("RANDLIDAR_REQUIRE_REAL_CAPTURES") == "1":
+            pytest.fail(f"{what} required but not found at {folder}")
+        pytest.skip(f"{what} not found at {folder} ({how})")
+    return folder
 
 
 @pytest.fixture
@@ -18,11 +34,18 @@ def real_captures() -> Path:
     ``.ci/run`` sets ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``: there a missing folder fails
     the test, so a misconfigured CI cannot pass by skipping every real-capture test.
     """
-    if not REAL.is_dir():
-        if os.environ.get("RANDLIDAR_REQUIRE_REAL_CAPTURES") == "1":
-            pytest.fail(f"real captures required but not found at {REAL}")
-        pytest.skip(f"real captures not found at {REAL} (present in CI, absent in a clone)")
-    return REAL
+    return _required(REAL, "real captures", "present in CI, absent in a clone")
+
+
+@pytest.fixture
+def rigolwfm_files() -> Path:
+    """RigolWFM 1.6.0's ``tests/files`` (LeCroy, R&S, Rigol, Agilent, Siglent captures).
+
+    Skips when ``make captures`` could not fetch them (offline); fails under
+    ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1`` (CI, where PyPI is reachable).
+    """
+    return _required(RIGOLWFM, "RigolWFM 1.6.0 captures",
+                     "run `make captures`; needs PyPI once")
 
 
 #: Sample interval of the synthetic traces of :func:`delayed_traces` (128 GS/s).

@@ -1,0 +1,135 @@
+"""Fetch the real oscilloscope files that RigolWFM 1.6.0 publishes, into a cache outside
+the repository (``make test`` runs this before pytest).
+
+The files are the test fixtures of RigolWFM (Scott Prahl, BSD-3-Clause), shipped in its
+PyPI source distribution: LeCroy ``.trc`` (``LECROY_1_0`` and ``LECROY_2_3``), Rohde &
+Schwarz RTP ``.bin``/``.Wfm.bin`` exports with the scope's own CSV, Rigol MSO5000/DHO and
+Agilent MSO-X ``.bin`` files, and Siglent ``.bin`` files (a format we do not read).  The
+sdist is fetched with ``pip download`` (so pip's index configuration applies), checked
+against the SHA-256 pinned here, and only the files listed below are extracted, to
+``${RANDLIDAR_CAPTURE_CACHE:-~/.cache/randlidar}/rigolwfm-1.6.0/`` keeping their paths in
+the sdist (``tests/files/...``) and its ``LICENSE.txt``.  Nothing is written into the
+repository.
+
+Idempotent: a complete cache is detected by a stamp and left alone (no network).  Never
+fails the build: offline, or on a checksum mismatch, it prints one line and exits 0; the
+tests that need the files then skip (or fail under ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+PACKAGE, VERSION = "RigolWFM", "1.6.0"
+SDIST = f"rigolwfm-{VERSION}.tar.gz"
+#: SHA-256 of the sdist on PyPI (checked on 2026-12-16 against a fresh ``pip download``).
+SDIST_SHA256 = "d01a5ef31e8093892c69972449c2ab1357808f4c03096dcc6cf5bb83d5532c87"
+ROOT = f"rigolwfm-{VERSION}"
+#: The members extracted (paths inside the sdist, below ``ROOT``).
+MEMBERS = (
+    "LICENSE.txt",
+    *(f"tests/files/trc/{n}" for n in (
+        "lecroy_1.trc", "lecroy_2.trc", "lecroy_3.trc", "lecroy_4.trc",
+        "trace1.000", "trace2.000", "trace3.000", "trace4.000")),
+    *(f"tests/files/rs/rs_rtp_{n}{ext}" for n in ("01", "02", "03", "04", "05")
+      for ext in (".bin", ".Wfm.bin")),
+    *(f"tests/files/rs/rs_rtp_{n}.Wfm.csv" for n in ("01", "02", "04", "05")),
+    "tests/files/rs/rs_rtp_history_01.bin",
+    *(f"tests/files/bin/{n}.bin" for n in (
+        "MSO5000-A", "MSO5000-B", "MSO5074-B", "DHO824-ch1", "DHO824-ch1234", "DHO1074",
+        "agilent_msox4154a_01", "SDS814X-3v0-probe10x", "SDS814X-3v0-probe1x",
+        "SDS814X-4v5-dc", "SDS814X-amps-300ma", "SDS814X-math-c1", "SDS814X-math-f1",
+        "SDS814X-zoom-z1")),
+)
+STAMP = ".complete"
+
+
+def cache_dir() -> Path:
+    """``${RANDLIDAR_CAPTURE_CACHE:-~/.cache/randlidar}/rigolwfm-1.6.0``."""
+    base = os.environ.get("RANDLIDAR_CAPTURE_CACHE") or Path.home() / ".cache" / "randlidar"
+    return Path(base) / ROOT
+
+
+def is_complete(target: Path) -> bool:
+    stamp = target / STAMP
+    return (stamp.is_file() and stamp.read_text().strip() == SDIST_SHA256
+            and all((target / m).is_file() for m in MEMBERS))
+
+
+def sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def download(folder: Path) -> Path:
+    """``pip download`` the sdist into ``folder``; raises ``RuntimeError`` with pip's last
+    error line."""
+    cmd = [sys.executable, "-m", "pip", "download", "--no-deps", "--no-binary", ":all:",
+           "--quiet", "--disable-pip-version-check", "--retries", "1", "--timeout", "20",
+           "-d", str(folder), f"{PACKAGE}=={VERSION}"]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    sdist = folder / SDIST
+    if done.returncode != 0 or not sdist.is_file():
+        errors = [line.strip() for line in done.stderr.splitlines()
+                  if line.strip() and "is ignored" not in line]
+        raise RuntimeError(errors[-1] if errors else f"pip exited {done.returncode}")
+    return sdist
+
+
+def extract(sdist: Path, target: Path) -> None:
+    """Extract :data:`MEMBERS` of ``sdist`` into ``target`` (replaced as a whole)."""
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=target.parent))
+    try:
+        with tarfile.open(sdist, "r:gz") as tar:
+            for member in MEMBERS:
+                info = tar.getmember(f"{ROOT}/{member}")
+                if not info.isfile():
+                    raise RuntimeError(f"{member} is not a regular file in {SDIST}")
+                out = staging / member
+                out.parent.mkdir(parents=True, exist_ok=True)
+                with tar.extractfile(info) as src, out.open("wb") as dst:
+                    shutil.copyfileobj(src, dst)
+        (staging / STAMP).write_text(SDIST_SHA256 + "\n")
+        if target.exists():
+            shutil.rmtree(target)
+        staging.rename(target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def fetch(target: Path) -> str:
+    """Make ``target`` complete; returns the one line to print."""
+    if is_complete(target):
+        return f"fetch_captures: {len(MEMBERS)} RigolWFM {VERSION} files cached in {target}"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="randlidar-fetch-") as tmp:
+        sdist = download(Path(tmp))
+        got = sha256(sdist)
+        if got != SDIST_SHA256:
+            raise RuntimeError(f"{SDIST} has SHA-256 {got}, expected {SDIST_SHA256}")
+        extract(sdist, target)
+    return f"fetch_captures: {len(MEMBERS)} RigolWFM {VERSION} files extracted to {target}"
+
+
+def main() -> int:
+    target = cache_dir()
+    try:
+        print(fetch(target))
+    except (OSError, RuntimeError, KeyError, tarfile.TarError) as exc:
+        print(f"fetch_captures: RigolWFM {VERSION} files not fetched ({exc}); the tests on "
+              "them will skip", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
