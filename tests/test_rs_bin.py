@@ -1,12 +1,17 @@
-"""Rohde & Schwarz XML ``.bin`` + ``.Wfm.bin`` reader, on files built to the layout of
-RigolWFM's R&S description (item names and values as in an RTP export, firmware
-4.80.1.0): float32 volts, int8/int16 codes with the documented scaling, a multi-channel
-export, the settling samples left out, and damaged variants.  No real R&S file is in
-``../shared/real_captures/``."""
+"""Rohde & Schwarz XML ``.bin`` + ``.Wfm.bin`` reader.
+
+On real RTP exports (RigolWFM 1.6.0's ``tests/files/rs``, fetched by ``make captures``):
+every sample of ``rs_rtp_01/02/04/05`` against the scope's own CSV export of the same
+waveform (and the time column of the XY exports ``04``/``05``), the int8 export ``03``
+against the float export ``01`` of the same acquisition, and the history export refused.
+On files built to the layout of RigolWFM's R&S description (item names and values as in
+an RTP export, firmware 4.80.1.0): int8/int16 codes with the documented scaling, a
+multi-channel export, the settling samples left out, and damaged variants."""
 
 from __future__ import annotations
 
 import struct
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -85,7 +90,9 @@ def test_multi_channel_export(tmp_path):
 
 @pytest.mark.parametrize(("change", "code", "payload", "message"), [
     ({"NumberOfAcquisitions": "3"}, 4, bytes(28), "history exports"),
-    ({"SignalFormat": "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT"}, 6, bytes(28), "not supported"),
+    ({"SignalFormat": "eRS_SIGNAL_FORMAT_XY"}, 6, bytes(28), "XY is not supported"),
+    ({"SignalFormat": "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT"}, 6, bytes(84),
+     r"non-uniform time axis \(sample 0 at 0.0 s, uniform axis -0.0025 s\)"),
     ({"LeadingSettlingSamples": "5"}, 4, bytes(28), "exceed SignalHardwareRecordLength"),
     ({}, 1, bytes(28), "header says format 1 and 7 rows, the XML 4"),
     ({}, 4, bytes(20), r"samples \(7 rows x 1 channel\(s\)\) needs bytes"),
@@ -107,3 +114,87 @@ def test_missing_samples_file_and_broken_xml(tmp_path):
     header.write_text(header.read_text()[:300])
     with pytest.raises(FormatError, match="damaged XML header"):
         rio.read(header)
+
+
+def test_xy_export_with_a_uniform_time_axis(tmp_path):
+    """Format 6 rows: float64 time, then one float32 value a channel."""
+    row = np.dtype([("x", "<f8"), ("y0", "<f4")])
+    table = np.zeros(7, row)
+    table["x"] = -0.0025 + (np.arange(7) - 2) * 0.00125
+    table["y0"] = [9, 9, 0.5, -0.25, 1.0, 2.0, 9]
+    props = {**BASE, "SignalFormat": "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT"}
+    w = rio.read(export(tmp_path, props, 6, 7, table.tobytes())).waveforms[0]
+    assert w.samples.tolist() == [0.5, -0.25, 1.0, 2.0] and (w.t0, w.dt) == (-0.0025, 0.00125)
+    table["x"][4] += 1e-6 * 0.00125  # one time a millionth of dt off the axis: refused
+    with pytest.raises(FormatError, match=r"^rs.Wfm.bin: XY export with a non-uniform time "
+                                          r"axis \(sample 2 at "):
+        rio.read(export(tmp_path, props, 6, 7, table.tobytes()))
+
+
+# --- real RTP exports and the scope's own CSV of them --------------------------------
+
+def _csv_columns(path: Path) -> list[list[str]]:
+    rows = [line.split(",") for line in path.read_text().split()]
+    return [list(col) for col in zip(*rows, strict=True)]
+
+
+def _assert_equal_to_printed(values, texts: list[str], what: str) -> None:
+    """Each value rounds to the decimal the scope printed: within half a unit of its last
+    digit; a printed ``0`` within half a unit of the finest digit printed in the column."""
+    values = np.asarray(values, dtype=np.float64)
+    assert values.size == len(texts), what
+    printed = np.array([float(t) for t in texts])
+    exponents = [Decimal(t).as_tuple().exponent for t in texts]
+    finest = min(e for t, e in zip(texts, exponents, strict=True) if not Decimal(t).is_zero())
+    half = 0.5 * 10.0 ** np.array([finest if Decimal(t).is_zero() else e
+                                   for t, e in zip(texts, exponents, strict=True)])
+    off = np.abs(values - printed)
+    bad = np.flatnonzero(off > half * (1 + 1e-9))
+    assert bad.size == 0, (f"{what}: sample {bad[:1]} is {values[bad[:1]]}, the scope "
+                           f"printed {[texts[k] for k in bad[:1]]}")
+
+
+@pytest.mark.parametrize(("name", "labels", "time_column"), [
+    ("rs_rtp_01", ["CH1"], False), ("rs_rtp_02", ["CH1", "CH2"], False),
+    ("rs_rtp_04", ["CH1"], True), ("rs_rtp_05", ["CH1", "CH2"], True)])
+def test_real_rtp_exports_equal_the_scopes_own_csv(rigolwfm_files, name, labels,
+                                                   time_column):
+    folder = rigolwfm_files / "rs"
+    capture = rio.read(folder / f"{name}.bin")
+    assert capture.format == "rs-bin" and capture.labels == labels
+    columns = _csv_columns(folder / f"{name}.Wfm.csv")
+    assert len(columns) == len(labels) + time_column
+    if time_column:  # the XY exports: time, then one column a channel
+        times = columns.pop(0)
+        for w in capture.waveforms:
+            _assert_equal_to_printed(w.t0 + np.arange(w.points) * w.dt, times,
+                                     f"{name} {w.label} time")
+    for w, column in zip(capture.waveforms, columns, strict=True):
+        assert w.points == 4000 and w.samples.dtype == np.float32
+        _assert_equal_to_printed(w.samples, column, f"{name} {w.label}")
+    # the XML's own statements: 4000 points over XStart..XStop
+    first = capture.waveforms[0]
+    want = {"rs_rtp_01": (-0.0025, 1.25e-6), "rs_rtp_02": (-0.0025, 1.25e-6),
+            "rs_rtp_04": (-5.24e-8, 2.5e-11), "rs_rtp_05": (-5.24e-8, 2.5e-11)}[name]
+    assert first.t0 == want[0] and first.dt == pytest.approx(want[1], rel=1e-12)
+
+
+def test_real_int8_export_equals_the_float_export_of_the_same_acquisition(rigolwfm_files):
+    """rs_rtp_03 (int8 codes, 38 settling samples) holds the acquisition of rs_rtp_01
+    (float volts, checked against the scope's CSV above): code * 10 * 0.4 V / 253 levels
+    gives the same volts, sample for sample (to the float32 rounding of the product)."""
+    codes = rio.read(rigolwfm_files / "rs" / "rs_rtp_03.Wfm.bin")["CH1"]
+    volts = rio.read(rigolwfm_files / "rs" / "rs_rtp_01.bin")["CH1"]
+    assert codes.raw.dtype == np.int8 and codes.points == volts.points == 4000
+    assert set(np.unique(codes.raw).tolist()) <= set(range(-127, 128))
+    expected = (codes.raw.astype(np.float64) * 10 * 0.4 / 253).astype(np.float32)
+    np.testing.assert_array_max_ulp(volts.samples, expected, maxulp=1)
+    np.testing.assert_array_max_ulp(codes.samples, volts.samples, maxulp=1)
+    assert (codes.t0, codes.dt) == (volts.t0, volts.dt)
+
+
+def test_real_history_export_is_refused_in_one_line(rigolwfm_files):
+    path = rigolwfm_files / "rs" / "rs_rtp_history_01.bin"
+    with pytest.raises(FormatError, match=r"^rs_rtp_history_01.bin: history exports "
+                                          r"\(several acquisitions\) are not supported$"):
+        rio.read(path)

@@ -7,12 +7,16 @@ it, checked there against the instrument's CSV exports): ``NAME.bin`` is XML, a
 hardware record length, then ``SignalHardwareRecordLength`` rows of one sample per
 exported channel.  Each row's record starts ``LeadingSettlingSamples`` rows in and is
 ``RecordLength`` long.  Times: ``XStart + i * (XStop - XStart) / RecordLength``.
+An XY export (format 6, ``XYDOUBLEFLOAT``) stores each row as a float64 time followed by
+one float32 value a channel (checked on RigolWFM's real RTP exports ``rs_rtp_04``/``05``
+against the scope's own CSV); its times are read and must lie on that uniform axis
+(within ``1e-9 * dt``), else the file is refused: a ``Waveform`` has no other time axis.
 Float samples are volts; integer codes are ``code * StepFactor * VerticalScale /
 NofQuantisationLevels + VerticalOffset - VerticalPosition * VerticalScale`` (per channel
 from the ``MultiChannel…`` items when ``MultiChannelExport`` is on).
 
 Single acquisitions of normal or average traces are read (samples memory-mapped);
-history (several acquisitions) and XY exports are refused.  Either file may be given:
+history exports (several acquisitions) are refused.  Either file may be given:
 the XML header is recognised by content, the ``.Wfm.bin`` by its companion XML.
 """
 
@@ -40,7 +44,10 @@ from randlidar_cli.waveform import Capture, Instrument, Waveform
 NAME = "rs-bin"
 EXTENSIONS: tuple[str, ...] = ()  # not written
 _FORMATS = {"eRS_SIGNAL_FORMAT_INT8BIT": (0, "i1"), "eRS_SIGNAL_FORMAT_INT16BIT": (1, "<i2"),
-            "eRS_SIGNAL_FORMAT_FLOAT": (4, "<f4")}
+            "eRS_SIGNAL_FORMAT_FLOAT": (4, "<f4"), "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT": (6, "xy")}
+#: An XY export's times may differ from XStart + i * dt by this fraction of dt (the
+#: scope's own float64 rounding: 4e-13 dt measured on real RTP exports).
+XY_TIME_TOLERANCE = 1e-9
 _MAX_XML = 8 << 20
 _SOURCE = re.compile(r"(?:CH|C)(\d)")
 
@@ -101,7 +108,7 @@ def read(path: Path, **options) -> Capture:
     fmt = value("SignalFormat")
     if fmt not in _FORMATS:
         raise FormatError(xml_path, f"signal format {fmt} is not supported "
-                                    "(int8, int16 or float)")
+                                    "(int8, int16, float or XY double/float)")
     code, dtype = _FORMATS[fmt]
     trace = value("TraceType")
     if trace not in ("eRS_TRACE_TYPE_NORMAL", "eRS_TRACE_TYPE_AVERAGE"):
@@ -133,23 +140,41 @@ def read(path: Path, **options) -> Capture:
     if (stored_code, stored_rows) != (code, rows):
         raise FormatError(data_path, f"header says format {stored_code} and {stored_rows} "
                                      f"rows, the XML {code} ({fmt}) and {rows}")
-    width = np.dtype(dtype).itemsize * len(channels)
+    xy = dtype == "xy"
+    row = np.dtype([("x", "<f8")] + [(f"y{k}", "<f4") for k in range(len(channels))]) \
+        if xy else np.dtype(dtype)
+    width = row.itemsize if xy else row.itemsize * len(channels)
     check_span(data_path, size, 8, rows * width, f"samples ({rows} rows x {len(channels)} "
                                                  "channel(s))")
     if size != 8 + rows * width:
         raise FormatError(data_path, f"{size - 8 - rows * width} bytes beyond the "
                                      f"{rows} rows the XML states")
-    table = np.memmap(data_path, dtype=dtype, mode="r", offset=8,
-                      shape=(rows, len(channels)))
+    table = np.memmap(data_path, dtype=row, mode="r", offset=8,
+                      shape=(rows,) if xy else (rows, len(channels)))
+    if xy:
+        _check_uniform(data_path, table["x"][lead:lead + points], x_start, dt)
     model = header_text(xml_path, props.get("InstrumentModel", {}).get("Value", ""), "model") \
         if "InstrumentModel" in props else ""
     instrument = Instrument(model=model)
     waveforms = []
     for k, (label, increment, origin) in enumerate(channels):
-        scale = {} if dtype == "<f4" else {"y_increment": increment, "y_origin": origin}
-        waveforms.append(Waveform(raw=table[lead:lead + points, k], dt=dt, t0=x_start,
+        scale = {} if dtype in ("<f4", "xy") else {"y_increment": increment,
+                                                   "y_origin": origin}
+        raw = table[f"y{k}"][lead:lead + points] if xy else table[lead:lead + points, k]
+        waveforms.append(Waveform(raw=raw, dt=dt, t0=x_start,
                                   label=label, instrument=instrument, **scale))
     return Capture(path=path, format=NAME, waveforms=tuple(waveforms))
+
+
+def _check_uniform(path: Path, x: np.ndarray, x_start: float, dt: float) -> None:
+    """Refuse an XY export whose times are not ``x_start + i * dt``."""
+    i = np.arange(x.size, dtype=np.float64)
+    off = np.abs(np.asarray(x, dtype=np.float64) - (x_start + i * dt))
+    bad = np.flatnonzero(~(off <= XY_TIME_TOLERANCE * dt))  # NaN is not uniform either
+    if bad.size:
+        k = int(bad[0])
+        raise FormatError(path, f"XY export with a non-uniform time axis (sample {k} at "
+                                f"{float(x[k])!r} s, uniform axis {x_start + k * dt!r} s)")
 
 
 def _channels(path: Path, props: dict, value) -> list[tuple[str, float, float]]:
