@@ -1,7 +1,10 @@
 """LeCroy ``.trc`` reader: the real WaveRunner 64Xi-A sequence capture, checked against
 its WAVEDESC fields parsed here with ``struct`` (LeCroy's template offsets), and files
 built to the template: LECROY_1_0 with an ACQ_VERT_OFFSET, int8, big-endian, no ``#9``
-prefix, a USERTEXT block, and damaged variants."""
+prefix, a USERTEXT block, and damaged variants.  RigolWFM 1.6.0's real files (``make
+captures``): four LeCroy 7200 ``LECROY_1_0`` traces and WavePro/WaveRunner ``LECROY_2_3``
+files against their descriptors parsed here, the physics of the 1_0 traces (which settles
+what ACQ_VERT_OFFSET is), and a header-only file refused."""
 
 from __future__ import annotations
 
@@ -239,3 +242,113 @@ def test_probe_is_by_content(tmp_path, real_captures):
     for blob in (b"WAVEDESC" + bytes(40), b"#9000000100WAVEDES", b"AG10" + bytes(40)):
         other.write_bytes(blob)
         assert not lecroy_trc.probe(other)
+
+
+# --- RigolWFM 1.6.0's real .trc files (fetched by `make captures`) -----------------------
+
+def parse_1_0(data: bytes) -> dict:
+    """The WAVEDESC fields of a LECROY_1_0 file at that template's offsets (as LeCroy's
+    LECROY_1_0 template lists them, and as the script published with these traces reads
+    them): block lengths 36..56, count 92, gain 120, offset 124, interval 134, horizontal
+    offset 138, trigger time 250, FIXED_VERT_GAIN 282, ACQ_VERT_OFFSET 290."""
+    e = "<" if struct.unpack_from("<h", data, 34)[0] == 1 else ">"
+
+    def f(fmt, off):
+        return struct.unpack_from(e + fmt, data, off)[0]
+
+    return dict(e=e, comm_type=f("h", 32), lengths=[f("l", 36 + 4 * i) for i in range(5)],
+                name=data[56:72].split(b"\0")[0].decode(), number=f("l", 72),
+                label=data[76:92].split(b"\0")[0].decode(), count=f("l", 92),
+                first_valid=f("l", 100), last_valid=f("l", 104), gain=f("f", 120),
+                offset=f("f", 124), dt=f("f", 134), t0=f("d", 138),
+                stamp=struct.unpack_from(e + "dbbbbh", data, 250), record_type=f("h", 270),
+                fixed_vert_gain=f("h", 282), acq_vert_offset=f("f", 290))
+
+
+def volts_per_division(fixed_vert_gain: int) -> float:
+    """LeCroy's FIXED_VERT_GAIN enum: 0 = 1 uV/div, then 2, 5, 10, 20, 50 ... (1-2-5)."""
+    return (1, 2, 5)[fixed_vert_gain % 3] * 10.0 ** (fixed_vert_gain // 3) * 1e-6
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_real_lecroy_1_0_traces_against_their_wavedesc(rigolwfm_files, n):
+    """LeCroy 7200 files (template LECROY_1_0): every field and every sample against the
+    descriptor parsed here; volts = VERTICAL_GAIN * code - VERTICAL_OFFSET."""
+    path = rigolwfm_files / "trc" / f"trace{n}.000"
+    data = path.read_bytes()
+    h = parse_1_0(data)
+    assert data[:8] == b"WAVEDESC" and data[16:26] == b"LECROY_1_0" and h["e"] == "<"
+    assert h["comm_type"] == 1 and h["lengths"] == [320, 0, 0, 10004, 0]  # int16, no text
+    assert 320 + 10004 + 1 == len(data) == 10325  # one byte trails the samples
+    assert (h["count"], h["first_valid"], h["last_valid"]) == (5002, 0, 5001)
+    assert h["record_type"] == 0  # single sweep
+    codes = np.frombuffer(data, "<i2", count=5002, offset=320)
+    (w,) = rio.read(path).waveforms
+    assert w.label == h["label"] == f"Trace{n}"
+    assert w.raw.dtype == np.dtype("<i2") and np.array_equal(w.raw, codes)
+    expected = (np.float32(h["gain"]) * codes.astype(np.float32)
+                - np.float32(h["offset"]))
+    np.testing.assert_array_max_ulp(w.samples, expected, maxulp=2)
+    assert (w.dt, w.t0) == (h["dt"], h["t0"]) and w.dt == pytest.approx(1e-9)
+    assert (w.instrument.model, w.instrument.serial) == (h["name"], str(h["number"])) == (
+        "LeCroy 7200 DSO", "7200")
+    assert h["stamp"][1:] == (25, 0, 8, 1, 2019) and h["stamp"][0] == pytest.approx(2.36)
+    assert (w.instrument.date, w.instrument.time) == ("2019-01-08", "00:25:02.360000")
+    assert w.y_units == "V"
+    # ACQ_VERT_OFFSET is in divisions: times the V/div it equals VERTICAL_OFFSET (volts)
+    # on all four files (traces 1-2 at 50 mV/div: 2.5 div = 0.125 V; 3-4 at 1 V/div)
+    vdiv = volts_per_division(h["fixed_vert_gain"])
+    assert vdiv == pytest.approx(0.05 if n < 3 else 1.0)
+    assert h["acq_vert_offset"] * vdiv == pytest.approx(h["offset"], rel=1e-6)
+
+
+def test_real_lecroy_1_0_traces_make_physical_sense(rigolwfm_files):
+    """Traces 1 and 2 are the two sides of a differential receiver pair ("+RX"/"-RX" in
+    the script published with them): mirror images about 0 V, not about -2.4 V as
+    subtracting ACQ_VERT_OFFSET would make them.  Trace 3 (the "input") rises through
+    its trigger level, 1.22 V, at t = 0 within 15 ns (checks the sign of HORIZ_OFFSET)."""
+    w = [rio.read(rigolwfm_files / "trc" / f"trace{n}.000").waveforms[0] for n in (1, 2, 3)]
+    plus, minus, trig = (np.asarray(x.samples, np.float64) for x in w)
+    assert np.corrcoef(plus, minus)[0, 1] < -0.99
+    assert abs(np.mean(plus + minus) / 2) < 0.005  # common mode 2.2 mV
+    assert plus.min() < -0.04 and plus.max() > 0.04
+    t = w[2].t0 + np.arange(trig.size) * w[2].dt
+    rising = np.flatnonzero((trig[:-1] < 1.22) & (trig[1:] >= 1.22))
+    assert np.min(np.abs(t[rising])) < 15e-9
+
+
+def test_real_lecroy_2_3_files_against_their_wavedesc(rigolwfm_files):
+    """WavePro 254HD (100,002 points) and WaveRunner 64Xi-A single-sweep files: fields and
+    samples against the descriptor; every code inside the descriptor's MIN/MAX_VALUE and
+    the record on the screen (within 4 divisions of -VERTICAL_OFFSET, the screen centre)."""
+    for name, model, serial, points, vdiv in [
+            ("lecroy_2.trc", "LECROYWP254HD-MS", "0", 100002, 0.005),
+            ("lecroy_4.trc", "LECROYWR64Xi-A", "50699", 502, 1.0)]:
+        path = rigolwfm_files / "trc" / name
+        data = path.read_bytes()
+        h = parse(data)
+        assert h["o"] == 11 and int(data[2:11]) == len(data) - 11
+        assert h["lengths"][:7] == [346, 0, 0, 0, 0, 0, 2 * points] and h["count"] == points
+        codes = np.frombuffer(data, "<i2", count=points, offset=11 + 346)
+        d = data[11:]
+        low, high = struct.unpack_from("<ff", d, 164)[::-1]
+        assert low <= codes.min() and codes.max() <= high
+        assert volts_per_division(struct.unpack_from("<H", d, 332)[0]) == pytest.approx(vdiv)
+        (w,) = rio.read(path).waveforms
+        assert w.raw.shape == (points,) and np.array_equal(w.raw, codes)
+        expected = np.float32(h["gain"]) * codes.astype(np.float32) - np.float32(h["offset"])
+        np.testing.assert_array_max_ulp(w.samples, expected, maxulp=2)
+        assert np.all(np.abs(np.asarray(w.samples) + h["offset"]) < 4 * vdiv)
+        assert (w.dt, w.t0) == (h["dt"], h["t0"]) and w.label == "C2" and h["source"] == 1
+        assert (w.instrument.model, w.instrument.serial) == (model, serial) == (
+            h["name"], str(h["number"]))
+
+
+def test_real_header_only_file_is_refused_in_one_line(rigolwfm_files):
+    """lecroy_1.trc is the 357-byte header of a 200-segment capture (its #9 prefix states
+    804346 bytes): refused, naming what is missing."""
+    path = rigolwfm_files / "trc" / "lecroy_1.trc"
+    assert path.stat().st_size == 357 and path.read_bytes()[:11] == b"#9000804346"
+    with pytest.raises(FormatError, match=r"^lecroy_1.trc: WAVE_ARRAY_1 \(400400 points\) "
+                                          r"needs bytes 3557..804357 but the file has 357$"):
+        rio.read(path)
