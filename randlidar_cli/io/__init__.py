@@ -39,7 +39,7 @@ from randlidar_cli.waveform import Capture, Waveform
 # HDF5 with a 512-byte text preamble; plain HDF5 starts with the HDF5 signature; the
 # Tektronix HDF5 export is told from Keysight's by its /Data, /Spacing and /StartTime).
 _MODULES = ("keysight_bin", "tek_h5", "keysight_h5", "npy", "lecroy_trc", "tek_wfm", "tek_isf",
-            "rigol_wfm", "rs_bin", "keysight_csv")
+            "rigol_wfm", "rigol_wfm_1000e", "rigol_dho_wfm", "rs_bin", "keysight_csv")
 
 
 def formats() -> list[ModuleType]:

@@ -15,8 +15,8 @@ bias one division, except firmware ``00.04.04.SP3`` with two channels (0.2 divis
 a negative offset, none otherwise).  Codes are kept as uint8 (a strided view of a memory
 map) with that linear scale.  The first sample is at ``time offset - points * dt / 2``.
 
-The DS1000E and DHO ``.wfm`` layouts are not read (no real file to check them against).
-Read only.
+DS1000E/D files are :mod:`randlidar_cli.io.rigol_wfm_1000e`; DHO ``.wfm`` files are
+recognised and refused by :mod:`randlidar_cli.io.rigol_dho_wfm`.  Read only.
 """
 
 from __future__ import annotations
