@@ -65,6 +65,22 @@ def test_incoherent_grows_as_sqrt_m_and_coherent_as_m(small_study):
     assert np.all(r["coh"][2:] > r["inc"][2:])
 
 
+def test_spread_is_that_of_each_realisations_own_fit():
+    """``*_sd`` = std (ddof 1) of the fits of each realisation alone: with two
+    realisations |a - b| / sqrt(2), a and b from one-realisation studies here."""
+    params = study.StudyParams(realisations=2, channels=5, modes=120,
+                               windows_s=(10e-9, 20e-9, 40e-9), window_s=40e-9,
+                               snr_db=(10.0,))
+    both = study.run_study(params, channel_fields=study_fields(params))
+    one = study.StudyParams(**{**params.as_dict(), "realisations": 1})
+    own = [study.run_study(one, channel_fields=lambda _k, k=k: study_fields(params)(k))
+           for k in (0, 1)]
+    for key in ("slope_cross", "slope_interference", "exponent_inc", "exponent_coh"):
+        a, b = own[0][key], own[1][key]
+        assert both[f"{key}_sd"] == pytest.approx(abs(a - b) / math.sqrt(2), rel=1e-9)
+        assert math.isnan(own[0][f"{key}_sd"])
+
+
 def test_batched_maxima_match_the_shared_xcorr():
     rng = np.random.default_rng(2)
     n = 700
@@ -91,9 +107,11 @@ def test_cli_json_keys_results_file_and_table(tmp_path):
     assert out.exit_code == 0, out.output
     summary = json.loads(out.stdout)
     assert list(summary) == ["T_s", "cross", "interference", "slope_cross",
-                             "slope_interference", "M", "inc", "coh", "exponent_inc",
-                             "exponent_coh", "snr_db", "auto_vs_snr", "cross_vs_snr",
-                             "interference_vs_snr"]
+                             "slope_interference", "slope_cross_sd", "slope_interference_sd",
+                             "M", "inc", "coh", "exponent_inc", "exponent_coh",
+                             "exponent_inc_sd", "exponent_coh_sd", "snr_db", "auto_vs_snr",
+                             "cross_vs_snr", "interference_vs_snr"]
+    assert summary["exponent_inc_sd"] is None  # one realisation: no spread
     assert summary["snr_db"] == [None, 10.0] and summary["M"] == [2, 3, 4, 5]
     assert summary["T_s"] == pytest.approx([10e-9, 20e-9, 40e-9])
     from randlidar_cli.results import load

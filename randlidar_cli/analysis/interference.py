@@ -187,7 +187,9 @@ def run_study(params: StudyParams, progress: Callable[[int, int], None] | None =
     dict
         Curves and figures: ``T_s``, ``cross``, ``interference`` (and ``*_sem``),
         ``slope_cross``, ``slope_interference``, ``M``, ``inc``, ``coh``,
-        ``exponent_inc``, ``exponent_coh``, ``snr_db``, ``auto_vs_snr``,
+        ``exponent_inc``, ``exponent_coh`` (each fit of the mean curve; ``*_sd``: the
+        standard deviation over realisations of each realisation's own fit, NaN for
+        one realisation), ``snr_db``, ``auto_vs_snr``,
         ``cross_vs_snr``, ``interference_vs_snr`` (the first SNR point, ``inf``, is
         noise-free).
     """
@@ -241,15 +243,25 @@ def run_study(params: StudyParams, progress: Callable[[int, int], None] | None =
     (t_mean, t_sem), (s_mean, s_sem), (m_mean, m_sem) = map(mean_sem, (vs_t, vs_snr, vs_m))
     m_arr = np.asarray(counts, dtype=float)
     fit = m_arr >= params.fit_min_mixed
+
+    def spread(x: np.ndarray, y: np.ndarray) -> float:
+        """Standard deviation over realisations of each realisation's own fit."""
+        own = [power_law(x, row) for row in y]
+        return float(np.std(own, ddof=1)) if r > 1 else math.nan
+
     return {
         "T_s": t_values, "cross": t_mean[0], "interference": t_mean[1],
         "cross_sem": t_sem[0], "interference_sem": t_sem[1],
         "slope_cross": power_law(t_values, t_mean[0]),
         "slope_interference": power_law(t_values, t_mean[1]),
+        "slope_cross_sd": spread(t_values, vs_t[:, 0]),
+        "slope_interference_sd": spread(t_values, vs_t[:, 1]),
         "M": np.asarray(counts), "inc": m_mean[0], "coh": m_mean[1],
         "inc_sem": m_sem[0], "coh_sem": m_sem[1],
         "exponent_inc": power_law(m_arr[fit], m_mean[0][fit]),
         "exponent_coh": power_law(m_arr[fit], m_mean[1][fit]),
+        "exponent_inc_sd": spread(m_arr[fit], vs_m[:, 0][:, fit]),
+        "exponent_coh_sd": spread(m_arr[fit], vs_m[:, 1][:, fit]),
         "snr_db": snrs, "auto_vs_snr": s_mean[0], "cross_vs_snr": s_mean[1],
         "interference_vs_snr": s_mean[2], "auto_vs_snr_sem": s_sem[0],
         "cross_vs_snr_sem": s_sem[1], "interference_vs_snr_sem": s_sem[2],

@@ -8,9 +8,10 @@ from randlidar_cli.analysis.progress import Progress
 from randlidar_cli.api._base import AnalysisResult, call_text
 
 #: Summary keys, in --json order.
-KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference", "M", "inc",
-        "coh", "exponent_inc", "exponent_coh", "snr_db", "auto_vs_snr", "cross_vs_snr",
-        "interference_vs_snr")
+KEYS = ("T_s", "cross", "interference", "slope_cross", "slope_interference",
+        "slope_cross_sd", "slope_interference_sd", "M", "inc", "coh", "exponent_inc",
+        "exponent_coh", "exponent_inc_sd", "exponent_coh_sd", "snr_db", "auto_vs_snr",
+        "cross_vs_snr", "interference_vs_snr")
 
 
 def interference(*, t_min: float | None = None, t_max: float | None = None,

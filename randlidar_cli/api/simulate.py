@@ -14,7 +14,8 @@ DEFAULTS: dict[str, Any] = {
     "duration": None, "sample_rate": 128e9, "snrs": (), "reference_snr": None,
     "no_noise": False, "noise_band": "detector", "snr_definition": None, "distances": (),
     "channels": None, "positions": (), "radius": 2.9, "no_isolation": False,
-    "incoherent": False, "attenuation": 0.7, "group_index": 1.0, "modes": 300,
+    "incoherent": False, "echo_overlap": None, "echoes_alone": False, "attenuation": 0.7,
+    "group_index": 1.0, "modes": 300,
     "groups": None, "fsr": 375e6, "gain_bandwidth": None, "transverse_spread": None,
     "wavelength": 1.064e-06, "w0": 150e-6, "magnification": 6.7,
     "detector_bandwidth": 1.5e9, "detector_order": 3, "no_detector": False,
@@ -91,7 +92,8 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
         positions_m=tuple(o["positions"]), magnification=o["magnification"],
         radius_w0=o["radius"], attenuation_db=o["attenuation"],
         group_index=o["group_index"], isolation=not o["no_isolation"],
-        coherent=not o["incoherent"], scan_step_m=o["scan_step"],
+        coherent=not o["incoherent"], echo_overlap=o["echo_overlap"],
+        echoes_alone=o["echoes_alone"], scan_step_m=o["scan_step"],
         scan_extent_m=o["scan_extent"], beam_profile=o["beam_profile"],
         noise_at_centre=o["noise_at_centre"], fmt=fmt)
     return cfg

@@ -18,6 +18,7 @@ from randlidar_cli.waveform import Capture, Waveform
 def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
           snr_db: Sequence[float] | None = None, noise: Capture | Waveform | None = None,
           noise_channel: str | None = None, noise_shape: str = "shaped",
+          snr_definition: str = "fluctuation",
           windows: int | None = None, window: float = 200e-9,
           min_distance: float | None = None, max_distance: float | None = None,
           tolerance: float = 0.01, truth: float | None = None, seed: int = 0,
@@ -42,6 +43,9 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         ``noise_channel``, else the signal's label, else its only analog record.
     noise_shape : {"shaped", "white"}
         Added noise: the signal's own spectrum, or white.
+    snr_definition : {"fluctuation", "mean", "optical"}
+        What the SNR measured against ``noise`` counts
+        (:data:`randlidar_cli.analysis.snr.DEFINITIONS`); only with ``noise``.
     windows : int, optional
         Windows per SNR (default: every window the pair holds; more: an error).
     window : float, seconds
@@ -74,6 +78,11 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
     from randlidar_cli.results import Result
 
     pairs = list(pairs)
+    if snr_definition != "fluctuation" and noise is None:
+        from randlidar_cli.errors import OptionError
+
+        raise OptionError(f"--snr-definition {snr_definition} counts the SNR measured "
+                          "against a noise-only capture: give --noise FILE")
     options = point_options(min_distance=min_distance, max_distance=max_distance,
                             tolerance=tolerance, group_index=group_index, method=method,
                             threshold=threshold, lowpass=lowpass, offset=offset,
@@ -96,13 +105,14 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
             extra.append(noise.path)
         if measured is None:
             measured = [sweep_point(s, r, noise=noise, noise_channel=noise_channel,
-                                    windows=windows, window=window, truth=truth,
+                                    snr_definition=snr_definition, windows=windows,
+                                    window=window, truth=truth,
                                     resample=resample, options=options) for s, r in pairs]
         result = sweep_results([snr for snr, _ in measured], [r for _, r in measured])
     waves = [w for pair in pairs for w in pair]
     record = Result("sweep", result.summary(), {}, {"sweep": result.table()},
                     {**options, "windows": windows, "window_s": window, "seed": seed,
-                     "noise_shape": noise_shape,
+                     "noise_shape": noise_shape, "snr_definition": snr_definition,
                      "snr_db": None if snr_db is None else list(snr_db), "truth_m": truth,
                      "resample": resample, "noise_channel": noise_channel},
                     sources(*waves, extra=extra + ([str(calibration.source)] if
@@ -126,12 +136,14 @@ def point_options(*, min_distance: float | None = None, max_distance: float | No
 
 
 def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = None,
-                noise_channel: str | None = None, windows: int | None = None,
+                noise_channel: str | None = None, snr_definition: str = "fluctuation",
+                windows: int | None = None,
                 window: float = 200e-9, truth: float | None = None, resample: bool = False,
                 options: dict) -> tuple:
     """One captured pair of a sweep: its SNR and its ranging statistics over windows.
 
-    The SNR is measured against ``noise`` (as for :func:`sweep`), else read from the
+    The SNR is measured against ``noise`` (as for :func:`sweep`; ``snr_definition``
+    says what it counts), else read from the
     ``truth.json`` beside the signal's file; ``options`` from :func:`point_options`.
 
     Returns
@@ -158,7 +170,7 @@ def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = 
         else:
             record = noise if isinstance(noise, Waveform) else noise_record(
                 noise, s.label, noise_channel)
-            snr = measured_snr_db(s.samples, record.samples)
+            snr = measured_snr_db(s.samples, record.samples, snr_definition)
         if snr is None:
             raise DataError("truth.json gives no SNR")
         ranged = range_records(

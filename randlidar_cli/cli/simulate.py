@@ -79,7 +79,18 @@ class Position(click.ParamType):
 @click.option("--no-isolation", is_flag=True, help="single/parallel/mixed: unisolated channel "
               "(diffraction mixes the beam: the echo is a random coherent mix of the "
               "modes and does not correlate with the reference).")
-@click.option("--incoherent", is_flag=True, help="mixed: add echo intensities, not fields.")
+@click.option("--incoherent", is_flag=True, help="mixed: add echo intensities, not fields "
+              "(= --echo-overlap 0).")
+@click.option("--echo-overlap", type=click.FloatRange(0.0, 1.0),
+              help="mixed: overlap g (0..1) of the echoes' fields over the detector area: "
+                   "Smix = I1 + I2 + g 2Re[E1* E2]; 1: fields add (one point, or "
+                   "mode-matched beams), 0: intensities add (many fringes across the "
+                   "detector) [default: 1].")
+@click.option("--echoes-alone", is_flag=True,
+              help="mixed: also write mixed_alone{i} (echo i alone on the Smix detector, "
+                   "the other targets removed) and mixed_dark (beam blocked), with one "
+                   "detector noise set by echo 1 alone at --snr (Fig. 7a); then `sweep "
+                   "--noise DIR/mixed_dark.bin` measures each capture's SNR.")
 @click.option("--attenuation", type=DECIBELS, default="0.7dB", show_default=True,
               help="Echo power loss relative to the reference.")
 @click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,

@@ -47,6 +47,13 @@ def parse_snr_list(text: str) -> list[float]:
 @click.option("--noise-channel", metavar="LABEL",
               help="Waveform of --noise to use (default: the signal's label, else its only "
                    "waveform).")
+@click.option("--snr-definition", type=click.Choice(["fluctuation", "mean", "optical"]),
+              default="fluctuation", show_default=True,
+              help="With --noise: what the measured SNR counts: the fluctuation's power "
+                   "over the noise's, 10 log10((var - var_noise) / var_noise); or the mean "
+                   "level above the noise capture's over the noise std, in 20 log10 "
+                   "(mean) or 10 log10 (optical: 1 dB of neutral density = 1 dB), as "
+                   "`simulate --snr-definition`.")
 @click.option("--noise-shape", type=click.Choice(["shaped", "white"]), default="shaped",
               show_default=True, help="Added noise: the signal's own spectrum, or white.")
 @click.option("--windows", type=click.IntRange(2),
@@ -62,8 +69,8 @@ def parse_snr_list(text: str) -> list[float]:
 @plot_option
 @cluster_option
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
-            noise_shape, windows, window, min_distance, max_distance, offset, calibrate,
-            at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
+            snr_definition, noise_shape, windows, window, min_distance, max_distance, offset,
+            calibrate, at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
             as_json, output, force, plot, workers, scheduler):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
 
@@ -93,7 +100,13 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
                    group_index=group_index, method=method, threshold=threshold,
                    tolerance=tolerance, lowpass=lowpass, resample=resample)
     calibration = calibration_from(calibrate, at_distance, ranging, pairing)
+    if snr_definition != "fluctuation" and noise_file is None:
+        from randlidar_cli.errors import OptionError
+
+        raise OptionError(f"--snr-definition {snr_definition}: the SNR is measured only "
+                          "against a noise-only capture: give --noise FILE")
     every = dict(noise_channel=noise_channel, noise_shape=noise_shape, windows=windows,
+                 snr_definition=snr_definition,
                  truth=truth, seed=seed, offset=offset, calibration=calibration, **ranging)
     if snr_text is not None:  # one clean pair, noise added: one task
         task = partial(sweep_inputs, pairing=pairing, noise_file=noise_file,
@@ -106,8 +119,8 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
             min_distance=min_distance, max_distance=max_distance, tolerance=tolerance,
             group_index=group_index, method=method, threshold=threshold, lowpass=lowpass,
             offset=offset, calibration=calibration),
-            noise_channel=noise_channel, windows=windows, window=window, truth=truth,
-            resample=resample)
+            noise_channel=noise_channel, snr_definition=snr_definition, windows=windows,
+            window=window, truth=truth, resample=resample)
         task = partial(sweep_capture, pairing=pairing, noise_file=noise_file, point=point)
         outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
                                 scheduler=scheduler, description="sweep")

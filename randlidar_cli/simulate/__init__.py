@@ -135,7 +135,7 @@ def render(laser: Laser, traces: Sequence[TraceSpec], detection: DetectionParams
     chain = AnalogChain(detection, k * sample_rate, len(traces))
     chain.prime(levels)
     out = np.empty((len(traces), points), dtype=np.float32)
-    single_owner = len(rows) == len(traces)
+    single_owner = all(len(t.groups) == 1 for t in traces)  # row i is trace i
     for start, fields in field_blocks(laser, coeffs, t_start - pre * dt_sim, dt_sim,
                                       plan.internal_points, plan.block, nthreads=nthreads):
         power = fields.real ** 2 + fields.imag ** 2
@@ -195,7 +195,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     from randlidar_cli.atomic import write_text
     from randlidar_cli.io.truth import write_truth
     from randlidar_cli.simulate import scenes
-    from randlidar_cli.simulate.detection import digitise, snr_of
+    from randlidar_cli.simulate.detection import digitise, noise_sigma, snr_of
     from randlidar_cli.simulate.noise import NoiseSource
     from randlidar_cli.waveform import Instrument, Waveform
 
@@ -225,14 +225,18 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
                 rng = np.random.default_rng([cfg.seed, 1, ji, oi, ti])
                 noise = NoiseSource(detection, fs, k, rng) if snr is not None else None
                 sigma = fixed_sigma.get(snr)
+                source = output.noise_from[ti] if output.noise_from else None
+                if source is not None and snr is not None:  # one detector, one noise
+                    sigma = noise_sigma(clean[source], snr, detection.snr_definition)
                 dig = digitise(clean[index], detection, snr, rng, noise=noise, sigma_v=sigma)
                 waves.append(Waveform(raw=dig.raw, dt=1.0 / fs, t0=0.0, label=spec.label,
                                       y_units="V", y_increment=dig.y_increment,
                                       y_origin=dig.y_origin, instrument=instrument))
-                extra = {} if sigma is None else {
-                    "snr_at_centre_db": snr,
-                    "snr_db": snr_of(clean[index], sigma, detection.snr_definition)}
-                if snr is not None and detection.snr_definition != "fluctuation":
+                extra = {} if sigma is None else _fixed_noise_truth(
+                    clean[index], sigma, detection, snr,
+                    None if source is None else job.traces[source])
+                if (snr is not None and detection.snr_definition != "fluctuation"
+                        and np.any(clean[index])):
                     extra["snr_fluctuation_db"] = snr_of(clean[index], dig.noise_sigma_v)
                 infos.append({"label": spec.label, **spec.info, "snr_db": snr, **extra,
                               "noise_sigma_v": dig.noise_sigma_v,
@@ -250,6 +254,19 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
 
         write_text(out_dir / "scan.csv", manifest(captures))
     return truth
+
+
+def _fixed_noise_truth(clean: np.ndarray, sigma: float, detection: DetectionParams,
+                      snr: float, source: TraceSpec | None) -> dict:
+    """What ``truth.json`` says of a trace whose noise was set elsewhere: the SNR asked
+    for where it was set and this trace's own (``None`` for a dark trace)."""
+    from randlidar_cli.simulate.detection import snr_of
+
+    own = snr_of(clean, sigma, detection.snr_definition) if np.any(clean) else None
+    if source is None:
+        return {"snr_at_centre_db": snr, "snr_db": own}
+    return {"noise_set_by": f"{source.info.get('role', source.label)} at {snr:g} dB",
+            "snr_set_db": snr, "snr_db": own}
 
 
 def _fixed_noise(cfg, laser: Laser, detection: DetectionParams) -> dict:
@@ -287,7 +304,8 @@ def _truth(cfg, laser: Laser, captures: list[dict], version: str, scenes) -> dic
                      "w0_detector_m": laser.params.w0_m * cfg.magnification,
                      "attenuation_db": cfg.attenuation_db, "isolation": cfg.isolation,
                      "isolation_model": _isolation_model(cfg.isolation),
-                     "coherent_mixing": cfg.coherent},
+                     "coherent_mixing": cfg.overlap == 1.0,
+                     **({"echo_overlap": cfg.overlap} if cfg.scene == "mixed" else {})},
         "channels": [channels[k] for k in sorted(channels)],
         **({"scan": _scan_truth(cfg, laser)} if cfg.scene == "scan" else {}),
         "captures": captures,

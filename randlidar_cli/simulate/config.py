@@ -55,11 +55,21 @@ class SceneConfig:
     group_index: float = 1.0
     isolation: bool = True
     coherent: bool = True
+    echo_overlap: float | None = None
+    echoes_alone: bool = False
     scan_step_m: float = 0.2e-3
     scan_extent_m: float = 0.6e-3
     beam_profile: bool = False
     noise_at_centre: bool = False
     fmt: str = "bin"
+
+    @property
+    def overlap(self) -> float:
+        """Overlap ``g`` of the mixed echoes on their detector: ``echo_overlap``, else
+        1 (``coherent``: fields add) or 0 (intensities add)."""
+        if self.echo_overlap is not None:
+            return float(self.echo_overlap)
+        return 1.0 if self.coherent else 0.0
 
     @property
     def points(self) -> int:
@@ -91,6 +101,9 @@ class Output:
     traces: list[int]
     snr_db: list[float | None]
     info: dict = field(default_factory=dict)
+    #: Per written trace, the job trace whose clean render at that SNR sets the noise
+    #: std (one detector, one noise level); ``None``: the trace's own (the default).
+    noise_from: list[int | None] | None = None
 
 
 @dataclass

@@ -8,8 +8,12 @@ single      Fig. 4: ``R1`` and ``S1`` (echo of a target at D, delayed 2D/c); one
             diffracted beam (other mode weights, plus the Gouy phase): no correlation
             with ``R1`` at any lag (:mod:`.propagation`).
 parallel    Fig. 6: ``R1, S1, R2, S2, ...`` for N channels (default 2 at 16 and 53 cm).
-mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes' field sum ``|sum E_b(t-tau_b)|^2``
-            (or, with ``coherent=False``, the intensity sum) on one detector.
+mixed       Fig. 7: ``R1 .. RN`` and ``Smix``, the echoes on one detector: their field sum
+            ``|sum E_b(t-tau_b)|^2`` (``echo_overlap`` 1, the default), the intensity sum
+            (0, ``coherent=False``), or between (:func:`overlap_groups`).  With
+            ``echoes_alone`` also ``mixed_alone{i}`` (echo i alone on that detector, the
+            other targets removed) and ``mixed_dark`` (beam blocked), all with one
+            detector noise set by echo 1 alone at ``--snr`` (Fig. 7a).
 degenerate  Fig. 1(b,c): ``Channel 1`` of a nearly degenerate cavity (spread 0.02 FSR).
 detuned     Fig. 1(d,e): ``Channel 1`` of the detuned cavity (spread 1 FSR).
 fig5        Fig. 5: ``R1`` and ``S1`` of a target at 30 cm, one capture per SNR step
@@ -32,6 +36,7 @@ square grid of 0.6 mm (detector plane) nearest the axis.  Echo delays are
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -93,6 +98,12 @@ def validate(cfg: SceneConfig) -> None:
         (det.bits is None or 1 <= det.bits <= 16, "--bits must be between 1 and 16"),
         (cfg.scan_step_m > 0 and cfg.scan_extent_m >= 0, "--scan-step must be positive"),
         (cfg.fmt in ("bin", "h5", "npy"), f"unknown format {cfg.fmt!r}"),
+        (cfg.echo_overlap is None or 0.0 <= cfg.echo_overlap <= 1.0,
+         f"--echo-overlap must be in [0, 1], got {cfg.echo_overlap}"),
+        (cfg.coherent or cfg.echo_overlap in (None, 0.0),
+         "--incoherent is --echo-overlap 0: give one of them"),
+        (cfg.scene == "mixed" or (cfg.echo_overlap is None and not cfg.echoes_alone),
+         "--echo-overlap and --echoes-alone are options of the mixed scene"),
         (det.noise_band in NOISE_BANDS,
          f"unknown noise band {det.noise_band!r} (known: {', '.join(NOISE_BANDS)})"),
     ]
@@ -202,13 +213,64 @@ def _mixed(cfg: SceneConfig, laser: Laser) -> list[Job]:
         traces.append(ref)
         terms.append(echo.groups[0][0])
         members.append({k: echo.info[k] for k in ("channel", "distance_m", "delay_s")})
-    groups = [terms] if cfg.coherent else [[t] for t in terms]
-    traces.append(TraceSpec("Smix", groups, {
-        "role": "mixed signal", "coherent": cfg.coherent, "members": members,
+    overlap = cfg.overlap
+    traces.append(TraceSpec("Smix", overlap_groups(terms, overlap), {
+        "role": "mixed signal", "coherent": overlap == 1.0, "echo_overlap": overlap,
+        "echo_overlap_definition": ECHO_OVERLAP_DEFINITION, "members": members,
         "power_ratio_each": _echo_amplitude(cfg) ** 2, "isolated": cfg.isolation}))
-    outputs = [Output(f"mixed{snr_tag(cfg, snr)}{file_extension(cfg)}", list(range(n + 1)),
-                      [_ref_snr(cfg, snr)] * n + [snr]) for snr in cfg.snr_db]
+    refs = list(range(n))
+    if not cfg.echoes_alone:
+        outputs = [Output(f"mixed{snr_tag(cfg, snr)}{file_extension(cfg)}", refs + [n],
+                          [_ref_snr(cfg, snr)] * n + [snr]) for snr in cfg.snr_db]
+        return [Job(0.0, traces, outputs)]
+    # Fig. 7(a): the same detector with the other targets removed, and with the beam
+    # blocked (dark); its noise is set once, by the first echo alone at --snr.
+    for i in range(n):
+        traces.append(TraceSpec("Smix", [[terms[i]]], {
+            "role": f"echo {i + 1} alone (the other targets removed)",
+            "members": [members[i]], "power_ratio_each": _echo_amplitude(cfg) ** 2,
+            "isolated": cfg.isolation}))
+    traces.append(TraceSpec("Smix", [], {"role": "dark (beam blocked): noise only"}))
+    first, dark = n + 1, 2 * n + 1
+    outputs = []
+    for snr in cfg.snr_db:
+        tag = f"{snr_tag(cfg, snr)}{file_extension(cfg)}"
+        refs_snr = [_ref_snr(cfg, snr)] * n
+        outputs.append(Output(f"mixed{tag}", refs + [n], refs_snr + [snr],
+                              noise_from=[None] * n + [first]))
+        outputs.extend(Output(f"mixed_alone{i + 1}{tag}", refs + [first + i],
+                              refs_snr + [snr], noise_from=[None] * n + [first])
+                       for i in range(n))
+        outputs.append(Output(f"mixed_dark{tag}", [dark], [snr], noise_from=[first]))
     return [Job(0.0, traces, outputs)]
+
+
+#: What ``echo_overlap`` means (``truth.json``).
+ECHO_OVERLAP_DEFINITION = (
+    "g in Smix = sum_b I_b + g sum_{b != c} E_b* E_c: the normalised overlap "
+    "|integral u_b* u_c dA| / sqrt(integral |u_b|^2 dA integral |u_c|^2 dA) of the echoes' "
+    "spatial fields u over the detector area; 1: fields add at one point (or mode-matched "
+    "beams), 0: intensities add (many fringes across the detector: beams from two "
+    "pinholes at an angle, e.g. 2 J1(x)/x -> 0 for two tilted plane waves on a disc, "
+    "x = pi d sin(theta) / lambda)")
+
+
+def overlap_groups(terms: list[Term], overlap: float) -> list[list[Term]]:
+    """The coherent groups whose intensities add up to ``sum_b I_b + g sum_{b!=c} E_b* E_c``.
+
+    ``g |sum_b E_b|^2 + (1 - g) sum_b |E_b|^2``: one group of every term scaled by
+    ``sqrt(g)`` and one group per term scaled by ``sqrt(1 - g)`` (``g`` = 1 or 0: only
+    the field sum, or only the intensities).
+    """
+    if not 0.0 <= overlap <= 1.0:
+        raise SimulationError(f"--echo-overlap must be in [0, 1], got {overlap:g}")
+    if overlap == 1.0:
+        return [list(terms)]
+    if overlap == 0.0:
+        return [[t] for t in terms]
+    a, b = math.sqrt(overlap), math.sqrt(1.0 - overlap)
+    return ([[Term(a * t.weights, t.delay_s) for t in terms]]
+            + [[Term(b * t.weights, t.delay_s)] for t in terms])
 
 
 def _cavity(cfg: SceneConfig, laser: Laser) -> list[Job]:
