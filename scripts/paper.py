@@ -84,7 +84,8 @@ def main() -> None:
         saved = json.loads((work / "paper.json").read_text())
         out = Path(args.output) if args.output else (
             work / "paper.md" if saved["quick"] else ROOT / "docs" / "paper.md")
-        out.write_text(render(saved["rows"], saved["quick"], saved["elapsed_s"]))
+        out.write_text(render(saved["rows"], saved["quick"], saved["elapsed_s"],
+                              saved.get("commit")))
         return
     work.mkdir(parents=True, exist_ok=True)
     run = Runner(work)
@@ -302,10 +303,12 @@ def main() -> None:
         ", because a 200 ns window of a 0.35 ns correlation has a background std of "
         "about 0.035 and PSL > 3 dB holds while the peak 1/sqrt(1 + 10^(-SNR/10)) stays "
         "above ~0.2, down to about -13 dB.  The experiment varies the signal with "
-        "neutral-density filters and quotes an 'SNR at the saturation limit' (33 dB) and "
-        "a 3 dB rise when two equal echoes are summed (Fig. 7a): all three read "
-        "naturally as the mean level, proportional to the optical power, over the noise "
-        "std in 10 log10 (`--snr-definition optical`, 1 dB of ND = 1 dB).  Through a "
+        "neutral-density filters and quotes an 'SNR at the saturation limit' (33 dB): "
+        "both read naturally as the mean level, proportional to the optical power, over "
+        "the noise std in 10 log10 (`--snr-definition optical`, 1 dB of ND = 1 dB).  "
+        "(Fig. 7a's +3 dB for two equal echoes does not decide between the two counts: "
+        "it is measured with either when the echoes add as intensities, see that row.)  "
+        "Through a "
         "1.5 GHz detector the fluctuation of the 100 GHz emission is only ~14 % of the "
         "mean (the band holds ~2 % of the intensity variance), so the fluctuation SNR "
         "is 2 x SNR - 16.8 dB: "
@@ -354,23 +357,87 @@ def main() -> None:
                                 f"(P {fmt(r.get('detection_probability'), '', 2)})"
                                 for r in mx), log,
         ok=sorted(round(r["distance_m"] or -1, 2) for r in mx) == [0.17, 0.26])
+    _fig7a(run, q, row)
     log = []
-    it = run("interference --json" + (" --realisations 1 --t-max 1us --t-points 4 "
-                                      "--mixed 2,4,8" if q else " --realisations 3"), log)
+    n_real = 2 if q else 10
+    it = run(f"interference --json --realisations {n_real}"
+             + (" --t-max 1us --t-points 4 --mixed 2,4,8" if q else ""), log)
     r0 = it[0] if it else {}
     row("Fig. 7(c,d) and appendix: I_a⋆I_a = 1, I_a⋆I_b ≈ 0, I_a⋆I_ab ≈ 0; slopes "
         "vs T alike; I_a⋆I_inc ∝ √M, I_a⋆I_coh ∝ M", "1 / ≈0 / ≈0; ~√M, ~M",
         _interference_summary(it), log,
+        f"{n_real} random realisations of the mode frequencies (the appendix: 10), each "
+        "with 15 channels on the ring r/w0 = 2.9; the fits are of the mean curves, ± is "
+        "the standard deviation over realisations of each realisation's own fit (the "
+        f"error of the mean's fit is about that / √{n_real})."
+        if r0 else "",
         ok=bool(r0) and r0["cross_vs_snr"][0] < 0.1 and r0["interference_vs_snr"][0] < 0.1
         and 0.35 < r0["exponent_inc"] < 0.7 and 0.75 < r0["exponent_coh"] < 1.25)
 
     elapsed = time.time() - t_start
+    commit = source_commit()
     out = Path(args.output) if args.output else (work / "paper.md" if q
                                                    else ROOT / "docs" / "paper.md")
     (work / "paper.json").write_text(json.dumps({"rows": rows, "quick": q,
-                                                  "elapsed_s": elapsed}, indent=1))
-    out.write_text(render(rows, q, elapsed))
+                                                  "elapsed_s": elapsed, "commit": commit},
+                                                 indent=1))
+    out.write_text(render(rows, q, elapsed, commit))
     print(f"wrote {out} in {elapsed:.0f} s", file=sys.stderr)
+
+
+def _fig7a(run, q: bool, row) -> None:
+    """Fig. 7(a): the SNR of S1, S2 and S1+2 on one detector, measured against a dark
+    capture, for echoes adding as intensities (g = 0), partly (0.5) or as fields (1),
+    counted as fluctuation power and as the optical (mean-level) SNR."""
+    log: list[str] = []
+    dur = "400ns" if q else "2us"
+    found: dict = {}
+
+    def measured(sub: str, name: str, pair: str, definition: str = "") -> float:
+        extra = f" --snr-definition {definition}" if definition else ""
+        out = run(f"sweep {sub}/{name}.bin --pair {pair} --noise {sub}/mixed_dark.bin "
+                  f"--window 200ns{extra} --json", log)[0]
+        return out["snr_db"][0]
+
+    for g, definition in ((0, ""), (0.5, ""), (1, ""), (0, "optical"), (1, "optical")):
+        sub = f"fig7a_g{g:g}" + (f"_{definition}" if definition else "")
+        run(f"simulate mixed -o {sub} --distance 17cm --distance 26cm --duration {dur} "
+            f"--snr 9dB{' --snr-definition ' + definition if definition else ''} "
+            f"--echoes-alone --echo-overlap {g:g} --force", log)
+        found[g, definition] = (measured(sub, "mixed_alone1", "Smix:R1", definition),
+                                measured(sub, "mixed_alone2", "Smix:R2", definition),
+                                measured(sub, "mixed", "Smix:R1", definition))
+    s1, s2, s12 = found[0, ""]
+    rise = {k: v[2] - v[0] for k, v in found.items()}
+    row("Fig. 7(a): the mixed echo S1+2 has an SNR 3 dB above S1 alone (12 vs 9 dB: "
+        "twice the fluctuation power)", "S1 9 dB, S1+2 12 dB (+3 dB)",
+        f"S1 {s1:.1f} dB, S2 {s2:.1f} dB, S1+2 {s12:.1f} dB (+{rise[0, '']:.1f} dB) with "
+        f"the echoes' intensities adding on the detector (g = 0); +{rise[0.5, '']:.1f} dB "
+        f"at g = 0.5; +{rise[1, '']:.1f} dB for the field sum at one point (g = 1); "
+        f"counted as the optical SNR (mean level): +{rise[0, 'optical']:.1f} dB at g = 0, "
+        f"+{rise[1, 'optical']:.1f} dB at g = 1", log,
+        "Each SNR is measured as the paper states it, fluctuation power over noise power "
+        "(`sweep --noise`: 10 log10((var - var_dark) / var_dark)), on one detector whose "
+        "noise is set once, by echo 1 alone at 9 dB (`--echoes-alone`: the same detector "
+        "with O2 removed, and with the beam blocked).  Two spatial channels are "
+        "incoherent only on average: <E1* E2> ≈ 0, so the mean of S1+2 is the sum of the "
+        "means, but the beat 2Re[E1* E2] fluctuates in the same band as each intensity "
+        "and, by the Gaussian moment theorem, with twice one echo's power.  At one point "
+        "(g = 1, the paper's Eq. 1) the mix has 4x the fluctuation power of one echo: "
+        f"+{rise[1, '']:.1f} dB, not the paper's +3 dB.  The measured +3 dB ('fluctuation "
+        "power twice') means the beat averaged out over the detector: the echoes of two "
+        "pinholes 1 mm apart reach it at an angle and it spans many fringes (two tilted "
+        "plane waves on a disc of diameter d: g = 2 J1(x)/x, x = π d sin θ / λ).  "
+        "With g the rise is 10 log10(2(1 + g²)) dB for equal echoes (measured "
+        f"+{rise[0, '']:.1f} / +{rise[0.5, '']:.1f} / +{rise[1, '']:.1f} dB at g = 0 / 0.5 "
+        "/ 1; analytic +3.0 / +4.0 / +6.0 dB), so the paper's +3 dB (to its 1 dB "
+        "rounding, < +3.5 dB) needs g < 0.35.  The paper gives no detector geometry, so "
+        "g is an option (`simulate mixed --echo-overlap`).  Counted as the optical SNR "
+        "(mean level over noise std, 10 log10, as Fig. 5 reads) the rise is +3 dB for "
+        f"any g (measured +{rise[0, 'optical']:.1f} and +{rise[1, 'optical']:.1f} dB): "
+        "the beat has no mean, so on that count the +3 dB follows from the definition "
+        "and says nothing about the overlap.",
+        ok=abs(rise[0, ""] - 3.0) < 0.5)
 
 
 def _crosstalk_summary(ct: list[dict]) -> str:
@@ -387,13 +454,33 @@ def _interference_summary(it: list[dict]) -> str:
     r = it[0]
     auto, cross, inter = (r["auto_vs_snr"][0], r["cross_vs_snr"][0],
                           r["interference_vs_snr"][0])
+    def pm(key: str) -> str:
+        sd = r.get(f"{key}_sd")
+        return f"{r[key]:.2f}" + ("" if sd is None else f" ± {sd:.2f}")
+
     return (f"at 200 ns, no noise: I_a⋆I_a {auto:.3f}, I_a⋆I_b {cross:.3f}, I_a⋆I_ab "
-            f"{inter:.3f}; slopes vs T {r['slope_cross']:.2f} / "
-            f"{r['slope_interference']:.2f}; exponents vs M: inc {r['exponent_inc']:.2f}, "
-            f"coh {r['exponent_coh']:.2f}")
+            f"{inter:.3f}; slopes vs T {pm('slope_cross')} / {pm('slope_interference')}; "
+            f"exponents vs M: inc {pm('exponent_inc')}, coh {pm('exponent_coh')} "
+            "(± : sd of one realisation's fit)")
 
 
-def render(rows: list[dict], quick: bool, elapsed: float) -> str:
+def source_commit() -> str | None:
+    """``<sha> (<date>)`` of the checkout the numbers were measured on, with
+    ``+ local changes`` when the code differs from it; None outside git."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True,
+                              text=True, check=True).stdout.strip()
+
+    try:
+        head = git("log", "-1", "--format=%h (%cd)", "--date=format:%Y-%m-%d %H:%M")
+        changed = git("status", "--porcelain", "--", "randlidar_cli", "scripts",
+                      "pyproject.toml")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + (" + local changes" if changed else "")
+
+
+def render(rows: list[dict], quick: bool, elapsed: float, commit: str | None = None) -> str:
     head = [
         "# The paper, claim by claim",
         "",
@@ -401,7 +488,11 @@ def render(rows: list[dict], quick: bool, elapsed: float) -> str:
         "with spatial multiplexing of a many-mode laser* (`../shared/paper/`), run with "
         "our commands on simulated captures.  Made by `make paper` "
         f"(`scripts/paper.py`{' --quick: tiny captures, numbers not precise' if quick else ''}"
-        f"; {elapsed / 60:.1f} min).  Commands run in `paper_output/`.",
+        f"; {elapsed / 60:.1f} min).  Commands run in `paper_output/`.  Measured on "
+        f"commit {commit or 'unknown'}.",
+        "",
+        f"{sum(r['status'] == 'reproduced' for r in rows)} of {len(rows)} claims "
+        "reproduced; the others' differences are measured and explained below.",
         "",
         "| claim | paper | ours | status |",
         "| --- | --- | --- | --- |",
