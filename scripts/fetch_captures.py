@@ -47,6 +47,7 @@ MEMBERS = (
         "agilent_msox4154a_01", "SDS814X-3v0-probe10x", "SDS814X-3v0-probe1x",
         "SDS814X-4v5-dc", "SDS814X-amps-300ma", "SDS814X-math-c1", "SDS814X-math-f1",
         "SDS814X-zoom-z1")),
+    "tests/files/wfm/DS1052E.csv",  # a converter's CSV of the real DS1052E.wfm (not shipped)
 )
 STAMP = ".complete"
 

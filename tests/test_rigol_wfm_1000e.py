@@ -18,6 +18,7 @@ checked against:
 from __future__ import annotations
 
 import gc
+import os
 import re
 import struct
 import warnings
@@ -248,6 +249,49 @@ def test_ds1052e_csv_of_the_real_file_shows_the_data_start(tmp_path):
     assert np.allclose(as_codes, 76, atol=1e-9) and PUBLISHED["DS1052E"][0][9] == [76, 76]
     assert (float(ch1.samples[0]), float(ch2.samples[0])) == pytest.approx((-0.04, -0.24))
     assert (float(ch1.samples[-1]), float(ch2.samples[-1])) == pytest.approx((-0.04, 4.96))
+
+
+def test_every_value_of_the_real_ds1052e_csv_is_a_code_at_our_scale(rigolwfm_files, tmp_path):
+    """The whole DS1052E.csv (fetched by ``make captures``): every CH1/CH2 value, shifted by
+    the four bytes that converter read early, is ``(125 - code) * s/25 - pos * s/25`` for a
+    whole code 0..255 at the scale our reader takes from the published header (CH1 10X
+    probe); the codes at the ends are RigolWFM's published raw codes; a file rebuilt from
+    those codes reads back as the CSV's values, by us and by RigolWFM."""
+    csv = rigolwfm_files / "wfm" / "DS1052E.csv"
+    if not csv.is_file():
+        if os.environ.get("RANDLIDAR_REQUIRE_REAL_CAPTURES") == "1":
+            pytest.fail(f"{csv} missing: run `make captures`")
+        pytest.skip(f"{csv} missing: run `make captures`")
+    lines = csv.read_text().splitlines()
+    assert lines[7:11] == ['"Attenuation = ",10,1', '"Pos (V) = ",0.2,-6',
+                           '"PosOrig (V) = ",0.2,-6', '"Scale (V/DIV) = ",0.1,2']
+    rows = np.array([[float(x) for x in line.split(",")[:3]] for line in lines[16:]
+                     if line.strip(",")])
+    assert rows.shape == (8192, 3) and np.allclose(np.diff(rows[:, 0]), 2e-9)
+    ch1, ch2 = rio.read(build("DS1052E", tmp_path)).waveforms
+
+    def as_codes(volts, w):
+        c = (volts - w.y_origin) / w.y_increment
+        assert np.allclose(c, np.round(c), atol=1e-6) and c.min() >= 0 and c.max() <= 255
+        return np.round(c).astype(np.uint8)
+
+    head = as_codes(rows[:4, 1], ch1)
+    assert head.tobytes() == struct.pack("<f", 1e8)  # bytes 272-275: the f32 LA sample rate
+    codes1 = np.concatenate([as_codes(rows[4:, 1], ch1), as_codes(rows[:4, 2], ch2)])
+    codes2 = as_codes(rows[4:, 2], ch2)  # CH2's last four samples are past the CSV's end
+    (_, *_, raw0, raw1, _, _, _, _), (_, *_, raw0_2, _, _, _, _, _) = PUBLISHED["DS1052E"]
+    assert codes1[:3].tolist() == raw0 and codes1[-2:].tolist() == raw1
+    assert codes2[:3].tolist() == raw0_2
+    assert len(np.unique(codes1)) > 40 and len(np.unique(codes2)) > 40  # a real signal
+    path = tmp_path / "rebuilt.wfm"
+    full2 = np.concatenate([codes2, [138] * 4]).astype(np.uint8)  # published last: 138, 138
+    path.write_bytes(ds1000e_wfm({1: dict(codes=codes1, uv_div=100_000, position=50, probe=10.0),
+                                  2: dict(codes=full2, uv_div=2_000_000, position=-75)},
+                                 rate=5e8))
+    capture = rio.read(path)
+    assert np.allclose(capture["CH1"].samples[:-4], rows[4:, 1], atol=1e-6)
+    assert np.allclose(capture["CH2"].samples[:-4], rows[4:, 2], atol=1e-6)
+    same_as_rigolwfm(capture, path)
 
 
 def codes(n=64):
