@@ -343,6 +343,7 @@ def one(**ch):
     (good()[:-1], "file has 403 bytes, its header describes 404"),
     (good() + b"\0", "file has 405 bytes"),
     (good()[:272] + good()[276:], "samples would start at byte 272"),
+    (good()[:256] + good()[276:], "samples would start at byte 256 .a DS1000C"),
     (good()[:200], "header truncated"),
     (patched(good(), {49: 0, 73: 0}), "no channel is saved"),
     (good(rate=float("nan")), "sample rate .* not finite"),

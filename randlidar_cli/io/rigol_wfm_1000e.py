@@ -34,10 +34,16 @@ first four samples and CH1's last four codes as CH2's first four (tests/test_rig
 Refused in one line, each where the sources disagree or are silent: roll mode (which
 samples are valid), inverted channels (the sign), alternate trigger with two different
 sample rates, logic-analyser data, CH2 alone with a CH2 point count unlike CH1's, a file
-272 bytes + samples long (the data would start at 272: an older firmware by pyRigolWFM,
-a DS1000C by RigolWFM).  The file does not name its model: DS1000D files are read as
-DS1000E files (RigolWFM's D reading divides the probe ratio out; no 10x D file anywhere
-settles it, so a D file saved with a probe ratio other than 1 gives volts times that ratio).
+272 or 256 bytes + samples long (the data would start there: a DS1000C by RigolWFM's
+detection; at 272, an older DS1000E firmware by pyRigolWFM).
+
+The file does not name its model, so DS1000D files are read as DS1000E files.  With a
+probe ratio of 1 that is what every source does.  With another ratio the sources differ:
+the E reading (times the probe; both E sources and the DS1052E CSV, a 10x channel) is
+used, while both D sources (RigolWFM's "D" model, which divides the probe out, and the
+MATLAB DS1102D script, which ignores it) give volts without it, so a DS1000D file saved
+with a 10x probe setting and its logic analyser off would, if they are right, read 10
+times too large.
 Read only.
 """
 
@@ -142,9 +148,9 @@ def read(path: Path, **options) -> Capture:
     if 0 in lengths:
         raise FormatError(path, "a saved channel has 0 points")
     expected = DATA + sum(lengths)
-    if size == expected - 4:
-        raise FormatError(path, f"{size} bytes: samples would start at byte 272 (an older "
-                                "DS1000E firmware or a DS1000C file), not read")
+    if size in (expected - 4, expected - 20):  # where RigolWFM's detection finds a DS1000C
+        raise FormatError(path, f"{size} bytes: samples would start at byte {size - sum(lengths)}"
+                                " (a DS1000C file, or an older DS1000E firmware), not read")
     if size != expected:
         raise FormatError(path, f"file has {size} bytes, its header describes {expected} "
                                 f"({DATA}-byte header + {' + '.join(map(str, lengths))} samples)")
