@@ -1,11 +1,12 @@
 """Every real capture converts to every writable format and back without a silent change.
 
-For each file in ``../shared/real_captures/`` (except the known-damaged ones, which must
-be refused), every record goes to ``.h5`` and ``.bin`` (all records in one file) and to
-CSV and ``.npy`` (one record a file), is read back, and is compared here field by field
-with the record read from the instrument's file: samples exactly, shape, dt, t0, units,
-type, instrument, segment times.  A format that cannot hold a record must refuse it in
-one line naming the record.
+For each file in ``../shared/real_captures/`` and in RigolWFM 1.6.0's real files
+(``rigolwfm/...``, fetched by ``make captures``; except the known-damaged ones, which must
+be refused, by the library and by the command in one line), every record goes to ``.h5``
+and ``.bin`` (all records in one file) and to CSV and ``.npy`` (one record a file), is
+read back, and is compared here field by field with the record read from the
+instrument's file: samples exactly, shape, dt, t0, units, type, instrument, segment
+times.  A format that cannot hold a record must refuse it in one line naming the record.
 """
 
 from __future__ import annotations
@@ -14,26 +15,52 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REAL, RIGOLWFM
 
 from randlidar_cli import io
 from randlidar_cli.errors import FormatError
 from randlidar_cli.waveform import Instrument, Waveform, normalise_label
 
-REAL = Path(__file__).parents[1].parent / "shared" / "real_captures"  # as conftest.py
-#: Real files that are damaged: refused with this message.
-DAMAGED = {"rigol/MSO5074-A.bin": "declared file size 4168 bytes, file has 2336"}
+#: Real files that are damaged, or not a format we read: refused with this message.
+DAMAGED = {
+    "rigol/MSO5074-A.bin": "declared file size 4168 bytes, file has 2336",
+    "rigolwfm/bin/MSO5074-B.bin": "declared file size 4168 bytes, file has 400672",
+    "rigolwfm/trc/lecroy_1.trc": r"WAVE_ARRAY_1 \(400400 points\) needs bytes",
+    "rigolwfm/rs/rs_rtp_history_01.bin": "history exports",
+    **{f"rigolwfm/bin/SDS814X-{n}.bin": "not a supported capture format" for n in (
+        "3v0-probe10x", "3v0-probe1x", "4v5-dc", "amps-300ma", "math-c1", "math-f1",
+        "zoom-z1")},
+}
 _SKIP = (".txt", ".md")
+#: RigolWFM's CSV files are the R&S scope's own readouts (truth for test_rs_bin), not
+#: Infiniium CSV captures.
+_SKIP_RIGOLWFM = (*_SKIP, ".csv")
+#: The RigolWFM folder's name prefix in test ids.
+_RIGOLWFM = "rigolwfm/"
 #: Real files whose reader is still being written (issue 12): expected to fail, strictly,
 #: so an entry must go as soon as its reader lands.
 NO_READER_YET: set[str] = set()
 
 
-def real_files() -> list[str]:
-    if not REAL.is_dir():
+def _listed(base: Path, skip: tuple[str, ...]) -> list[str]:
+    if not base.is_dir():
         return []
-    return sorted(str(p.relative_to(REAL)) for p in REAL.glob("*/*")
+    return sorted(str(p.relative_to(base)) for p in base.glob("*/*")
                   if p.is_file() and not p.name.startswith("LICENSE")
-                  and p.suffix.lower() not in _SKIP)
+                  and p.suffix.lower() not in skip)
+
+
+def real_files() -> list[str]:
+    """``../shared/real_captures`` names, then RigolWFM's as ``rigolwfm/<folder>/<file>``."""
+    return _listed(REAL, _SKIP) + [_RIGOLWFM + n for n in _listed(RIGOLWFM, _SKIP_RIGOLWFM)]
+
+
+def real_path(request, name: str) -> Path:
+    """The file of a :func:`real_files` name (through the fixture that skips or fails when
+    its folder is absent)."""
+    if name.startswith(_RIGOLWFM):
+        return request.getfixturevalue("rigolwfm_files") / name[len(_RIGOLWFM):]
+    return request.getfixturevalue("real_captures") / name
 
 
 def _same_samples(a: Waveform, b: Waveform) -> bool:
@@ -67,8 +94,8 @@ def compare(original: Waveform, back: Waveform, suffix: str) -> None:
 
 @pytest.mark.parametrize("name", real_files() or ["(no real captures)"])
 @pytest.mark.parametrize("suffix", [".h5", ".bin", ".csv", ".npy"])
-def test_every_real_capture_converts_exactly(real_captures, tmp_path, name, suffix):
-    path = real_captures / name
+def test_every_real_capture_converts_exactly(request, tmp_path, name, suffix):
+    path = real_path(request, name)
     if name in NO_READER_YET:
         with pytest.raises(FormatError, match="not a supported capture format"):
             io.read(path)
@@ -96,12 +123,12 @@ def test_every_real_capture_converts_exactly(real_captures, tmp_path, name, suff
             compare(original, again, suffix)
 
 
-def test_every_real_capture_has_a_reader(real_captures):
+def test_every_real_capture_has_a_reader(request):
     """A new real file without a reader (or a reader that breaks) fails here."""
     unreadable = []
-    for name in real_files():
+    for name in real_files() or ["(no real captures)"]:
         try:
-            io.read(real_captures / name)
+            io.read(real_path(request, name))
         except FormatError as exc:
             if name not in DAMAGED and name not in NO_READER_YET:
                 unreadable.append(f"{name}: {exc}")
@@ -156,10 +183,34 @@ def test_digital_ext_channel_stays_digital_in_csv(real_captures, tmp_path):
 
 
 def test_real_files_listed_here_exist():
+    names = real_files()
     if REAL.is_dir():
-        names = real_files()
-        assert "rigol/MSO5074-C.bin" in names and len(names) >= 18
-        assert all(Path(REAL / n).stat().st_size > 0 for n in names)
+        assert "rigol/MSO5074-C.bin" in names
+        assert sum(not n.startswith(_RIGOLWFM) for n in names) >= 18
+    if RIGOLWFM.is_dir():  # scripts/fetch_captures.py's 37 files less the 4 CSV readouts
+        assert sum(n.startswith(_RIGOLWFM) for n in names) == 33
+        assert "rigolwfm/rs/rs_rtp_05.Wfm.bin" in names
+    for name in DAMAGED:  # each listed damaged file exists where its folder does
+        if (RIGOLWFM if name.startswith(_RIGOLWFM) else REAL).is_dir():
+            assert name in names, name
+
+
+@pytest.mark.parametrize("name", sorted(DAMAGED))
+def test_damaged_real_files_are_refused_in_one_line_by_the_command(request, capsys,
+                                                                   tmp_path, name):
+    from randlidar_cli.cli import main
+
+    path = real_path(request, name)
+    for args in (["info", str(path)], ["convert", str(path), str(tmp_path / "out.h5")]):
+        with pytest.raises(SystemExit) as info:
+            main(args)
+            raise SystemExit(0)
+        err = capsys.readouterr().err
+        assert info.value.code == 1, args
+        assert len(err.splitlines()) == 1 and "Traceback" not in err
+        assert err.startswith(f"randlidar: error: {path.name}: ") or err.startswith(
+            f"randlidar: error: {path.name.replace('.Wfm.bin', '.bin')}: ")
+    assert not (tmp_path / "out.h5").exists()
 
 
 def test_a_writer_that_changes_data_is_caught_and_nothing_is_replaced(tmp_path, monkeypatch):
