@@ -48,6 +48,7 @@ _FORMATS = {"eRS_SIGNAL_FORMAT_INT8BIT": (0, "i1"), "eRS_SIGNAL_FORMAT_INT16BIT"
 #: An XY export's times may differ from XStart + i * dt by this fraction of dt (the
 #: scope's own float64 rounding: 4e-13 dt measured on real RTP exports).
 XY_TIME_TOLERANCE = 1e-9
+_XY_BLOCK = 1 << 20
 _MAX_XML = 8 << 20
 _SOURCE = re.compile(r"(?:CH|C)(\d)")
 
@@ -167,14 +168,17 @@ def read(path: Path, **options) -> Capture:
 
 
 def _check_uniform(path: Path, x: np.ndarray, x_start: float, dt: float) -> None:
-    """Refuse an XY export whose times are not ``x_start + i * dt``."""
-    i = np.arange(x.size, dtype=np.float64)
-    off = np.abs(np.asarray(x, dtype=np.float64) - (x_start + i * dt))
-    bad = np.flatnonzero(~(off <= XY_TIME_TOLERANCE * dt))  # NaN is not uniform either
-    if bad.size:
-        k = int(bad[0])
-        raise FormatError(path, f"XY export with a non-uniform time axis (sample {k} at "
-                                f"{float(x[k])!r} s, uniform axis {x_start + k * dt!r} s)")
+    """Refuse an XY export whose times are not ``x_start + i * dt`` (checked in blocks of
+    a million rows: memory stays bounded on a long record)."""
+    for start in range(0, x.size, _XY_BLOCK):
+        block = np.asarray(x[start:start + _XY_BLOCK], dtype=np.float64)
+        i = np.arange(start, start + block.size, dtype=np.float64)
+        off = np.abs(block - (x_start + i * dt))
+        bad = np.flatnonzero(~(off <= XY_TIME_TOLERANCE * dt))  # NaN is not uniform either
+        if bad.size:
+            k = start + int(bad[0])
+            raise FormatError(path, f"XY export with a non-uniform time axis (sample {k} at "
+                                    f"{float(x[k])!r} s, uniform axis {x_start + k * dt!r} s)")
 
 
 def _channels(path: Path, props: dict, value) -> list[tuple[str, float, float]]:
