@@ -293,3 +293,13 @@ def test_position_figures_snr_against_a_known_noise_variance():
     assert mean == pytest.approx(2.0, abs=0.01)
     assert snr == pytest.approx(10.0, abs=0.1)
     assert np.isnan(position_figures(signal, scanned, 1e-10, 1e-9)[3])
+
+
+def test_mean_snr_db_of_a_scan():
+    """The table's SNR: the mean of the positions' dB values, those without one left out."""
+    from randlidar_cli.analysis.spatial import mean_snr_db
+
+    assert mean_snr_db(np.array([10.0, 20.0, np.nan, 30.0])) == pytest.approx(20.0)
+    assert mean_snr_db(np.array([12.5])) == 12.5
+    assert mean_snr_db(np.array([10.0, -np.inf])) == -np.inf   # one below the noise
+    assert np.isnan(mean_snr_db(np.array([np.nan, np.nan])))   # no SNR anywhere

@@ -380,3 +380,24 @@ def test_progress_bar_callback_draws_on_stderr_only_when_slow(capsys, monkeypatc
         assert captured.out == ""
         assert ("spectrum of test.bin" in captured.err) is drawn, (delay, captured.err)
         assert (captured.err == "") is not drawn
+
+
+def test_welch_blocks_cover_every_segment_once():
+    """1000 samples, 100-sample segments at 50% overlap: 19 per record, 38 in 2 segments;
+    blocks of 500 samples = 10 segments of step 50."""
+    w = Waveform(raw=np.zeros((2, 1000)), dt=1e-9, label="S")
+    assert sp.welch_segment_count(w, 100) == 38
+    assert sp.welch_blocks(w, 100, 500) == [(0, 10), (10, 10), (20, 10), (30, 8)]
+    assert sp.welch_blocks(w, 100, 10) == [(k, 1) for k in range(38)]  # at least one
+
+
+def test_welch_sums_refuse_non_finite_samples_naming_the_segments():
+    """A NaN at sample 420 lies in 50%-overlap 100-sample segments 7 and 8 (starts 350
+    and 400): the block holding them is refused, the others are not."""
+    x = np.random.default_rng(0).standard_normal(1000)
+    x[420] = np.nan
+    w = Waveform(raw=x, dt=1e-9, label="S1")
+    with pytest.raises(DataError, match=r"^S1: non-finite samples in Welch segments 5\.\.9$"):
+        sp.welch_sums(w, 100, 5, 5)
+    assert sp.welch_sums(w, 100, 0, 5).count == 5
+    assert sp.welch_sums(w, 100, 9, 10).count == 10

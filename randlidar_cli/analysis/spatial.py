@@ -102,6 +102,21 @@ def position_figures(fixed: np.ndarray, scanned: np.ndarray, dt: float,
     return correlation, lag, mean, snr
 
 
+def mean_snr_db(snr_db: np.ndarray) -> float:
+    """The scan's SNR: the mean over positions of the per-position SNRs, in dB.
+
+    Positions without an SNR (NaN: no noise variance) are left out; one below the noise
+    (``-inf``) makes the mean ``-inf``.  NaN when no position has an SNR.
+
+    Parameters
+    ----------
+    snr_db : numpy.ndarray, dB
+        Per-position SNRs (:func:`position_figures`).
+    """
+    values = np.asarray(snr_db, dtype=float)
+    return math.nan if np.isnan(values).all() else float(np.nanmean(values))
+
+
 def regular_grid(xy: np.ndarray, values: np.ndarray
                  ) -> tuple[np.ndarray, float, float, float, float] | None:
     """The values as a 2-D map ``(y, x)`` when the positions form a full regular grid.

@@ -164,6 +164,19 @@ def welch_segment_count(waveform: Waveform, nperseg: int) -> int:
     return ((waveform.points - nperseg) // step + 1) * waveform.segments
 
 
+def welch_blocks(waveform: Waveform, nperseg: int, block_samples: int
+                 ) -> list[tuple[int, int]]:
+    """Consecutive ranges ``(first, count)`` of whole Welch segments covering the record.
+
+    Each range holds about ``block_samples`` samples (at least one segment): the parts a
+    long record's :func:`welch_sums` can be computed in, one task each, whose sums
+    :func:`welch_spectrum` adds.
+    """
+    total = welch_segment_count(waveform, nperseg)
+    per_block = max(1, block_samples // (nperseg - nperseg // 2))
+    return [(first, min(per_block, total - first)) for first in range(0, total, per_block)]
+
+
 def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | None = None, *,
                batch: int = 16, precision: type = np.float32, workers: int | None = None,
                progress: Progress | None = None, rbw: float | None = None) -> WelchSums:
@@ -179,7 +192,8 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
     Raises
     ------
     DataError
-        A segment too short, or a record shorter than one segment.
+        A segment too short, a record shorter than one segment, or non-finite samples
+        in these segments (the sums are not finite).
     """
     import scipy.fft as sfft
     from scipy.signal import get_window
@@ -236,8 +250,10 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
         with ThreadPoolExecutor(threads) as pool:
             parts = list(pool.map(run, range(threads)))
     report(progress, total, total)
-    return WelchSums(np.sum([a for a, _ in parts], axis=0),  # fixed order: deterministic
-                     max(d for _, d in parts), total,
+    acc = np.sum([a for a, _ in parts], axis=0)  # fixed order: deterministic
+    if not np.isfinite(acc).all():
+        raise DataError(f"{label}: non-finite samples in Welch segments {first}..{stop - 1}")
+    return WelchSums(acc, max(d for _, d in parts), total,
                      float(np.sum(win.astype(np.float64) ** 2)))
 
 

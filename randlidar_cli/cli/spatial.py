@@ -103,8 +103,7 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
 
 def _render(results) -> None:
     """One row per scan (the TSV rows); HWHM to its standard error."""
-    import numpy as np
-
+    from randlidar_cli.analysis.spatial import mean_snr_db
     from randlidar_cli.cli.tables import Column, Table, show
     from randlidar_cli.report.numbers import quantity_text
 
@@ -133,7 +132,7 @@ def _render(results) -> None:
                  "beam_diameter_m": q(s["beam_diameter_m"])}
         if with_snr:
             snr = r.tables["positions"].get("snr_db")
-            row["mean_snr_db"] = None if snr is None else float(np.nanmean(snr))
+            row["mean_snr_db"] = None if snr is None else mean_snr_db(snr)
             texts["mean_snr_db"] = ("—" if snr is None
                                     else f"{row['mean_snr_db']:.1f} dB")
         table.add_dict(row, texts)

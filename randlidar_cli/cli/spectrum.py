@@ -106,6 +106,7 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
 
     from randlidar_cli.analysis.spectrum import (
         segment_length,
+        welch_blocks,
         welch_segment_count,
         welch_spectrum,
     )
@@ -131,9 +132,8 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
                 items.append(("channel", path, w.label))
                 continue
             records[(path, w.label)] = w
-            per_block = max(1, BLOCK_SAMPLES // (nperseg - nperseg // 2))
-            items += [("block", path, w.label, nperseg, first, min(per_block, total - first))
-                      for first in range(0, total, per_block)]
+            items += [("block", path, w.label, nperseg, first, count)
+                      for first, count in welch_blocks(w, nperseg, BLOCK_SAMPLES)]
     task = partial(spectrum_task, channels=tuple(channels), dt=dt, analyse=one)
     outcomes = run_campaign(task, items, workers=workers, scheduler=scheduler,
                             description="spectrum")
@@ -165,8 +165,6 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
 
 def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
     """One task of :func:`blocked_spectra`: a file, one channel, or a block's Welch sums."""
-    import numpy as np
-
     from randlidar_cli.analysis.spectrum import welch_sums
     from randlidar_cli.cli.common import channels_of, load_capture, with_context
     from randlidar_cli.errors import DataError
@@ -178,11 +176,10 @@ def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
         return channels_of(path, progress, channels=(rest[0],), dt=dt, analyse=analyse)
     label, nperseg, first, count = rest
     w = load_capture(path, **({"dt": dt} if dt else {})).get(label)
-    sums = welch_sums(w, nperseg, first, count, workers=1, progress=progress)
-    if not np.isfinite(sums.acc).all():
-        raise DataError(with_context(path, label, DataError(
-            f"non-finite samples in Welch segments {first}..{first + count - 1}")))
-    return sums
+    try:
+        return welch_sums(w, nperseg, first, count, workers=1, progress=progress)
+    except DataError as exc:
+        raise DataError(with_context(path, label, exc)) from None
 
 
 def _render(results: list) -> None:
