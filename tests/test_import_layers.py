@@ -36,11 +36,18 @@ def _imports(path: Path, package: str) -> set[str]:
 
 
 def _graph(subpackage: str) -> dict[str, set[str]]:
-    """Import edges among the modules of a sub-package (its ``__init__`` left out)."""
+    """Import edges among the modules of a sub-package, its ``__init__`` included (as the
+    package's own name: ``from randlidar_cli.simulate import X`` is an edge to it)."""
     root = PACKAGE / subpackage
-    names = {f"randlidar_cli.{subpackage}.{p.stem}": p for p in root.glob("*.py")
-             if p.stem != "__init__"}
-    return {name: _imports(path, f"randlidar_cli.{subpackage}") & set(names)
+    package = f"randlidar_cli.{subpackage}"
+    return _edges({package if p.stem == "__init__" else f"{package}.{p.stem}": p
+                   for p in root.glob("*.py")}, package)
+
+
+def _edges(names: dict[str, Path], package: str) -> dict[str, set[str]]:
+    """``{module: the modules of names it imports}`` (a module's name for itself, as in
+    an ``__init__``'s ``from package import module``, is no edge)."""
+    return {name: (_imports(path, package) & set(names)) - {name}
             for name, path in names.items()}
 
 
@@ -84,10 +91,33 @@ def test_import_reader_sees_lazy_and_relative_imports(tmp_path):
 
 def test_simulate_modules_import_one_way():
     graph = _graph("simulate")
-    # the two circles issue 13 removed, by name, so the graph is known to be read
+    # the circles issue 13 removed, by name, so the graph is known to be read
     assert "randlidar_cli.simulate.detection" in graph["randlidar_cli.simulate.noise"]
     assert "randlidar_cli.simulate.scan" in graph["randlidar_cli.simulate.scenes"]
+    assert "randlidar_cli.simulate.render" in graph["randlidar_cli.simulate.scenes"]
+    assert "randlidar_cli.simulate.run" in graph["randlidar_cli.simulate"]
     assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+def test_graph_sees_a_module_importing_its_own_package(tmp_path):
+    """The loop issue 13 left: the package's __init__ imports a module (lazily) that
+    imports a name from the package; the graph holds both edges, so it is a circle."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("def f():\n    from randlidar_cli.pkg import scenes\n")
+    (pkg / "scenes.py").write_text("from randlidar_cli.pkg import TraceSpec\n")
+    names = {"randlidar_cli.pkg": pkg / "__init__.py",
+             "randlidar_cli.pkg.scenes": pkg / "scenes.py"}
+    graph = _edges(names, "randlidar_cli.pkg")
+    assert _cycle(graph) == ["randlidar_cli.pkg", "randlidar_cli.pkg.scenes",
+                             "randlidar_cli.pkg"]
+
+
+def test_no_simulate_module_imports_its_package():
+    """Modules import each other by their own names (``.render``, ``.scenes``), never the
+    package: its ``__init__`` only re-exports, so importing it runs no circle."""
+    graph = _graph("simulate")
+    assert sorted(m for m, edges in graph.items() if "randlidar_cli.simulate" in edges) == []
 
 
 @pytest.mark.parametrize("module", sorted(p.stem for p in (PACKAGE / "simulate").glob("*.py")

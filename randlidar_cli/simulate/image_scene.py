@@ -218,11 +218,11 @@ def run_image_scene(scene: ImageScene, output_dir, *, force: bool = False,
     from randlidar_cli.atomic import write_text
     from randlidar_cli.io.layout import Layout, layout_csv
     from randlidar_cli.io.truth import write_truth
-    from randlidar_cli.simulate import TraceSpec, available_memory, render, render_plan
     from randlidar_cli.simulate.detection import digitise, noise_sigma
     from randlidar_cli.simulate.laser import Laser
     from randlidar_cli.simulate.modes import grid_positions
     from randlidar_cli.simulate.noise import NoiseSource
+    from randlidar_cli.simulate.render import TraceSpec, available_memory, render, render_plan
     from randlidar_cli.waveform import Instrument, Waveform
 
     validate(scene)

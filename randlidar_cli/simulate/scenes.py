@@ -41,7 +41,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from randlidar_cli.simulate import TraceSpec, available_memory, render_plan
 from randlidar_cli.simulate.config import (  # noqa: F401  (re-exported: the scene API)
     DEGENERATE_SPREAD,
     FIG5_DURATION,
@@ -66,6 +65,7 @@ from randlidar_cli.simulate.detection import (  # noqa: F401  (re-exported)
 )
 from randlidar_cli.simulate.laser import Laser, LaserParams, Term  # noqa: F401
 from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
+from randlidar_cli.simulate.render import TraceSpec, available_memory, render_plan
 from randlidar_cli.simulate.scan import scan_jobs
 from randlidar_cli.units import SPEED_OF_LIGHT
 from randlidar_cli.units import format_quantity as _q
