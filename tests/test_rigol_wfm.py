@@ -53,9 +53,10 @@ def test_real_ds1054z(real_captures):
         assert np.allclose(w.samples[-2:], volts1, atol=5e-6)
         assert w.instrument.model == "DS1054Z" and w.y_units == "V"
     # scaled uint8 codes are analog records: analyses take all four by default
-    from randlidar_cli.cli.common import record_kind, select
+    from randlidar_cli.api._base import checked
+    from randlidar_cli.waveform import record_kind
 
-    assert [w.label for w in select(capture)] == ["CH1", "CH2", "CH3", "CH4"]
+    assert [w.label for w in checked(capture)] == ["CH1", "CH2", "CH3", "CH4"]
     assert {record_kind(w) for w in capture.waveforms} == {"normal"}
 
 

@@ -362,7 +362,7 @@ def test_n8900a_sinusoid_is_5ghz(real_captures, ext):
 
 
 def test_progress_bar_callback_draws_on_stderr_only_when_slow(capsys, monkeypatch):
-    from randlidar_cli.cli.common import progress_bar
+    from randlidar_cli.cli.progress import progress_bar
 
     calls = []
     w = Waveform(raw=sine(50_000, 1e9, 50e6), dt=1e-9)

@@ -47,13 +47,8 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     (lag axis as start/step) and a 20 ns trace excerpt with those figures and
     provenance; --plot FILE.png draws the trace excerpt and the correlation."""
     from randlidar_cli.api.autocorr import autocorrelation
-    from randlidar_cli.cli.common import (
-        campaign_status,
-        each_channel,
-        emit,
-        plotter,
-        values,
-    )
+    from randlidar_cli.cli.output import emit, plotter
+    from randlidar_cli.cli.tasks import campaign_status, each_channel, values
 
     def one(path: str, w, progress) -> object:
         return autocorrelation(w, max_lag, window=window, side_threshold=side_threshold,

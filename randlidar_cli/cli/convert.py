@@ -26,7 +26,7 @@ def command(source: str, target: str, channels: tuple[str, ...], dt: float | Non
     from pathlib import Path
 
     from randlidar_cli import io
-    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.inputs import load_capture
     from randlidar_cli.errors import FormatError
 
     if Path(source).resolve() == Path(target).resolve():

@@ -49,8 +49,9 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     """
     from functools import partial
 
-    from randlidar_cli.cli.common import campaign_status, emit, plotter, run_campaign, values
+    from randlidar_cli.cli.output import emit, plotter
     from randlidar_cli.cli.pairing import explicit_pairs, units
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
 
     explicit_pairs(signal, reference, pairs)
     task = partial(crosstalk_capture, pairing=(signal, reference, pairs), options=dict(

@@ -56,8 +56,8 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
 
     from randlidar_cli.analysis.image_result import as_layout
     from randlidar_cli.api.image import capture_frames, image_from, ranging_options
-    from randlidar_cli.cli.common import campaign_status, run_campaign
     from randlidar_cli.cli.pairing import expand
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign
     from randlidar_cli.errors import DataError
 
     del tolerance   # detection here is per frame (PSL); no distance window applies

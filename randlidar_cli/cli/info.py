@@ -29,9 +29,9 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
     one file a task)."""
     from functools import partial
 
-    from randlidar_cli.cli.common import campaign_status, run_campaign
     from randlidar_cli.cli.options import echo_json
     from randlidar_cli.cli.tables import show
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign
 
     # `info dir/*` lists a .npy and its .npy.json sidecar: the sidecar is the .npy's metadata
     files = [f for f in files if not (f.endswith(".npy.json") and f[:-5] in files)]
@@ -64,12 +64,14 @@ def file_info(path: str, progress=None, *, dt: float | None, check: bool):
     """
     from types import SimpleNamespace
 
+    from randlidar_cli.api._base import checked
     from randlidar_cli.capture_info import describe
-    from randlidar_cli.cli.common import load_capture, record_kind, select
+    from randlidar_cli.cli.inputs import load_capture
+    from randlidar_cli.waveform import record_kind
 
     capture = load_capture(path, **({"dt": dt} if dt else {}))
     if check:
-        select(capture, capture.labels)
+        checked(capture, capture.labels)
     records = [SimpleNamespace(
         label=w.label, points=w.points, segments=w.segments, dt=w.dt,
         sample_rate=w.sample_rate, duration=w.duration, t0=w.t0, y_units=w.y_units,

@@ -83,7 +83,7 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
     log-log slopes, and I_a*I_inc, I_a*I_coh against the number of mixed channels M
     with their power-law exponents (the paper: about sqrt(M) and M)."""
     from randlidar_cli.api.interference import interference
-    from randlidar_cli.cli.common import emit
+    from randlidar_cli.cli.output import emit
     from randlidar_cli.cli.progress import progress_bar
 
     try:

@@ -173,7 +173,7 @@ def npy_dt_option(f: Callable) -> Callable:
 
 def plot_option(f: Callable) -> Callable:
     """``--plot FILE.png`` and ``--dpi N``: a figure of the result (the resolution is
-    kept in the click context for :func:`randlidar_cli.cli.common.plotter`)."""
+    kept in the click context for :func:`randlidar_cli.cli.output.plotter`)."""
 
     def keep(ctx: click.Context, param: click.Parameter, value: int | None) -> None:
         if value is not None:

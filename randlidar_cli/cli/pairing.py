@@ -78,17 +78,18 @@ def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | 
     ``--signal/--reference``, or from the labels (``S<k>`` with ``R<k>``; one ``S..`` with
     every ``R..``; two records: the second is the signal).
     """
-    from randlidar_cli.api._base import auto_pairs
-    from randlidar_cli.cli.common import is_analog, load_capture, select
+    from randlidar_cli.api._base import auto_pairs, checked
+    from randlidar_cli.cli.inputs import load_capture
     from randlidar_cli.errors import DataError
+    from randlidar_cli.waveform import is_analog
 
     paths = expand(inputs)
     explicit = explicit_pairs(signal, reference, pairs)
     captures = [load_capture(p) for p in paths]
     analog = [[w for w in c.waveforms if is_analog(w)] for c in captures]
     if not explicit and len(paths) == 2 and all(len(a) == 1 for a in analog):
-        s, r = select(captures[0], [analog[0][0].label])[0], \
-            select(captures[1], [analog[1][0].label])[0]
+        s, r = checked(captures[0], [analog[0][0].label])[0], \
+            checked(captures[1], [analog[1][0].label])[0]
         return [(paths, [(s, r)])]
     groups = []
     for path, capture, records in zip(paths, captures, analog, strict=True):
@@ -96,7 +97,7 @@ def resolve_pairs(inputs: tuple[str, ...], signal: str | None, reference: str | 
         if not wanted:
             raise DataError(f"{path.name}: cannot tell signal from reference among "
                             f"{', '.join(capture.labels)}: use --signal/--reference or --pair")
-        groups.append(([path], [tuple(select(capture, list(p))) for p in wanted]))
+        groups.append(([path], [tuple(checked(capture, list(p))) for p in wanted]))
     return groups
 
 

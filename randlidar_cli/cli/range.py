@@ -95,8 +95,9 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     """
     from functools import partial
 
-    from randlidar_cli.cli.common import campaign_status, emit, plotter, run_campaign, values
+    from randlidar_cli.cli.output import emit, plotter
     from randlidar_cli.cli.pairing import explicit_pairs, units
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
 
     check_gate(min_distance, max_distance)
     options = dict(resample=resample, window=window, min_distance=min_distance,

@@ -65,7 +65,8 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
     from functools import partial
 
     from randlidar_cli.api.spatial import noise_variance, position, scan_result
-    from randlidar_cli.cli.common import campaign_status, emit, run_campaign
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign
     from randlidar_cli.errors import DataError
     from randlidar_cli.io.manifest import read_manifest
 

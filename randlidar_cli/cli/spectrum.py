@@ -55,13 +55,8 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     axis as start/step) and a 20 ns trace excerpt with those figures and provenance;
     --plot FILE.png draws the trace excerpt and the spectrum."""
     from randlidar_cli.api.spectrum import spectrum
-    from randlidar_cli.cli.common import (
-        campaign_status,
-        each_channel,
-        emit,
-        plotter,
-        values,
-    )
+    from randlidar_cli.cli.output import emit, plotter
+    from randlidar_cli.cli.tasks import campaign_status, each_channel, values
 
     def one(path: str, w, progress) -> object:
         return spectrum(w, rbw, peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth,
@@ -91,7 +86,7 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
 
     The client reads each file's header (the samples are memory-mapped, not read) to
     plan the tasks: a file whose records are all short is one task
-    (:func:`~randlidar_cli.cli.common.channels_of`); a long record is split into blocks
+    (:func:`~randlidar_cli.cli.tasks.channels_of`); a long record is split into blocks
     of whole Welch segments (each block's segments overlap as in the serial run, since
     every segment is read whole), whose sums the client adds
     (:func:`~randlidar_cli.analysis.spectrum.welch_spectrum`): the serial result to
@@ -110,9 +105,12 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
         welch_segment_count,
         welch_spectrum,
     )
+    from randlidar_cli.api._base import with_context
     from randlidar_cli.api.spectrum import spectrum
-    from randlidar_cli.cli.common import is_analog, load_capture, run_campaign, with_context
+    from randlidar_cli.cli.inputs import load_capture
+    from randlidar_cli.cli.tasks import run_campaign
     from randlidar_cli.errors import DataError, RandlidarError
+    from randlidar_cli.waveform import is_analog
 
     items, records = [], {}
     for path in files:
@@ -166,7 +164,9 @@ def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers
 def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
     """One task of :func:`blocked_spectra`: a file, one channel, or a block's Welch sums."""
     from randlidar_cli.analysis.spectrum import welch_sums
-    from randlidar_cli.cli.common import channels_of, load_capture, with_context
+    from randlidar_cli.api._base import with_context
+    from randlidar_cli.cli.inputs import load_capture
+    from randlidar_cli.cli.tasks import channels_of
     from randlidar_cli.errors import DataError
 
     kind, path, *rest = item

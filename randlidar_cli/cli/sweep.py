@@ -83,15 +83,10 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     from functools import partial
 
     from randlidar_cli.api.sweep import point_options, sweep
-    from randlidar_cli.cli.common import (
-        campaign_status,
-        emit,
-        load_capture,
-        plotter,
-        run_campaign,
-        values,
-    )
+    from randlidar_cli.cli.inputs import load_capture
+    from randlidar_cli.cli.output import emit, plotter
     from randlidar_cli.cli.pairing import expand, explicit_pairs, resolve_pairs, units
+    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
 
     check_gate(min_distance, max_distance)
     pairing = (signal, reference, pairs)
@@ -140,7 +135,7 @@ def sweep_inputs(unit: tuple, progress=None, *, pairing: tuple, noise_file: str 
                  options: dict):
     """The sweep record of these inputs: :func:`randlidar_cli.api.sweep.sweep`."""
     from randlidar_cli.api.sweep import sweep
-    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.inputs import load_capture
     from randlidar_cli.cli.pairing import resolve_pairs
 
     channel_pairs = [p for _, ps in resolve_pairs(unit, *pairing) for p in ps]
@@ -152,7 +147,7 @@ def sweep_capture(unit: tuple, progress=None, *, pairing: tuple, noise_file: str
                   point: dict) -> list:
     """:func:`randlidar_cli.api.sweep.sweep_point` of every pair of one capture."""
     from randlidar_cli.api.sweep import sweep_point
-    from randlidar_cli.cli.common import load_capture
+    from randlidar_cli.cli.inputs import load_capture
     from randlidar_cli.cli.pairing import resolve_pairs
 
     noise = None if noise_file is None else load_capture(noise_file)
