@@ -427,3 +427,67 @@ def test_window_statistics_over_detected_windows_with_their_count():
     # ~sqrt(10) lower -- a different number from the windows' mean PSL
     assert res.psl_averaged_db > res.mean_psl_db + 3
     assert res.targets[0].psl_db == res.psl_averaged_db
+
+
+# ------------------------------------------ range_pair's three steps, each on its own
+def test_prepare_pair_windows_and_their_start_times():
+    """4,000 samples in 800-sample windows: 5 windows starting every 800 dt after t0; a
+    2-segment record with time tags: each segment's tag + t0 + the place in it."""
+    rng = np.random.default_rng(3)
+    r, s = traces(4000, [0.0, 10 * DT], rng)
+    pair = R.prepare_pair(s, r, DT, t0_signal=1e-9, t0_reference=1e-9, window_s=800 * DT)
+    assert pair.signal.shape == pair.reference.shape == (5, 800) and pair.points == 800
+    assert pair.dt == DT and pair.residual_s == 0.0
+    assert np.allclose(pair.start_s, 1e-9 + np.arange(5) * 800 * DT, rtol=0, atol=1e-18)
+    assert np.array_equal(pair.signal.ravel(), s)                 # the samples themselves
+    cut = R.prepare_pair(s, r, DT, window_s=800 * DT, max_windows=3)
+    assert cut.signal.shape == (3, 800)
+    with pytest.raises(DataError, match="holds only 5 window"):
+        R.prepare_pair(s, r, DT, window_s=800 * DT, max_windows=6)
+    tags = np.array([0.0, 1e-3])
+    seg = R.prepare_pair(s.reshape(2, 2000), r.reshape(2, 2000), DT, window_s=1000 * DT,
+                         time_tags=tags, segment_t0=np.array([-5e-9, -5e-9]))
+    expected = [0.0 - 5e-9, 1000 * DT - 5e-9, 1e-3 - 5e-9, 1e-3 + 1000 * DT - 5e-9]
+    assert np.allclose(seg.start_s, expected, rtol=0, atol=1e-18)
+
+
+def test_correlate_and_gate_index_on_a_known_delay():
+    """S = R delayed by exactly 7 samples: every window's correlation peaks at +7 dt
+    (positive: S after R), with MARGIN lags beyond each end of the gate.  A 30 GHz band:
+    a peak a few samples wide, so the whole-sample argmax is exact."""
+    rng = np.random.default_rng(4)
+    r, s = traces(8 * 1024, [0.0, 7 * DT], rng, band=30e9)
+    sw, rw = s.reshape(8, 1024), r.reshape(8, 1024)
+    gate_s = (0.0, 40 * DT)
+    lags, c = R.correlate(sw, rw, DT, 0.0, gate_s)
+    assert c.shape == (8, lags.size)
+    assert np.allclose(lags[[0, -1]], [-R.MARGIN * DT, (40 + R.MARGIN) * DT], rtol=0,
+                       atol=1e-6 * DT)
+    assert np.all(np.round(lags[c.argmax(axis=1)] / DT) == 7)
+    assert c.max(axis=1).min() > 0.95                   # normalised: ~1 for a copy
+    i0, i1 = R.gate_index(lags, gate_s, DT)
+    assert lags[i0] == pytest.approx(0.0, abs=1e-6 * DT)
+    assert lags[i1 - 1] == pytest.approx(40 * DT, abs=1e-6 * DT) and i1 - i0 == 41
+    shifted, _ = R.correlate(sw, rw, DT, 0.25 * DT, gate_s)   # a sub-sample residual:
+    k = shifted / DT - 0.25                                    # whole samples + 0.25 dt
+    assert np.allclose(k, np.round(k), rtol=0, atol=1e-6)
+    assert shifted[0] <= (1 - R.MARGIN) * DT and shifted[-1] >= (40 + R.MARGIN - 1) * DT
+    with pytest.raises(DataError, match="excludes every lag"):
+        R.gate_index(lags, (10.2 * DT, 11.8 * DT), DT)
+
+
+def test_analyse_windows_finds_the_delay_of_every_window():
+    """A copy delayed by 12.5 samples (0.0146 m at 128 GS/s), 30 GHz band: each window's
+    sub-sample lag and the target of the mean correlation within 0.05 samples of it."""
+    rng = np.random.default_rng(5)
+    r, s = traces(8 * 2048, [0.0, 12.5 * DT], rng, band=30e9)
+    sw, rw = s.reshape(8, 2048), r.reshape(8, 2048)
+    gate_s = (0.0, 1024 * DT)
+    lags, c = R.correlate(sw, rw, DT, 0.0, gate_s)
+    peaks = R.analyse_windows(c, lags, DT, R.gate_index(lags, gate_s, DT))
+    assert np.allclose(peaks.per["lag_s"] / DT, 12.5, atol=0.05)
+    assert np.all(peaks.per["psl_db"] > 3.0)
+    first = peaks.targets[0]
+    assert first.lag_s / DT == pytest.approx(12.5, abs=0.05)
+    assert first.distance_m == pytest.approx(R.C_LIGHT * 12.5 * DT / 2, abs=0.05 * 1.2e-3)
+    assert peaks.mean_correlation.shape == lags.shape

@@ -1,14 +1,10 @@
 """Depth images: every channel's signal/reference pair ranged window by window (frames).
 
 Each window of a pair is one frame.  The ranging is that of
-:func:`~randlidar_cli.analysis.ranging.range_pair`, built from the same public pieces
-(:func:`~randlidar_cli.analysis.alignment.align_records`,
-:func:`~randlidar_cli.analysis.ranging.split_windows`,
-:func:`~randlidar_cli.analysis.alignment.lag_gate`,
-:func:`~randlidar_cli.analysis.correlation.xcorr_pairs` over the gate and
-:data:`~randlidar_cli.analysis.ranging.MARGIN` lags beyond it,
-:func:`~randlidar_cli.analysis.peaks.targets_and_lobes` on the frame-averaged
-correlation, :func:`~randlidar_cli.analysis.peaks.window_peaks` per frame), with one
+:func:`~randlidar_cli.analysis.ranging.range_pair`, through its own three steps:
+:func:`~randlidar_cli.analysis.ranging.prepare_pair` per pair,
+:func:`~randlidar_cli.analysis.ranging.correlate` (and ``gate_index``) and
+:func:`~randlidar_cli.analysis.ranging.analyse_windows` per channel, with one
 difference: the windows of *many channels* are correlated in one call (a batch of about
 ``batch_bytes`` of samples), so the FFTs run over hundreds of rows at once.  Pairs are
 read one at a time (a memory-mapped capture is never loaded whole).
@@ -34,11 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from randlidar_cli.analysis import bandlimit
-from randlidar_cli.analysis import correlation as corr
-from randlidar_cli.analysis.alignment import align_records, lag_gate
-from randlidar_cli.analysis.peaks import targets_and_lobes, window_peaks
-from randlidar_cli.analysis.ranging import MARGIN, _window_starts, split_windows
+from randlidar_cli.analysis.alignment import lag_gate
+from randlidar_cli.analysis.ranging import analyse_windows, correlate, gate_index, prepare_pair
 from randlidar_cli.errors import DataError
 
 #: Samples (signal + reference, float32) correlated in one batch.
@@ -130,34 +123,23 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
                     offset_s=offset_s, n_group=n_group, threshold_db=threshold_db,
                     method=method, max_targets=max_targets, workers=workers)
     rows: list[dict] = []
-    batch: list[tuple[int, np.ndarray, np.ndarray, float, float, np.ndarray]] = []
+    batch: list[tuple] = []
     used = 0
     for k, (s, r) in enumerate(pairs):
         name = f"{s.label}/{r.label}"
         try:
-            a = align_records([s.samples, r.samples], [s.dt, r.dt], [s.t0, r.t0],
-                              resample=resample, names=["signal", "reference"])
-            dt = a.dt
-            traces = a.samples
-            if lowpass_hz is not None:   # as range_pair's optional pre-filter
-                bandlimit.check_cutoff(lowpass_hz, dt)
-                traces = [bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN,
-                                            workers=workers) for x in traces]
-            points = None if window_s is None else round(window_s / dt)
-            sw = split_windows(traces[0], points)
-            rw = split_windows(traces[1], points)
+            pair = prepare_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
+                                t0_reference=r.t0, resample=resample, window_s=window_s,
+                                lowpass_hz=lowpass_hz, time_tags=s.time_tags,
+                                segment_t0=s.segment_t0, workers=workers)
         except DataError as exc:
             raise type(exc)(f"{name}: {exc}") from None
-        residual = float(a.residual_s[0] - a.residual_s[1])
-        per_segment = sw.shape[0] // np.atleast_2d(a.samples[0]).shape[0]
-        start = _window_starts(sw.shape[0], sw.shape[1], per_segment, dt,
-                               float(a.start_s[0]) - s.t0, s.t0, s.time_tags, s.segment_t0)
-        key = (dt, sw.shape[1], residual)
-        if batch and (batch[0][3:5] != key[:2] or used >= batch_bytes):
+        if batch and ((batch[0][1].dt, batch[0][1].points) != (pair.dt, pair.points)
+                      or used >= batch_bytes):
             rows.extend(_flush(batch, settings))
             batch, used = [], 0
-        batch.append((k, sw, rw, dt, sw.shape[1], np.array([residual, *start]), name))
-        used += 8 * sw.size
+        batch.append((k, pair, name))
+        used += 8 * pair.signal.size
         if progress is not None and (k + 1) % 8 == 0:
             progress(k, len(pairs))
     if batch:
@@ -169,58 +151,43 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
 
 def _flush(batch: list, settings: dict) -> list[dict]:
     """Correlate a batch of pairs (same dt and window) together, then analyse each."""
-    dt, points = batch[0][3], batch[0][4]
-    residuals = {float(b[5][0]) for b in batch}
+    dt, points = batch[0][1].dt, batch[0][1].points
+    residuals = {b[1].residual_s for b in batch}
     if len(residuals) > 1:   # sub-sample offsets differ: one call per offset
         out = []
         for res in sorted(residuals):
-            out.extend(_flush([b for b in batch if float(b[5][0]) == res], settings))
+            out.extend(_flush([b for b in batch if b[1].residual_s == res], settings))
         return sorted(out, key=lambda row: row["index"])
     residual = residuals.pop()
-    lo, hi = lag_gate(settings["min_distance_m"], settings["max_distance_m"], points, dt,
+    gate_s = lag_gate(settings["min_distance_m"], settings["max_distance_m"], points, dt,
                       offset_s=settings["offset_s"], n_group=settings["n_group"])
-    margin = MARGIN * dt
-    sw = np.concatenate([b[1] for b in batch])
-    rw = np.concatenate([b[2] for b in batch])
-    span = (lo - residual - margin, hi - residual + margin)
+    sw = np.concatenate([b[1].signal for b in batch])
+    rw = np.concatenate([b[1].reference for b in batch])
     try:
-        lags, c = corr.xcorr_pairs(sw, rw, dt, span, workers=settings["workers"])
+        lags, c = correlate(sw, rw, dt, residual, gate_s, workers=settings["workers"])
     except DataError:           # name the pair (the batch's row number means nothing)
-        for b in batch:
+        for _, pair, name in batch:
             try:
-                corr.xcorr_pairs(b[1], b[2], dt, span)
+                correlate(pair.signal, pair.reference, dt, residual, gate_s)
             except DataError as exc:
-                raise DataError(f"{b[6]}: {exc}") from None
+                raise DataError(f"{name}: {exc}") from None
         raise
-    lags = lags + residual
-    tol = 1e-6 * dt
-    gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
-    if gate[1] - gate[0] < 3:
-        raise DataError(f"the range gate {lo:.4g} s to {hi:.4g} s excludes every lag (or "
-                        "leaves fewer than 3)")
-    common = dict(offset_s=settings["offset_s"], n_group=settings["n_group"],
-                  method=settings["method"])
+    gate = gate_index(lags, gate_s, dt)
+    threshold = settings["threshold_db"]
     out, row0 = [], 0
-    for index, s_rows, rows_r, _, _, extra, _ in batch:
-        frames = s_rows.shape[0]
-        block = c[row0:row0 + frames]
+    for index, pair, _ in batch:
+        frames = pair.signal.shape[0]
+        peaks = analyse_windows(c[row0:row0 + frames], lags, dt, gate,
+                                offset_s=settings["offset_s"], n_group=settings["n_group"],
+                                threshold_db=threshold, method=settings["method"],
+                                max_targets=settings["max_targets"],
+                                workers=settings["workers"])
         row0 += frames
-        # as range_pair: the correlation low-passed to the band estimated from the data
-        band = bandlimit.correlation_band(block, dt)
-        if band is not None:
-            block = bandlimit.lowpass(block, dt, band, pad=MARGIN,
-                                      workers=settings["workers"])
-        found, lobes = targets_and_lobes(block.mean(axis=0), lags, dt,
-                                         threshold_db=settings["threshold_db"],
-                                         max_targets=settings["max_targets"], gate=gate,
-                                         **common)
-        per = window_peaks(block, lags, dt, gate=gate, exclude=lobes, **common)
-        kept = _not_laser_echoes([t for t in found if t.psl_db > settings["threshold_db"]],
-                                 rows_r, dt, settings["threshold_db"])
-        out.append({"index": index, "per": per, "start_s": extra[1:], "dt": dt,
+        kept = _not_laser_echoes([t for t in peaks.targets if t.psl_db > threshold],
+                                 pair.reference, dt, threshold)
+        out.append({"index": index, "per": peaks.per, "start_s": pair.start_s, "dt": dt,
                     "targets_m": [t.distance_m for t in kept],
-                    "targets_psl_db": [t.psl_db for t in kept],
-                    "threshold_db": settings["threshold_db"]})
+                    "targets_psl_db": [t.psl_db for t in kept], "threshold_db": threshold})
     return out
 
 

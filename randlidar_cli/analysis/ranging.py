@@ -25,10 +25,14 @@ would make the curve jagged; without such noise nothing is filtered).  Without a
 distance gate the gate is ``0 <= D`` and ``tau <= N dt / 2``
 (:func:`~randlidar_cli.analysis.alignment.lag_gate`).
 
-Layout: this module windows the pair, correlates and gathers the statistics
-(:func:`range_pair`); the records' common grid and the gate are in
-:mod:`~randlidar_cli.analysis.alignment`, the single-peak analysis (peaks, PSL, targets)
-in :mod:`~randlidar_cli.analysis.peaks`; their names are re-exported here.
+Layout: this module ranges a pair (:func:`range_pair`) in three steps that other
+analyses call too (:mod:`~randlidar_cli.analysis.image`, many pairs at once):
+:func:`prepare_pair` (one grid, windows), :func:`correlate` (windows over the gate,
+:func:`gate_index`) and :func:`analyse_windows` (band limit, targets, per-window
+peaks), then gathers the statistics (:func:`window_statistics`); the records' common
+grid and the gate are in :mod:`~randlidar_cli.analysis.alignment`, the single-peak
+analysis (peaks, PSL, targets) in :mod:`~randlidar_cli.analysis.peaks`; their names are
+re-exported here.
 """
 
 from __future__ import annotations
@@ -59,9 +63,11 @@ from randlidar_cli.analysis.peaks import (
 from randlidar_cli.errors import DataError, OptionError
 from randlidar_cli.units import format_quantity as _q
 
-__all__ = ["C_LIGHT", "MARGIN", "RangeResult", "Target", "align", "calibrate_offset", "corr",
-           "distance_from_lag", "find_targets", "lag_from_distance", "psl_db", "range_pair",
-           "split_windows", "window_peaks", "window_statistics"]
+__all__ = ["C_LIGHT", "MARGIN", "PreparedPair", "RangeResult", "Target", "WindowPeaks",
+           "align", "analyse_windows", "calibrate_offset", "corr", "correlate",
+           "distance_from_lag", "find_targets", "gate_index", "lag_from_distance",
+           "prepare_pair", "psl_db", "range_pair", "split_windows", "window_peaks",
+           "window_statistics"]
 
 #: Lags (samples) correlated beyond each end of the gate: a peak must be a local maximum
 #: of the ungated curve, and its FWHM and lobe are measured there (a peak within MARGIN of
@@ -216,47 +222,21 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         the candidate when not detected; ``targets`` are the detected peaks of the
         window-averaged correlation.
     """
-    a = align_records([np.asarray(signal), np.asarray(reference)],
-                      [dt, dt if dt_reference is None else dt_reference],
-                      [t0_signal, t0_reference], resample=resample,
-                      names=["signal", "reference"])
-    s, r, dt = a.samples[0], a.samples[1], a.dt
-    if lowpass_hz is not None:
-        bandlimit.check_cutoff(lowpass_hz, dt)
-        s, r = (bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN, workers=workers)
-                for x in (s, r))
-    residual = float(a.residual_s[0] - a.residual_s[1])
-    points = None if window_s is None else round(window_s / dt)
-    sw, rw = split_windows(s, points), split_windows(r, points)
-    per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
-    if max_windows is not None:
-        if max_windows > sw.shape[0]:
-            raise DataError(f"--windows {max_windows}: the pair holds only {sw.shape[0]} "
-                            "window(s)")
-        sw, rw = sw[:max_windows], rw[:max_windows]
-    lo, hi = lag_gate(min_distance_m, max_distance_m, sw.shape[1], dt, offset_s=offset_s,
+    pair = prepare_pair(signal, reference, dt, dt_reference=dt_reference,
+                        t0_signal=t0_signal, t0_reference=t0_reference, resample=resample,
+                        window_s=window_s, lowpass_hz=lowpass_hz, max_windows=max_windows,
+                        time_tags=time_tags, segment_t0=segment_t0, workers=workers)
+    dt = pair.dt
+    gate_s = lag_gate(min_distance_m, max_distance_m, pair.points, dt, offset_s=offset_s,
                       n_group=n_group, lag_range_s=lag_range_s)
-    margin = MARGIN * dt
-    lags, c = corr.xcorr_pairs(sw, rw, dt, (lo - residual - margin, hi - residual + margin),
-                               workers=workers)
-    lags = lags + residual
-    band = bandlimit.correlation_band(c, dt)
-    if band is not None:
-        c = bandlimit.lowpass(c, dt, band, pad=MARGIN, workers=workers)
-    tol = 1e-6 * dt
-    gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
-    if gate[1] - gate[0] < 3:
-        raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag (or "
-                        "leaves fewer than 3)")
-    mean_c = c.mean(axis=0)
-    found, lobes = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
-                                     threshold_db=threshold_db, method=method,
-                                     max_targets=max_targets, gate=gate)
-    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
-                       gate=gate, exclude=lobes)
-    table = {"index": np.arange(per["psl_db"].size), "start_s": _window_starts(
-                 per["psl_db"].size, sw.shape[1], per_segment, dt,
-                 float(a.start_s[0]) - t0_signal, t0_signal, time_tags, segment_t0)}
+    lags, c = correlate(pair.signal, pair.reference, dt, pair.residual_s, gate_s,
+                        workers=workers)
+    gate = gate_index(lags, gate_s, dt)
+    peaks = analyse_windows(c, lags, dt, gate, offset_s=offset_s, n_group=n_group,
+                            threshold_db=threshold_db, method=method,
+                            max_targets=max_targets, workers=workers)
+    per, found = peaks.per, peaks.targets
+    table = {"index": np.arange(per["psl_db"].size), "start_s": pair.start_s}
     stats = window_statistics(per, threshold_db, tolerance_m=tolerance_m, truth_m=truth_m)
     table.update(stats.pop("table"))
     candidate = found[0] if found else None
@@ -270,8 +250,187 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         candidate_psl_db=candidate.psl_db if undetected else nan,
         resolution_m=C_LIGHT * stats["fwhm_s"] / (2 * n_group),
         targets=[t for t in found if t.psl_db > threshold_db],
-        window_table=table, lags_s=lags, correlation=mean_c.astype(np.float32),
-        correlation_band_hz=band)
+        window_table=table, lags_s=lags,
+        correlation=peaks.mean_correlation.astype(np.float32),
+        correlation_band_hz=peaks.band_hz)
+
+
+# --------------------------------------------------------- the three steps of range_pair
+@dataclass
+class PreparedPair:
+    """A pair on one grid, split into windows: what :func:`correlate` takes.
+
+    Attributes
+    ----------
+    signal, reference : numpy.ndarray, shape (windows, points)
+        The windows (low-passed when asked).
+    dt : float, seconds
+        Their common sample interval.
+    residual_s : float, seconds
+        Sub-sample offset of the signal's grid from the reference's (added to the lags).
+    start_s : numpy.ndarray, seconds, shape (windows,)
+        Time of each window's first signal sample (time tags and ``t0`` included).
+    """
+
+    signal: np.ndarray
+    reference: np.ndarray
+    dt: float
+    residual_s: float
+    start_s: np.ndarray
+
+    @property
+    def points(self) -> int:
+        """Samples per window."""
+        return self.signal.shape[1]
+
+
+def prepare_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
+                 dt_reference: float | None = None, t0_signal: float = 0.0,
+                 t0_reference: float = 0.0, resample: bool = False,
+                 window_s: float | None = None, lowpass_hz: float | None = None,
+                 max_windows: int | None = None, time_tags: np.ndarray | None = None,
+                 segment_t0: np.ndarray | None = None, workers: int = 1) -> PreparedPair:
+    """Step 1 of :func:`range_pair`: one grid, the optional pre-filter, the windows.
+
+    The records are put on one grid (:func:`~randlidar_cli.analysis.alignment.align_records`),
+    low-passed when ``lowpass_hz`` is given, split into windows (:func:`split_windows`)
+    and cut to ``max_windows``; parameters as for :func:`range_pair`.
+
+    Raises
+    ------
+    DataError
+        Records that cannot share a grid, a window longer than the trace, more windows
+        asked than the pair holds; ``OptionError`` for a window too short.
+    """
+    a = align_records([np.asarray(signal), np.asarray(reference)],
+                      [dt, dt if dt_reference is None else dt_reference],
+                      [t0_signal, t0_reference], resample=resample,
+                      names=["signal", "reference"])
+    s, r, dt = a.samples[0], a.samples[1], a.dt
+    if lowpass_hz is not None:
+        bandlimit.check_cutoff(lowpass_hz, dt)
+        s, r = (bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN, workers=workers)
+                for x in (s, r))
+    points = None if window_s is None else round(window_s / dt)
+    sw, rw = split_windows(s, points), split_windows(r, points)
+    per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
+    if max_windows is not None:
+        if max_windows > sw.shape[0]:
+            raise DataError(f"--windows {max_windows}: the pair holds only {sw.shape[0]} "
+                            "window(s)")
+        sw, rw = sw[:max_windows], rw[:max_windows]
+    start = _window_starts(sw.shape[0], sw.shape[1], per_segment, dt,
+                           float(a.start_s[0]) - t0_signal, t0_signal, time_tags, segment_t0)
+    return PreparedPair(sw, rw, dt, float(a.residual_s[0] - a.residual_s[1]), start)
+
+
+def correlate(signal: np.ndarray, reference: np.ndarray, dt: float, residual_s: float,
+              gate_s: tuple[float, float], *, workers: int = 1
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Step 2 of :func:`range_pair`: the windows' correlations over the gate and
+    :data:`MARGIN` lags beyond it.
+
+    Rows of ``signal`` and ``reference`` (windows of one pair, or of many pairs on the
+    same grid and offset, stacked) are correlated together (float32,
+    :func:`randlidar_cli.analysis.correlation.xcorr_pairs`).
+
+    Parameters
+    ----------
+    signal, reference : numpy.ndarray, shape (rows, points)
+        Windows (:class:`PreparedPair`).
+    dt : float, seconds
+    residual_s : float, seconds
+        :attr:`PreparedPair.residual_s`: the lags are true lags.
+    gate_s : (float, float), seconds
+        The range gate as true lags (:func:`~randlidar_cli.analysis.alignment.lag_gate`).
+    workers : int
+        FFT threads.
+
+    Returns
+    -------
+    lags : numpy.ndarray, seconds
+        True lags (positive: the signal after the reference).
+    correlation : numpy.ndarray, shape (rows, lags)
+        Normalised correlation of each row pair.
+
+    Raises
+    ------
+    DataError
+        A window without variance.
+    """
+    lo, hi = gate_s
+    margin = MARGIN * dt
+    lags, c = corr.xcorr_pairs(signal, reference, dt,
+                               (lo - residual_s - margin, hi - residual_s + margin),
+                               workers=workers)
+    return lags + residual_s, c
+
+
+def gate_index(lags: np.ndarray, gate_s: tuple[float, float], dt: float) -> tuple[int, int]:
+    """The range gate's index range ``(i0, i1)`` in ``lags`` (``lags[i0:i1]`` inside it,
+    to 1e-6 of a sample).
+
+    Raises
+    ------
+    DataError
+        A gate that leaves fewer than 3 lags.
+    """
+    lo, hi = gate_s
+    tol = 1e-6 * dt
+    gate = (int(np.searchsorted(lags, lo - tol)), int(np.searchsorted(lags, hi + tol, "right")))
+    if gate[1] - gate[0] < 3:
+        raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag (or "
+                        "leaves fewer than 3)")
+    return gate
+
+
+@dataclass
+class WindowPeaks:
+    """Step 3's result (:func:`analyse_windows`): one pair's windows analysed.
+
+    Attributes
+    ----------
+    per : dict of numpy.ndarray
+        Each window's strongest peak in the gate (:func:`window_peaks`: ``lag_s``,
+        ``distance_m``, ``psl_db``, ``fwhm_s``, ...).
+    targets : list of Target
+        Peaks of the window-averaged correlation, strongest first (detected or not).
+    mean_correlation : numpy.ndarray
+        The window-averaged correlation, band-limited.
+    band_hz : float or None, Hz
+        The band the correlation was low-passed to (None: not filtered).
+    """
+
+    per: dict
+    targets: list
+    mean_correlation: np.ndarray
+    band_hz: float | None
+
+
+def analyse_windows(c: np.ndarray, lags: np.ndarray, dt: float, gate: tuple[int, int], *,
+                    offset_s: float = 0.0, n_group: float = 1.0, threshold_db: float = 3.0,
+                    method: str = "gaussian", max_targets: int = 8, workers: int = 1
+                    ) -> WindowPeaks:
+    """Step 3 of :func:`range_pair`: band-limit one pair's window correlations, find the
+    targets of their mean and each window's peak.
+
+    The correlation is low-passed to the band estimated from the data
+    (:func:`~randlidar_cli.analysis.bandlimit.correlation_band`); the targets come from
+    the window-averaged curve (:func:`~randlidar_cli.analysis.peaks.targets_and_lobes`),
+    and each window's PSL background leaves out the lobes of the detected ones
+    (:func:`window_peaks`).  Parameters as for :func:`range_pair`; ``c`` and ``lags``
+    from :func:`correlate` (the rows of one pair), ``gate`` from :func:`gate_index`.
+    """
+    band = bandlimit.correlation_band(c, dt)
+    if band is not None:
+        c = bandlimit.lowpass(c, dt, band, pad=MARGIN, workers=workers)
+    mean_c = c.mean(axis=0)
+    found, lobes = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
+                                     threshold_db=threshold_db, method=method,
+                                     max_targets=max_targets, gate=gate)
+    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
+                       gate=gate, exclude=lobes)
+    return WindowPeaks(per, found, mean_c, band)
 
 
 def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
