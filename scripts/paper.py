@@ -72,14 +72,17 @@ def crossing(xs, ys, level):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny captures (CI)")
-    ap.add_argument("--workdir", default=str(ROOT / "paper_output"))
+    ap.add_argument("--workdir", help="where the commands run [default: paper_output; "
+                                      "--quick: paper_output/quick, apart from a full "
+                                      "run's captures]")
     ap.add_argument("--output", help="markdown file [default: docs/paper.md; "
                                      "--quick: WORKDIR/paper.md]")
     ap.add_argument("--render-only", action="store_true",
                     help="rewrite the markdown from WORKDIR/paper.json (no runs)")
     args = ap.parse_args()
     q = args.quick
-    work = Path(args.workdir)
+    work = Path(args.workdir) if args.workdir else (
+        ROOT / "paper_output" / "quick" if q else ROOT / "paper_output")
     if args.render_only:
         saved = json.loads((work / "paper.json").read_text())
         out = Path(args.output) if args.output else (
@@ -347,6 +350,7 @@ def main() -> None:
         ok=bool(ct) and ct[0]["diagonal_min"] > 0.5 and ct[0]["off_diagonal_max"] < 0.2)
 
     # ------------------------------------------------------------------ Fig. 7
+    _fig7a(run, q, row)
     log = []
     run(f"simulate mixed -o fig7 --distance 17cm --distance 26cm --duration "
         f"{'400ns' if q else '2us'} --snr 12dB --force", log)
@@ -357,7 +361,6 @@ def main() -> None:
                                 f"(P {fmt(r.get('detection_probability'), '', 2)})"
                                 for r in mx), log,
         ok=sorted(round(r["distance_m"] or -1, 2) for r in mx) == [0.17, 0.26])
-    _fig7a(run, q, row)
     log = []
     n_real = 2 if q else 10
     it = run(f"interference --json --realisations {n_real}"
@@ -456,7 +459,8 @@ def _interference_summary(it: list[dict]) -> str:
                           r["interference_vs_snr"][0])
     def pm(key: str) -> str:
         sd = r.get(f"{key}_sd")
-        return f"{r[key]:.2f}" + ("" if sd is None else f" ± {sd:.2f}")
+        digits = 3 if key.startswith("slope") else 2
+        return f"{r[key]:.{digits}f}" + ("" if sd is None else f" ± {sd:.{digits}f}")
 
     return (f"at 200 ns, no noise: I_a⋆I_a {auto:.3f}, I_a⋆I_b {cross:.3f}, I_a⋆I_ab "
             f"{inter:.3f}; slopes vs T {pm('slope_cross')} / {pm('slope_interference')}; "
