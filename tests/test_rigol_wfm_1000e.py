@@ -409,3 +409,25 @@ def test_dho_wfm_is_recognised_and_refused_naming_the_bin_export(tmp_path):
     junk.write_bytes(b"\x02\x00\x00\x00" + bytes(range(200)))
     with pytest.raises(FormatError, match="not a supported capture format"):
         rio.read(junk)
+
+
+def test_a_probe_ratio_other_than_1x_is_read_with_a_warning_line(tmp_path):
+    """DS1000E and DS1000D descriptions disagree on the probe factor and the file does not
+    name its model: the reading (volts x probe) goes on, with one warning line naming it."""
+    import subprocess
+    import sys
+
+    ten = tmp_path / "ten.wfm"
+    ten.write_bytes(ds1000e_wfm(one(probe=10.0), rate=1e6))
+    unit = tmp_path / "unit.wfm"
+    unit.write_bytes(ds1000e_wfm(one(), rate=1e6))
+    # 1 V/div x 10 / 25 codes: a code is 0.4 V (0.04 V at 1x)
+    assert rio.read(ten)["CH1"].y_increment == pytest.approx(-0.4)
+    assert rio.read(unit)["CH1"].y_increment == pytest.approx(-0.04)
+    runs = {p.name: subprocess.run([sys.executable, "-m", "randlidar_cli", "info", str(p)],
+                                   capture_output=True, text=True) for p in (ten, unit)}
+    assert runs["ten.wfm"].returncode == 0 and runs["unit.wfm"].returncode == 0
+    lines = runs["ten.wfm"].stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("randlidar: warning: ten.wfm: CH1 volts "
+                                                   "include its 10x probe ratio")
+    assert runs["unit.wfm"].stderr == ""

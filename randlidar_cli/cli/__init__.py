@@ -61,10 +61,9 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
-    if debug:  # the readers' notes (e.g. a Rigol file size accepted) go to stderr
-        import logging
+    from randlidar_cli.cli.errors import show_library_log
 
-        logging.basicConfig(level=logging.DEBUG, format="randlidar: debug: %(message)s")
+    show_library_log(debug)  # readers' warnings on stderr; their debug notes with --debug
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -8,6 +8,7 @@ and paths that do not exist or cannot be read or written, named in full); 130 in
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import re
 import sys
@@ -35,6 +36,27 @@ def spaced_quantity(args: list[str]) -> str | None:
             return (f"{option} {number} {unit}: write the quantity without a space, "
                     f"{option} {number}{unit}")
     return None
+
+
+class _StderrLines(logging.Handler):
+    """The library's log records as ``randlidar: warning: ...`` lines on the current stderr
+    (click's, so that a test runner's captured stream gets them too)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            click.echo(f"randlidar: {record.levelname.lower()}: {record.getMessage()}",
+                       err=True)
+        except Exception:  # noqa: BLE001 - logging must never end the run
+            self.handleError(record)
+
+
+def show_library_log(debug: bool) -> None:
+    """Send the library's warnings (and with ``--debug`` its debug notes, e.g. a Rigol file
+    size accepted) to stderr, one line each; idempotent."""
+    log = logging.getLogger("randlidar_cli")
+    if not any(isinstance(h, _StderrLines) for h in log.handlers):
+        log.addHandler(_StderrLines())
+    log.setLevel(logging.DEBUG if debug else logging.WARNING)
 
 
 def quiet_pipe_exit() -> None:

@@ -43,12 +43,14 @@ the E reading (times the probe; both E sources and the DS1052E CSV, a 10x channe
 used, while both D sources (RigolWFM's "D" model, which divides the probe out, and the
 MATLAB DS1102D script, which ignores it) give volts without it, so a DS1000D file saved
 with a 10x probe setting and its logic analyser off would, if they are right, read 10
-times too large.
+times too large.  Reading such a file logs a warning (``randlidar: warning:`` on the
+command line) naming the channel and its ratio.
 Read only.
 """
 
 from __future__ import annotations
 
+import logging
 import struct
 from pathlib import Path
 
@@ -65,6 +67,7 @@ from randlidar_cli.io._binary import (
 )
 from randlidar_cli.waveform import Capture, Waveform
 
+_log = logging.getLogger(__name__)
 NAME = "rigol-wfm-1000e"
 EXTENSIONS: tuple[str, ...] = ()  # not written
 MAGIC = b"\xa5\xa5\x00\x00"
@@ -173,6 +176,10 @@ def read(path: Path, **options) -> Capture:
         uv_div = header_int(path, field("i", block + 16), f"CH{n} volts/div (uV)", low=1)
         position = header_int(path, field("h", block + 20), f"CH{n} position",
                               low=-2**15, high=2**15 - 1)
+        if ratio != 1.0:
+            _log.warning("%s: CH%d volts include its %gx probe ratio, as a DS1000E stores "
+                         "them; a DS1000D file may not (the file does not name its model): "
+                         "check a level against the scope", path.name, n, ratio)
         step = header_float(path, uv_div * 1e-6 * ratio / 25.0, f"CH{n} volts a code",
                             **VOLT_BOUNDS)
         timing = _TIME[1] if alternate and n == 2 else _TIME[0]
