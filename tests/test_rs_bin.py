@@ -129,6 +129,9 @@ def test_xy_export_with_a_uniform_time_axis(tmp_path):
     with pytest.raises(FormatError, match=r"^rs.Wfm.bin: XY export with a non-uniform time "
                                           r"axis \(sample 2 at "):
         rio.read(export(tmp_path, props, 6, 7, table.tobytes()))
+    table["x"][4] = np.nan  # a time that is not a number is not on the axis either
+    with pytest.raises(FormatError, match=r"sample 2 at nan s"):
+        rio.read(export(tmp_path, props, 6, 7, table.tobytes()))
 
 
 # --- real RTP exports and the scope's own CSV of them --------------------------------
