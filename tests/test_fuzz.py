@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import RIGOLWFM
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -42,7 +43,8 @@ FAST = settings(max_examples=EXAMPLES, deadline=None,
 
 
 def _candidates() -> list[Path]:
-    bases = (REAL, ROOT / "sample_data", ROOT / "tests" / "fixtures")  # fixtures: no real file
+    bases = (REAL, RIGOLWFM, ROOT / "sample_data",
+             ROOT / "tests" / "fixtures")  # fixtures: formats with no real file
     files = [p for base in bases if base.is_dir()
              for p in sorted(base.rglob("*")) if p.is_file() and p.stat().st_size < 5 << 20]
     return [p for p in files if not p.name.startswith("LICENSE")

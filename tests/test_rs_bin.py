@@ -10,15 +10,19 @@ multi-channel export, the settling samples left out, and damaged variants."""
 
 from __future__ import annotations
 
+import random
 import struct
 from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import randlidar_cli.io as rio
 from randlidar_cli.errors import FormatError
+from randlidar_cli.fuzzing import BYTE_KINDS, mutate_bytes
 from randlidar_cli.io import rs_bin
 
 BASE = {"SignalFormat": "eRS_SIGNAL_FORMAT_FLOAT", "TraceType": "eRS_TRACE_TYPE_NORMAL",
@@ -201,3 +205,28 @@ def test_real_history_export_is_refused_in_one_line(rigolwfm_files):
     with pytest.raises(FormatError, match=r"^rs_rtp_history_01.bin: history exports "
                                           r"\(several acquisitions\) are not supported$"):
         rio.read(path)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(["rs_rtp_04", "rs_rtp_05", "rs_rtp_03"]),
+       which=st.sampled_from([".bin", ".Wfm.bin"]), kind=st.sampled_from(BYTE_KINDS),
+       rng_seed=st.integers(0, 2**32))
+def test_damaged_real_pairs_are_read_or_refused(rigolwfm_files, tmp_path_factory, name,
+                                                which, kind, rng_seed):
+    """Byte mutants of one file of a real pair (the other intact): only a one-line
+    FormatError may escape, and anything read has finite times on a positive dt."""
+    out = tmp_path_factory.mktemp("pair")
+    for ext in (".bin", ".Wfm.bin"):
+        data = (rigolwfm_files / "rs" / f"{name}{ext}").read_bytes()
+        if ext == which:
+            data = mutate_bytes(data, random.Random(rng_seed), kind)
+        (out / f"{name}{ext}").write_bytes(data)
+    try:
+        capture = rio.read(out / f"{name}.bin")
+    except FormatError as exc:
+        assert "\n" not in str(exc)
+        return
+    for w in capture.waveforms:
+        assert w.dt > 0 and np.isfinite(w.t0)
+        np.asarray(w.samples)
