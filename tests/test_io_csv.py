@@ -116,9 +116,18 @@ def test_segmented_pairs_and_headerless_columns(tmp_path: Path) -> None:
     (tmp_path / "p.csv").write_text(head + "Data:\r\n" + rows, newline="")
     w = io.read(tmp_path / "p.csv").waveforms[0]
     assert w.raw.shape == (2, 5) and w.raw[1].tolist() == [0, -1, -2, -3, -4]
+    # without the header, extra columns may be segments or sources: refused, not guessed
     (tmp_path / "h.csv").write_text("".join(f"{i}E-9,{i},{2 * i}\n" for i in range(4)))
-    w = io.read(tmp_path / "h.csv").waveforms[0]
-    assert w.raw.shape == (2, 4) and w.dt == pytest.approx(1e-9, rel=1e-12)
+    _fail(tmp_path / "h.csv", "2 value columns and no header: segments and sources cannot "
+                              r"be told apart \(save the CSV with its header\)")
+
+
+def test_another_scopes_two_channel_csv_is_not_read_as_segments(rigolwfm_files: Path) -> None:
+    """The R&S RTP's own CSV of a two-channel export (time, CH1, CH2; no header) read as
+    one record of two segments before: the columns are channels."""
+    path = rigolwfm_files / "rs" / "rs_rtp_05.Wfm.csv"
+    assert path.read_text().splitlines()[0] == "-5.24e-08,-0.000286438,0.00119874"
+    _fail(path, "2 value columns and no header")
 
 
 def test_bad_rows_name_the_line(tmp_path: Path, real_captures: Path) -> None:

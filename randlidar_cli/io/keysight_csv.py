@@ -1,11 +1,13 @@
 """Keysight Infiniium CSV / TSV waveform files (``.csv``, ``.tsv``).
 
 With a header: 21 ``Key:<spaces>value`` lines (Revision, Type, …, Min Bandwidth), then
-``Data:``, then one ``time,volt`` row per point.  Without a header: only the rows, and
-``dt`` / ``t0`` come from the time column (which must be uniform).  TSV uses tabs.  In
-segmented mode the header has ``Segments`` instead of ``Count`` and every segment adds a
-column (``time,seg1,seg2,…``; ``time,volt`` pairs per segment are accepted too).  The
-samples are volts already; they are kept as float32.
+``Data:``, then one ``time,volt`` row per point.  Without a header: only ``time,volt``
+rows, and ``dt`` / ``t0`` come from the time column (which must be uniform); more value
+columns are refused, since without the header they may be segments or sources (another
+scope's two-channel CSV, R&S RTP ``time,CH1,CH2``, would otherwise read as two segments).
+TSV uses tabs.  In segmented mode the header has ``Segments`` instead of ``Count`` and
+every segment adds a column (``time,seg1,seg2,…``; ``time,volt`` pairs per segment are
+accepted too).  The samples are volts already; they are kept as float32.
 """
 
 from __future__ import annotations
@@ -116,7 +118,10 @@ def read(path: Path, **options) -> Capture:
 
 def _waveform(path: Path, header: dict[str, str], data: np.ndarray) -> Waveform:
     rows, columns = data.shape
-    segmented = "Segments" in header or (not header and columns > 2)
+    if not header and columns > 2:  # Infiniium writes segments and sources as columns
+        raise FormatError(path, f"{columns - 1} value columns and no header: segments and "
+                                "sources cannot be told apart (save the CSV with its header)")
+    segmented = "Segments" in header
     segments = (header_int(path, header["Segments"], "header Segments", low=1,
                            high=max(1, columns)) if "Segments" in header else columns - 1)
     if segmented and columns == 1 + segments:
