@@ -268,7 +268,45 @@ def _distributed(client, func, items: Sequence, report, debug: bool) -> Iterator
             client.cancel(futures)
 
 
-_THREADS_LIMITED = False
+_WORKER_PREPARED = False
+
+#: glibc ``mallopt`` parameters (``<malloc.h>``) and the values a worker runs with: the
+#: steady state glibc's own dynamic thresholds reach in a serial run (the largest mmap
+#: threshold, 32 MiB on 64-bit; trim at twice that).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+WORKER_MMAP_THRESHOLD = 32 << 20
+WORKER_TRIM_THRESHOLD = 64 << 20
+
+
+def prepare_worker() -> None:
+    """Make a worker process run our tasks as fast as the serial process does (once).
+
+    * One BLAS/OpenMP thread per worker thread (threadpoolctl): the workers share the
+      machine's cores, more threads only oversubscribe them.
+    * glibc's malloc thresholds back to a serial run's: Dask's nanny starts every worker
+      with ``MALLOC_TRIM_THRESHOLD_=65536`` (``distributed.nanny.pre-spawn-environ``),
+      which also freezes the mmap threshold at 128 KiB, so every temporary array of a
+      window (a few hundred KiB) is a fresh ``mmap`` whose pages fault in one by one:
+      measured on a 4-channel 20 us capture, 124,000 page faults and +45 % CPU a task
+      (0.37 s against 0.25 s).  A worker started by ``dask worker`` gets the same.
+      Nothing is done where ``mallopt`` does not exist (not glibc).
+    """
+    global _WORKER_PREPARED
+    if _WORKER_PREPARED:
+        return
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    try:
+        import ctypes
+
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        pass
+    else:
+        mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD)
+        mallopt(_M_TRIM_THRESHOLD, WORKER_TRIM_THRESHOLD)
+    _WORKER_PREPARED = True
 
 
 def _attempt(func, item, *, base: str, debug: bool) -> tuple[bool, Any, int]:
@@ -277,12 +315,7 @@ def _attempt(func, item, *, base: str, debug: bool) -> tuple[bool, Any, int]:
 
     Errors travel as text (exceptions with custom constructors do not always unpickle).
     """
-    global _THREADS_LIMITED
-    if not _THREADS_LIMITED:  # one BLAS/OpenMP thread per worker thread
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
-        _THREADS_LIMITED = True
+    prepare_worker()
     token = _BASE.set(base)
     try:
         return True, func(item, _silent), 0

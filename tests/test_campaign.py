@@ -293,6 +293,46 @@ def test_ctrl_c_cancels_and_leaves_the_results_file_as_it_was(captures, tmp_path
     assert not list(tmp_path.glob(".results.h5.*.part"))
 
 
+#: A task's temporary arrays: 200 of 512 KiB (a 200 ns window's correlation at 128 GS/s is
+#: of this size), each written in full and freed; the page faults it costs.
+_FAULTS = """
+import resource, sys
+import numpy as np
+from randlidar_cli import campaign
+
+def faults(item, progress):
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(200):
+        a = np.empty(1 << 16)
+        a.fill(1.0)
+        del a
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+faults(None, None)
+print(faults(None, None))
+print(campaign._attempt(faults, None, base=".", debug=False)[1])
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc malloc")
+def test_a_worker_reuses_memory_as_the_serial_process_does():
+    # Dask's nanny starts every worker with MALLOC_TRIM_THRESHOLD_=65536: each 512 KiB
+    # array is then a fresh mmap, 128 page faults (+45 % CPU a ranging task, measured).
+    # Outside Dask the same loop reuses the heap (a few faults in all); on a worker, the
+    # task (campaign._attempt) must run as it does outside Dask.
+    env = {**os.environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    out = subprocess.run([sys.executable, "-c", _FAULTS], capture_output=True, text=True,
+                         env=env, check=True)
+    as_dask_starts_it, on_a_worker = map(int, out.stdout.split())
+    assert as_dask_starts_it >= 200 * 100  # the premise: Dask's setting costs faults
+    env.pop("MALLOC_TRIM_THRESHOLD_")
+    out = subprocess.run([sys.executable, "-c", _FAULTS], capture_output=True, text=True,
+                         env=env, check=True)
+    serial = int(out.stdout.split()[0])
+    assert serial < 200
+    assert on_a_worker < 200
+
+
 def test_welch_sums_of_blocks_are_scipys_welch():
     """Blocks of whole segments (any split, across record segments) summed: the Welch PSD
     that scipy.signal.welch computes (Hann, 50% overlap, each segment's mean removed)."""
