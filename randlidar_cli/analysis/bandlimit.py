@@ -32,7 +32,8 @@ import math
 import numpy as np
 import scipy.fft as sfft
 
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import OptionError
+from randlidar_cli.units import format_quantity as _q
 
 #: Rows of the correlation whose spectra are averaged for the band estimate.
 BAND_ROWS = 16
@@ -131,7 +132,12 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, *, pad: int = 64,
 
 
 def check_cutoff(cutoff_hz: float, dt: float) -> None:
-    """Raise DataError unless ``0 < cutoff < Nyquist`` (a low-pass that filters)."""
+    """Raise OptionError unless ``0 < cutoff < Nyquist`` (a low-pass that filters).
+
+    A cutoff at or above this record's Nyquist frequency filters nothing: the option is
+    impossible for the file (usage, exit 2), named with its value and the limit.
+    """
     if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
-        raise DataError(f"--lowpass {cutoff_hz:.4g} Hz: the cutoff must lie between 0 and "
-                         f"the Nyquist frequency {0.5 / dt:.4g} Hz")
+        raise OptionError(f"--lowpass {_q(cutoff_hz, 'Hz')}: the cutoff must lie between 0 "
+                          f"and the Nyquist frequency {_q(0.5 / dt, 'Hz')} of this record "
+                          f"({_q(1 / dt, 'S/s')})")
