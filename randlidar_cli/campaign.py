@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from randlidar_cli.errors import RandlidarError, one_line
+from randlidar_cli.errors import RandlidarError, one_line, record_warnings
 
 #: What to ``pip install`` for the cluster options.
 EXTRA = "pip install 'randlidar[cluster]'"
@@ -81,12 +81,16 @@ class Outcome:
         One-line error message (file and channel named by the function's own errors).
     exit_code : int
         The exit status the error asks for (1 for data, 2 for a wrong path; 0 when ok).
+    warnings : tuple of str
+        The :class:`~randlidar_cli.errors.RecordWarning` messages the item gave (an option
+        beyond what its record holds, and what was used instead), wherever it ran.
     """
 
     item: Any
     value: Any = None
     error: str | None = None
     exit_code: int = 0
+    warnings: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -168,14 +172,17 @@ def _serial(func, items: Sequence, report, debug: bool) -> Iterator[Outcome]:
         def within(done: int, of: int, i: int = i) -> None:
             report(i + (done / of if of else 0.0), total)
 
+        said: list[str] = []
         try:
-            value = func(item, within)
+            with record_warnings(said):
+                value = func(item, within)
         except Exception as exc:
             if debug:
                 raise
-            yield Outcome(item, error=one_line(exc), exit_code=exit_code(exc))
+            yield Outcome(item, error=one_line(exc), exit_code=exit_code(exc),
+                          warnings=tuple(said))
         else:
-            yield Outcome(item, value)
+            yield Outcome(item, value, warnings=tuple(said))
         report(i + 1, total)
 
 
@@ -254,14 +261,14 @@ def _distributed(client, func, items: Sequence, report, debug: bool) -> Iterator
                 ready[i] = future.result()
             except Exception as exc:  # the worker died (memory) or the task was lost
                 ready[i] = (False, f"worker failed on it: {type(exc).__name__}: "
-                                   f"{_short(exc)}", 1)
+                                   f"{_short(exc)}", 1, ())
             future.release()
             done += 1
             report(done, total)
             while following in ready:
-                ok, value, code = ready.pop(following)
+                ok, value, code, said = ready.pop(following)
                 yield Outcome(items[following], value if ok else None,
-                              None if ok else value, code)
+                              None if ok else value, code, said)
                 following += 1
     finally:
         if following < total:  # interrupted: nothing more will be asked for
@@ -309,21 +316,25 @@ def prepare_worker() -> None:
     _WORKER_PREPARED = True
 
 
-def _attempt(func, item, *, base: str, debug: bool) -> tuple[bool, Any, int]:
-    """Run one item on a worker: ``(True, value, 0)`` or ``(False, one-line error, exit
-    status)``.
+def _attempt(func, item, *, base: str, debug: bool) -> tuple[bool, Any, int, tuple]:
+    """Run one item on a worker: ``(True, value, 0, warnings)`` or ``(False, one-line
+    error, exit status, warnings)``.
 
-    Errors travel as text (exceptions with custom constructors do not always unpickle).
+    Errors travel as text (exceptions with custom constructors do not always unpickle),
+    and so do the item's record warnings (the client prints them).
     """
     prepare_worker()
     token = _BASE.set(base)
+    said: list[str] = []
     try:
-        return True, func(item, _silent), 0
+        with record_warnings(said):
+            value = func(item, _silent)
+        return True, value, 0, tuple(said)
     except Exception as exc:
         message = one_line(exc)
         if debug:
             message += "\n" + "".join(traceback.format_exception(exc))
-        return False, message, exit_code(exc)
+        return False, message, exit_code(exc), tuple(said)
     finally:
         _BASE.reset(token)
 

@@ -7,6 +7,8 @@ that does not exist or cannot be read or written).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -56,6 +58,40 @@ class OptionError(DataError):
     status 2; the message names the option."""
 
     exit_code = 2
+
+
+class RecordWarning(UserWarning):
+    """An option asks for more than this record holds (a window longer than the capture,
+    a range gate or lag beyond the window): the analysis uses what the record holds and
+    the message says what.  The command line prints it as one ``randlidar: warning:``
+    line on stderr and goes on (an option that leaves nothing to compute is an
+    :class:`OptionError` instead)."""
+
+
+def warn_record(message: str) -> None:
+    """Issue a :class:`RecordWarning` (the command line prints it; a notebook shows it)."""
+    import warnings
+
+    warnings.warn(message, RecordWarning, stacklevel=3)
+
+
+@contextmanager
+def record_warnings(into: list[str]) -> Iterator[None]:
+    """Collect the :class:`RecordWarning` messages of the block into
+    ``into`` (other warnings are issued as usual)."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RecordWarning)
+        try:
+            yield
+        finally:
+            seen = list(caught)
+    for w in seen:
+        if issubclass(w.category, RecordWarning):
+            into.append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 class ResultsError(RandlidarError):

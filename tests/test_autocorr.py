@@ -130,16 +130,16 @@ def test_output_stores_the_correlation_curve(scenes, tmp_path):
 
 
 # ------------------------------------------------------------------ errors
-@pytest.mark.parametrize("case", ["constant", "nan", "short", "lag"])
+@pytest.mark.parametrize("case", ["constant", "nan"])
 def test_bad_channel_is_one_line_naming_it(tmp_path, case):
+    # (a window longer than the capture, a --max-lag the window does not hold: warnings,
+    # tests/test_record_options.py)
     good = RNG.standard_normal(4000).astype(np.float32)
     x = {"constant": np.full(4000, 1.5, np.float32), "nan": np.full(4000, np.nan, np.float32)
          }.get(case, good)
     path = io.write([Waveform(raw=good, dt=DT, label="Channel 1"),
                      Waveform(raw=x, dt=DT, label="Channel 2")], tmp_path / "bad.bin")
-    args = {"short": ["--window", "200ns"], "lag": ["--window", "10ns", "--max-lag", "20ns"]
-            }.get(case, [])
-    result = run("autocorr", path, "--channel", "Channel 2", *args)
+    result = run("autocorr", path, "--channel", "Channel 2")
     assert result.exit_code == 1
     assert isinstance(result.exception, DataError)
     message = str(result.exception)

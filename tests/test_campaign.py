@@ -170,6 +170,22 @@ def test_a_failing_capture_is_reported_and_the_others_go_on(cluster, captures, t
     assert len(stored(tmp_path / "r.h5")) == 4  # the good ones of both runs were kept
 
 
+def test_record_warnings_of_the_workers_reach_the_clients_stderr(cluster, captures):
+    # a --window longer than the 500 ns captures: one warning line per capture, named,
+    # in input order, serially and from the workers alike (tests/test_record_options.py)
+    inputs = sorted((captures / "single").glob("*.bin"))[:3]
+    outs = [invoke("range", *inputs, "--window", "1us", "--json", *extra)
+            for extra in ((), ("--scheduler", cluster))]
+    for out in outs:
+        assert out.exit_code == 0, out.output
+        lines = out.stderr.strip().splitlines()
+        assert [line.split(": ")[2] for line in lines] == [p.name for p in inputs]
+        assert all(line.startswith("randlidar: warning: ") and "--window 1 µs is longer "
+                   "than the trace" in line for line in lines)
+    assert outs[0].stdout == outs[1].stdout
+    assert all(x["windows"] == 1 for x in jsonl(outs[0].stdout))
+
+
 def test_relative_paths_mean_the_clients_directory(cluster, captures):
     names = [p.name for p in sorted((captures / "single").glob("*.bin"))[:2]]
     serial = invoke("range", *names, "--json", cwd=captures / "single")

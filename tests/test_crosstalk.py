@@ -90,8 +90,7 @@ def test_library_matrix_equals_pairwise_correlations(delayed_traces):
 
 
 def test_bad_inputs(parallel, tmp_path, run_cli):
-    for args, message in [(("--pair", "S1:R1", "--window", "1us"), "longer than the trace"),
-                          (("--pair", "S1", ), "SIGNAL:REFERENCE"),
+    for args, message in [(("--pair", "S1", ), "SIGNAL:REFERENCE"),
                           (("--pair", "S9:R1",), "no waveform labelled")]:
         out = run_cli("crosstalk", parallel, *args)
         assert out.exit_code == 1, out.output

@@ -183,12 +183,11 @@ def test_bad_input_is_one_line_exit_1(tmp_path):
     rng = np.random.default_rng(11)
     r, s = traces(WINDOW, [0, delay(0.3)], rng)
     flat = capture(tmp_path / "flat.h5", [("R1", np.ones(WINDOW), 0.0), ("S1", s, 0.0)])
-    good = capture(tmp_path / "good.h5", [("R1", r, 0.0), ("S1", s, 0.0)])
     io.write(Waveform(s[::2].astype(np.float32), 2 * DT, label="S"), tmp_path / "slow.npy")
     io.write(Waveform(r.astype(np.float32), DT, label="R"), tmp_path / "r.npy")
+    # (a --window longer than the trace is a warning, a --min-distance beyond the
+    # window a usage error: tests/test_record_options.py)
     cases = [((flat,), "has no variance"),
-             ((good, "--window", "1us"), "longer than the trace"),
-             ((good, "--min-distance", "50m", "--max-distance", "60m"), "excludes every lag"),
              ((tmp_path / "slow.npy", tmp_path / "r.npy"), "use --resample")]
     for args, message in cases:
         out = run("range", *args)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import DataError, OptionError, warn_record
 from randlidar_cli.units import SPEED_OF_LIGHT as C_LIGHT  # m/s
 from randlidar_cli.units import format_quantity as _q
 
@@ -137,7 +137,8 @@ def lag_gate(min_distance_m: float | None, max_distance_m: float | None, points:
     ----------
     min_distance_m, max_distance_m : float or None, metres
         ``--min-distance`` / ``--max-distance``.  Missing: ``D >= 0`` and
-        ``tau <= points * dt / 2`` (see the module docstring).
+        ``tau <= points * dt / 2`` (see the module docstring), or up to the longest lag
+        the window holds when ``min_distance_m`` is beyond that.
     points : int
         Samples per window.
     lag_range_s : (float, float), seconds, optional
@@ -149,14 +150,37 @@ def lag_gate(min_distance_m: float | None, max_distance_m: float | None, points:
     -------
     (float, float)
         ``lo <= tau <= hi``.
+
+    Raises
+    ------
+    DataError
+        ``min_distance_m`` beyond ``max_distance_m``.
+    OptionError
+        ``min_distance_m`` beyond the longest lag the window holds, ``(points - 1) dt``
+        (usage, exit 2: nothing to search in this record).
+
+    Warns
+    -----
+    RecordWarning
+        ``max_distance_m`` beyond that lag: the gate ends there.
     """
     half = points * dt / 2.0
     if lag_range_s is not None:
         return max(lag_range_s[0], -half), min(lag_range_s[1], half)
     lo = float(lag_from_distance(0.0 if min_distance_m is None else min_distance_m,
                                  offset_s, n_group))
-    hi = half if max_distance_m is None else float(
+    reach = (points - 1) * dt  # the longest lag a window of `points` samples holds
+    if min_distance_m is not None and lo > reach:
+        raise OptionError(f"--min-distance {_q(min_distance_m, 'm')}: beyond the longest "
+                          f"lag a {_q(points * dt, 's')} window holds ({_q(reach, 's')}, "
+                          f"{_q(float(distance_from_lag(reach, offset_s, n_group)), 'm')})")
+    hi = (half if lo <= half else reach) if max_distance_m is None else float(
         lag_from_distance(max_distance_m, offset_s, n_group))
     if lo > hi:
         raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag")
+    if hi > reach:
+        warn_record(f"--max-distance {_q(max_distance_m, 'm')} is beyond the longest lag a "
+                    f"{_q(points * dt, 's')} window holds ({_q(reach, 's')}): searching up "
+                    f"to {_q(float(distance_from_lag(reach, offset_s, n_group)), 'm')}")
+        hi = reach
     return lo, hi

@@ -28,7 +28,7 @@ import numpy as np
 from randlidar_cli.analysis.correlation import central_lobe, fwhm, peak_offset, xcorr_pairs
 from randlidar_cli.analysis.peakshape import local_maxima
 from randlidar_cli.analysis.progress import Progress, report
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import DataError, warn_record
 from randlidar_cli.units import SPEED_OF_LIGHT  # m/s (the paper's Delta D = c * Delta t_c / 2)
 from randlidar_cli.units import format_quantity as _q
 from randlidar_cli.waveform import Waveform
@@ -118,8 +118,13 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     Raises
     ------
     DataError
-        Capture shorter than the window, window not longer than the lag range, constant
-        samples.
+        A lag range shorter than one sample, constant samples.
+
+    Warns
+    -----
+    RecordWarning
+        A window longer than the capture (the whole capture is used) or a ``max_lag``
+        the window does not hold (lags up to one sample less than the window).
     """
     label, dt, points = waveform.label, waveform.dt, waveform.points
     lag_points = math.floor(max_lag / dt + 1e-9)
@@ -130,12 +135,18 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
         width = min(points, DEFAULT_WINDOW_POINTS)
     else:
         width = round(window / dt)
-        if width > points:
-            raise DataError(f"{label}: capture of {_q(points * dt, 's')} ({points} samples) is "
-                            f"shorter than the {_q(window, 's')} window")
-    if width <= lag_points:
-        raise DataError(f"{label}: window of {_q(width * dt, 's')} is not longer than the max "
-                        f"lag {_q(max_lag, 's')}")
+        if width > points:  # more than the record holds: the whole record
+            warn_record(f"--window {_q(window, 's')} is longer than the capture "
+                        f"({_q(points * dt, 's')}, {points} samples): the whole capture is "
+                        "one window")
+            width = points
+    if width <= lag_points:  # lags the window does not hold: up to the longest it holds
+        if width < 2:
+            raise DataError(f"{label}: a window of {width} sample(s) holds no lag")
+        warn_record(f"--max-lag {_q(max_lag, 's')} is not shorter than the "
+                    f"{_q(width * dt, 's')} window: lags up to {_q((width - 1) * dt, 's')} "
+                    "only")
+        lag_points = width - 1
     per_segment = points // width
     total = per_segment * waveform.segments
     acc = np.zeros(lag_points + 1)

@@ -109,28 +109,26 @@ def crosstalk_records(signals: list[np.ndarray], references: list[np.ndarray],
     n_group : float
         Group index of the distance gate.
     window_s : float, seconds, optional
-        Use only the first window of this length.
+        Use only the first window of this length (longer than the records: all of them,
+        with a :class:`~randlidar_cli.errors.RecordWarning`).
     resample : bool
         Allow different sample intervals (FFT-resampled to the finest).
 
     Raises
     ------
     DataError
-        Different intervals without ``resample``, no overlap in time, a window longer
-        than the records, or a record with no variance (named).
+        Different intervals without ``resample``, no overlap in time, or a record with
+        no variance (named).
     """
     from randlidar_cli.analysis.alignment import align_records, lag_gate
+    from randlidar_cli.analysis.ranging import window_points
 
     n_sig = len(signals)
     grid = align_records([np.asarray(x, np.float32) for x in [*signals, *references]],
                          list(dts), list(t0s), resample=resample, names=names)
     traces = [x.reshape(-1) for x in grid.samples]
     points = traces[0].size
-    if window_s is not None:
-        if round(window_s / grid.dt) > points:
-            raise DataError(f"the window ({round(window_s / grid.dt)} samples) is longer "
-                            f"than the trace ({points} samples)")
-        points = round(window_s / grid.dt)
+    points = window_points(window_s, grid.dt, points) or points
     stack = np.stack([t[:points] for t in traces])
     for k, row in enumerate(stack):
         if np.ptp(row) == 0:

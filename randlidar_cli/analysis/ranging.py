@@ -60,14 +60,14 @@ from randlidar_cli.analysis.peaks import (
     targets_and_lobes,
     window_peaks,
 )
-from randlidar_cli.errors import DataError, OptionError
+from randlidar_cli.errors import DataError, OptionError, warn_record
 from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["C_LIGHT", "MARGIN", "PreparedPair", "RangeResult", "Target", "WindowPeaks",
            "align", "analyse_windows", "calibrate_offset", "corr", "correlate",
            "distance_from_lag", "find_targets", "gate_index", "lag_from_distance",
            "prepare_pair", "psl_db", "range_pair", "split_windows", "window_peaks",
-           "window_statistics"]
+           "window_points", "window_statistics"]
 
 #: Lags (samples) correlated beyond each end of the gate: a peak must be a local maximum
 #: of the ungated curve, and its FWHM and lobe are measured there (a peak within MARGIN of
@@ -142,6 +142,23 @@ class RangeResult:
                    if self.psl_undefined_reason else {})}
 
 
+def window_points(window_s: float | None, dt: float, samples: int) -> int | None:
+    """Samples per window for ``--window`` (``None``: one window per record/segment).
+
+    A window longer than the trace's ``samples`` makes no sense for this record: a
+    :class:`~randlidar_cli.errors.RecordWarning` says so and the whole trace is one window.
+    """
+    if window_s is None:
+        return None
+    points = round(window_s / dt)
+    if points > samples:
+        warn_record(f"--window {_q(window_s, 's')} is longer than the trace "
+                    f"({_q(samples * dt, 's')}, {samples} samples): the whole trace is one "
+                    "window")
+        return None
+    return points
+
+
 def split_windows(x: np.ndarray, points: int | None) -> np.ndarray:
     """Rows of ``points`` consecutive samples (segments: each row split; tail dropped)."""
     rows = np.atleast_2d(x)
@@ -191,7 +208,8 @@ def range_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     resample : bool
         FFT-resample to the finer interval when they differ (else an error).
     window_s : float, seconds, optional
-        Window length; default one window per record/segment.
+        Window length; default one window per record/segment (longer than the trace: the
+        whole trace, with a :class:`~randlidar_cli.errors.RecordWarning`).
     min_distance_m, max_distance_m : float, metres, optional
         Range gate; defaults ``D >= 0`` and ``tau <= N dt / 2`` (``N`` samples per window,
         :func:`~randlidar_cli.analysis.alignment.lag_gate`).
@@ -299,8 +317,13 @@ def prepare_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     Raises
     ------
     DataError
-        Records that cannot share a grid, a window longer than the trace, more windows
-        asked than the pair holds; ``OptionError`` for a window too short.
+        Records that cannot share a grid, more windows asked than the pair holds;
+        ``OptionError`` for a window too short.
+
+    Warns
+    -----
+    RecordWarning
+        A window longer than the trace (the whole trace is one window).
     """
     a = align_records([np.asarray(signal), np.asarray(reference)],
                       [dt, dt if dt_reference is None else dt_reference],
@@ -311,7 +334,7 @@ def prepare_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
         bandlimit.check_cutoff(lowpass_hz, dt)
         s, r = (bandlimit.lowpass(x, dt, lowpass_hz, pad=4 * MARGIN, workers=workers)
                 for x in (s, r))
-    points = None if window_s is None else round(window_s / dt)
+    points = window_points(window_s, dt, np.atleast_2d(s).shape[1])
     sw, rw = split_windows(s, points), split_windows(r, points)
     per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
     if max_windows is not None:

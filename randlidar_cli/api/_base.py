@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import DataError, record_warnings, warn_record
 from randlidar_cli.results import Curve, Result
 from randlidar_cli.waveform import is_analog, record_kind
 
@@ -174,6 +174,19 @@ def with_context(path: str | Path | None, label: str, exc: Exception) -> str:
 
 
 @contextmanager
+def named_warnings(path: str | Path | None, label: str) -> Iterator[None]:
+    """Issue the block's :class:`~randlidar_cli.errors.RecordWarning` messages again as
+    ``FILE: LABEL: message`` (:func:`with_context`); other warnings pass unchanged."""
+    said: list[str] = []
+    try:
+        with record_warnings(said):
+            yield
+    finally:
+        for message in said:
+            warn_record(with_context(path, label, message))
+
+
+@contextmanager
 def pair_errors(s, r, prefix: str = "", *, s_path: str | Path | None = None,
                 r_path: str | Path | None = None) -> Iterator[None]:
     """Re-raise a DataError as ``[prefix ]FILE: LABEL: message``.
@@ -185,7 +198,12 @@ def pair_errors(s, r, prefix: str = "", *, s_path: str | Path | None = None,
     s_path = s_path if s_path is not None else getattr(s, "source", None)
     r_path = r_path if r_path is not None else getattr(r, "source", None)
     try:
-        yield
+        with named_warnings(s_path if s_path == r_path or not r_path else None,
+                            f"{s.label}/{r.label}" if s_path == r_path or not (
+                                s_path and r_path) else
+                            f"{Path(s_path).name}: {s.label} / {Path(r_path).name}: "
+                            f"{r.label}"):
+            yield
     except DataError as exc:
         text = str(exc)
         if text.startswith("signal"):

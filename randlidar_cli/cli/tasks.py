@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-from randlidar_cli.api._base import checked, with_context
+from randlidar_cli.api._base import checked, named_warnings, with_context
 from randlidar_cli.cli.inputs import load_capture
 from randlidar_cli.cli.progress import progress_bar
 from randlidar_cli.errors import DataError
@@ -39,6 +39,7 @@ def run_campaign(func: Callable, items: Sequence, *, workers: int | None = None,
 
     from randlidar_cli import campaign
     from randlidar_cli.cli.errors import error_line
+    from randlidar_cli.cli.tables import warn
 
     if digests:
         from functools import partial
@@ -50,6 +51,8 @@ def run_campaign(func: Callable, items: Sequence, *, workers: int | None = None,
     with progress_bar(description) as bar:
         for outcome in campaign.run(func, items, workers=workers, scheduler=scheduler,
                                     progress=bar, debug=debug):
+            for message in dict.fromkeys(outcome.warnings):  # an option beyond the record
+                warn(message)
             if not outcome.ok:
                 if len(items) == 1 and raise_single:  # the one input's error is the command's
                     error = DataError(outcome.error)
@@ -117,7 +120,8 @@ def channels_of(path: str, progress: Callable[[int, int], None], *, channels: Se
             progress(k * total + done, len(chosen) * total)
 
         try:
-            results.append(analyse(path, w, within))
+            with named_warnings(path, w.label):
+                results.append(analyse(path, w, within))
         except DataError as exc:
             raise type(exc)(with_context(path, w.label, exc)) from None
     return results
