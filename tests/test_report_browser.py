@@ -21,6 +21,8 @@ import pytest
 from click.testing import CliRunner
 
 from randlidar_cli.cli import cli
+from randlidar_cli.plotting import FIGURES
+from randlidar_cli.report.inputs import FROM_INPUT
 
 ROOT = Path(__file__).parents[1]
 SAMPLES = ROOT / "sample_data"
@@ -55,10 +57,27 @@ window.addEventListener('load', function () {
       summary.getBoundingClientRect().top < first.getBoundingClientRect().top),
     details_closed: Array.prototype.every.call(document.querySelectorAll('details'),
       function (d) { return !d.open; }),
-    sections: document.querySelectorAll('section').length});
+    sections: document.querySelectorAll('section').length,
+    captions: Array.prototype.map.call(document.querySelectorAll('figcaption'), function (c) {
+      return {text: c.textContent, clipped: c.scrollHeight > c.clientHeight + 1 ||
+                                            c.scrollWidth > c.clientWidth + 1};
+    })});
   document.body.appendChild(out);
 });
 </script>"""
+
+
+def _first_paragraph(function) -> str:
+    lines, paragraph = (function.__doc__ or "").strip().splitlines(), []
+    for line in lines:
+        if not line.strip():
+            break
+        paragraph.append(line.strip())
+    return " ".join(paragraph)
+
+
+#: What each figure's caption must read: its function's whole first docstring paragraph.
+WHOLE_CAPTIONS = {_first_paragraph(f) for fs in FIGURES.values() for f in fs}
 
 
 def _have_browser() -> bool:
@@ -118,6 +137,12 @@ def test_report_in_chromium(demo_report, tmp_path, width, name):
     assert len(m["images"]) == demo_report.read_text(encoding="utf-8").count("<img ") >= 14
     assert all(im["ok"] for im in m["images"]), m["images"]
     assert all(0 < im["w"] <= m["viewport"] for im in m["images"])
+    # every caption is whole: the figure function's first docstring paragraph (the
+    # spectrum's was cut after its first line, "... the FSR comb"), nothing clipped
+    assert len(m["captions"]) == len(m["images"])
+    for caption in m["captions"]:
+        assert caption["text"].removesuffix(FROM_INPUT) in WHOLE_CAPTIONS, caption["text"]
+        assert not caption["clipped"], caption
     # a person looks at this one: kept as a test artefact (tests/artifacts/ is gitignored)
     ARTIFACTS.mkdir(exist_ok=True)
     shot = ARTIFACTS / f"{name}.png"

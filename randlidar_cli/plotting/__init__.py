@@ -44,15 +44,24 @@ FIGURES: dict[str, tuple[Callable, ...]] = {
 def figures(result) -> list[tuple[str, object]]:
     """The figures of one result as ``(caption, matplotlib figure)`` pairs.
 
-    The caption is the first line of the figure function's docstring. An unknown kind,
-    or a result without the data a figure needs, gives fewer (possibly no) figures.
+    The caption is the first paragraph of the figure function's docstring (its lines
+    joined). An unknown kind, or a result without the data a figure needs, gives fewer
+    (possibly no) figures.
     """
     out = []
     for make in FIGURES.get(result.kind, ()):
         fig = make(result)
         if fig is not None:
-            out.append(((make.__doc__ or make.__name__).strip().splitlines()[0], fig))
+            out.append((caption_of(make), fig))
     return out
+
+
+def caption_of(make) -> str:
+    """A figure function's caption: the first paragraph of its docstring, on one line."""
+    import inspect
+
+    doc = inspect.cleandoc(make.__doc__ or make.__name__)
+    return " ".join(doc.split("\n\n")[0].split())
 
 
 def captioned_png(result) -> list[tuple[str, bytes]]:
