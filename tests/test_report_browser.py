@@ -42,7 +42,8 @@ window.addEventListener('load', function () {
     }
   });
   var imgs = Array.prototype.map.call(document.images, function (im) {
-    return {ok: im.complete && im.naturalWidth > 0, w: im.getBoundingClientRect().width};
+    return {ok: im.complete && im.naturalWidth > 0, w: im.getBoundingClientRect().width,
+            natural: im.naturalWidth};
   });
   var summary = document.getElementById('summary');
   var first = document.querySelector('section');
@@ -137,6 +138,10 @@ def test_report_in_chromium(demo_report, tmp_path, width, name):
     assert len(m["images"]) == demo_report.read_text(encoding="utf-8").count("<img ") >= 14
     assert all(im["ok"] for im in m["images"]), m["images"]
     assert all(0 < im["w"] <= m["viewport"] for im in m["images"])
+    # sharp on a 2x HiDPI screen: two figure pixels or more per CSS pixel shown
+    assert all(im["natural"] >= 2 * im["w"] - 1 for im in m["images"]), m["images"]
+    # ... in 256 colours: no larger than the page of 100 dpi RGBA figures was (1.08 MB)
+    assert demo_report.stat().st_size < 1_000_000
     # every caption is whole: the figure function's first docstring paragraph (the
     # spectrum's was cut after its first line, "... the FSR comb"), nothing clipped
     assert len(m["captions"]) == len(m["images"])

@@ -64,11 +64,16 @@ def caption_of(make) -> str:
     return " ".join(doc.split("\n\n")[0].split())
 
 
-def captioned_png(result) -> list[tuple[str, bytes]]:
-    """Every figure of one result as ``(caption, PNG bytes)``, in :data:`FIGURES` order."""
+def captioned_png(result, *, dpi: float | None = None, palette: bool = False
+                  ) -> list[tuple[str, bytes]]:
+    """Every figure of one result as ``(caption, PNG bytes)``, in :data:`FIGURES` order.
+
+    ``dpi`` and ``palette``: see :func:`randlidar_cli.plotting._common.to_png`.
+    """
     from randlidar_cli.plotting._common import to_png
 
-    return [(caption, to_png(fig)) for caption, fig in figures(result)]
+    return [(caption, to_png(fig, dpi=dpi, palette=palette))
+            for caption, fig in figures(result)]
 
 
 def figure_png(result) -> list[bytes]:

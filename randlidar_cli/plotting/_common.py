@@ -59,15 +59,29 @@ def new_figure(ncols: int = 1, nrows: int = 1, width: float | None = None,
     return fig, axes.ravel()
 
 
-def to_png(fig, fmt: str = "png") -> bytes:
-    """The figure as PNG (or ``fmt``: pdf, svg) bytes; the figure is closed."""
+def to_png(fig, fmt: str = "png", *, dpi: float | None = None, palette: bool = False
+           ) -> bytes:
+    """The figure as PNG (or ``fmt``: pdf, svg) bytes; the figure is closed.
+
+    ``dpi`` overrides the running ``--dpi`` (default :data:`DPI`).  ``palette`` stores
+    the PNG with 256 colours (Pillow's fast octree; a line plot's antialiased edges are
+    off by about 1/255 on average): a third of the RGBA bytes, for pages that embed
+    many figures.
+    """
     plt = pyplot()
     buffer = io.BytesIO()
     try:
-        fig.savefig(buffer, format=fmt, dpi=OPTIONS.get("dpi") or DPI)
+        fig.savefig(buffer, format=fmt, dpi=dpi or OPTIONS.get("dpi") or DPI)
     finally:
         plt.close(fig)
-    return buffer.getvalue()
+    if not palette or fmt != "png":
+        return buffer.getvalue()
+    from PIL import Image  # matplotlib's own dependency
+
+    image = Image.open(io.BytesIO(buffer.getvalue())).convert("RGB")
+    out = io.BytesIO()
+    image.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(out, format="PNG")
+    return out.getvalue()
 
 
 def prefix(values: Any, unit: str) -> tuple[float, str]:

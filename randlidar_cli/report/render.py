@@ -29,6 +29,8 @@ class Section:
     kind: str = ""
     input_text: str = ""
     headline: list[tuple[str, str]] = field(default_factory=list)
+    #: Figure pixels per CSS pixel (the HTML shows each figure at its pixels / this).
+    pixel_ratio: float = 1.0
 
 
 _STYLE = """
@@ -77,11 +79,16 @@ def _numbers_html(numbers: list[tuple[str, str]]) -> str:
     return "".join(out) + "</table></div>"
 
 
-def _png_aspect(png: bytes) -> float:
-    """Width over height of a PNG (from its IHDR chunk); 0 when unreadable."""
+def _png_size(png: bytes) -> tuple[int, int]:
+    """Width and height of a PNG in pixels (from its IHDR chunk); (0, 0) when unreadable."""
     if len(png) < 24 or png[12:16] != b"IHDR":
-        return 0.0
-    width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+        return 0, 0
+    return int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+
+
+def _png_aspect(png: bytes) -> float:
+    """Width over height of a PNG; 0 when unreadable."""
+    width, height = _png_size(png)
     return width / height if height else 0.0
 
 
@@ -113,8 +120,10 @@ def render_html(secs: list[Section], header: dict[str, str]) -> str:
             for png, caption in zip(sec.figures, sec.captions, strict=True):
                 data = base64.b64encode(png).decode("ascii")
                 wide = ' class="wide-fig"' if _png_aspect(png) > 2.0 else ""
-                parts.append(f'<figure{wide}><img alt="{e(caption)}" src="data:image/png;'
-                             f'base64,{data}"><figcaption>{e(caption)}</figcaption></figure>')
+                width, height = (round(n / sec.pixel_ratio) for n in _png_size(png))
+                parts.append(f'<figure{wide}><img width="{width}" height="{height}" '
+                             f'alt="{e(caption)}" src="data:image/png;base64,{data}">'
+                             f"<figcaption>{e(caption)}</figcaption></figure>")
             parts.append("</div>")
         parts.append("<details><summary>Provenance: run, inputs (SHA-256), command line, "
                      "parameters</summary>")
