@@ -357,5 +357,16 @@ def test_report_of_real_command_results(tmp_path, png_size):
     assert len(spectrum.figures) == 2 and "RF power spectrum" in spectrum.captions[1]
     assert "trace" in spectrum.captions[0] and "SHA-256" not in spectrum.captions[0]
     assert any(k == "fsr_hz" and v.endswith(" MHz") for k, v in spectrum.numbers)
+    # a PSD level says what it is relative to (the capture is in volts: 1 V²/Hz), and
+    # is the stored peak's level in that unit: 10 log10 of the PSD at the peak
+    (stored,) = [r for r in store.load(path) if r.kind == "spectrum"]
+    peaks = [(k, v) for k, v in spectrum.numbers if k.startswith("peaks [")]
+    assert peaks and all(", density " in v and " dB re 1 V²/Hz, " in v for _, v in peaks)
+    psd = stored.curves["psd"]
+    first = stored.summary["peaks"][0]
+    at = round((first["frequency_hz"] - psd.axis_start) / psd.axis_step)
+    level = 10 * np.log10(psd.values.reshape(-1)[at - 2:at + 3].max())
+    assert f"density {level:.2f} dB re 1 V²/Hz" in peaks[0][1]
+    assert stored.parameters["psd_unit"] == "V^2/Hz"
     for png in ranged.figures + spectrum.figures:
         assert min(png_size(png)) > 100

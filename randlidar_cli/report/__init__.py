@@ -69,12 +69,20 @@ def sections(results_path: str | Path) -> list[Section]:
         shown = ", ".join(names[:2]) + (f" (+{len(names) - 2} more)" if len(names) > 2
                                         else "")
         out.append(Section(f"r{i}", f"{i}. {result.kind}" + (f" — {name}" if name else ""),
-                           about, inputs, rows(result.parameters), rows(result.summary),
+                           about, inputs, rows(result.parameters),
+                           rows(result.summary, context=_reference(result.parameters)),
                            [png for _, png in drawn], [caption for caption, _ in drawn],
                            kind=result.kind, input_text=name or shown or "—",
                            headline=headline(result.kind, result.summary),
                            pixel_ratio=PIXELS_PER_CSS_PX))
     return out
+
+
+def _reference(parameters: dict) -> dict:
+    """What the summary's dB levels are relative to (a spectrum's PSD: 1 V²/Hz)."""
+    reference = parameters.get("power_db_reference") or (
+        f"1 {parameters['psd_unit']}" if parameters.get("psd_unit") else None)
+    return {"power_db_reference": reference} if reference else {}
 
 
 def write(results_path: str | Path, output: str | Path, fmt: str = "html",

@@ -175,6 +175,9 @@ def precise_text(key: str, value: Any, context: dict[str, Any]) -> str:
         return quantity_text(value, "m", uncertainty=context["hwhm_err_m"])
     if key in ("frequency_hz", "linewidth_hz") and isinstance(context.get("rbw_hz"), float):
         return quantity_text(value, "Hz", resolution=context["rbw_hz"])
+    if key == "power_db" and context.get("power_db_reference") and math.isfinite(value):
+        # a PSD level: dB of a density, with its reference (1 V²/Hz for volts)
+        return f"{value:.2f} dB re {str(context['power_db_reference']).replace('^2', '²')}"
     if key == "precision_m":
         return quantity_text(value, "m", digits=2)
     if key == "fsr_hz":
@@ -208,19 +211,23 @@ def headline(kind: str, summary: dict[str, Any]) -> list[tuple[str, str]]:
     return out
 
 
-def rows(obj: dict[str, Any], limit: int = 10) -> list[tuple[str, str]]:
+def rows(obj: dict[str, Any], limit: int = 10, context: dict[str, Any] | None = None
+         ) -> list[tuple[str, str]]:
     """``(key, value)`` rows of a summary or parameters object.
 
     Lists of objects (peaks, targets, side peaks) give one row per item (``peaks [1]``),
     at most ``limit`` of them; nested objects give ``key.subkey`` rows; ``notes`` (why a
     figure is null) are rows of their own.  Values are written to the precision their
-    siblings support (:func:`precise_text`).
+    siblings support (:func:`precise_text`); ``context`` adds what the result's
+    parameters say about them (``power_db_reference``: a PSD level's reference).
     """
     out: list[tuple[str, str]] = []
+    obj_context = {**(context or {}), **obj}
     for key, value in obj.items():
         if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
             for n, item in enumerate(value[:limit], start=1):
-                text = ", ".join(f"{label_of(k)} {precise_text(k, v, {**obj, **item})}"
+                text = ", ".join(f"{label_of(k)} "
+                                 f"{precise_text(k, v, {**obj_context, **item})}"
                                  for k, v in item.items())
                 out.append((f"{key} [{n}]", text))
             if len(value) > limit:
@@ -228,5 +235,5 @@ def rows(obj: dict[str, Any], limit: int = 10) -> list[tuple[str, str]]:
         elif isinstance(value, dict):
             out += [(f"{key}.{k}", v) for k, v in rows(value, limit)]
         else:
-            out.append((key, precise_text(key, value, obj)))
+            out.append((key, precise_text(key, value, obj_context)))
     return out
