@@ -401,3 +401,37 @@ def test_welch_sums_refuse_non_finite_samples_naming_the_segments():
         sp.welch_sums(w, 100, 5, 5)
     assert sp.welch_sums(w, 100, 0, 5).count == 5
     assert sp.welch_sums(w, 100, 9, 10).count == 10
+
+
+def test_periodogram_of_a_record_too_long_is_refused_before_reading(tmp_path, run_cli):
+    """Without --rbw, a record over 2**27 samples is refused in one line (exit 2) asking
+    for --rbw: its full periodogram would hold ~32 bytes a sample (a 512 MiB capture
+    peaked at 4.1 GiB) for 10**8 single-realisation bins.  The capture here is a sparse
+    file (zeros but a few samples): refused from its header, no sample read."""
+    import subprocess
+    import sys
+
+    from randlidar_cli.analysis.spectrum import PERIODOGRAM_MAX_POINTS
+
+    path = tmp_path / "long.npy"
+    big = np.lib.format.open_memmap(path, "w+", np.float32, (PERIODOGRAM_MAX_POINTS + 2,))
+    big[:4096] = np.random.default_rng(0).standard_normal(4096)
+    big.flush()
+    del big
+    out = run_cli("spectrum", path, "--dt", "7.8125ps", "--json")
+    assert out.exception is not None and out.exception.exit_code == 2
+    message = str(out.exception)
+    assert "\n" not in message
+    assert message.startswith("long.npy: Channel 1: 134,217,730 samples: the full "
+                              "periodogram (no --rbw) would hold about 4 GiB")
+    assert "give --rbw (e.g. --rbw 1MHz" in message and "at most 134,217,728" in message
+    # the child's own peak: VmHWM of its address space (its ru_maxrss would start at
+    # the RSS of this test process, which exec records for a vforked child)
+    code = (f"import sys\nfrom randlidar_cli.cli import main\ntry:\n    main(['spectrum', "
+            f"{str(path)!r}, '--dt', '7.8125ps'])\nexcept SystemExit as exc:\n"
+            "    hwm = [line.split()[1] for line in open('/proc/self/status')\n"
+            "           if line.startswith('VmHWM:')]\n    print(exc.code, *hwm)\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    status, *peak_kib = map(int, run.stdout.split())
+    assert status == 2 and run.stderr.startswith("randlidar: error: long.npy: Channel 1:")
+    assert all(kib < 400 * 1024 for kib in peak_kib)  # the 512 MiB of samples not read

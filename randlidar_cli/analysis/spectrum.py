@@ -29,10 +29,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from randlidar_cli.analysis.progress import Progress, report
-from randlidar_cli.errors import DataError
+from randlidar_cli.errors import DataError, OptionError
+from randlidar_cli.units import format_quantity as _q
 from randlidar_cli.waveform import Waveform
 
 HANN_ENBW_BINS = 1.5  #: equivalent noise bandwidth of the Hann window, in bins
+#: Longest record (samples per segment) given a full-length periodogram: 2**27, 1 ms at
+#: 128 GS/s, a 512 MiB float32 capture, whose whole ``randlidar spectrum`` peaks at
+#: 4.1 GiB resident (measured: 32 bytes a sample: the record, its FFT, the PSD and the
+#: figures' passes over 64 M bins).  Longer records take ``--rbw`` (Welch, bounded memory).
+PERIODOGRAM_MAX_POINTS = 1 << 27
+#: Peak resident bytes of the whole command per sample of a periodogram (measured).
+PERIODOGRAM_BYTES_PER_POINT = 32
 _CHUNK = 1 << 22
 
 
@@ -281,12 +289,27 @@ def periodogram(waveform: Waveform, *, workers: int | None = None,
     """Full-length periodogram (rectangular window, resolution ``1 / duration``).
 
     Segments of a segmented record are averaged.  Float32 arithmetic, float32 result.
+
+    Raises
+    ------
+    OptionError
+        A record longer than :data:`PERIODOGRAM_MAX_POINTS` samples (checked before a
+        sample is read): its periodogram would need the whole record and its FFT in
+        memory (32 bytes a sample) for hundreds of millions of single-realisation bins;
+        the message says so and asks for ``--rbw`` (usage, exit 2).
     """
     import scipy.fft as sfft
 
     n, fs, total = waveform.points, waveform.sample_rate, waveform.segments
     if n < 4:
         raise DataError(f"{waveform.label}: {n} samples are too few for a spectrum")
+    if n > PERIODOGRAM_MAX_POINTS:
+        need = n * PERIODOGRAM_BYTES_PER_POINT / 2**30
+        raise OptionError(
+            f"{waveform.label}: {n:,} samples: the full periodogram (no --rbw) would hold "
+            f"about {need:.0f} GiB for {n // 2 + 1:,} bins of {_q(fs / n, 'Hz')}; give --rbw "
+            f"(e.g. --rbw 1MHz, Welch-averaged in bounded memory) or at most "
+            f"{PERIODOGRAM_MAX_POINTS:,} samples")
     acc, dc = None, 0.0
     for seg in range(total):
         x = waveform.block(0, n, seg if waveform.is_segmented else None)
