@@ -135,3 +135,24 @@ def test_analysis_does_not_import_the_simulator():
                                 if m.startswith("randlidar_cli.simulate"))
                  for p in (PACKAGE / "analysis").glob("*.py")}
     assert {k: v for k, v in offenders.items() if v} == {}
+
+
+def _third_party(path: Path) -> set[str]:
+    """Top-level names of every module a file imports (anywhere in it)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def test_click_commands_do_no_numerics():
+    """cli/ parses, calls the library and renders: no module of it imports numpy, scipy,
+    h5py or matplotlib (arithmetic on data, files and figures are the library's)."""
+    heavy = {"numpy", "scipy", "h5py", "matplotlib"}
+    offenders = {p.name: sorted(_third_party(p) & heavy)
+                 for p in (PACKAGE / "cli").glob("*.py")}
+    assert {k: v for k, v in offenders.items() if v} == {}
+    assert "numpy" in _third_party(PACKAGE / "analysis" / "ranging.py")  # the reader works
