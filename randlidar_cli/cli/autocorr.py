@@ -7,14 +7,10 @@ import click
 from randlidar_cli.cli.options import (
     POSITIVE_SECONDS,
     channel_option,
-    cluster_option,
-    json_option,
     max_lag_option,
     npy_dt_option,
-    output_option,
-    plot_option,
+    result_options,
 )
-from randlidar_cli.cli.tables import table_options
 
 
 @click.command("autocorr")
@@ -28,11 +24,7 @@ from randlidar_cli.cli.tables import table_options
 @click.option("--side-threshold", type=click.FloatRange(0, 1), default=0.1,
               show_default=True, help="Least height of a reported side peak.")
 @npy_dt_option
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(files: tuple[str, ...], max_lag: float, window: float | None,
             channels: tuple[str, ...], side_threshold: float, dt: str | None,
             as_json: bool, output: str | None, force: bool, plot: str | None,

@@ -9,14 +9,10 @@ from randlidar_cli.cli.options import (
     METRES,
     POSITIVE_SECONDS,
     SECONDS,
-    cluster_option,
-    json_option,
     max_lag_option,
-    output_option,
-    plot_option,
+    result_options,
 )
 from randlidar_cli.cli.pairing import pairing_options
-from randlidar_cli.cli.tables import table_options
 
 
 @click.command("crosstalk")
@@ -31,11 +27,7 @@ from randlidar_cli.cli.tables import table_options
               help="Zero offset tau0 for the distance gate.")
 @click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
               help="Group index n_g of air for the distance gate.")
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
             max_lag, offset, group_index, as_json, output, force, plot, workers, scheduler):
     """Maximal cross-correlation (over the range gate) of every signal with every reference.

@@ -313,3 +313,15 @@ def cluster_option(f: Callable) -> Callable:
     return click.option("--workers", type=click.IntRange(1), metavar="N", callback=needs_dask,
                         help="Run the inputs on a local Dask cluster of N processes "
                              "(pip install 'randlidar[cluster]').")(f)
+
+
+def result_options(f: Callable) -> Callable:
+    """What every analysis command offers for its results, in this order: ``--json``,
+    ``--tsv``/``--no-color`` (:func:`~randlidar_cli.cli.tables.table_options`),
+    ``-o/--output`` with ``--force``, ``--plot``/``--dpi`` and ``--workers``/``--scheduler``
+    (delivered by :func:`randlidar_cli.cli.output.emit`)."""
+    from randlidar_cli.cli.tables import table_options
+
+    for option in (cluster_option, plot_option, output_option, table_options, json_option):
+        f = option(f)
+    return f

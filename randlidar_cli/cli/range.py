@@ -14,15 +14,11 @@ import click
 from randlidar_cli.cli.options import (
     METRES,
     check_gate,
-    cluster_option,
-    json_option,
     lowpass_option,  # noqa: F401  (cli/image imports it from here)
-    output_option,
-    plot_option,
     ranging_options,
+    result_options,
 )
 from randlidar_cli.cli.pairing import pair_errors, pairing_options, resolve_pairs
-from randlidar_cli.cli.tables import table_options
 
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
             "std(background))) dB, c_peak the correlation at the peak and the background "
@@ -74,11 +70,7 @@ def calibration_from(calibrate: str | None, at_distance: float | None, options: 
 @click.option("--truth", type=METRES, help="True distance: detection probability around it.")
 @click.option("--targets", "max_targets", type=click.IntRange(1, 100), default=8,
               show_default=True, help="At most this many targets per pair.")
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
             offset, calibrate, at_distance, group_index, method, threshold, tolerance,
             lowpass, truth,

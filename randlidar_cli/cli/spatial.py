@@ -6,16 +6,7 @@ from pathlib import Path
 
 import click
 
-from randlidar_cli.cli.options import (
-    METRES,
-    POSITIVE_METRES,
-    cluster_option,
-    json_option,
-    max_lag_option,
-    output_option,
-    plot_option,
-)
-from randlidar_cli.cli.tables import table_options
+from randlidar_cli.cli.options import METRES, POSITIVE_METRES, max_lag_option, result_options
 
 EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x, y of the "
           "scanned detector (units in the header: x_m, x_mm, 'x [mm]'; optional fixed_x, "
@@ -45,11 +36,7 @@ EPILOG = ("A manifest is a CSV file with a header, one capture per line: file, x
               help="Fixed detector position; default the manifest's, else the map's centre.")
 @click.option("--noise", type=click.Path(dir_okay=False),
               help="Capture of the detection noise (beam blocked): SNR at every position.")
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, max_lag: float,
             bin_width: float | None, spacing_factor: float, spacing: float | None,
             beam_diameter: float | None, fixed_position: tuple[float, float] | None,

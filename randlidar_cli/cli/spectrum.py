@@ -4,16 +4,7 @@ from __future__ import annotations
 
 import click
 
-from randlidar_cli.cli.options import (
-    HERTZ,
-    channel_option,
-    cluster_option,
-    json_option,
-    npy_dt_option,
-    output_option,
-    plot_option,
-)
-from randlidar_cli.cli.tables import table_options
+from randlidar_cli.cli.options import HERTZ, channel_option, npy_dt_option, result_options
 
 
 @click.command("spectrum")
@@ -36,11 +27,7 @@ from randlidar_cli.cli.tables import table_options
                   {"randlidar.log_frequency": True}),
               help="--plot: logarithmic frequency axis.")
 @npy_dt_option
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...],
             n_peaks: int, fmin: float | None, fmax: float | None, smooth: float | None,
             dt: str | None, as_json: bool, output: str | None, force: bool,

@@ -8,16 +8,12 @@ from randlidar_cli.cli.options import (
     METRES,
     SEED,
     check_gate,
-    cluster_option,
-    json_option,
     lowpass_option,
-    output_option,
-    plot_option,
     range_options,
+    result_options,
 )
 from randlidar_cli.cli.pairing import pairing_options
 from randlidar_cli.cli.range import PSL_HELP, calibration_from
-from randlidar_cli.cli.tables import table_options
 
 
 def parse_snr_list(text: str) -> list[float]:
@@ -63,11 +59,7 @@ def parse_snr_list(text: str) -> list[float]:
 @lowpass_option
 @click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Noise seed.")
-@json_option
-@table_options
-@output_option
-@plot_option
-@cluster_option
+@result_options
 def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
             snr_definition, noise_shape, windows, window, min_distance, max_distance, offset,
             calibrate, at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
