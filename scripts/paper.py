@@ -356,11 +356,18 @@ def main() -> None:
         f"{'400ns' if q else '2us'} --snr 12dB --force", log)
     mx = run("range fig7/mixed.bin --pair Smix:R1 --pair Smix:R2 --window 200ns --json",
              log)
+    mx0 = run("range fig7a_g0/mixed.bin --pair Smix:R1 --pair Smix:R2 --window 200ns "
+              "--json", log)
+
+    def ranged(rs: list[dict]) -> str:
+        return ", ".join(f"{fmt(r['distance_m'] and r['distance_m'] * 100, '')} cm "
+                         f"(P {fmt(r.get('detection_probability'), '', 2)})" for r in rs)
+
     row("Fig. 7(b): the mixed echo S1+2 ranges both targets (17 and 26 cm)",
-        "both peaks", ", ".join(f"{fmt(r['distance_m'] and r['distance_m'] * 100, '')} cm "
-                                f"(P {fmt(r.get('detection_probability'), '', 2)})"
-                                for r in mx), log,
-        ok=sorted(round(r["distance_m"] or -1, 2) for r in mx) == [0.17, 0.26])
+        "both peaks", f"{ranged(mx)} (fields add, g = 1, Smix at 12 dB); {ranged(mx0)} "
+        "(intensities add, g = 0, the Fig. 7a captures: S1 alone at 9 dB)", log,
+        ok=all(sorted(round(r["distance_m"] or -1, 2) for r in rs) == [0.17, 0.26]
+               for rs in (mx, mx0)))
     log = []
     n_real = 2 if q else 10
     it = run(f"interference --json --realisations {n_real}"
