@@ -153,3 +153,17 @@ def test_the_warning_in_a_notebook_is_a_python_warning(pair):
     with pytest.warns(RecordWarning, match="--window 1 µs is longer than the trace"):
         result = rl.range_pair(capture["S1"], capture["R1"], window=1e-6)
     assert result.summary()["windows"] == 1
+
+
+def test_image_window_longer_than_the_capture_warns_once_naming_the_file(tmp_path, run_cli):
+    from test_image import FRAMES, WINDOW, make_capture
+
+    path, layout = make_capture(tmp_path, [0.2, 0.3, 0.4])
+    whole = run_cli("image", path, "--layout", layout, "--json")
+    longer = run_cli("image", path, "--layout", layout, "--window", "1ms", "--json")
+    assert longer.exit_code == 0, longer.output
+    assert warnings_of(longer) == [
+        f"randlidar: warning: cap.h5: --window 1 ms is longer than the trace "
+        f"({FRAMES * WINDOW * 1e9:.0f} ns, {round(FRAMES * WINDOW * 128e9)} samples): the "
+        "whole trace is one window"]
+    assert longer.stdout == whole.stdout  # one frame of the whole trace, as without

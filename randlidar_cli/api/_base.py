@@ -174,16 +174,18 @@ def with_context(path: str | Path | None, label: str, exc: Exception) -> str:
 
 
 @contextmanager
-def named_warnings(path: str | Path | None, label: str) -> Iterator[None]:
+def named_warnings(path: str | Path | None, label: str | None) -> Iterator[None]:
     """Issue the block's :class:`~randlidar_cli.errors.RecordWarning` messages again as
-    ``FILE: LABEL: message`` (:func:`with_context`); other warnings pass unchanged."""
+    ``FILE: LABEL: message`` (:func:`with_context`; ``FILE: message`` without a label);
+    other warnings pass unchanged."""
     said: list[str] = []
     try:
         with record_warnings(said):
             yield
     finally:
         for message in said:
-            warn_record(with_context(path, label, message))
+            warn_record(with_context(path, label, message) if label is not None else
+                        f"{Path(path).name}: {message}" if path else message)
 
 
 @contextmanager

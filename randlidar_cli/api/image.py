@@ -145,9 +145,11 @@ def capture_frames(path: str | Path, progress: Progress | None = None, *,
     :class:`~randlidar_cli.analysis.image.ChannelFrames`.
     """
     from randlidar_cli.analysis.image import range_capture
+    from randlidar_cli.api._base import named_warnings
     from randlidar_cli.campaign import local_path
 
-    return range_capture(local_path(path), pairs, progress=progress, **options)
+    with named_warnings(path, None):  # the same for every pair: the file named once
+        return range_capture(local_path(path), pairs, progress=progress, **options)
 
 
 def image_from(captures: Sequence[str | Path], parts: Sequence, layout, *,
