@@ -247,7 +247,7 @@ def test_html_report_embeds_every_figure(results_file, tmp_path, png_size):
     for src in images:
         width, height = png_size(base64.b64decode(src.split(",", 1)[1], validate=True))
         assert width > 100 and height > 100
-    text = " ".join(parser.text)
+    text = " ".join(parser.text).replace("\xa0", " ")  # a number keeps its unit: no-break space
     for number in ("375.000 MHz", "45.00 ps", "300.0 mm", "2.667 ns", "9.50 dB",
                    "randlidar demo",
                    store.sha256(results_file.parent / "capture.bin")):

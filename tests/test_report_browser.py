@@ -45,12 +45,18 @@ window.addEventListener('load', function () {
     return {ok: im.complete && im.naturalWidth > 0, w: im.getBoundingClientRect().width,
             natural: im.naturalWidth};
   });
+  // a table that needs scrolling sideways hides part of a value (the phone's view of
+  // 'targets [1]' cut its list at 'PSL of t')
+  var scrolled = Array.prototype.filter.call(document.querySelectorAll('.wide'),
+    function (d) { return d.scrollWidth > d.clientWidth + 1; }).map(function (d) {
+      return d.textContent.slice(0, 60) + ' ' + d.scrollWidth + '>' + d.clientWidth; });
   var summary = document.getElementById('summary');
   var first = document.querySelector('section');
   var out = document.createElement('pre');
   out.id = 'measurements';
   out.textContent = JSON.stringify({
     viewport: w, scroll_width: document.documentElement.scrollWidth, overflowing: over,
+    scrolled: scrolled,
     images: imgs, height: document.documentElement.scrollHeight,
     summary_rows: summary ? summary.querySelectorAll('tr').length - 1 : 0,
     summary_first: !!(summary && first &&
@@ -131,6 +137,7 @@ def test_report_in_chromium(demo_report, tmp_path, width, name):
     assert m["viewport"] <= width
     assert m["scroll_width"] <= m["viewport"], m  # no horizontal scrolling of the page
     assert m["overflowing"] == [], m["overflowing"][:10]
+    assert m["scrolled"] == [], "\n".join(m["scrolled"])  # every table fits: nothing hidden
     assert m["sections"] == 8 and m["summary_rows"] == 8  # one summary row per result
     assert m["summary_first"]
     assert m["details_closed"]  # provenance folded away

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from dataclasses import dataclass, field
 
 from randlidar_cli.report.numbers import label_of
@@ -41,8 +42,9 @@ h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.2em;border-bottom:1px solid
 padding-bottom:.2em;margin-top:1.6em}
 table{border-collapse:collapse;margin:.3em 0 .8em;font-size:.9em;max-width:100%}
 td,th{border:1px solid #ddd;padding:.2em .6em;text-align:left;vertical-align:top}
-th{background:#f4f4f4;white-space:nowrap;overflow-wrap:normal}td.num{font-family:ui-monospace,Menlo,Consolas,monospace;
-white-space:nowrap}td.key{color:#777;font-size:.85em;font-family:ui-monospace,monospace}
+td{overflow-wrap:anywhere}
+th{background:#f4f4f4;white-space:nowrap;overflow-wrap:normal}td.num{font-family:ui-monospace,Menlo,Consolas,monospace}
+td.key{color:#777;font-size:.85em;font-family:ui-monospace,monospace;word-break:break-all}
 code{font-size:.9em;word-break:break-all}
 .figs{display:grid;grid-template-columns:repeat(auto-fit,minmax(min(100%,460px),1fr));gap:1em}
 figure{margin:0}figure.wide-fig{grid-column:1/-1}
@@ -54,9 +56,15 @@ details{margin:.6em 0;font-size:.9em}summary{cursor:pointer;color:#555}
 """
 
 
+def _unbroken(text: str) -> str:
+    """A value cell's HTML: a number stays on the line of its unit ("300.1 mm"); the cell
+    wraps at its other spaces, and inside a path or digest only where nothing else fits."""
+    return re.sub(r"(\d) (?=\S)", "\\1&nbsp;", html.escape(text))
+
+
 def _cells(row: tuple[str, ...], mono: int) -> str:
     e = html.escape
-    return "".join(f'<td class="num">{e(c)}</td>' if i >= mono else f"<td>{e(c)}</td>"
+    return "".join(f'<td class="num">{_unbroken(c)}</td>' if i >= mono else f"<td>{e(c)}</td>"
                    for i, c in enumerate(row))
 
 
@@ -75,7 +83,7 @@ def _numbers_html(numbers: list[tuple[str, str]]) -> str:
     for key, value in numbers:
         base, _, index = key.partition(" ")
         out.append(f"<tr><td>{e(label_of(base) + (' ' + index if index else ''))}</td>"
-                   f'<td class="num">{e(value)}</td><td class="key">{e(key)}</td></tr>')
+                   f'<td class="num">{_unbroken(value)}</td><td class="key">{e(key)}</td></tr>')
     return "".join(out) + "</table></div>"
 
 
