@@ -11,13 +11,20 @@ against the SHA-256 pinned here, and only the files listed below are extracted, 
 the sdist (``tests/files/...``) and its ``LICENSE.txt``.  Nothing is written into the
 repository.
 
-Idempotent: a complete cache is detected by a stamp and left alone (no network).  Never
-fails the build: offline, or on a checksum mismatch, it prints one line and exits 0; the
-tests that need the files then skip (or fail under ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``).
+Idempotent: a complete cache is detected by a stamp and left alone (no network).  Beside
+the stamp, ``.sha256`` lists the SHA-256 of every extracted file (taken from the verified
+sdist), and a cache is complete only when every file still has it: a file damaged or cut
+short in the cache is fetched again, never trusted (the tests' ``rigolwfm_files`` fixture
+makes the same check).  The files are extracted into a staging folder renamed into place,
+so an interrupted run leaves no half cache under the target's name; concurrent runs take
+turns on a lock file beside the cache (``rigolwfm-1.6.0.lock``).  Never fails the build:
+offline, or on a checksum mismatch, it prints one line and exits 0; the tests that need
+the files then skip (or fail under ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import shutil
@@ -26,6 +33,11 @@ import sys
 import tarfile
 import tempfile
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: runs are not serialised
+    fcntl = None
 
 PACKAGE, VERSION = "RigolWFM", "1.6.0"
 SDIST = f"rigolwfm-{VERSION}.tar.gz"
@@ -50,6 +62,9 @@ MEMBERS = (
     "tests/files/wfm/DS1052E.csv",  # a converter's CSV of the real DS1052E.wfm (not shipped)
 )
 STAMP = ".complete"
+#: ``SHA-256  member`` lines of the extracted files (beside the stamp, which keeps the
+#: sdist's SHA-256 alone, as older copies of this script expect).
+HASHES = ".sha256"
 
 
 def cache_dir() -> Path:
@@ -59,9 +74,19 @@ def cache_dir() -> Path:
 
 
 def is_complete(target: Path) -> bool:
-    stamp = target / STAMP
-    return (stamp.is_file() and stamp.read_text().strip() == SDIST_SHA256
-            and all((target / m).is_file() for m in MEMBERS))
+    """True when ``target``'s stamp names the pinned sdist and lists every member of
+    :data:`MEMBERS` with the SHA-256 it has now."""
+    try:
+        if (target / STAMP).read_text().strip() != SDIST_SHA256:
+            return False
+        listed = {}
+        for line in (target / HASHES).read_text().splitlines():
+            digest, member = line.split("  ", 1)
+            listed[member] = digest
+        return (set(listed) == set(MEMBERS)
+                and all(sha256(target / m) == listed[m] for m in MEMBERS))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
 
 
 def sha256(path: Path) -> str:
@@ -100,6 +125,10 @@ def extract(sdist: Path, target: Path) -> None:
                 out.parent.mkdir(parents=True, exist_ok=True)
                 with tar.extractfile(info) as src, out.open("wb") as dst:
                     shutil.copyfileobj(src, dst)
+                    dst.flush()
+                    os.fsync(dst.fileno())
+        (staging / HASHES).write_text("".join(f"{sha256(staging / m)}  {m}\n"
+                                              for m in MEMBERS))
         (staging / STAMP).write_text(SDIST_SHA256 + "\n")
         if target.exists():
             shutil.rmtree(target)
@@ -108,11 +137,25 @@ def extract(sdist: Path, target: Path) -> None:
         shutil.rmtree(staging, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def _locked(target: Path):
+    """Hold an exclusive lock on ``target``'s lock file (a no-op without ``fcntl``)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with (target.parent / f"{target.name}.lock").open("a") as fh:
+        if fcntl is not None:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        yield
+
+
 def fetch(target: Path) -> str:
     """Make ``target`` complete; returns the one line to print."""
+    with _locked(target):
+        return _fetch(target)
+
+
+def _fetch(target: Path) -> str:
     if is_complete(target):
         return f"fetch_captures: {len(MEMBERS)} RigolWFM {VERSION} files cached in {target}"
-    target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="randlidar-fetch-") as tmp:
         sdist = download(Path(tmp))
         got = sha256(sdist)

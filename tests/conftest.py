@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import os
 from pathlib import Path
 
@@ -18,12 +20,29 @@ RIGOLWFM = Path(os.environ.get("RANDLIDAR_CAPTURE_CACHE")
                 or Path.home() / ".cache" / "randlidar") / "rigolwfm-1.6.0" / "tests" / "files"
 
 
-def _required(folder: Path, what: str, how: str) -> Path:
+def fetch_script():
+    """``scripts/fetch_captures.py`` as a module."""
+    path = Path(__file__).parents[1] / "scripts" / "fetch_captures.py"
+    spec = importlib.util.spec_from_file_location("fetch_captures", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@functools.cache
+def _rigolwfm_complete() -> bool:
+    """The fetched cache is complete: its stamp lists every file with its SHA-256 now
+    (checked once a session; a half or damaged cache is not trusted)."""
+    return fetch_script().is_complete(RIGOLWFM.parents[1])
+
+
+def _required(folder: Path, what: str, how: str, complete: bool = True) -> Path:
     """``folder``, or a skip (a fail under ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1``)."""
-    if not folder.is_dir():
+    if not folder.is_dir() or not complete:
+        state = "not found" if not folder.is_dir() else "incomplete or damaged"
         if os.environ.get("RANDLIDAR_REQUIRE_REAL_CAPTURES") == "1":
-            pytest.fail(f"{what} required but not found at {folder}")
-        pytest.skip(f"{what} not found at {folder} ({how})")
+            pytest.fail(f"{what} required but {state} at {folder}")
+        pytest.skip(f"{what} {state} at {folder} ({how})")
     return folder
 
 
@@ -45,7 +64,8 @@ def rigolwfm_files() -> Path:
     ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1`` (CI, where PyPI is reachable).
     """
     return _required(RIGOLWFM, "RigolWFM 1.6.0 captures",
-                     "run `make captures`; needs PyPI once")
+                     "run `make captures`; needs PyPI once",
+                     complete=RIGOLWFM.is_dir() and _rigolwfm_complete())
 
 
 #: Sample interval of the synthetic traces of :func:`delayed_traces` (128 GS/s).
