@@ -83,7 +83,8 @@ def read(path: Path, **options) -> Capture:
     ------
     FormatError
         Damaged XML, a missing or inconsistent item, a payload whose format code or
-        length disagrees with the XML, history or XY exports.
+        length disagrees with the XML, a history export, an XY export whose times are not
+        on the uniform axis.
     """
     path = Path(path)
     xml_path = header_of(path)
