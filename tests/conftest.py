@@ -60,7 +60,8 @@ def real_captures() -> Path:
 def rigolwfm_files() -> Path:
     """RigolWFM 1.6.0's ``tests/files`` (LeCroy, R&S, Rigol, Agilent, Siglent captures).
 
-    Skips when ``make captures`` could not fetch them (offline); fails under
+    Skips when ``make captures`` could not fetch them (offline) or the cache is damaged
+    (a file's SHA-256 is not the one recorded at extraction); fails under
     ``RANDLIDAR_REQUIRE_REAL_CAPTURES=1`` (CI, where PyPI is reachable).
     """
     return _required(RIGOLWFM, "RigolWFM 1.6.0 captures",
