@@ -184,6 +184,39 @@ def test_comb_gives_fsr_and_round_trip():
     assert fig.comb_power_fraction > 0.8
 
 
+def butterworth_comb(n: int, fs: float, fsr: float, fc: float, order: int, seed: int
+                     ) -> np.ndarray:
+    """Gaussian noise whose spectrum is a comb of 19 MHz wide lines at multiples of ``fsr``
+    under a Butterworth envelope ``1 / (1 + (f/fc)^(2 order))``, over a weak continuum."""
+    rng = np.random.default_rng(seed)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    comb = np.exp(-0.5 * ((f - fsr * np.round(f / fsr)) / 8e6) ** 2)
+    comb[f < fsr / 2] = 0  # no baseband line
+    shape = comb / (1 + (f / fc) ** (2 * order)) + 1e-5
+    lines = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * np.sqrt(shape)
+    lines[0] = 0
+    return (np.fft.irfft(lines, n) * 300 + 1.0).astype(np.float32)
+
+
+@pytest.mark.parametrize("order", [3, 5])
+def test_a_combs_bandwidth_is_its_envelopes_at_any_rbw(order):
+    """A comb's -3/-10 dB bandwidths are those of the envelope of its lines, the same at a
+    resolution that resolves each line (100 kHz, the bare periodogram) and at one that
+    smears it (10 MHz): the peak density of a resolved line is not its power (before,
+    the sample degenerate capture gave 1.15 GHz at 1 MHz RBW and 0.80 GHz at 10 MHz for a
+    1.5 GHz detector)."""
+    fs, fsr, fc = 20e9, 375e6, 1.5e9
+    w = Waveform(raw=butterworth_comb(1 << 21, fs, fsr, fc, order, seed=order), dt=1 / fs)
+    at = {db: fc * (10 ** (db / 10) - 1) ** (1 / (2 * order)) for db in (3, 10)}
+    for spec in (sp.periodogram(w), sp.averaged_spectrum(w, 1e6), sp.averaged_spectrum(w, 1e7)):
+        fig = sf.analyse(spec)
+        assert fig.fsr == pytest.approx(fsr, rel=1e-3)
+        # each line power is measured to ~2 % and the edge interpolated between lines
+        # 375 MHz apart: within 3 %
+        assert fig.bandwidth_3db == pytest.approx(at[3], rel=0.03), spec.rbw
+        assert fig.bandwidth_10db == pytest.approx(at[10], rel=0.03), spec.rbw
+
+
 @pytest.fixture(scope="module")
 def cavity(tmp_path_factory):
     """Simulated captures: a 1 GHz comb of few lines (2 us), 375 MHz at 0 dB SNR,

@@ -99,7 +99,10 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
       high), or the smoothed maximum for a spectrum of lines; each crossing is refined
       by a cubic fitted over ×/÷1.3 around it, and a band whose first bin is above the
       level starts at ``fmin`` (0 by default, not the first analysed bin).  The 80%
-      bandwidth is the width from ``fmin`` holding 80% of the band's power.
+      bandwidth is the width from ``fmin`` holding 80% of the band's power.  For a comb
+      (FSR found) the -3/-10 dB bandwidths are those of the comb's envelope instead
+      (:func:`comb_bandwidth`: each line's power, not its peak density, so the same at
+      any RBW).
     * Flatness: geometric over arithmetic mean of the density, computed on the spectrum
       averaged over blocks of ``ceil(FLATNESS_AVERAGES / averages)`` bins (at least 64
       periodograms per value; :data:`~randlidar_cli.analysis.bandwidth.FLATNESS_AVERAGES`)
@@ -138,7 +141,14 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
     width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
     bw3, lines = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 3.0, base, averages)
     bw10, _ = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 10.0, base, averages)
-    if lines and fsr is None:
+    if fsr is not None:  # a comb: the width of its envelope, whatever the RBW
+        cum = _Cumulative(band, df, k_lo)
+        bw3, bw10 = (comb_bandwidth(cum, fsr, db, base) for db in (3.0, 10.0))
+        for key, value, db in (("bandwidth_3db_hz", bw3, 3), ("bandwidth_10db_hz", bw10, 10)):
+            if value is None:
+                notes[key] = (f"null: the comb's envelope does not fall {db} dB below its "
+                              "strongest line within the analysed band")
+    elif lines:
         bw3 = bw10 = None
         notes["bandwidth_3db_hz"] = ("null: a spectrum of isolated lines (no continuum, no "
                                      "comb) has no -3 dB bandwidth; a line's width is its "
@@ -284,6 +294,34 @@ class _Cumulative:
         off = 0.5 * (self.window((n - 0.5) * s, COMB_TOLERANCE * s)
                      + self.window((n + 0.5) * s, COMB_TOLERANCE * s))
         return float(on.sum() - off.sum()), n[on > 2 * off].astype(int)
+
+
+def comb_bandwidth(cum: _Cumulative, fsr: float, db: float, base: float = 0.0
+                   ) -> float | None:
+    """The -``db`` bandwidth (Hz) of a comb's envelope, from ``base``.
+
+    Each line ``n * fsr`` (``n >= 1``) is weighed by its power above the continuum: the
+    band's power within ``COMB_TOLERANCE * fsr`` of it less the mean of the same windows
+    shifted by ``fsr / 2`` either side.  A line's power does not depend on the resolution
+    bandwidth, unlike its peak density (a resolved line's density grows as the RBW
+    shrinks).  The edge is where that envelope, interpolated in dB between neighbouring
+    lines, falls ``db`` below its strongest line for the last time; ``None`` when it
+    does not within the band.
+    """
+    half = COMB_TOLERANCE * fsr
+    n = np.arange(1, int((cum.top - half) / fsr - 0.5) + 1, dtype=np.float64)
+    if n.size < 2:
+        return None
+    on = cum.window(n * fsr, half)
+    line = on - 0.5 * (cum.window((n - 0.5) * fsr, half) + cum.window((n + 0.5) * fsr, half))
+    level = float(line.max()) * 10 ** (-db / 10)
+    last = int(np.flatnonzero(line >= level)[-1])
+    if last + 1 >= n.size:
+        return None
+    a, b = float(line[last]), float(line[last + 1])
+    step = (math.log(a / level) / math.log(a / b) if b > 0
+            else (a - level) / (a - b))  # the next line lost in the continuum: linear
+    return float((n[last] + step) * fsr - base)
 
 
 def _refine_fsr(band: np.ndarray, df: float, k0: int, fsr: float,
