@@ -72,6 +72,23 @@ def test_integer_codes_with_the_documented_scaling(tmp_path, fmt, code, dtype):
     assert np.allclose(w.samples, expected, atol=1e-6)
 
 
+@pytest.mark.parametrize(("change", "message"), [
+    ({"VerticalScale": "1e308"}, r"volts a code is not finite"),  # x StepFactor 10
+    ({"VerticalScale": "1e32"}, "volts a code must be within"),
+    ({"VerticalPosition": "1e308"}, "volts at code 0 must be within"),
+    ({"VerticalOffset": "1e308"}, "volts at code 0 must be within"),
+    ({"VerticalScale": "10", "VerticalPosition": "1e308"}, "volts at code 0 is not finite"),
+])
+def test_integer_scale_that_overflows_float32_is_refused(tmp_path, change, message):
+    """Each value finite, but the volts of a code are not in float32 (they read as inf,
+    with a RuntimeWarning only, before the bounds)."""
+    codes = np.array([0, 0, -100, 0, 50, 126, 0], "<i2")
+    header = export(tmp_path, {**BASE, "SignalFormat": "eRS_SIGNAL_FORMAT_INT16BIT",
+                               **change}, 1, 7, codes.tobytes())
+    with pytest.raises(FormatError, match=f"^rs.bin: {message}"):
+        np.asarray(rio.read(header).waveforms[0].samples)
+
+
 def test_multi_channel_export(tmp_path):
     multi = ('\t\t<Prop Name="MultiChannelExportState" I_0="eRS_ONOFF_ON" I_1="eRS_ONOFF_OFF"'
              ' I_2="eRS_ONOFF_ON" I_3="eRS_ONOFF_OFF"/>\n'

@@ -31,6 +31,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
+    VOLT_BOUNDS,
     check_span,
     header_dt,
     header_float,
@@ -192,7 +193,10 @@ def _channels(path: Path, props: dict, value) -> list[tuple[str, float, float]]:
     def scaling(vscale: float, position: float, offset: float) -> tuple[float, float]:
         if vscale <= 0:
             raise FormatError(path, f"vertical scale {vscale!r} V/div")
-        return step * vscale / levels, offset - position * vscale
+        # bounded so that every int16 code scales to a finite float32 volt
+        return (header_float(path, step * vscale / levels, "volts a code", **VOLT_BOUNDS),
+                header_float(path, offset - position * vscale, "volts at code 0",
+                             **VOLT_BOUNDS))
 
     if value("MultiChannelExport") != "eRS_ONOFF_ON":
         label = _label(value("Source"), "CH1")
