@@ -111,3 +111,24 @@ def test_simulated_target_beyond_the_record_warns(tmp_path):
     quiet = CliRunner().invoke(cli, ["simulate", "single", "-o", str(tmp_path / "t"),
                                      "--distance", "30cm", "--duration", "1us"])
     assert "warning" not in quiet.stderr
+
+
+def test_peaks_of_one_periodogram_carry_the_warning_that_a_broad_line_splits():
+    """One periodogram of Gaussian noise with one 3 MHz wide line: single bins are
+    exponential draws, so the line shows as several maxima; the peaks' note says so
+    (and why, and what to do), while a Welch average of many periodograms finds the line
+    once and needs no note."""
+    rng = np.random.default_rng(0)
+    n, fs = 1 << 20, 2e9
+    f = np.fft.rfftfreq(n, 1 / fs)
+    shape = np.exp(-0.5 * ((f - 300e6) / 1.3e6) ** 2) + 1e-4
+    lines = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * np.sqrt(shape)
+    w = Waveform(raw=np.fft.irfft(lines, n).astype(np.float32), dt=1 / fs)
+    one = sf.analyse(sp.periodogram(w))
+    near = [p for p in one.peaks if abs(p.frequency - 300e6) < 5e6]
+    assert len(near) > 1  # the split the note warns of
+    assert "one periodogram a bin" in one.notes["peaks"] and "--rbw" in one.notes["peaks"]
+    welch = sf.analyse(sp.averaged_spectrum(w, 1e6))
+    assert welch.peaks[0].frequency == pytest.approx(300e6, abs=1e6)
+    assert [p for p in welch.peaks if abs(p.frequency - 300e6) < 5e6] == welch.peaks[:1]
+    assert "peaks" not in welch.notes

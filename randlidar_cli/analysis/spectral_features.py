@@ -29,6 +29,9 @@ _CHUNK = 1 << 22
 
 #: False-alarm probability of the peak threshold over a whole band of noise.
 FALSE_PEAKS = 1e-3
+#: Fewer periodograms a bin than this: a line wider than a bin breaks into several
+#: maxima (single bins are exponentially distributed), which the peaks' note says.
+FEW_AVERAGES = 16
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,13 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
         notes["peaks"] = (f"no peak stands {10 * math.log10(factor):.1f} dB above the local "
                           "noise floor (the level noise alone exceeds once in "
                           f"{1 / FALSE_PEAKS:.0f} spectra)")
-    elif any(p.linewidth is None for p in peaks[:n_peaks]):
+    elif averages < FEW_AVERAGES:
+        few = "one periodogram" if averages == 1 else f"{averages} periodograms averaged"
+        notes["peaks"] = (f"{few} a bin: each bin scatters about the density (one periodogram "
+                          "like an exponential draw), so a line wider than a bin can show as "
+                          "several neighbouring peaks, each as wide as a bin; --rbw averages "
+                          "segments")
+    if peaks and any(p.linewidth is None for p in peaks[:n_peaks]):
         notes["linewidth_hz"] = ("null for peaks whose half-power level is below the noise "
                                  "threshold: their width would be read in the noise")
     fsr, fraction = comb_spacing(band, df, k_lo, [p.frequency for p in peaks], spectrum.rbw)
