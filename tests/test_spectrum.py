@@ -468,3 +468,13 @@ def test_periodogram_of_a_record_too_long_is_refused_before_reading(tmp_path, ru
     status, *peak_kib = map(int, run.stdout.split())
     assert status == 2 and run.stderr.startswith("randlidar: error: long.npy: Channel 1:")
     assert all(kib < 400 * 1024 for kib in peak_kib)  # the 512 MiB of samples not read
+
+
+def test_comb_bandwidth_of_notches_is_none_not_an_error():
+    """Dips at the multiples of the spacing (every 'line' below the continuum beside it):
+    no envelope to measure, so no bandwidth."""
+    df, fsr = 1e6, 100e6
+    f = np.arange(20_000) * df
+    band = 1.0 - 0.9 * (np.abs(f - fsr * np.round(f / fsr)) < 5e6)
+    cum = sf._Cumulative(band, df, 0)
+    assert sf.comb_bandwidth(cum, fsr, 3.0) is None

@@ -73,8 +73,8 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
         Analysed band (default: from the first bin outside the window's DC lobe to
         Nyquist).
     smooth : float, Hz
-        Block width of the smoothed spectrum the -3/-10 dB bandwidths are read on
-        (default 1/200 of the band, at least one bin).
+        Block width of the smoothed spectrum the -3/-10 dB bandwidths of a spectrum that
+        is not a comb are read on (default 1/200 of the band, at least one bin).
 
     Notes
     -----
@@ -147,9 +147,6 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
         notes["fsr_hz"] = ("no comb: no spacing puts enough power near its multiples (fewer "
                            "than 3 harmonics above chance)")
         notes["comb_power_fraction"] = "null: there is no comb (FSR null) to measure it on"
-    width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
-    bw3, lines = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 3.0, base, averages)
-    bw10, _ = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 10.0, base, averages)
     if fsr is not None:  # a comb: the width of its envelope, whatever the RBW
         cum = _Cumulative(band, df, k_lo)
         bw3, bw10 = (comb_bandwidth(cum, fsr, db, base) for db in (3.0, 10.0))
@@ -157,12 +154,16 @@ def analyse(spectrum: Spectrum, *, n_peaks: int = 10, fmin: float = 0.0,
             if value is None:
                 notes[key] = (f"null: the comb's envelope does not fall {db} dB below its "
                               "strongest line within the analysed band")
-    elif lines:
-        bw3 = bw10 = None
-        notes["bandwidth_3db_hz"] = ("null: a spectrum of isolated lines (no continuum, no "
-                                     "comb) has no -3 dB bandwidth; a line's width is its "
-                                     "linewidth in the peak table")
-        notes["bandwidth_10db_hz"] = "null: a spectrum of isolated lines, as for -3 dB"
+    else:
+        width = max(1, round((smooth or (k_hi - k_lo) * df / 200) / df))
+        bw3, lines = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 3.0, base, averages)
+        bw10, _ = bandwidth.level_bandwidth_kind(band, df, k_lo, width, 10.0, base, averages)
+        if lines:
+            bw3 = bw10 = None
+            notes["bandwidth_3db_hz"] = ("null: a spectrum of isolated lines (no continuum, "
+                                         "no comb) has no -3 dB bandwidth; a line's width is "
+                                         "its linewidth in the peak table")
+            notes["bandwidth_10db_hz"] = "null: a spectrum of isolated lines, as for -3 dB"
     return SpectrumFigures(
         peaks=peaks[:n_peaks], fsr=fsr, round_trip=None if fsr is None else 1.0 / fsr,
         bandwidth_3db=bw3, bandwidth_10db=bw10,
@@ -323,6 +324,8 @@ def comb_bandwidth(cum: _Cumulative, fsr: float, db: float, base: float = 0.0
         return None
     on = cum.window(n * fsr, half)
     line = on - 0.5 * (cum.window((n - 0.5) * fsr, half) + cum.window((n + 0.5) * fsr, half))
+    if not line.max() > 0:  # no line stands above the continuum beside it
+        return None
     level = float(line.max()) * 10 ** (-db / 10)
     last = int(np.flatnonzero(line >= level)[-1])
     if last + 1 >= n.size:
