@@ -23,9 +23,9 @@ from threadpoolctl import threadpool_limits
 
 
 def paper_configuration() -> None:
-    from randlidar_cli.simulate import Laser, LaserParams, Term
-    from randlidar_cli.simulate.laser import direct_fields, field_blocks
-    from randlidar_cli.simulate.modes import ring_positions
+    from randlidar_cli.simulator import Laser, LaserParams, Term
+    from randlidar_cli.simulator.laser import direct_fields, field_blocks
+    from randlidar_cli.simulator.modes import ring_positions
 
     laser = Laser(LaserParams(modes=300, groups=40), np.random.default_rng(0))
     weights = laser.weights_at(ring_positions(15, 2.9, laser.params.w0_m))
@@ -58,9 +58,9 @@ def paper_configuration() -> None:
 
 
 def long_trace() -> None:
-    from randlidar_cli.simulate import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
-    from randlidar_cli.simulate.detection import digitise
-    from randlidar_cli.simulate.modes import ring_positions
+    from randlidar_cli.simulator import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
+    from randlidar_cli.simulator.detection import digitise
+    from randlidar_cli.simulator.modes import ring_positions
 
     fs, points = 128e9, 128_000_000
     laser = Laser(LaserParams(), np.random.default_rng(1))

@@ -12,7 +12,7 @@ Every name below is imported on first use, so ``import randlidar_cli`` (and the
 ``randlidar`` command's start-up) loads neither scipy, h5py nor matplotlib.
 
 Layers (dependencies point down): ``cli`` -> ``api`` -> ``results``/``plotting`` ->
-``analysis`` and ``simulate`` -> ``io`` -> ``waveform``/``units``/``errors``.  SI units
+``analysis`` and ``simulator`` -> ``io`` -> ``waveform``/``units``/``errors``.  SI units
 everywhere inside.
 """
 
@@ -42,9 +42,7 @@ _PUBLIC: dict[str, tuple[str, str]] = {
     "sweep": ("randlidar_cli.api.sweep", "sweep"),
     "spatial": ("randlidar_cli.api.spatial", "spatial"),
     "interference": ("randlidar_cli.api.interference", "interference"),
-    # the simulator package is itself callable as rl.simulate(scene, out_dir, **params)
-    # (importing randlidar_cli.simulate would rebind the name to the package anyway)
-    "simulate": ("randlidar_cli.simulate", ""),
+    "simulate": ("randlidar_cli.api.simulate", "simulate"),
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -256,7 +256,7 @@ def main() -> None:
          if fwv else "—"), log,
         "The 818-BB-30A is modelled as a 3-pole Butterworth at its 1.5 GHz minimum "
         "bandwidth (analytic 0.351 ns with the scope; 1 pole gave 0.158 ns, 2 poles "
-        "0.304 ns): see `randlidar_cli.simulate.detection.DETECTOR_ORDER`.",
+        "0.304 ns): see `randlidar_cli.simulator.detection.DETECTOR_ORDER`.",
         ok=bool(fwv) and abs(sum(fwv) / len(fwv) - 0.35e-9) < 0.035e-9)
     log = []
     run(f"simulate single -o fig4_unisolated --no-isolation --distance 67.5cm --duration "

@@ -234,3 +234,14 @@ def test_interference_summary_is_the_json_line(run_cli):
                           mixed=(2, 4, 5), fit_min_mixed=4)
     assert same(res.summary()) == line
     assert line["M"] == [2, 4, 5] and line["snr_db"] == [None, 10.0]
+
+
+def test_simulate_is_a_plain_function_after_the_simulator_is_imported():
+    """``rl.simulate`` stays the public call when the simulator package is imported
+    (its package was the callable module ``randlidar_cli.simulate``, rebound on import)."""
+    import inspect
+
+    import randlidar_cli.simulator.laser  # noqa: F401  (imports the package too)
+    from randlidar_cli.api.simulate import simulate
+
+    assert inspect.isfunction(rl.simulate) and rl.simulate is simulate

@@ -79,8 +79,8 @@ def test_segmented_record_averages_every_window():
 # ------------------------------------------------------------------ the cavity scenes
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     root = tmp_path_factory.mktemp("cavity")
     paths = {}

@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 from randlidar_cli.analysis.image_result import image
-from randlidar_cli.simulate.image_scene import (
+from randlidar_cli.simulator.image_scene import (
     ImageScene,
     channel_truth,
     run_image_scene,
     spot_offsets,
 )
-from randlidar_cli.simulate.modes import grid_positions
-from randlidar_cli.simulate.scenes import SceneConfig
+from randlidar_cli.simulator.modes import grid_positions
+from randlidar_cli.simulator.scenes import SceneConfig
 
 PITCH = 0.6e-3
 
@@ -80,7 +80,7 @@ def test_truth_geometry_is_the_analytic_shape():
     for c in sphere:   # a channel wholly on the sphere: the mean of the analytic surface
         if len(c["portions"]) == 1 and c["portions"][0]["surface"] == "sphere":
             if a is None:
-                from randlidar_cli.simulate.image_scene import sphere_radius
+                from randlidar_cli.simulator.image_scene import sphere_radius
 
                 a = sphere_radius(PITCH, float(np.max(np.hypot(*positions.T))), 0.25)
             r2 = (c["x_m"] + spot[:, 0]) ** 2 + (c["y_m"] + spot[:, 1]) ** 2

@@ -37,7 +37,7 @@ def _imports(path: Path, package: str) -> set[str]:
 
 def _graph(subpackage: str) -> dict[str, set[str]]:
     """Import edges among the modules of a sub-package, its ``__init__`` included (as the
-    package's own name: ``from randlidar_cli.simulate import X`` is an edge to it)."""
+    package's own name: ``from randlidar_cli.simulator import X`` is an edge to it)."""
     root = PACKAGE / subpackage
     package = f"randlidar_cli.{subpackage}"
     return _edges({package if p.stem == "__init__" else f"{package}.{p.stem}": p
@@ -83,19 +83,19 @@ def test_cycle_finder_finds_a_planted_circle():
 def test_import_reader_sees_lazy_and_relative_imports(tmp_path):
     src = tmp_path / "m.py"
     src.write_text("from . import noise\n"
-                   "def f():\n    from randlidar_cli.simulate.scan import scan_jobs\n")
-    found = _imports(src, "randlidar_cli.simulate")
-    assert "randlidar_cli.simulate.noise" in found
-    assert "randlidar_cli.simulate.scan" in found
+                   "def f():\n    from randlidar_cli.simulator.scan import scan_jobs\n")
+    found = _imports(src, "randlidar_cli.simulator")
+    assert "randlidar_cli.simulator.noise" in found
+    assert "randlidar_cli.simulator.scan" in found
 
 
 def test_simulate_modules_import_one_way():
-    graph = _graph("simulate")
+    graph = _graph("simulator")
     # the circles issue 13 removed, by name, so the graph is known to be read
-    assert "randlidar_cli.simulate.detection" in graph["randlidar_cli.simulate.noise"]
-    assert "randlidar_cli.simulate.scan" in graph["randlidar_cli.simulate.scenes"]
-    assert "randlidar_cli.simulate.render" in graph["randlidar_cli.simulate.scenes"]
-    assert "randlidar_cli.simulate.run" in graph["randlidar_cli.simulate"]
+    assert "randlidar_cli.simulator.detection" in graph["randlidar_cli.simulator.noise"]
+    assert "randlidar_cli.simulator.scan" in graph["randlidar_cli.simulator.scenes"]
+    assert "randlidar_cli.simulator.render" in graph["randlidar_cli.simulator.scenes"]
+    assert "randlidar_cli.simulator.run" in graph["randlidar_cli.simulator"]
     assert _cycle(graph) is None, " -> ".join(_cycle(graph))
 
 
@@ -116,15 +116,15 @@ def test_graph_sees_a_module_importing_its_own_package(tmp_path):
 def test_no_simulate_module_imports_its_package():
     """Modules import each other by their own names (``.render``, ``.scenes``), never the
     package: its ``__init__`` only re-exports, so importing it runs no circle."""
-    graph = _graph("simulate")
-    assert sorted(m for m, edges in graph.items() if "randlidar_cli.simulate" in edges) == []
+    graph = _graph("simulator")
+    assert sorted(m for m, edges in graph.items() if "randlidar_cli.simulator" in edges) == []
 
 
-@pytest.mark.parametrize("module", sorted(p.stem for p in (PACKAGE / "simulate").glob("*.py")
+@pytest.mark.parametrize("module", sorted(p.stem for p in (PACKAGE / "simulator").glob("*.py")
                                           if p.stem != "__init__"))
 def test_each_simulate_module_imports_alone(module):
     """Imported first, in a fresh interpreter (a circle through top-level names fails)."""
-    run = subprocess.run([sys.executable, "-c", f"import randlidar_cli.simulate.{module}"],
+    run = subprocess.run([sys.executable, "-c", f"import randlidar_cli.simulator.{module}"],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
 
@@ -132,7 +132,7 @@ def test_each_simulate_module_imports_alone(module):
 def test_analysis_does_not_import_the_simulator():
     """Analyses take arrays; the simulator is apart (its fields are passed in)."""
     offenders = {p.name: sorted(m for m in _imports(p, "randlidar_cli.analysis")
-                                if m.startswith("randlidar_cli.simulate"))
+                                if m.startswith("randlidar_cli.simulator"))
                  for p in (PACKAGE / "analysis").glob("*.py")}
     assert {k: v for k, v in offenders.items() if v} == {}
 

@@ -204,7 +204,7 @@ def test_bad_input_is_one_line_exit_1(tmp_path):
 
 def test_simulator_single_scene_truth(tmp_path):
     """The simulator's `single` scene (a small laser) scored against its truth.json."""
-    from randlidar_cli.simulate import scenes  # our own module: a plain import, no skip
+    from randlidar_cli.simulator import scenes  # our own module: a plain import, no skip
 
     assert "single" in scenes.SCENES
     out = run("simulate", "single", "-o", tmp_path, "--format", "h5", "--duration", "200ns",

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from randlidar_cli.simulate import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
-from randlidar_cli.simulate.laser import direct_fields, field_blocks
-from randlidar_cli.simulate.modes import lg_mode, mode_indices, mode_order, ring_positions
+from randlidar_cli.simulator import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
+from randlidar_cli.simulator.laser import direct_fields, field_blocks
+from randlidar_cli.simulator.modes import lg_mode, mode_indices, mode_order, ring_positions
 
 IDEAL = DetectionParams(detector_bandwidth_hz=None, scope_bandwidth_hz=None,
                         responsivity_a_per_w=None, gain_v_per_a=None, bits=None)
@@ -120,7 +120,7 @@ def test_two_appendix_channels_are_uncorrelated():
 def test_detector_order_1_is_the_documented_single_pole():
     from scipy.signal import sosfreqz
 
-    from randlidar_cli.simulate.detection import AnalogChain
+    from randlidar_cli.simulator.detection import AnalogChain
 
     det = DetectionParams(detector_bandwidth_hz=1.5e9, detector_order=1,
                           scope_bandwidth_hz=None)
@@ -131,7 +131,7 @@ def test_detector_order_1_is_the_documented_single_pole():
 
 
 def test_filter_state_is_carried_across_blocks():
-    from randlidar_cli.simulate.detection import AnalogChain
+    from randlidar_cli.simulator.detection import AnalogChain
 
     det = DetectionParams(detector_bandwidth_hz=1.5e9, scope_bandwidth_hz=20e9)
     x = np.random.default_rng(0).standard_normal((2, 5000)) + 1.0
@@ -145,8 +145,8 @@ def test_filter_state_is_carried_across_blocks():
 
 # -------------------------------------------------------------------------- scenes
 def _run(tmp_path, scene, name="out", **kw):
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     kw.setdefault("duration_s", 200e-9)
     return run_scene(SceneConfig(scene=scene, **kw), tmp_path / name, force=True), tmp_path / name
@@ -244,7 +244,7 @@ def test_written_trace_has_the_requested_snr(tmp_path, snr, band):
 
 
 def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
-    from randlidar_cli.simulate.noise import NoiseSource
+    from randlidar_cli.simulator.noise import NoiseSource
 
     det = DetectionParams()  # 1.5 GHz detector, 20 GHz scope, noise_band="detector"
     n = 200_000
@@ -278,8 +278,8 @@ def test_noise_source_is_band_shaped_unit_variance_and_blockwise_exact():
 
 
 def test_digitise_in_blocks_equals_at_once():
-    from randlidar_cli.simulate.detection import digitise
-    from randlidar_cli.simulate.noise import NoiseSource
+    from randlidar_cli.simulator.detection import digitise
+    from randlidar_cli.simulator.noise import NoiseSource
 
     det = DetectionParams()
     clean = np.random.default_rng(1).standard_normal(50_000).astype(np.float32)
@@ -296,7 +296,7 @@ def _noise_autocorrelation(n: int, fs: float) -> np.ndarray:
     """
     import scipy.signal as ss
 
-    from randlidar_cli.simulate.detection import SCOPE_ORDER
+    from randlidar_cli.simulator.detection import SCOPE_ORDER
 
     det = DetectionParams()
     sos = np.vstack([ss.butter(det.detector_order, det.detector_bandwidth_hz, fs=fs,
@@ -428,8 +428,8 @@ def test_scan_beam_profile_keeps_the_mean_intensity(tmp_path):
 
 
 def test_scan_beam_radius_is_the_second_moment_of_the_mean_intensity():
-    from randlidar_cli.simulate.scan import mean_intensity, scan_truth
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator.scan import mean_intensity, scan_truth
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     laser = Laser(LaserParams(), np.random.default_rng(0))
     r = np.linspace(0.0, 12 * 150e-6, 4000)

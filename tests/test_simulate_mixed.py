@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from randlidar_cli.simulate import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
+from randlidar_cli.simulator import DetectionParams, Laser, LaserParams, Term, TraceSpec, render
 
 IDEAL = DetectionParams(detector_bandwidth_hz=None, scope_bandwidth_hz=None,
                         responsivity_a_per_w=None, gain_v_per_a=None, bits=None)
@@ -23,7 +23,7 @@ IDEAL = DetectionParams(detector_bandwidth_hz=None, scope_bandwidth_hz=None,
 def test_overlap_g_scales_the_beat_of_two_single_frequency_echoes(g):
     """Two modes, one group: E_k = w_k exp(-i(2 pi nu_k (t - tau_k) + phi_k)); the detector
     sees |w0|^2 + |w1|^2 + g 2 Re[E0* E1], a beat at nu1 - nu0 of amplitude 2 g |w0 w1|."""
-    from randlidar_cli.simulate.scenes import overlap_groups
+    from randlidar_cli.simulator.scenes import overlap_groups
 
     laser = Laser(LaserParams(modes=2, groups=1), np.random.default_rng(5))
     w0, w1 = np.array([0.8 + 0.3j, 0]), np.array([0, 0.5 - 0.4j])
@@ -41,15 +41,15 @@ def test_overlap_g_scales_the_beat_of_two_single_frequency_echoes(g):
 
 
 def test_overlap_groups_refuses_an_overlap_outside_0_1():
-    from randlidar_cli.simulate.scenes import SimulationError, overlap_groups
+    from randlidar_cli.simulator.scenes import SimulationError, overlap_groups
 
     with pytest.raises(SimulationError, match="echo-overlap"):
         overlap_groups([Term(np.ones(2))], 1.5)
 
 
 def _mixed(tmp_path, name, **kw):
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     kw = {"distances_m": (0.17, 0.26), "duration_s": 4e-6, "sample_rate_hz": 20e9,
           "snr_db": (9.0,), "echoes_alone": True, **kw}

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from randlidar_cli.simulate.detection import AnalogChain, DetectionParams
+from randlidar_cli.simulator.detection import AnalogChain, DetectionParams
 
 
 def _butter3_step(t: np.ndarray, band: float) -> np.ndarray:
@@ -91,8 +91,8 @@ def test_gain_bandwidth_sets_the_intensity_correlation_width():
     g1 its Fourier transform, a Gaussian of FWHM 2 sqrt2 ln2 / (pi B) = 6.24 ps at 100 GHz
     (the paper's intrinsic bandwidth; the 40 equal groups of the appendix give 59 ps)."""
     from randlidar_cli.analysis.peakshape import fwhm
-    from randlidar_cli.simulate import TraceSpec, render
-    from randlidar_cli.simulate.laser import Laser, LaserParams, Term
+    from randlidar_cli.simulator import TraceSpec, render
+    from randlidar_cli.simulator.laser import Laser, LaserParams, Term
 
     band = 100e9
     params = LaserParams(modes=30, groups=640, gain_bandwidth_hz=band)
@@ -119,8 +119,8 @@ def test_gain_bandwidth_sets_the_intensity_correlation_width():
 
 
 def test_gain_bandwidth_must_be_positive():
-    from randlidar_cli.simulate.laser import LaserParams
-    from randlidar_cli.simulate.scenes import SceneConfig, SimulationError, validate
+    from randlidar_cli.simulator.laser import LaserParams
+    from randlidar_cli.simulator.scenes import SceneConfig, SimulationError, validate
 
     with pytest.raises(SimulationError, match="--gain-bandwidth"):
         validate(SceneConfig("detuned", laser=LaserParams(gain_bandwidth_hz=-1.0)))
@@ -130,8 +130,8 @@ def test_gain_bandwidth_must_be_positive():
 def test_thermal_mode_powers_make_the_gaussian_schell_model_beam():
     """Mode powers t**(2p+|l|) (untruncated) are the coherent modes of a Gaussian
     Schell-model source: mean intensity exp(-2 r^2 / w^2), w^2 = w0^2 (1 + t) / (1 - t)."""
-    from randlidar_cli.simulate.laser import Laser, LaserParams
-    from randlidar_cli.simulate.scan import mean_intensity
+    from randlidar_cli.simulator.laser import Laser, LaserParams
+    from randlidar_cli.simulator.scan import mean_intensity
 
     t, w0 = 0.8, 100e-6
     laser = Laser(LaserParams(modes=3321, groups=2, mode_power_ratio=t, w0_m=w0),
@@ -143,8 +143,8 @@ def test_thermal_mode_powers_make_the_gaussian_schell_model_beam():
 
 
 def test_the_paper_beam_has_a_9p8mm_fwhm_and_light_at_7mm():
-    from randlidar_cli.simulate.laser import Laser, LaserParams
-    from randlidar_cli.simulate.scan import PAPER_BEAM, mean_intensity
+    from randlidar_cli.simulator.laser import Laser, LaserParams
+    from randlidar_cli.simulator.scan import PAPER_BEAM, mean_intensity
 
     laser = Laser(LaserParams(groups=2, **PAPER_BEAM), np.random.default_rng(0))
     r = np.linspace(0, 9e-3, 181)  # detector plane, x6.7
@@ -156,8 +156,8 @@ def test_the_paper_beam_has_a_9p8mm_fwhm_and_light_at_7mm():
 
 
 def test_scan_noise_is_set_once_at_the_beam_centre_and_works_past_the_edge(tmp_path):
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     cfg = SceneConfig("scan", positions_m=((4.0e-3, 0.0),), scan_step_m=1.5e-3,
                       scan_extent_m=1.5e-3, duration_s=40e-9, sample_rate_hz=32e9,
@@ -182,7 +182,7 @@ def test_scan_noise_is_set_once_at_the_beam_centre_and_works_past_the_edge(tmp_p
     ("fluctuation", 10 ** (-6 / 20) * 0.5), ("mean", 10 ** (-6 / 20) * 2.0),
     ("optical", 10 ** (-6 / 10) * 2.0)])
 def test_snr_definitions(definition, expected):
-    from randlidar_cli.simulate.detection import noise_sigma, snr_of
+    from randlidar_cli.simulator.detection import noise_sigma, snr_of
 
     x = 2.0 + 0.5 * np.where(np.arange(1000) % 2, 1.0, -1.0)  # mean 2, std 0.5
     assert noise_sigma(x, 6.0, definition) == pytest.approx(expected)

@@ -150,8 +150,8 @@ def expected_scan_hwhm(cfg) -> float:
     the scan's own grid is binned and fitted with the same Gaussian plus constant as
     ``randlidar spatial``.
     """
-    from randlidar_cli.simulate import scenes
-    from randlidar_cli.simulate.modes import mode_matrix
+    from randlidar_cli.simulator import scenes
+    from randlidar_cli.simulator.modes import mode_matrix
 
     laser, _ = scenes.build(cfg)  # the realisation the scan renders (its frequencies)
     steps = np.arange(-cfg.scan_extent_m, cfg.scan_extent_m + 0.5 * cfg.scan_step_m,
@@ -193,10 +193,10 @@ def test_simulated_scan_width_is_the_mode_sum_correlation(tmp_path):
     more than the peak, and the fitted Gaussian narrows: 318..376 um and 226..246 um
     over the same seeds (-15 % .. +5 %), always below the zero-lag value of the same scan.
     """
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.detection import DetectionParams
-    from randlidar_cli.simulate.laser import LaserParams
-    from randlidar_cli.simulate.scenes import SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.detection import DetectionParams
+    from randlidar_cli.simulator.laser import LaserParams
+    from randlidar_cli.simulator.scenes import SceneConfig
 
     for modes, expected_um in ((10, 357.0), (40, 264.5)):
         cfg = SceneConfig(scene="scan", laser=LaserParams(modes=modes, groups=8),

@@ -223,8 +223,8 @@ def cavity(tmp_path_factory):
     500 MHz (seed 2) and a detuned cavity (seed 1), all at 128 GS/s."""
     import dataclasses
 
-    from randlidar_cli.simulate import run_scene
-    from randlidar_cli.simulate.scenes import DetectionParams, LaserParams, SceneConfig
+    from randlidar_cli.simulator import run_scene
+    from randlidar_cli.simulator.scenes import DetectionParams, LaserParams, SceneConfig
 
     root, paths = tmp_path_factory.mktemp("cavity"), {}
     for name, scene, fsr, kw in [("1GHz", "degenerate", 1e9, {"duration_s": 2e-6}),

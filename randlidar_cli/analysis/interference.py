@@ -2,7 +2,7 @@
 
 The fields ``E_alpha(t)`` of the channels are given by the caller, one array per
 realisation (:func:`randlidar_cli.interference` passes the simulator's,
-:func:`randlidar_cli.simulate.fields.ring_fields`, exact mode sum by NUFFT).  In every
+:func:`randlidar_cli.simulator.fields.ring_fields`, exact mode sum by NUFFT).  In every
 window of ``n = T / dt`` samples:
 
 * each single-channel field is scaled so that its intensity fluctuation has unit
@@ -75,7 +75,7 @@ class StudyParams:
     seed : int
         Seed of the realisations and of the noise.
     w0_m, fsr_hz, spread : float
-        Laser parameters passed to :class:`~randlidar_cli.simulate.laser.LaserParams`.
+        Laser parameters passed to :class:`~randlidar_cli.simulator.laser.LaserParams`.
     """
 
     modes: int = 300

@@ -102,8 +102,8 @@ def study_fields(params):
         ``k -> complex64 (channels, total_points)``: realisation ``k`` of the laser
         (seed ``[params.seed, k]``) on the study's ring of channels.
     """
-    from randlidar_cli.simulate.fields import ring_fields
-    from randlidar_cli.simulate.laser import LaserParams
+    from randlidar_cli.simulator.fields import ring_fields
+    from randlidar_cli.simulator.laser import LaserParams
 
     laser = LaserParams(modes=params.modes, groups=params.groups, fsr_hz=params.fsr_hz,
                         spread=params.spread, w0_m=params.w0_m)

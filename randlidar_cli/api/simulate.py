@@ -42,18 +42,18 @@ class Simulation(AnalysisResult):
 
 
 def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
-    """The :class:`~randlidar_cli.simulate.scenes.SceneConfig` of a scene from the
+    """The :class:`~randlidar_cli.simulator.scenes.SceneConfig` of a scene from the
     parameters of :func:`simulate` (every key of :data:`DEFAULTS`; changed in place
     where the scene sets a default)."""
-    from randlidar_cli.simulate import DetectionParams, LaserParams
-    from randlidar_cli.simulate.scenes import SceneConfig, SimulationError
+    from randlidar_cli.simulator import DetectionParams, LaserParams
+    from randlidar_cli.simulator.scenes import SceneConfig, SimulationError
 
     o = opts
     ideal = o["ideal"]
     if o["no_noise"] or ideal:
         snrs: tuple = (None,)
     else:
-        from randlidar_cli.simulate.scenes import FIG5_SNRS
+        from randlidar_cli.simulator.scenes import FIG5_SNRS
 
         snrs = tuple(o["snrs"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
     fig5 = scene == "fig5"
@@ -64,7 +64,7 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
     if o["snr_definition"] is None:
         o["snr_definition"] = "optical" if fig5 else "fluctuation"
     if o["duration"] is None:
-        from randlidar_cli.simulate.scenes import FIG5_DURATION
+        from randlidar_cli.simulator.scenes import FIG5_DURATION
 
         o["duration"] = FIG5_DURATION if scene == "fig5" else 1e-6
     detection = DetectionParams(
@@ -138,14 +138,14 @@ def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin"
     cfg = scene_config(scene, seed, fmt, opts)
     out = Path(out_dir)
     if scene == "image":
-        from randlidar_cli.simulate.image_scene import ImageScene, run_image_scene
+        from randlidar_cli.simulator.image_scene import ImageScene, run_image_scene
 
         image = ImageScene(cfg, opts["target"], opts["spacing"], opts["spot"],
                            opts["crosstalk"])
         truth = run_image_scene(image, out, force=force, progress=progress)
         files = [out / truth["files"]["capture"]]
     else:
-        from randlidar_cli.simulate import run_scene
+        from randlidar_cli.simulator import run_scene
 
         truth = run_scene(cfg, out, force=force, progress=progress)
         files = [out / c["file"] for c in truth["captures"]]

@@ -149,7 +149,7 @@ class Position(click.ParamType):
                    "beam (Fig. 3): --modes 1596 --mode-power-ratio 0.97 --w0 175um.")
 @click.option("--target", type=click.Choice(["sphere", "steps", "plate"]), default="sphere",
               show_default=True, help="image: a sphere before a back wall, three steps, or "
-                                      "a tilted plate (randlidar_cli/simulate/image_scene.py).")
+                                      "a tilted plate (randlidar_cli/simulator/image_scene.py).")
 @click.option("--spacing", type=METRES, default="0.6mm", show_default=True,
               help="image: channel grid pitch (spots of parallel beams).")
 @click.option("--spot", type=float, default=0.25, show_default=True,

@@ -306,7 +306,7 @@ def digitise(clean: np.ndarray, params: DetectionParams, snr_db: float | None,
         Source of white noise when ``noise`` is not given.
     block : int
         Samples processed at once.
-    noise : randlidar_cli.simulate.noise.NoiseSource, optional
+    noise : randlidar_cli.simulator.noise.NoiseSource, optional
         Unit-variance noise samples (band-shaped); default white noise from ``rng``.
     sigma_v : float, optional, volts
         Noise standard deviation fixed by the caller (a detector whose noise does not

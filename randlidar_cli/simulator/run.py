@@ -8,19 +8,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from randlidar_cli.simulate.detection import (
+from randlidar_cli.simulator.detection import (
     SNR_DEFINITIONS,
     DetectionParams,
     digitise,
     noise_sigma,
     snr_of,
 )
-from randlidar_cli.simulate.laser import Laser
-from randlidar_cli.simulate.noise import NoiseSource
-from randlidar_cli.simulate.propagation import ISOLATION_MODEL
-from randlidar_cli.simulate.render import TraceSpec, render, render_plan
-from randlidar_cli.simulate.scan import centre_noise_sigma, manifest, scan_truth
-from randlidar_cli.simulate.scenes import SimulationError, build
+from randlidar_cli.simulator.laser import Laser
+from randlidar_cli.simulator.noise import NoiseSource
+from randlidar_cli.simulator.propagation import ISOLATION_MODEL
+from randlidar_cli.simulator.render import TraceSpec, render, render_plan
+from randlidar_cli.simulator.scan import centre_noise_sigma, manifest, scan_truth
+from randlidar_cli.simulator.scenes import SimulationError, build
 from randlidar_cli.units import SPEED_OF_LIGHT
 
 
@@ -29,7 +29,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
 
     Parameters
     ----------
-    cfg : randlidar_cli.simulate.scenes.SceneConfig
+    cfg : randlidar_cli.simulator.scenes.SceneConfig
         The scene.
     output_dir : str or Path
         Directory for the files (created when missing).

@@ -45,8 +45,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from randlidar_cli.simulate.laser import Term
-from randlidar_cli.simulate.scenes import SceneConfig, SimulationError
+from randlidar_cli.simulator.laser import Term
+from randlidar_cli.simulator.scenes import SceneConfig, SimulationError
 from randlidar_cli.units import SPEED_OF_LIGHT
 
 TARGETS = ("sphere", "steps", "plate")
@@ -190,7 +190,7 @@ def neighbours(positions: np.ndarray, pitch: float) -> list[list[int]]:
 
 def validate(scene: ImageScene) -> None:
     """One-line errors for impossible image options (before any work)."""
-    from randlidar_cli.simulate.scenes import validate as validate_base
+    from randlidar_cli.simulator.scenes import validate as validate_base
 
     validate_base(replace(scene.base, scene="parallel", channels=scene.channels))
     if scene.target not in TARGETS:
@@ -218,11 +218,11 @@ def run_image_scene(scene: ImageScene, output_dir, *, force: bool = False,
     from randlidar_cli.atomic import write_text
     from randlidar_cli.io.layout import Layout, layout_csv
     from randlidar_cli.io.truth import write_truth
-    from randlidar_cli.simulate.detection import digitise, noise_sigma
-    from randlidar_cli.simulate.laser import Laser
-    from randlidar_cli.simulate.modes import grid_positions
-    from randlidar_cli.simulate.noise import NoiseSource
-    from randlidar_cli.simulate.render import TraceSpec, available_memory, render, render_plan
+    from randlidar_cli.simulator.detection import digitise, noise_sigma
+    from randlidar_cli.simulator.laser import Laser
+    from randlidar_cli.simulator.modes import grid_positions
+    from randlidar_cli.simulator.noise import NoiseSource
+    from randlidar_cli.simulator.render import TraceSpec, available_memory, render, render_plan
     from randlidar_cli.waveform import Instrument, Waveform
 
     validate(scene)

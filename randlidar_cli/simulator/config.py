@@ -13,10 +13,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from randlidar_cli.errors import RandlidarError
-from randlidar_cli.simulate.detection import DetectionParams
-from randlidar_cli.simulate.laser import Laser, LaserParams
-from randlidar_cli.simulate.modes import grid_positions, ring_positions
-from randlidar_cli.simulate.render import TraceSpec
+from randlidar_cli.simulator.detection import DetectionParams
+from randlidar_cli.simulator.laser import Laser, LaserParams
+from randlidar_cli.simulator.modes import grid_positions, ring_positions
+from randlidar_cli.simulator.render import TraceSpec
 
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5")
 #: fig5's SNR steps (dB) when none are given: one capture each, as the ND filters did.

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from randlidar_cli.simulate.config import (
+from randlidar_cli.simulator.config import (
     Job,
     Output,
     SceneConfig,
@@ -31,9 +31,9 @@ from randlidar_cli.simulate.config import (
     file_extension,
     snr_tag,
 )
-from randlidar_cli.simulate.laser import Laser, Term
-from randlidar_cli.simulate.modes import mode_order
-from randlidar_cli.simulate.render import TraceSpec
+from randlidar_cli.simulator.laser import Laser, Term
+from randlidar_cli.simulator.modes import mode_order
+from randlidar_cli.simulator.render import TraceSpec
 
 BEAM_PROFILE_DEFINITION = (
     "true: Channel 2 keeps the physical mean intensity I(r)/I(r_fixed), "
@@ -114,8 +114,8 @@ def centre_noise_sigma(cfg: SceneConfig, laser: Laser, detection, snr_db: float)
     scan's first acquisition window; its band-limited fluctuation sets the noise
     ``10**(-snr/20) * std`` that every trace of the scan then gets, wherever it is.
     """
-    from randlidar_cli.simulate.detection import noise_sigma
-    from randlidar_cli.simulate.render import render
+    from randlidar_cli.simulator.detection import noise_sigma
+    from randlidar_cli.simulator.render import render
 
     weights = laser.weights_at(np.zeros((1, 2)))[0]
     clean = render(laser, [TraceSpec("centre", [[Term(weights)]])], detection,

@@ -41,7 +41,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from randlidar_cli.simulate.config import (  # noqa: F401  (re-exported: the scene API)
+from randlidar_cli.simulator.config import (  # noqa: F401  (re-exported: the scene API)
     DEGENERATE_SPREAD,
     FIG5_DURATION,
     FIG5_SNRS,
@@ -58,15 +58,15 @@ from randlidar_cli.simulate.config import (  # noqa: F401  (re-exported: the sce
     file_extension,
     snr_tag,
 )
-from randlidar_cli.simulate.detection import (  # noqa: F401  (re-exported)
+from randlidar_cli.simulator.detection import (  # noqa: F401  (re-exported)
     NOISE_BANDS,
     SNR_DEFINITIONS,
     DetectionParams,
 )
-from randlidar_cli.simulate.laser import Laser, LaserParams, Term  # noqa: F401
-from randlidar_cli.simulate.propagation import scramble_rng, unisolated_weights
-from randlidar_cli.simulate.render import TraceSpec, available_memory, render_plan
-from randlidar_cli.simulate.scan import scan_jobs
+from randlidar_cli.simulator.laser import Laser, LaserParams, Term  # noqa: F401
+from randlidar_cli.simulator.propagation import scramble_rng, unisolated_weights
+from randlidar_cli.simulator.render import TraceSpec, available_memory, render_plan
+from randlidar_cli.simulator.scan import scan_jobs
 from randlidar_cli.units import SPEED_OF_LIGHT
 from randlidar_cli.units import format_quantity as _q
 

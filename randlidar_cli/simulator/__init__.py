@@ -7,32 +7,18 @@ gain, scope, noise, ADC; :mod:`.noise` gives the noise its band) -> :mod:`.rende
 :mod:`.scenes`, :mod:`.scan` and :mod:`.image_scene` (the paper's experiments) ->
 :mod:`.run` (:func:`run_scene`: written through :func:`randlidar_cli.io.write` with a
 ``truth.json``).  This package only re-exports those names: no module of it imports the
-package itself, so imports point one way.
+package itself, so imports point one way.  The public call that simulates a scene into a
+directory is :func:`randlidar_cli.api.simulate.simulate` (``rl.simulate``), a plain
+function: the package is named ``simulator`` so that importing it never rebinds
+``randlidar_cli.simulate``.
 """
 
 from __future__ import annotations
 
-import sys
-import types
-
-from randlidar_cli.simulate.detection import DetectionParams
-from randlidar_cli.simulate.laser import Laser, LaserParams, Term
-from randlidar_cli.simulate.render import TraceSpec, available_memory, render, render_plan
-from randlidar_cli.simulate.run import run_scene
+from randlidar_cli.simulator.detection import DetectionParams
+from randlidar_cli.simulator.laser import Laser, LaserParams, Term
+from randlidar_cli.simulator.render import TraceSpec, available_memory, render, render_plan
+from randlidar_cli.simulator.run import run_scene
 
 __all__ = ["Laser", "LaserParams", "DetectionParams", "Term", "TraceSpec", "render",
            "render_plan", "available_memory", "run_scene"]
-
-
-class _CallableModule(types.ModuleType):
-    """This package is also the public ``rl.simulate(scene, out_dir, **params)``
-    (:func:`randlidar_cli.api.simulate.simulate`): ``randlidar_cli.simulate`` is this
-    package as soon as anything imports it, so the one name means both."""
-
-    def __call__(self, scene: str, out_dir, **params):
-        from randlidar_cli.api.simulate import simulate
-
-        return simulate(scene, out_dir, **params)
-
-
-sys.modules[__name__].__class__ = _CallableModule

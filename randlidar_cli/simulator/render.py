@@ -16,13 +16,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from randlidar_cli.simulate.detection import (
+from randlidar_cli.simulator.detection import (
     AnalogChain,
     DetectionParams,
     oversampling,
     settle_samples,
 )
-from randlidar_cli.simulate.laser import Laser, Term, field_blocks
+from randlidar_cli.simulator.laser import Laser, Term, field_blocks
 
 __all__ = ["BLOCK_BUDGET", "MAX_BLOCK", "RenderPlan", "TraceSpec", "available_memory",
            "render", "render_plan"]

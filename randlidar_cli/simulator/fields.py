@@ -12,8 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from randlidar_cli.simulate.laser import Laser, LaserParams, Term, field_blocks
-from randlidar_cli.simulate.modes import ring_positions
+from randlidar_cli.simulator.laser import Laser, LaserParams, Term, field_blocks
+from randlidar_cli.simulator.modes import ring_positions
 
 
 def ring_fields(laser_params: LaserParams, channels: int, radius_w0: float, dt_s: float,

@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from randlidar_cli.simulate.laser import Laser
-from randlidar_cli.simulate.modes import mode_order
+from randlidar_cli.simulator.laser import Laser
+from randlidar_cli.simulator.modes import mode_order
 
 #: Number of beam positions mixed into an unisolated echo.
 SCRAMBLE_POINTS = 64

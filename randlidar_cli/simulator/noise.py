@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from randlidar_cli.simulate.detection import (  # noqa: F401  (NOISE_BAND*: re-exported)
+from randlidar_cli.simulator.detection import (  # noqa: F401  (NOISE_BAND*: re-exported)
     NOISE_BAND_DEFINITIONS,
     NOISE_BANDS,
     SCOPE_ORDER,

@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from randlidar_cli.simulate.modes import mode_matrix, mode_order
+from randlidar_cli.simulator.modes import mode_matrix, mode_order
 
 #: Relative accuracy asked of finufft (see the module docstring).
 NUFFT_EPS = 1e-9
@@ -77,7 +77,7 @@ class LaserParams:
         the highest lasing order ``N_max`` truncates it.  The paper's beam (Fig. 3: 9.8 mm
         FWHM at the x6.7 plane, light out to 7 mm, channel HWHM 0.15 mm at the centre):
         ``modes=1596`` (orders up to 55), ``mode_power_ratio=0.97``, ``w0_m=175e-6``
-        (:data:`randlidar_cli.simulate.scan.PAPER_BEAM`).
+        (:data:`randlidar_cli.simulator.scan.PAPER_BEAM`).
     """
 
     modes: int = 300
