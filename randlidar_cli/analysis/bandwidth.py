@@ -1,6 +1,6 @@
 """Bandwidths and flatness of a power spectral density band.
 
-:func:`level_bandwidth` (-X dB width of the smoothed band), :func:`power_bandwidth`
+:func:`level_bandwidth_kind` (-X dB width of the smoothed band), :func:`power_bandwidth`
 (width holding a share of the power) and :func:`flatness` (geometric over arithmetic
 mean, log bias removed); used by :func:`randlidar_cli.analysis.spectral_features.analyse`,
 whose notes describe the methods.  ``band`` is the density over the analysed band (bin 0
@@ -15,12 +15,6 @@ import numpy as np
 
 FLATNESS_AVERAGES = 64  #: least periodograms per value the flatness is computed on
 _CHUNK = 1 << 22
-
-
-def level_bandwidth(band: np.ndarray, df: float, k0: int, width: int, db: float,
-                    base: float, averages: int) -> float:
-    """The -``db`` bandwidth (Hz); see :func:`level_bandwidth_kind`."""
-    return level_bandwidth_kind(band, df, k0, width, db, base, averages)[0]
 
 
 def level_bandwidth_kind(band: np.ndarray, df: float, k0: int, width: int, db: float,

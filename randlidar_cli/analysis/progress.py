@@ -23,10 +23,6 @@ class Progress(Protocol):
         ...
 
 
-def silent(done: int, total: int) -> None:
-    """A progress callback that does nothing (the default)."""
-
-
 def report(progress: Progress | None, done: int, total: int) -> None:
     """Call ``progress(done, total)`` when a callback was given."""
     if progress is not None:

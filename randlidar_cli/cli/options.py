@@ -211,23 +211,6 @@ def stderr_console():
     return Console(stderr=True)
 
 
-def stdout_console():
-    """A rich console on stdout (tables are results).
-
-    A closed pipe (``| head -1``) ends the command quietly with status 0 (rich's default
-    exits with status 1).
-    """
-    from rich.console import Console
-
-    from randlidar_cli.cli.errors import quiet_pipe_exit
-
-    console = Console()
-    console.on_broken_pipe = quiet_pipe_exit
-    return console
-
-
-# -- the ranging options: one definition, shared by range, sweep and image ----------------
-
 def _apply(f: Callable, options: list) -> Callable:
     for opt in reversed(options):
         f = opt(f)
