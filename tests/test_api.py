@@ -229,8 +229,8 @@ def test_interference_summary_is_the_json_line(run_cli):
                 t_max="40ns", t_points=2, snr="10", mixed="2,4,5", fit_min_mixed=4)
     cli_args = [x for k, v in args.items() for x in (f"--{k.replace('_', '-')}", str(v))]
     (line,) = json_lines(run_cli("interference", *cli_args, "--json"))
-    res = rl.interference(modes=20, groups=4, channels=5, realisations=1, window_s=20e-9,
-                          t_min=10e-9, t_max=40e-9, t_points=2, snr_db=(10.0,),
+    res = rl.interference(modes=20, groups=4, channels=5, realisations=1, window=20e-9,
+                          t_min=10e-9, t_max=40e-9, t_points=2, snr=(10.0,),
                           mixed=(2, 4, 5), fit_min_mixed=4)
     assert same(res.summary()) == line
     assert line["M"] == [2, 4, 5] and line["snr_db"] == [None, 10.0]

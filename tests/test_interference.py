@@ -128,4 +128,13 @@ def test_cli_refuses_impossible_configurations():
     assert out.exit_code == 1 and isinstance(out.exception, RandlidarError)
     assert "2..4" in str(out.exception)
     out = CliRunner().invoke(cli, ["interference", "--t-min", "1us", "--t-max", "10ns"])
-    assert out.exit_code == 1 and "--t-max" in str(out.exception)
+    assert out.exit_code == 1 and "--t-max 10 ns must exceed --t-min 1 µs" in str(out.exception)
+
+
+def test_library_refusal_names_the_parameters():
+    """The same refusal from the library call speaks of its keywords, not of options."""
+    import randlidar_cli as rl
+    from randlidar_cli.errors import OptionError
+
+    with pytest.raises(OptionError, match=r"^t_max=10 ns must exceed t_min=1 µs$"):
+        rl.interference(t_min=1e-6, t_max=10e-9)

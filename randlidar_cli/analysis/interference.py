@@ -36,9 +36,13 @@ import numpy as np
 from randlidar_cli.analysis.interference_terms import mixing_correlations, window_terms
 from randlidar_cli.analysis.progress import report
 
+#: The study versus T by default: ``T_POINTS`` log-spaced times from ``T_MIN`` to ``T_MAX``
+#: (seconds).
+T_MIN, T_MAX, T_POINTS = 10e-9, 10e-6, 13
+
 
 def _default_windows() -> tuple[float, ...]:
-    return tuple(float(t) for t in np.logspace(-8, -5, 13))
+    return tuple(float(t) for t in np.geomspace(T_MIN, T_MAX, T_POINTS))
 
 
 @dataclass(frozen=True)

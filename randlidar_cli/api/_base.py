@@ -244,8 +244,7 @@ def noise_record(capture, label: str, channel: str | None = None):
     if len(analog) == 1:
         return capture.get(analog[0])
     raise DataError(f"{name}: no waveform labelled {label!r} and {len(analog)} to choose "
-                    f"from ({', '.join(analog) or 'none'}): use --noise-channel LABEL "
-                    "(noise_channel= in Python)")
+                    f"from ({', '.join(analog) or 'none'}): use noise_channel=LABEL")
 
 
 def checked(capture, labels: Sequence[str] = ()) -> list:

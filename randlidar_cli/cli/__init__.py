@@ -47,6 +47,18 @@ class LazyGroup(click.Group):
         module = importlib.import_module(f"randlidar_cli.cli.{COMMANDS[cmd_name][0]}")
         return module.command
 
+    def invoke(self, ctx: click.Context):
+        """Run the command; a library error's parameters (``window=``) come out as the
+        command's options (``--window``)."""
+        try:
+            return super().invoke(ctx)
+        except Exception as exc:
+            from randlidar_cli.cli.errors import in_options
+
+            name = ctx.invoked_subcommand
+            in_options(exc, self.get_command(ctx, name) if name else None)
+            raise
+
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, "--version", prog_name="randlidar")

@@ -38,14 +38,49 @@ def spaced_quantity(args: list[str]) -> str | None:
     return None
 
 
+def as_options(message: str, command: click.Command | None = None) -> str:
+    """A library message with its parameters spelt as the command's options.
+
+    The library names a parameter as a notebook writes it, ``name=value``
+    (``t_max=10 ns must exceed t_min=40 ns``); on the command line the same text names the
+    option: ``--t-max 10 ns must exceed --t-min 40 ns``.  A flag's ``name=True`` is the
+    flag alone.  Only the parameters of ``command`` (default: the running command) are
+    translated, so other text is left as it is.
+    """
+    if command is None:
+        ctx = click.get_current_context(silent=True)
+        command = ctx.command if ctx is not None else None
+    if command is None or "=" not in message:
+        return message
+    for param in command.params:
+        if not isinstance(param, click.Option) or not param.name:
+            continue
+        option = max(param.opts, key=len)
+        name = re.escape(param.name)
+        if param.is_flag:
+            message = re.sub(rf"(?<![\w.-]){name}=True\b", option, message)
+        message = re.sub(rf"(?<![\w.-]){name}=", f"{option} ", message)
+    return message
+
+
+def in_options(exc: BaseException, command: click.Command | None) -> None:
+    """Rewrite a library error's message in place with :func:`as_options` (the group does
+    it for every error a command raises, so tests and the shell see the same line)."""
+    from randlidar_cli.errors import RandlidarError
+
+    if isinstance(exc, RandlidarError | KeyError) and len(exc.args) == 1 \
+            and isinstance(exc.args[0], str):
+        exc.args = (as_options(exc.args[0], command),)
+
+
 class _StderrLines(logging.Handler):
     """The library's log records as ``randlidar: warning: ...`` lines on the current stderr
     (click's, so that a test runner's captured stream gets them too)."""
 
     def emit(self, record: logging.LogRecord) -> None:
         try:
-            click.echo(f"randlidar: {record.levelname.lower()}: {record.getMessage()}",
-                       err=True)
+            click.echo(f"randlidar: {record.levelname.lower()}: "
+                       f"{as_options(record.getMessage())}", err=True)
         except Exception:  # noqa: BLE001 - logging must never end the run
             self.handleError(record)
 
@@ -135,5 +170,5 @@ def run(group: click.Group, argv: list[str] | None = None) -> None:
 def error_line(exc: BaseException | str) -> str:
     """``randlidar: error: ...`` (or ``randlidar: internal error: ...``) for ``exc``: the
     line a failing campaign input prints (:func:`randlidar_cli.errors.one_line`)."""
-    message = exc if isinstance(exc, str) else one_line(exc)
+    message = as_options(exc if isinstance(exc, str) else one_line(exc))
     return f"randlidar: {'' if message.startswith('internal error') else 'error: '}{message}"

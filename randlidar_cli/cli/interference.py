@@ -93,11 +93,11 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
                                  param_hint="--mixed") from None
     with progress_bar("interference study") as progress:
         result = interference(
-            modes=modes, groups=groups, channels=channels, radius_w0=radius, dt_s=dt,
-            realisations=realisations, window_s=window, t_min=t_min, t_max=t_max,
-            t_points=t_points, snr_db=_floats(snr_text, "dB"), mixed=mixed,
-            fit_min_mixed=fit_min_mixed, repeats=repeats, max_lag_s=max_lag, seed=seed,
-            w0_m=w0, fsr_hz=fsr, progress=progress)
+            modes=modes, groups=groups, channels=channels, radius=radius, dt=dt,
+            realisations=realisations, window=window, t_min=t_min, t_max=t_max,
+            t_points=t_points, snr=_floats(snr_text, "dB"), mixed=mixed,
+            fit_min_mixed=fit_min_mixed, repeats=repeats, max_lag=max_lag, seed=seed,
+            w0=w0, fsr=fsr, progress=progress)
     draw = None
     if plot:
         from randlidar_cli.plotting import draw

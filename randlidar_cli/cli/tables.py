@@ -261,8 +261,11 @@ def show(tables: Table | Sequence[Table]) -> None:
 
 
 def warn(message: str) -> None:
-    """One warning line on stderr (``randlidar: warning: ...``): the run goes on."""
-    click.echo(f"randlidar: warning: {message}", err=True)
+    """One warning line on stderr (``randlidar: warning: ...``): the run goes on; the
+    library's parameters named as the command's options (:func:`~.errors.as_options`)."""
+    from randlidar_cli.cli.errors import as_options
+
+    click.echo(f"randlidar: warning: {as_options(message)}", err=True)
 
 
 __all__ = ["PIPE_WIDTH", "Cell", "Column", "Table", "console", "plain", "render_tsv",

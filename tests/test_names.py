@@ -1,0 +1,69 @@
+"""One set of names: a command's options are the keywords of its public call (snake case,
+SI values), and the library's errors name those keywords; the command line shows them as
+its options."""
+
+from __future__ import annotations
+
+import inspect
+
+import click
+import pytest
+
+from randlidar_cli.cli.errors import as_options
+
+#: Options that choose where and how results are shown, not what is computed.
+RENDERING = {"as_json", "output", "force", "plot", "dpi", "tsv", "no_color", "help"}
+
+
+def _command(name: str) -> click.Command:
+    from randlidar_cli.cli import cli
+
+    return cli.get_command(click.Context(cli), name)
+
+
+def test_as_options_spells_parameters_as_the_commands_options():
+    command = click.Command("x", params=[click.Option(["--t-max"]), click.Option(["--t-min"]),
+                                         click.Option(["--resample"], is_flag=True)])
+    text = "t_max=10 ns must exceed t_min=40 ns; use resample=True (not my_t_max=3)"
+    assert as_options(text, command) == ("--t-max 10 ns must exceed --t-min 40 ns; use "
+                                         "--resample (not my_t_max=3)")
+    assert as_options("no parameter here", command) == "no parameter here"
+
+
+def test_a_shell_error_from_the_library_names_the_option(capsys):
+    """The whole path: the library raises with ``t_max=``, the shell prints ``--t-max``
+    once, exit 2 (a usage error)."""
+    from randlidar_cli.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["interference", "--t-min", "1us", "--t-max", "10ns"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert err == "randlidar: error: --t-max 10 ns must exceed --t-min 1 µs\n"
+
+
+def test_interference_options_are_the_keywords_and_defaults_of_the_call():
+    """Every option of ``randlidar interference`` is a keyword of ``rl.interference`` of
+    the same name, and every default the option shows is the study's own
+    (:class:`StudyParams`, the one place each is written)."""
+    import randlidar_cli as rl
+    from randlidar_cli.analysis.interference import T_MAX, T_MIN, T_POINTS, StudyParams
+
+    command = _command("interference")
+    keywords = set(inspect.signature(rl.interference).parameters) - {"progress"}
+    # the two list options are parsed from text (their click names end in _text)
+    options = {p.name.removesuffix("_text") for p in command.params
+               if isinstance(p, click.Option)} - RENDERING
+    assert options == keywords
+    study = StudyParams()
+    ctx = command.make_context("interference", [])
+    p = ctx.params
+    assert (p["modes"], p["groups"], p["channels"], p["realisations"]) == (
+        study.modes, study.groups, study.channels, study.realisations)
+    assert (p["radius"], p["dt"], p["window"], p["max_lag"]) == (
+        study.radius_w0, study.dt_s, study.window_s, study.max_lag_s)
+    assert (p["fit_min_mixed"], p["repeats"], p["seed"], p["w0"], p["fsr"]) == (
+        study.fit_min_mixed, study.repeats, study.seed, study.w0_m, study.fsr_hz)
+    assert tuple(float(v) for v in p["snr_text"].split(",")) == study.snr_db
+    assert p["mixed_text"] is None and study.mixed is None
+    assert (p["t_min"], p["t_max"], p["t_points"]) == (T_MIN, T_MAX, T_POINTS)
