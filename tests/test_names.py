@@ -5,6 +5,7 @@ its options."""
 from __future__ import annotations
 
 import inspect
+from pathlib import Path
 
 import click
 import pytest
@@ -67,3 +68,54 @@ def test_interference_options_are_the_keywords_and_defaults_of_the_call():
     assert tuple(float(v) for v in p["snr_text"].split(",")) == study.snr_db
     assert p["mixed_text"] is None and study.mixed is None
     assert (p["t_min"], p["t_max"], p["t_points"]) == (T_MIN, T_MAX, T_POINTS)
+
+
+@pytest.mark.parametrize("name", ["range", "image", "sweep"])
+def test_ranging_defaults_are_written_once(name):
+    """Each ranging option a command has defaults to :class:`RangingOptions`'s value
+    (the click option reads it from there; window is each command's own)."""
+    from randlidar_cli.api.options import RangingOptions, names
+
+    command = _command(name)
+    ctx = command.make_context(name, ["x.bin"] if name != "image" else
+                               ["x.bin", "--layout", "l.csv"])
+    shared = [n for n in names() if n in ctx.params and n != "window"]
+    assert {"offset", "group_index", "method", "threshold"} <= set(shared)
+    assert {n: ctx.params[n] for n in shared} == {n: getattr(RangingOptions(), n)
+                                                  for n in shared}
+
+
+def test_range_pair_takes_the_options_object_or_its_fields():
+    """``rl.range_pair(s, r, RangingOptions(...))`` is the keyword call; a field
+    unknown to the options is refused, naming it."""
+    import randlidar_cli as rl
+    from randlidar_cli.api.options import RangingOptions
+
+    cap = rl.read("sample_data/single/single.bin")
+    by_keywords = rl.range_pair(cap["S1"], cap["R1"], window=400e-9, threshold=4.0)
+    opts = RangingOptions(window=400e-9, threshold=4.0)
+    assert rl.range_pair(cap["S1"], cap["R1"], opts).summary() == by_keywords.summary()
+    assert by_keywords.record.parameters["threshold_db"] == 4.0
+    with pytest.raises(TypeError, match="unknown ranging option.*windw"):
+        rl.range_pair(cap["S1"], cap["R1"], windw=1e-7)
+
+
+def test_every_type_a_public_call_returns_is_exported():
+    """The return annotation of each public call names a class ``rl`` exports (and
+    documents in docs/api.md), so a notebook can check and type what it gets."""
+    import typing
+
+    import randlidar_cli as rl
+
+    api_md = (Path(__file__).resolve().parents[1] / "docs" / "api.md").read_text()
+    calls = ["read", "spectrum", "autocorrelation", "range_pair", "calibrate", "crosstalk",
+             "image", "sweep", "spatial", "interference", "simulate", "load_results"]
+    for name in calls:
+        hints = typing.get_type_hints(getattr(rl, name))
+        returned = hints["return"]
+        inner = typing.get_args(returned) or (returned,)
+        for cls in inner:
+            assert getattr(rl, cls.__name__) is cls, (name, cls)
+            assert f"`{cls.__name__}`" in api_md, cls.__name__
+    for cls in ("RangingOptions", "Calibration", "Layout"):
+        assert f"`{cls}`" in api_md and isinstance(getattr(rl, cls), type)

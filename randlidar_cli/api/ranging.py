@@ -2,43 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from randlidar_cli.api._base import AnalysisResult, call_text, instruments, name_of, sources
+from randlidar_cli.api.options import Calibration, RangingOptions
 from randlidar_cli.waveform import Waveform
 
-
-@dataclass(frozen=True)
-class Calibration:
-    """A zero offset measured on a target at a known distance (:func:`calibrate`).
-
-    Attributes
-    ----------
-    offset_s : float, seconds
-        The zero offset ``tau0`` in ``D = c (tau - tau0) / (2 n_g)``.
-    at_m : float, metres
-        The known distance.
-    source : Path or None
-        The calibration capture (an input of every result ranged with it).
-    """
-
-    offset_s: float
-    at_m: float
-    source: Path | None = None
+__all__ = ["Calibration", "RangingOptions", "analysis_options", "calibrate", "range_pair",
+           "range_records"]
 
 
-def analysis_options(*, window: float | None = None, min_distance: float | None = None,
-                     max_distance: float | None = None, group_index: float = 1.0,
-                     method: str = "gaussian", threshold: float = 3.0,
-                     tolerance: float = 0.01, resample: bool = False,
-                     lowpass: float | None = None, **more: Any) -> dict[str, Any]:
-    """The keyword arguments of :func:`randlidar_cli.analysis.ranging.range_pair` (SI,
-    unit-suffixed names) from the public ones; ``more`` is passed through unchanged."""
-    return dict(resample=resample, window_s=window, min_distance_m=min_distance,
-                max_distance_m=max_distance, n_group=group_index, threshold_db=threshold,
-                method=method, tolerance_m=tolerance, lowpass_hz=lowpass, **more)
+def analysis_options(options: RangingOptions | None = None, **keywords: Any
+                     ) -> dict[str, Any]:
+    """The keywords of :func:`randlidar_cli.analysis.ranging.range_pair` (SI,
+    unit-suffixed names, no offset) from :class:`RangingOptions` or its fields."""
+    return RangingOptions.of(options, **keywords).analysis_kwargs(with_offset=False)
 
 
 def range_records(signal: Waveform, reference: Waveform, **options):
@@ -53,13 +31,13 @@ def range_records(signal: Waveform, reference: Waveform, **options):
                         segment_t0=signal.segment_t0, **options)
 
 
-def calibrate(signal: Waveform, reference: Waveform, at: float, **options: Any
-              ) -> Calibration:
+def calibrate(signal: Waveform, reference: Waveform, at: float,
+              options: RangingOptions | None = None, **keywords: Any) -> Calibration:
     """Zero offset from a capture of a target at the known distance ``at`` (metres).
 
     The pair is searched over lags ``|tau| <= N dt / 2`` (``tau0`` is what is unknown, so
-    no distance gate applies).  ``options`` as for :func:`range_pair` (``window``,
-    ``group_index``, ``method``, ...).
+    no distance gate applies).  ``options`` and ``keywords`` as for :func:`range_pair`
+    (``window``, ``group_index``, ``method``, ...; offset and calibration unused).
 
     Raises
     ------
@@ -68,19 +46,16 @@ def calibrate(signal: Waveform, reference: Waveform, at: float, **options: Any
     """
     from randlidar_cli.analysis.ranging import calibrate_offset
 
-    opts = analysis_options(**options)
+    opts = analysis_options(options, **keywords)
     tau0 = calibrate_offset(signal.samples, reference.samples, signal.dt, at,
                             dt_reference=reference.dt, t0_signal=signal.t0,
                             t0_reference=reference.t0, **opts)
     return Calibration(tau0, at, getattr(signal, "source", None))
 
 
-def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = None,
-               min_distance: float | None = None, max_distance: float | None = None,
-               offset: float = 0.0, group_index: float = 1.0, method: str = "gaussian",
-               threshold: float = 3.0, tolerance: float = 0.01, truth: float | None = None,
-               max_targets: int = 8, resample: bool = False, lowpass: float | None = None,
-               calibration: Calibration | None = None, **options: Any) -> AnalysisResult:
+def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | None = None,
+               *, truth: float | None = None, max_targets: int = 8, **keywords: Any
+               ) -> AnalysisResult:
     """Distance of the echo ``signal`` behind ``reference`` by cross-correlation.
 
     What ``randlidar range`` computes for one pair.  Positive lag: the signal arrives
@@ -92,32 +67,19 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
     ----------
     signal, reference : Waveform
         The echo and the probe (own ``dt`` and ``t0``; see ``resample``).
-    window : float, seconds, optional
-        Window length (e.g. 200e-9); default one window per record or segment.
-    min_distance, max_distance : float, metres, optional
-        Range gate (default ``D >= 0`` and lag ``<= N dt / 2``).
-    offset : float, seconds
-        Zero offset ``tau0`` (ignored when ``calibration`` is given).
-    group_index : float
-        Group index ``n_g`` of air.
-    method : {"gaussian", "parabolic", "fft"}
-        Sub-sample peak method.
-    threshold : float, dB
-        Detection threshold on the PSL.
-    tolerance : float, metres
-        Detection window around the median distance (or ``truth``).
+    options : RangingOptions, optional
+        What to range with (window, range gate, offset or calibration, group index,
+        method, threshold, tolerance, resample, lowpass; SI); default the defaults.
     truth : float, metres, optional
         True distance, for the detection probability.
     max_targets : int
         At most this many targets.
-    resample : bool
-        Resample to the finer sample interval when they differ.
-    lowpass : float, Hz, optional
-        Low-pass both traces at this frequency before correlating (``--lowpass``).
-    calibration : Calibration, optional
-        From :func:`calibrate`: sets ``tau0`` and adds its capture to the inputs.
-    **options
-        Further keyword arguments of :func:`randlidar_cli.analysis.ranging.range_pair`.
+    **keywords
+        Fields of :class:`RangingOptions` replacing those of ``options``, by the names of
+        the command's options: ``window=200e-9``, ``min_distance=0.1``,
+        ``max_distance=1.0``, ``offset=0.0``, ``group_index=1.0``, ``method="gaussian"``,
+        ``threshold=3.0``, ``tolerance=0.01``, ``resample=False``, ``lowpass=None``,
+        ``calibration=None``.
 
     Returns
     -------
@@ -128,11 +90,9 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
     """
     from randlidar_cli.results import Curve, Result, trace_excerpt
 
-    opts = analysis_options(window=window, min_distance=min_distance,
-                            max_distance=max_distance, group_index=group_index,
-                            method=method, threshold=threshold, tolerance=tolerance,
-                            resample=resample, lowpass=lowpass, **options)
-    tau0 = offset if calibration is None else calibration.offset_s
+    ranging = RangingOptions.of(options, **keywords)
+    opts = ranging.analysis_kwargs(with_offset=False)
+    tau0, calibration = ranging.tau0, ranging.calibration
     res = range_records(signal, reference, offset_s=tau0, truth_m=truth,
                         max_targets=max_targets, **opts)
     summary = {"signal": name_of(signal), "reference": name_of(reference), **res.summary()}
@@ -148,8 +108,9 @@ def range_pair(signal: Waveform, reference: Waveform, *, window: float | None = 
     record = Result("range", summary, curves, {"windows": res.window_table}, parameters,
                     sources(signal, reference, extra=[cal_file] if cal_file else []),
                     instruments(signal, reference))
+    r = ranging
     return AnalysisResult(record, res, call_text(
-        "range_pair", signal, reference, window=window, min_distance=min_distance,
-        max_distance=max_distance, offset=None if calibration else offset,
-        group_index=group_index, method=method, threshold=threshold, truth=truth,
-        lowpass=lowpass))
+        "range_pair", signal, reference, window=r.window, min_distance=r.min_distance,
+        max_distance=r.max_distance, offset=None if calibration else r.offset,
+        group_index=r.group_index, method=r.method, threshold=r.threshold, truth=truth,
+        lowpass=r.lowpass))

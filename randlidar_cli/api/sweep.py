@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from randlidar_cli.api._base import (
     AnalysisResult,
@@ -124,15 +125,16 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))
 
 
-def point_options(*, min_distance: float | None = None, max_distance: float | None = None,
-                  tolerance: float = 0.01, group_index: float = 1.0, method: str = "gaussian",
-                  threshold: float = 3.0, lowpass: float | None = None, offset: float = 0.0,
-                  calibration=None) -> dict:
-    """The ranging keyword arguments (SI, unit-suffixed) of every pair of a sweep."""
-    return dict(min_distance_m=min_distance, max_distance_m=max_distance,
-                tolerance_m=tolerance, n_group=group_index, method=method,
-                threshold_db=threshold, lowpass_hz=lowpass,
-                offset_s=offset if calibration is None else calibration.offset_s)
+def point_options(*, offset: float = 0.0, calibration=None, **keywords: Any) -> dict:
+    """The ranging keyword arguments (SI, unit-suffixed) of every pair of a sweep
+    (:meth:`RangingOptions.analysis_kwargs`; the window and resampling are the sweep's
+    own)."""
+    from randlidar_cli.api.options import RangingOptions
+
+    opts = RangingOptions.of(offset=offset, calibration=calibration, **keywords)
+    out = opts.analysis_kwargs()
+    del out["window_s"], out["resample"]
+    return out
 
 
 def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = None,

@@ -221,8 +221,10 @@ def range_options(window: float | None = None) -> Callable[[Callable], Callable]
     """Window, range gate, zero offset (``--offset``/``--calibrate``/``--at``), group
     index, peak method, threshold and tolerance: the options of every ranging command.
 
-    ``window`` is the default ``--window`` (None: one window per record or segment).
+    ``window`` is the default ``--window`` (None: one window per record or segment);
+    every other default is :class:`~randlidar_cli.api.options.RangingOptions`'s.
     """
+    from randlidar_cli.api.options import RangingOptions as D
     window_help = ("Window length (e.g. 200ns); default one window per record or segment "
                    "(segments are always separate windows)." if window is None else
                    "Window length (e.g. 200ns).")
@@ -233,19 +235,21 @@ def range_options(window: float | None = None) -> Callable[[Callable], Callable]
                      help="Range gate: nearest distance (default 0)."),
         click.option("--max-distance", type=METRES,
                      help="Range gate: farthest distance (default: lag N*dt/2)."),
-        click.option("--offset", type=SECONDS, default=0.0, show_default=True,
+        click.option("--offset", type=SECONDS, default=D.offset, show_default=True,
                      help="Zero offset tau0 in D = c (tau - tau0) / (2 n_g)."),
         click.option("--calibrate", type=click.Path(dir_okay=False),
                      help="Capture of a target at a known distance (--at): sets tau0.  "
                           "Searched over lags +-N*dt/2 (not the range gate)."),
         click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
-        click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
+        click.option("--group-index", type=GROUP_INDEX, default=D.group_index,
+                     show_default=True,
                      help="Group index n_g of air (> 0; 1.000273 at 1064 nm, 15 C)."),
         click.option("--method", type=click.Choice(["gaussian", "parabolic", "fft"]),
-                     default="gaussian", show_default=True, help="Sub-sample peak method."),
-        click.option("--threshold", type=DECIBELS, default=3.0, show_default=True,
+                     default=D.method, show_default=True, help="Sub-sample peak method."),
+        click.option("--threshold", type=DECIBELS, default=D.threshold, show_default=True,
                      help="Detection threshold on the PSL (dB)."),
-        click.option("--tolerance", type=POSITIVE_METRES, default=0.01, show_default=True,
+        click.option("--tolerance", type=POSITIVE_METRES, default=D.tolerance,
+                     show_default=True,
                      help="Detection window around the median distance (or the truth)."),
     ]
     return lambda f: _apply(f, opts)
