@@ -175,21 +175,21 @@ def test_simulate_is_the_command(run_cli, tmp_path):
 
     ctx = command.make_context("simulate", ["single", "-o", str(tmp_path)])
     params = {k: v for k, v in ctx.params.items()
-              if k not in ("scene", "output_dir", "force", "seed", "fmt")}
+              if k not in ("scene", "output", "force", "seed", "format")}
     assert params == DEFAULTS                       # the library's defaults are the options'
     args = ["--distance", "25cm", "--duration", "200ns", "--snr", "10dB", "--seed", "4"]
     out = run_cli("simulate", "single", "-o", tmp_path / "cli", *args)
     assert out.exit_code == 0, out.output
-    sim = rl.simulate("single", tmp_path / "lib", distances=(0.25,), duration=200e-9,
-                      snrs=(10.0,), seed=4)
+    sim = rl.simulate("single", tmp_path / "lib", distance=0.25, duration=200e-9,
+                      snr=10.0, seed=4)
     truth = json.loads((tmp_path / "cli" / "truth.json").read_text())
     assert same(sim.summary()) == truth == json.loads((tmp_path / "lib" / "truth.json")
                                                       .read_text())
     assert truth["channels"][0]["distance_m"] == 0.25
     (path,) = sim.paths
     assert path.read_bytes() == (tmp_path / "cli" / path.name).read_bytes()
-    with pytest.raises(rl_errors().DataError, match="unknown parameter"):
-        rl.simulate("single", tmp_path / "x", distance=0.3)
+    with pytest.raises(rl_errors().DataError, match="unknown parameter.*distances"):
+        rl.simulate("single", tmp_path / "x", distances=(0.3,))
 
 
 def rl_errors():

@@ -119,3 +119,29 @@ def test_every_type_a_public_call_returns_is_exported():
             assert f"`{cls.__name__}`" in api_md, cls.__name__
     for cls in ("RangingOptions", "Calibration", "Layout"):
         assert f"`{cls}`" in api_md and isinstance(getattr(rl, cls), type)
+
+
+def test_simulate_options_are_its_keywords():
+    """``randlidar simulate``'s options are ``rl.simulate``'s keywords, by the same names
+    (``--distance`` -> ``distance``, ``--snr`` -> ``snr``, ``--format`` -> ``format``),
+    and a scalar stands for a repeatable option given once."""
+    import randlidar_cli as rl
+    from randlidar_cli.api.simulate import DEFAULTS
+
+    command = _command("simulate")
+    options = {p.name for p in command.params if isinstance(p, click.Option)} - {"help"}
+    keywords = set(inspect.signature(rl.simulate).parameters) - {"progress", "params"}
+    assert options == (keywords - {"scene"}) | set(DEFAULTS)
+    assert not [k for k in options if k.endswith(("_s", "_m", "_hz", "_db"))]
+
+
+def test_simulate_takes_one_distance_as_a_scalar(tmp_path):
+    import json
+
+    import randlidar_cli as rl
+
+    one = rl.simulate("single", tmp_path / "a", distance=0.25, snr=10.0, duration=100e-9)
+    many = rl.simulate("single", tmp_path / "b", distance=(0.25,), snr=(10.0,),
+                       duration=100e-9)
+    assert one.truth["channels"][0]["distance_m"] == 0.25
+    assert json.dumps(one.truth["channels"]) == json.dumps(many.truth["channels"])

@@ -11,9 +11,9 @@ from randlidar_cli.api._base import AnalysisResult, call_text
 #: The parameters of :func:`simulate` and their defaults (SI), the ``randlidar simulate``
 #: options' own (a test holds the two equal); ``None``: chosen by the scene.
 DEFAULTS: dict[str, Any] = {
-    "duration": None, "sample_rate": 128e9, "snrs": (), "reference_snr": None,
-    "no_noise": False, "noise_band": "detector", "snr_definition": None, "distances": (),
-    "channels": None, "positions": (), "radius": 2.9, "no_isolation": False,
+    "duration": None, "sample_rate": 128e9, "snr": (), "reference_snr": None,
+    "no_noise": False, "noise_band": "detector", "snr_definition": None, "distance": (),
+    "channels": None, "position": (), "radius": 2.9, "no_isolation": False,
     "incoherent": False, "echo_overlap": None, "echoes_alone": False, "attenuation": 0.7,
     "group_index": 1.0, "modes": 300,
     "groups": None, "fsr": 375e6, "gain_bandwidth": None, "transverse_spread": None,
@@ -41,6 +41,23 @@ class Simulation(AnalysisResult):
         return list(self.record.inputs)
 
 
+def _tuple(value: Any) -> tuple:
+    """A repeatable option's value: one value or a sequence of them, as a tuple."""
+    if value is None:
+        return ()
+    if isinstance(value, str | bytes) or not hasattr(value, "__iter__"):
+        return (value,)
+    return tuple(value)
+
+
+def _positions(value: Any) -> tuple:
+    """``position``: one ``(x, y)`` in metres or a sequence of them."""
+    items = _tuple(value)
+    if len(items) == 2 and not any(hasattr(v, "__iter__") for v in items):
+        return (tuple(items),)
+    return tuple(tuple(v) for v in items)
+
+
 def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
     """The :class:`~randlidar_cli.simulator.scenes.SceneConfig` of a scene from the
     parameters of :func:`simulate` (every key of :data:`DEFAULTS`; changed in place
@@ -55,7 +72,7 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
     else:
         from randlidar_cli.simulator.scenes import FIG5_SNRS
 
-        snrs = tuple(o["snrs"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
+        snrs = _tuple(o["snr"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
     fig5 = scene == "fig5"
     if o["groups"] is None:
         o["groups"] = 640 if fig5 else 40
@@ -88,8 +105,8 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
         spread=o["transverse_spread"], detection=detection,
         sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
         reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],
-        channels=o["channels"], distances_m=tuple(o["distances"]),
-        positions_m=tuple(o["positions"]), magnification=o["magnification"],
+        channels=o["channels"], distances_m=_tuple(o["distance"]),
+        positions_m=_positions(o["position"]), magnification=o["magnification"],
         radius_w0=o["radius"], attenuation_db=o["attenuation"],
         group_index=o["group_index"], isolation=not o["no_isolation"],
         coherent=not o["incoherent"], echo_overlap=o["echo_overlap"],
@@ -99,7 +116,7 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
     return cfg
 
 
-def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin",
+def simulate(scene: str, output: str | Path, *, seed: int = 0, format: str = "bin",  # noqa: A002
              force: bool = False, progress: Progress | None = None,
              **params: Any) -> Simulation:
     """Write synthetic captures of a scene and their ``truth.json``, as ``randlidar simulate``.
@@ -108,11 +125,11 @@ def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin"
     ----------
     scene : {"single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5", "image"}
         The paper's experiment to simulate (Figs. 1, 3-7; ``image``: a 3D target).
-    out_dir : str or Path
+    output : str or Path
         Directory for the captures and ``truth.json`` (created when missing).
     seed : int
         Random seed (same seed, same bytes).
-    fmt : {"bin", "h5"}
+    format : {"bin", "h5"}
         Capture format.
     force : bool
         Replace existing files; without it existing files are refused before any work.
@@ -120,7 +137,8 @@ def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin"
         ``progress(done, total)`` over the captures (traces for ``image``).
     **params
         The command's options in SI, by their Python names (:data:`DEFAULTS`):
-        ``duration=1e-6``, ``snrs=(10.0,)``, ``distances=(0.3,)``, ``modes=300``, ...
+        ``duration=1e-6``, ``snr=10.0`` (or several: ``snr=(0.0, 10.0)``),
+        ``distance=0.3`` (or ``(0.16, 0.53)``), ``position=((x, y), ...)``, ``modes=300``...
 
     Returns
     -------
@@ -135,8 +153,8 @@ def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin"
         raise DataError(f"simulate: unknown parameter(s) {', '.join(unknown)} (known: "
                         f"{', '.join(DEFAULTS)})")
     opts = {**DEFAULTS, **params}
-    cfg = scene_config(scene, seed, fmt, opts)
-    out = Path(out_dir)
+    cfg = scene_config(scene, seed, format, opts)
+    out = Path(output)
     if scene == "image":
         from randlidar_cli.simulator.image_scene import ImageScene, run_image_scene
 
@@ -149,7 +167,7 @@ def simulate(scene: str, out_dir: str | Path, *, seed: int = 0, fmt: str = "bin"
 
         truth = run_scene(cfg, out, force=force, progress=progress)
         files = [out / c["file"] for c in truth["captures"]]
-    record = Result("simulate", truth, {}, {}, {"scene": scene, "seed": seed, "fmt": fmt,
+    record = Result("simulate", truth, {}, {}, {"scene": scene, "seed": seed, "format": format,
                                                 **params}, files)
     return Simulation(record, truth, call_text("simulate", scene, str(out), seed=seed,
-                                               fmt=fmt, **params))
+                                               format=format, **params))

@@ -37,9 +37,9 @@ class Position(click.ParamType):
 
 @click.command("simulate")
 @click.argument("scene", type=click.Choice(SCENES))
-@click.option("-o", "--output", "output_dir", required=True,
+@click.option("-o", "--output", required=True,
               type=OutputPath(directory=True), help="Directory for captures and truth.json.")
-@click.option("--format", "fmt", type=click.Choice(["bin", "h5"]), default="bin",
+@click.option("--format", type=click.Choice(["bin", "h5"]), default="bin",
               show_default=True, help="Capture format.")
 @click.option("--force", is_flag=True, help="Replace existing files.")
 @click.option("--seed", type=SEED, default=0, show_default=True,
@@ -48,7 +48,7 @@ class Position(click.ParamType):
               help="Length of every trace [default: 1us; fig5: 20us, 100 windows of "
                    "200 ns].")
 @click.option("--sample-rate", type=HERTZ, default="128GS/s", show_default=True)
-@click.option("--snr", "snrs", type=DECIBELS, multiple=True,
+@click.option("--snr", type=DECIBELS, multiple=True,
               help="SNR of the signal traces (repeat for a sweep, one capture each) "
                    "[default: 20dB].")
 @click.option("--reference-snr", type=DECIBELS, help="SNR of the reference traces "
@@ -68,11 +68,11 @@ class Position(click.ParamType):
                    "(20 log10), or the mean level, proportional to the optical power, "
                    "over the noise std (10 log10: 1 dB of neutral density = 1 dB) "
                    "[default: fluctuation; fig5: optical].")
-@click.option("--distance", "distances", type=METRES, multiple=True,
+@click.option("--distance", type=METRES, multiple=True,
               help="Target distance (repeatable: a D series for 'single', one per channel "
                    "for 'parallel'/'mixed').")
 @click.option("--channels", type=int, help="Number of channels (parallel, mixed).")
-@click.option("--position", "positions", type=Position(), multiple=True,
+@click.option("--position", type=Position(), multiple=True,
               help="Channel position X,Y at the detector plane (repeatable).")
 @click.option("--radius", type=float, default=2.9, show_default=True,
               help="r/w0 of the default channel ring.")
@@ -156,7 +156,8 @@ class Position(click.ParamType):
               help="image: spot radius as a fraction of --spacing (edges mix echoes).")
 @click.option("--crosstalk", type=DECIBELS, default="-20dB", show_default=True,
               help="image: power of each of the 4 neighbours' echoes leaking into a signal.")
-def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opts) -> None:
+def command(scene: str, output: str, format: str, force: bool, seed: int,  # noqa: A002
+            **opts) -> None:
     """Write synthetic random-LiDAR captures with a known answer.
 
     SCENE is single (Fig. 4), parallel (Fig. 6), mixed (Fig. 7), degenerate or detuned
@@ -182,20 +183,20 @@ def command(scene: str, output_dir: str, fmt: str, force: bool, seed: int, **opt
     from randlidar_cli.cli.progress import progress_bar
 
     if scene != "image":
-        _warn_beyond_record(opts.get("distances") or (), opts.get("group_index") or 1.0,
+        _warn_beyond_record(opts.get("distance") or (), opts.get("group_index") or 1.0,
                             opts.get("duration") or 1e-6)
     what = "traces" if scene == "image" else "captures"
     with progress_bar(f"simulate {scene}: {what}") as progress:
-        truth = simulate(scene, output_dir, seed=seed, fmt=fmt, force=force,
+        truth = simulate(scene, output, seed=seed, format=format, force=force,
                          progress=progress, **opts).truth
     if scene == "image":
         on = sum(c["on_target"] for c in truth["channels"])
-        sys.stdout.write(f"{output_dir.rstrip('/')}/{truth['files']['capture']}\n")
+        sys.stdout.write(f"{output.rstrip('/')}/{truth['files']['capture']}\n")
         click.echo(f"{len(truth['channels'])} channels ({on} on the {opts['target']}), "
                    "layout in layout.csv, true depths in truth.json", err=True)
         return
     for capture in truth["captures"]:
-        sys.stdout.write(f"{output_dir.rstrip('/')}/{capture['file']}\n")
+        sys.stdout.write(f"{output.rstrip('/')}/{capture['file']}\n")
     channels = truth["channels"]
     if len(channels) > 16:
         click.echo(f"{len(channels)} channels: true delays and distances in truth.json",
