@@ -160,3 +160,86 @@ def test_no_color_on_a_terminal():
     assert "\x1b[" in styled  # the test can fail: a terminal does get styles
     assert "\x1b[" not in cli("range", sample, env={**env, "NO_COLOR": "1"}, tty=True)
     assert "\x1b[" not in cli("range", sample, "--no-color", env=env, tty=True)
+
+
+# -- one number formatter: prefix for 1-999, no exponent, one unit per column (issue 23)
+
+@pytest.mark.parametrize(("value", "unit", "kwargs", "text"), [
+    # an uncertainty to two significant digits, never "3.2e+02 µm" or "8e+02 µm"
+    (3.2098e-4, "m", {"digits": 2}, "320 µm"),
+    (8.014e-4, "m", {"digits": 2}, "800 µm"),
+    (8.014e-4, "m", {"digits": 2, "zeros": False}, "800 µm"),
+    # rounding that reaches 1000 takes the next prefix
+    (999.6e-6, "m", {"digits": 2}, "1.0 mm"),
+    (999.96e-12, "s", {}, "1.000 ns"),
+    # the prefix that gives 1-999, metres included
+    (1500.0, "m", {}, "1.500 km"),
+    (0.0, "s", {}, "0 s"),
+    # a prefix imposed (a column's), digits kept
+    (799.9e-12, "s", {"prefix": "n"}, "0.7999 ns"),
+    (2.5e-4, "m", {"uncertainty": 1e-5, "prefix": "m"}, "0.250 mm"),
+])
+def test_quantity_text_prefix_and_no_exponent(value, unit, kwargs, text):
+    assert quantity_text(value, unit, **kwargs) == text
+
+
+@pytest.mark.parametrize("digits", [1, 2, 3, 4, 6])
+def test_quantity_text_never_writes_an_exponent(digits):
+    """Every magnitude from 1 fs to 100 Ts: a mantissa in 1-999 beside its prefix."""
+    for exponent in range(-15, 12):
+        for mantissa in (1.0, 1.234567, 3.2, 9.99, 99.95, 999.4, 999.96):
+            value = mantissa * 10.0 ** exponent
+            text = quantity_text(value, "s", digits=digits)
+            number = text.split()[0]
+            assert "e" not in number.lower(), text
+            assert 1 <= float(number) < 1000, text
+
+
+def test_a_column_of_times_is_in_one_unit():
+    """A column of lags from 799.9 ps to 1.2 ns is all in ns (it mixed ps and ns)."""
+    from rich.console import Console
+
+    from randlidar_cli.cli.tables import Column, Table, rich_table
+
+    table = Table("lags", [Column("lag_s", "lag")])
+    for lag in (799.9e-12, 0.9999e-9, 1.2e-9):
+        table.add_row(lag)
+    console = Console(width=60, color_system=None)
+    with console.capture() as captured:
+        console.print(rich_table(table))
+    cells = [line.strip() for line in captured.get().splitlines() if "ns" in line or "ps" in line]
+    assert cells == ["0.7999 ns", "0.9999 ns", "1.2 ns"]
+
+
+def test_column_texts_share_one_prefix():
+    from randlidar_cli.report.numbers import axis_scale, column_texts
+
+    assert column_texts([199.9e-12, 1.9998e-9, None], "s") == [
+        "0.1999 ns", "2.000 ns", "—"]
+    assert column_texts([0.16, 0.53], "m", uncertainties=[2.8e-4, 2.3e-4]) == [
+        "160.00 mm", "530.00 mm"]
+    assert axis_scale([0.0, 2.5e-4], "m") == (1e-6, "µm")
+    assert axis_scale([1.0, 30.0], "dB") == (1.0, "dB")
+
+
+_EXPONENT_BESIDE_UNIT = r"\d[eE][+-]?\d+\s*[fpnµumkMGT]?(s|m|Hz|V)\b"
+
+
+def test_precision_is_written_alike_in_table_listing_and_report(tmp_path):
+    """``range single.bin --window 200ns``: its precision of 321 µm read ``3.2e+02 µm``
+    in the table, the results listing and the report; now ``320 µm`` in all three."""
+    import re
+
+    sample = SAMPLES / "single" / "single.bin"
+    results = tmp_path / "results.h5"
+    table = cli("range", sample, "--window", "200ns", "-o", results)
+    precision = json.loads(cli("range", sample, "--window", "200ns", "--json"))["precision_m"]
+    expected = quantity_text(precision, "m", digits=2)
+    assert re.fullmatch(r"\d{3} µm", expected), expected   # three digits, no exponent
+    listing = cli("results", results)
+    cli("report", results, "-o", tmp_path / "report.md")
+    report = (tmp_path / "report.md").read_text()
+    for text in (table, listing, report):
+        assert expected in text
+        assert not re.search(_EXPONENT_BESIDE_UNIT, text), re.search(
+            _EXPONENT_BESIDE_UNIT, text)

@@ -57,8 +57,7 @@ def _render(results: list) -> None:
     """One row of figures per channel (the TSV rows), then each channel's side peaks."""
     from pathlib import Path
 
-    from randlidar_cli.cli.tables import Cell, Column, Table, show
-    from randlidar_cli.report.numbers import quantity_text as q
+    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, show
 
     figures = Table("Intensity autocorrelation", [
         Column("path", "file", "left"), Column("channel", "channel", "left"),
@@ -74,16 +73,16 @@ def _render(results: list) -> None:
         tds = s["tds"]
         figures.add_dict({**s, "windows": p["windows"]}, {
             "path": name,
-            "fwhm_s": q(s["fwhm_s"], "s", resolution=dt, digits=3),
-            "axial_resolution_m": q(s["axial_resolution_m"], "m", digits=3),
+            "fwhm_s": quantity(s["fwhm_s"], "s", resolution=dt, digits=3),
+            "axial_resolution_m": quantity(s["axial_resolution_m"], "m", digits=3),
             "tds": "—" if tds is None or tds != tds else f"{tds:.3f}",
-            "tds_lag_s": q(s["tds_lag_s"], "s", resolution=dt, digits=4)})
+            "tds_lag_s": quantity(s["tds_lag_s"], "s", resolution=dt, digits=4)})
         notes += [f"{name} {s['channel']}: {why}" for why in (s.get("notes") or {}).values()]
         if s["side_peaks"]:
             side = Table(f"{name}  {s['channel']}: side peaks beyond the central lobe",
                          [Column("lag_s", "lag"), Column("height", "C_t")], tsv=False)
             for peak in s["side_peaks"]:
-                side.add_row(Cell(peak["lag_s"], q(peak["lag_s"], "s", resolution=dt)),
+                side.add_row(quantity(peak["lag_s"], "s", resolution=dt),
                              Cell(peak["height"], f"{peak['height']:.3f}"))
             tables.append(side)
     figures.caption = "\n".join(notes)

@@ -111,9 +111,16 @@ CHANNEL_KEYS = ("channel", "signal", "reference", "ix", "iy", "detected", "media
 def _render(result) -> None:
     """The image's figures for people; ``--tsv``: one row per channel."""
     from randlidar_cli.cli.tables import Cell, Column, Table, show
-    from randlidar_cli.units import format_quantity as q
+    from randlidar_cli.report.numbers import UNCERTAINTY_DIGITS, column_texts, quantity_text
 
     s = result.summary()
+    precision = s["median_precision_m"]
+
+    def q(value, unit):
+        return quantity_text(value, unit, uncertainty=precision)
+
+    lo, hi = column_texts([s["min_distance_m"], s["max_distance_m"]], "m",
+                          uncertainties=[precision, precision])
     figures = Table(f"Depth image: {', '.join(s['captures'])}",
                     [Column("figure", justify="left"), Column("value", justify="left")],
                     caption=s["gridding"], tsv=False)
@@ -122,9 +129,8 @@ def _render(result) -> None:
                       f"({'regular' if s['regular_grid'] else 'binned'})"),
             ("detected channels", f"{s['detected_channels']} of {s['channels']}"),
             ("median distance", q(s["median_distance_m"], "m")),
-            ("distance range",
-             f"{q(s['min_distance_m'], 'm')} to {q(s['max_distance_m'], 'm')}"),
-            ("median precision", q(s["median_precision_m"], "m")),
+            ("distance range", f"{lo} to {hi}"),
+            ("median precision", quantity_text(precision, "m", digits=UNCERTAINTY_DIGITS)),
             ("mean detection probability", f"{s['mean_detection_probability']:.3f}"),
             ("mixed echoes (second target)", str(s["mixed_channels"]))]
     for name, text in rows:

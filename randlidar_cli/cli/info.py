@@ -82,7 +82,7 @@ def file_info(path: str, progress=None, *, dt: float | None, check: bool):
 
 def _table(capture, summary: dict):
     """The records of one capture (with --tsv: the same columns for every file)."""
-    from randlidar_cli.cli.tables import Cell, Column, Table, tsv_mode
+    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, tsv_mode
     from randlidar_cli.report.numbers import quantity_text as q
 
     instruments = {(w.instrument.describe(), w.instrument.date, w.instrument.time)
@@ -107,8 +107,8 @@ def _table(capture, summary: dict):
     for w in capture.waveforms:
         row = [w.label, Cell(w.points, f"{w.points:,}"), w.segments,
                Cell(w.dt, q(w.sample_rate, "Sa/s", zeros=False)),
-               Cell(w.duration, q(w.duration, "s", zeros=False)),
-               Cell(w.t0, q(w.t0, "s", zeros=False)), w.y_units or "-",
+               quantity(w.duration, "s", zeros=False),
+               quantity(w.t0, "s", zeros=False), w.y_units or "-",
                w.kind]
         if tsv:
             row = [str(capture.path), *row]

@@ -153,7 +153,8 @@ RANGE_COLUMNS = (("signal", "signal"), ("reference", "reference"),
 
 def _render(results: list) -> None:
     """One row per pair; columns that say nothing for these results are left out."""
-    from randlidar_cli.cli.tables import Column, Table, show
+    from randlidar_cli.cli.tables import Column, Table, quantity, show
+    from randlidar_cli.report.numbers import UNCERTAINTY_DIGITS
     from randlidar_cli.report.numbers import quantity_text as q
 
     summaries = [{**r.summary, "targets_distance_m": [t.get("distance_m") for t in
@@ -188,8 +189,8 @@ def _render(results: list) -> None:
         texts = {k: str(s.get(k, "")).rsplit(":", 1)[-1] if one_file else str(s.get(k, ""))
                  for k in ("signal", "reference")}
         for key in ("distance_m", "candidate_distance_m"):
-            texts[key] = q(s.get(key), "m", uncertainty=precision)
-        texts["precision_m"] = q(precision, "m", digits=2)
+            texts[key] = quantity(s.get(key), "m", uncertainty=precision)
+        texts["precision_m"] = quantity(precision, "m", digits=UNCERTAINTY_DIGITS)
         texts["targets_distance_m"] = ", ".join(q(d, "m", uncertainty=precision)
                                                 for d in s["targets_distance_m"]) or "—"
         prob = s.get("detection_probability")

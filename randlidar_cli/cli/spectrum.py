@@ -173,7 +173,7 @@ def _render(results: list) -> None:
     """Per channel, its peak table; then one row of figures per channel (the TSV rows)."""
     from pathlib import Path
 
-    from randlidar_cli.cli.tables import Cell, Column, Table, show
+    from randlidar_cli.cli.tables import Column, Table, quantity, show
     from randlidar_cli.report.numbers import quantity_text as q
 
     tables = []
@@ -199,19 +199,17 @@ def _render(results: list) -> None:
                       caption=(s.get("notes") or {}).get("peaks", ""), tsv=False)
         for peak in s["peaks"]:
             lw = peak["linewidth_hz"]
-            peaks.add_row(Cell(peak["frequency_hz"], q(peak["frequency_hz"], "Hz",
-                                                       resolution=rbw)),
-                          peak["power_db"],
-                          Cell(lw, q(lw, "Hz", resolution=rbw)))
+            peaks.add_row(quantity(peak["frequency_hz"], "Hz", resolution=rbw),
+                          peak["power_db"], quantity(lw, "Hz", resolution=rbw))
         if not s["peaks"]:
             peaks.caption = peaks.caption or "no peak stands above the noise floor"
         tables.append(peaks)
         fsr = s["fsr_hz"]
         figures.add_dict(s, {
             "path": Path(s["path"]).name,
-            "fsr_hz": q(fsr, "Hz", resolution=rbw / 10, digits=6),
-            "round_trip_s": q(s["round_trip_s"], "s", digits=5),
-            "rbw_hz": q(rbw, "Hz", digits=3),
+            "fsr_hz": quantity(fsr, "Hz", resolution=rbw / 10, digits=6),
+            "round_trip_s": quantity(s["round_trip_s"], "s", digits=5),
+            "rbw_hz": quantity(rbw, "Hz", digits=3),
             "flatness": "—" if s["flatness"] is None else f"{s['flatness']:.3g}"})
         notes += [f"{Path(s['path']).name} {s['channel']}: {key}: {why}"
                   for key, why in (s.get("notes") or {}).items() if key != "peaks"]

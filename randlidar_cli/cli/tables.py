@@ -28,7 +28,13 @@ from typing import Any
 
 import click
 
-from randlidar_cli.report.numbers import unit_of, value_text
+from randlidar_cli.report.numbers import (
+    prefix_for,
+    quantity_text,
+    shown_magnitude,
+    unit_of,
+    value_text,
+)
 
 #: Width of tables written to a file or pipe (no terminal to fit), in columns.
 PIPE_WIDTH = 100
@@ -54,10 +60,59 @@ class Column:
 
 @dataclass(frozen=True)
 class Cell:
-    """A value (SI, as in ``--json``) with the text a person reads for it."""
+    """A value (SI, as in ``--json``) with the text a person reads for it.
+
+    ``quantity`` (the keywords of :func:`~randlidar_cli.report.numbers.quantity_text`,
+    ``unit`` among them) marks a measured value: a column of them is written with one
+    SI prefix when it is shown (:func:`quantity`).
+    """
 
     value: Any
     text: str
+    quantity: dict | None = None
+
+
+def quantity(value: Any, unit: str, **options: Any) -> Cell:
+    """A cell of a measured value in ``unit`` (SI), written by
+    :func:`~randlidar_cli.report.numbers.quantity_text` with ``options``
+    (``uncertainty``, ``resolution``, ``digits``, ``zeros``); the column shares one
+    prefix: ``799.9 ps`` beside ``1.2 ns`` is shown as ``0.7999 ns``."""
+    spec = {"unit": unit, **options}
+    return Cell(value, quantity_text(value, **spec), spec)
+
+
+def _number(value: Any) -> bool:
+    return (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _auto_cell(key: str, value: Any) -> Cell:
+    unit = unit_of(key)
+    if unit and unit != "dB" and _number(value):
+        return quantity(value, unit, zeros=False)
+    return Cell(value, value_text(key, value))
+
+
+def unified_rows(table: Table) -> list[list[Cell]]:
+    """The table's rows with each column of measured values (:func:`quantity` cells
+    of one unit) written with the one prefix of its largest shown value."""
+    rows = [list(row) for row in table.rows]
+    for i in range(len(table.columns)):
+        cells = [row[i] for row in rows if row[i].quantity and _number(row[i].value)]
+        units = {c.quantity["unit"] for c in cells}
+        if len(units) != 1:
+            continue
+        unit = units.pop()
+        prefix = prefix_for([shown_magnitude(
+            float(c.value), unit, **{k: v for k, v in c.quantity.items()
+                                     if k in ("uncertainty", "resolution", "digits")})
+            for c in cells], unit)
+        for row in rows:
+            c = row[i]
+            if c.quantity and c.quantity["unit"] == unit:
+                row[i] = Cell(c.value, quantity_text(c.value, **c.quantity, prefix=prefix),
+                              c.quantity)
+    return rows
 
 
 @dataclass
@@ -90,14 +145,21 @@ class Table:
         """Append a row: each cell a :class:`Cell`, or a value written by its key's unit."""
         if len(cells) != len(self.columns):
             raise ValueError(f"{len(cells)} cells for {len(self.columns)} columns")
-        self.rows.append([c if isinstance(c, Cell) else Cell(c, value_text(col.key, c))
+        self.rows.append([c if isinstance(c, Cell) else _auto_cell(col.key, c)
                           for c, col in zip(cells, self.columns, strict=True)])
 
     def add_dict(self, values: dict[str, Any], texts: dict[str, str] | None = None) -> None:
-        """Append a row from a ``--json``-like object (missing keys are null)."""
+        """Append a row from a ``--json``-like object (missing keys are null); ``texts``
+        gives a cell's text (a str) or the cell itself (:func:`quantity`)."""
         texts = texts or {}
-        self.add_row(*(Cell(values.get(c.key), texts[c.key]) if c.key in texts
-                       else values.get(c.key) for c in self.columns))
+
+        def cell(key: str) -> Any:
+            if key not in texts:
+                return values.get(key)
+            given = texts[key]
+            return given if isinstance(given, Cell) else Cell(values.get(key), given)
+
+        self.add_row(*(cell(c.key) for c in self.columns))
 
 
 def table_options(f: Callable) -> Callable:
@@ -197,7 +259,8 @@ def render_tsv(tables: Sequence[Table]) -> str:
 
 def natural_width(table: Table) -> int:
     """Columns the table needs with no cell wrapped (headings and cells on one line)."""
-    widths = [max([len(c.heading), *(len(row[i].text) for row in table.rows)])
+    rows = unified_rows(table)
+    widths = [max([len(c.heading), *(len(row[i].text) for row in rows)])
               for i, c in enumerate(table.columns)]
     return sum(widths) + 3 * len(widths) + 1
 
@@ -220,8 +283,9 @@ def rich_table(table: Table, width: int = PIPE_WIDTH):
 
     parts: list = [Text(table.title, style="bold")] if table.title else []
     numbers = sum(c.justify == "right" for c in table.columns)
-    if natural_width(table) > width and numbers >= 3 and table.rows:
-        for n, row in enumerate(table.rows):
+    rows = unified_rows(table)
+    if natural_width(table) > width and numbers >= 3 and rows:
+        for n, row in enumerate(rows):
             head = ", ".join(c.text for c, col in zip(row, table.columns, strict=True)
                              if col.justify == "left") or f"row {n + 1}"
             out = new()
@@ -235,7 +299,7 @@ def rich_table(table: Table, width: int = PIPE_WIDTH):
         out = new()
         for col in table.columns:
             out.add_column(col.heading, justify=col.justify, overflow="fold")
-        for row in table.rows:
+        for row in rows:
             out.add_row(*(c.text for c in row))
         parts.append(out)
     if table.caption:
@@ -268,6 +332,6 @@ def warn(message: str) -> None:
     click.echo(f"randlidar: warning: {as_options(message)}", err=True)
 
 
-__all__ = ["PIPE_WIDTH", "Cell", "Column", "Table", "console", "plain", "render_tsv",
-           "rich_table", "show", "table_options", "tsv_field", "tsv_mode", "unit_of",
-           "warn", "width"]
+__all__ = ["PIPE_WIDTH", "Cell", "Column", "Table", "console", "plain", "quantity",
+           "render_tsv", "rich_table", "show", "table_options", "tsv_field", "tsv_mode", "unit_of",
+           "unified_rows", "warn", "width"]

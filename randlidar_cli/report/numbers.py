@@ -1,8 +1,11 @@
 """Numbers written for people: in the unit their key names, to the precision they have.
 
-:func:`quantity_text` is the one place a measured value becomes text: with an SI
-prefix, and rounded to what its uncertainty (a distance's precision) or its resolution
-(a frequency's RBW) supports.  :func:`value_text` writes a summary value by its key's
+:func:`quantity_text` is the one place a measured value becomes text: with the SI
+prefix that puts it in 1-999 (never an exponent beside a prefix), rounded to what its
+uncertainty (a distance's precision) or its resolution (a frequency's RBW) supports.
+:func:`column_texts` writes a column of values with one prefix (all in ps, or all in
+ns); :func:`prefix_for` and :func:`axis_scale` choose that prefix for a table's column
+or a figure's axis.  :func:`value_text` writes a summary value by its key's
 unit suffix; tables (:mod:`randlidar_cli.cli.tables`) and reports use both.
 """
 
@@ -14,23 +17,88 @@ from typing import Any
 from randlidar_cli.units import DISPLAY_PREFIXES as _PREFIXES
 from randlidar_cli.units import unit_of_key as unit_of
 
+#: Significant digits of an uncertainty (a precision, a 1σ error) when it is printed.
+UNCERTAINTY_DIGITS = 2
+_PREFIXABLE = ("s", "m", "Hz", "V", "W", "A", "Sa/s", "S/s")
+
 
 def _scale(magnitude: float, unit: str) -> tuple[float, str]:
-    """Prefix for a magnitude; distances use km only from 10 km, and mm/cm as labs do."""
-    if unit in ("dB", ""):
+    """The prefix that puts a magnitude in 1-999 (dB and bare numbers take none)."""
+    if unit not in _PREFIXABLE or magnitude == 0 or not math.isfinite(magnitude):
         return 1.0, ""
     for scale, prefix in _PREFIXES:
-        if magnitude >= scale * 0.9995:
-            if unit == "m" and scale > 1.0 and magnitude < 1e4:
-                return 1.0, ""
+        if magnitude >= scale * (1 - 1e-9):   # the magnitude as shown, rounded
             return scale, prefix
     return _PREFIXES[-1]
 
 
+def _prefix_scale(prefix: str) -> float:
+    for scale, p in _PREFIXES:
+        if p == prefix:
+            return scale
+    raise ValueError(f"unknown SI prefix {prefix!r}")
+
+
+def _rounded(value: float, digits: int) -> float:
+    """``value`` to ``digits`` significant digits."""
+    return float(f"{value:.{max(1, digits) - 1}e}") if value else 0.0
+
+
+def _step(uncertainty: float | None, resolution: float | None) -> float | None:
+    """The decimal step a value is rounded to: the second significant digit of its
+    uncertainty, else the decade of its resolution; ``None`` without either."""
+    if uncertainty is not None and math.isfinite(uncertainty) and uncertainty > 0:
+        return 10.0 ** (math.floor(math.log10(uncertainty)) - 1)
+    if resolution is not None and math.isfinite(resolution) and resolution > 0:
+        return 10.0 ** math.floor(math.log10(resolution))
+    return None
+
+
+def shown_magnitude(value: float, unit: str, *, uncertainty: float | None = None,
+                     resolution: float | None = None, digits: int = 4) -> float:
+    """The magnitude that chooses a value's prefix (:func:`prefix_for` of these for a
+    column): the value as it will be rounded, or its uncertainty/resolution when that
+    is larger."""
+    step = _step(uncertainty, resolution)
+    if step is None:
+        return abs(_rounded(value, digits))
+    spread = [x for x in (uncertainty, resolution)
+              if x is not None and math.isfinite(x) and x > 0]
+    return max([abs(round(value / step) * step), *spread])
+
+
+def prefix_for(values, unit: str, *, digits: int = 4) -> str:
+    """The one SI prefix for a column or an axis of values in ``unit``: the one that
+    puts the largest magnitude in 1-999 (``""`` for dB, bare numbers, no finite value).
+
+    >>> prefix_for([199.9e-12, 1.9998e-9], "s")
+    'n'
+    """
+    magnitudes = [abs(_rounded(float(v), digits)) for v in values
+                  if v is not None and not isinstance(v, bool) and math.isfinite(float(v))]
+    magnitudes = [m for m in magnitudes if m > 0]
+    return _scale(max(magnitudes), unit)[1] if magnitudes else ""
+
+
+def axis_scale(values, unit: str) -> tuple[float, str]:
+    """``(scale, prefixed unit)`` for a figure's axis: divide SI values by ``scale``
+    (the prefix of :func:`prefix_for`, the same rule as the tables').
+
+    >>> axis_scale([0.0, 2.5e-4], "m")
+    (1e-06, 'µm')
+    """
+    prefix = prefix_for(values, unit)
+    return _prefix_scale(prefix), f"{prefix}{unit}"
+
+
 def quantity_text(value: float | None, unit: str, *, uncertainty: float | None = None,
                   resolution: float | None = None, digits: int = 4,
-                  plus_minus: bool = False, zeros: bool = True) -> str:
-    """A measured value for a person, to the precision it has.
+                  plus_minus: bool = False, zeros: bool = True,
+                  prefix: str | None = None) -> str:
+    """A measured value for a person, to the precision it has, never with an exponent.
+
+    The SI prefix is the one that puts the shown value in 1-999 (``prefix`` imposes
+    one, for a column or an axis in one unit: :func:`prefix_for`).
 
     Parameters
     ----------
@@ -46,46 +114,88 @@ def quantity_text(value: float | None, unit: str, *, uncertainty: float | None =
         Resolution of the measurement (e.g. a frequency's RBW): rounded to the decade of
         the resolution (``981.63 Hz`` at a 500 Hz RBW -> ``"1.0 kHz"``).
     digits : int
-        Significant digits when neither is given.
+        Significant digits when neither is given (an uncertainty itself:
+        :data:`UNCERTAINTY_DIGITS`, ``3.2e-4 m`` -> ``"320 µm"``).
     plus_minus : bool
         Append ``± uncertainty`` (same prefix and decimals).
     zeros : bool
         Keep trailing zeros of the ``digits`` significant digits (``"300.0 mm"``);
         ``False`` drops them (``"300 mm"``), for values whose digits say nothing.
+    prefix : str, optional
+        The SI prefix to write the value with (``"n"``, ``"µ"``, ``""``); default: the
+        value's own.
 
     Examples
     --------
     >>> quantity_text(0.30003568, "m", uncertainty=35.68e-6, plus_minus=True)
     '300.036 ± 0.036 mm'
+    >>> quantity_text(3.2e-4, "m", digits=2)
+    '320 µm'
+    >>> quantity_text(199.9e-12, "s", prefix="n")
+    '0.1999 ns'
     """
-    if value is None or not math.isfinite(float(value)):
+    if value is None or isinstance(value, bool) or not math.isfinite(float(value)):
         return "—"
     value = float(value)
-    good = [x for x in (uncertainty, resolution) if x is not None and math.isfinite(x) and x > 0]
-    step = None
-    if uncertainty is not None and uncertainty in good:
-        step = 10.0 ** (math.floor(math.log10(uncertainty)) - 1)
-    elif resolution is not None and resolution in good:
-        step = 10.0 ** math.floor(math.log10(resolution))
-    if step is not None:
-        value = round(value / step) * step
-    magnitude = max([abs(value), *good]) if step is not None else abs(value)
-    if magnitude == 0:
-        return f"0 {unit}".strip()
-    scale, prefix = _scale(magnitude, unit)
-    sep = " " if unit else ""
-    if step is None:
-        text = f"{value / scale:#.{digits}g}".rstrip(".")
-        if "e" in text or not zeros:
-            text = f"{value / scale:.{digits}g}"
+    step = _step(uncertainty, resolution)
+    magnitude = shown_magnitude(value, unit, uncertainty=uncertainty,
+                                 resolution=resolution, digits=digits)
+    if prefix is not None and unit in _PREFIXABLE:
+        scale = _prefix_scale(prefix)
     else:
+        scale, prefix = _scale(magnitude, unit)
+    sep = " " if unit else ""
+    if value == 0 and step is None:
+        return f"0{sep}{prefix}{unit}"
+    if step is None:
+        shown = _rounded(value, digits) / scale
+        lead = math.floor(math.log10(abs(shown)) + 1e-9) if shown else 0
+        decimals = max(0, digits - 1 - lead)
+        text = f"{shown:.{decimals}f}"
+        if not zeros and "." in text:
+            text = text.rstrip("0").rstrip(".")
+    else:
+        value = round(value / step) * step
         decimals = max(0, -math.floor(math.log10(step / scale) + 1e-9))
         text = f"{round(value / scale, decimals):.{decimals}f}"
-        if plus_minus and uncertainty in good:
+        if plus_minus and uncertainty is not None and math.isfinite(uncertainty):
             text += f" ± {uncertainty / scale:.{decimals}f}"
-    if text in ("-0", "-0.0") or text.startswith("-0.") and float(text.split()[0]) == 0:
+    number = text.split()[0]
+    if number.startswith("-") and float(number) == 0:
         text = text[1:]
     return f"{text}{sep}{prefix}{unit}".rstrip()
+
+
+def column_texts(values, unit: str, *, uncertainties=None, resolution: float | None = None,
+                 digits: int = 4, zeros: bool = True) -> list[str]:
+    """The texts of a column of values in one unit: every value with the same prefix.
+
+    Parameters
+    ----------
+    values : sequence of float or None
+        SI values (``None``/NaN give ``"—"``).
+    unit : str
+        SI unit symbol.
+    uncertainties : sequence of float or None, optional
+        Each value's uncertainty (see :func:`quantity_text`).
+    resolution, digits, zeros
+        As for :func:`quantity_text`.
+
+    Examples
+    --------
+    >>> column_texts([799.9e-12, 0.9999e-9], "s")
+    ['0.7999 ns', '0.9999 ns']
+    """
+    values = list(values)
+    errs = list(uncertainties) if uncertainties is not None else [None] * len(values)
+    shown = [shown_magnitude(float(v), unit, uncertainty=e, resolution=resolution,
+                              digits=digits)
+             for v, e in zip(values, errs, strict=True)
+             if v is not None and not isinstance(v, bool) and math.isfinite(float(v))]
+    prefix = prefix_for(shown, unit, digits=digits) if shown else None
+    return [quantity_text(v, unit, uncertainty=e, resolution=resolution, digits=digits,
+                          zeros=zeros, prefix=prefix)
+            for v, e in zip(values, errs, strict=True)]
 
 
 def value_text(key: str, value: Any) -> str:
@@ -178,8 +288,8 @@ def precise_text(key: str, value: Any, context: dict[str, Any]) -> str:
     if key == "power_db" and context.get("power_db_reference") and math.isfinite(value):
         # a PSD level: dB of a density, with its reference (1 V²/Hz for volts)
         return f"{value:.2f} dB re {str(context['power_db_reference']).replace('^2', '²')}"
-    if key == "precision_m":
-        return quantity_text(value, "m", digits=2)
+    if key in ("precision_m", "hwhm_err_m", "median_precision_m"):
+        return quantity_text(value, "m", digits=UNCERTAINTY_DIGITS)
     if key == "fsr_hz":
         return quantity_text(value, "Hz", digits=6)
     if unit and unit != "dB":
