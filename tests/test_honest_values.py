@@ -106,7 +106,7 @@ def test_simulated_target_beyond_the_record_warns(tmp_path):
                                    "--distance", "1km", "--duration", "1us"])
     assert run.exit_code == 0, run.output
     warnings = [line for line in run.stderr.splitlines() if "warning" in line]
-    assert len(warnings) == 1 and "--distance 1000 m" in warnings[0]
+    assert len(warnings) == 1 and "--distance 1 km" in warnings[0]   # 1-999 (issue 23)
     assert "--duration" in warnings[0]
     quiet = CliRunner().invoke(cli, ["simulate", "single", "-o", str(tmp_path / "t"),
                                      "--distance", "30cm", "--duration", "1us"])
