@@ -19,9 +19,37 @@ everywhere inside.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:  # what type checkers see of the lazy names below (mypy, IDEs)
+    from randlidar_cli.api._base import AnalysisResult as AnalysisResult
+    from randlidar_cli.api.autocorr import autocorrelation as autocorrelation
+    from randlidar_cli.api.crosstalk import crosstalk as crosstalk
+    from randlidar_cli.api.image import ImageAnalysis as ImageAnalysis
+    from randlidar_cli.api.image import image as image
+    from randlidar_cli.api.interference import interference as interference
+    from randlidar_cli.api.options import Calibration as Calibration
+    from randlidar_cli.api.options import RangingOptions as RangingOptions
+    from randlidar_cli.api.ranging import calibrate as calibrate
+    from randlidar_cli.api.ranging import range_pair as range_pair
+    from randlidar_cli.api.simulate import Simulation as Simulation
+    from randlidar_cli.api.simulate import simulate as simulate
+    from randlidar_cli.api.spatial import spatial as spatial
+    from randlidar_cli.api.spectrum import spectrum as spectrum
+    from randlidar_cli.api.sweep import sweep as sweep
+    from randlidar_cli.io import read as read
+    from randlidar_cli.io import write as write
+    from randlidar_cli.io.layout import Layout as Layout
+    from randlidar_cli.io.layout import read_layout as read_layout
+    from randlidar_cli.results import Curve as Curve
+    from randlidar_cli.results import StoredResult as StoredResult
+    from randlidar_cli.results import load as load_results  # noqa: F401
+    from randlidar_cli.units import parse_quantity as quantity  # noqa: F401
+    from randlidar_cli.waveform import Capture as Capture
+    from randlidar_cli.waveform import Instrument as Instrument
+    from randlidar_cli.waveform import Waveform as Waveform
 
 #: Public name -> (module, attribute), imported on first access.
 _PUBLIC: dict[str, tuple[str, str]] = {

@@ -165,7 +165,7 @@ def auto_pairs(labels: list[str]) -> list[tuple[str, str]]:
     return []
 
 
-def with_context(path: str | Path | None, label: str, exc: Exception) -> str:
+def with_context(path: str | Path | None, label: str, exc: Exception | str) -> str:
     """A one-line message naming the file (when known) and the channel."""
     message = str(exc)
     if not message.startswith(f"{label}:"):

@@ -121,7 +121,7 @@ def crosstalk(capture: Capture | None = None, pairs: Sequence[Pair] | None = Non
                "diagonal_min": res.diagonal_min, "off_diagonal_max": res.off_diagonal_max}
     record = Result("crosstalk", summary,
                     {"max_correlation": res.max_correlation, "lag_s": Curve(res.lag_s, "s")},
-                    {}, {"gate_s": list(res.gate_s), "window_s": window,
+                    {}, {"gate_s": list(res.gate_s or ()), "window_s": window,
                          "resample": resample},
                     sources(*records), instruments(*records))
     return AnalysisResult(record, res, call_text(

@@ -98,16 +98,17 @@ def interference(*, modes: int | None = None, groups: int | None = None,
              "mixed": None if mixed is None else tuple(int(m) for m in mixed),
              "fit_min_mixed": fit_min_mixed, "repeats": repeats, "seed": seed, "w0_m": w0,
              "fsr_hz": fsr}
-    params = {k: v for k, v in given.items() if v is not None}
+    params: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     if max_lag is not _UNSET:
         params["max_lag_s"] = max_lag
     times = (t_min, t_max, t_points)
     if any(v is not None for v in times):
-        t_min, t_max, t_points = (d if v is None else v
-                                  for v, d in zip(times, (T_MIN, T_MAX, T_POINTS), strict=True))
-        if t_max <= t_min:
-            raise OptionError(f"t_max={_q(t_max, 's')} must exceed t_min={_q(t_min, 's')}")
-        params["windows_s"] = tuple(float(t) for t in np.geomspace(t_min, t_max, t_points))
+        lo = T_MIN if t_min is None else float(t_min)
+        hi = T_MAX if t_max is None else float(t_max)
+        points = T_POINTS if t_points is None else int(t_points)
+        if hi <= lo:
+            raise OptionError(f"t_max={_q(hi, 's')} must exceed t_min={_q(lo, 's')}")
+        params["windows_s"] = tuple(float(t) for t in np.geomspace(lo, hi, points))
     try:
         study_params = StudyParams(**params)
         study_params.check()
@@ -127,7 +128,7 @@ def interference(*, modes: int | None = None, groups: int | None = None,
                    "interference_sem": study["interference_vs_snr_sem"]},
     }
     record = Result("interference", summary, {}, tables, study_params.as_dict(), [])
-    call = {k: v for k, v in dict(
+    call: dict[str, Any] = {k: v for k, v in dict(
         modes=modes, groups=groups, channels=channels, radius=radius, dt=dt,
         realisations=realisations, window=window, t_min=t_min, t_max=t_max,
         t_points=t_points, snr=snr, mixed=mixed, fit_min_mixed=fit_min_mixed,

@@ -97,10 +97,10 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
                         max_targets=max_targets, **opts)
     summary = {"signal": name_of(signal), "reference": name_of(reference), **res.summary()}
     step = float(res.lags_s[1] - res.lags_s[0]) if len(res.lags_s) > 1 else signal.dt
-    curves = {"correlation": Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
-                                   step),
-              "trace_reference": trace_excerpt(reference),
-              "trace_signal": trace_excerpt(signal)}
+    curves: dict[str, Any] = {"correlation": Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
+                                                   step),
+                              "trace_reference": trace_excerpt(reference),
+                              "trace_signal": trace_excerpt(signal)}
     cal_file = None if calibration is None or calibration.source is None \
         else str(calibration.source)
     parameters = {**opts, "offset_s": tau0, "truth_m": truth, "calibrate": cal_file,

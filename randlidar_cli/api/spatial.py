@@ -20,12 +20,13 @@ def noise_variance(noise: str | Path | Capture | Waveform, label: str) -> tuple[
 
     if isinstance(noise, str | Path):
         noise = io.read(noise)
+    source: Path | None
     if isinstance(noise, Capture):
         source = noise.path
-        noise = checked(noise, [noise_record(noise, label).label])[0]
+        record: Waveform = checked(noise, [noise_record(noise, label).label])[0]
     else:
-        source = noise.source
-    return variance(noise.samples), source
+        source, record = noise.source, noise
+    return variance(record.samples), source
 
 
 def spatial(manifest: str | Path, *, fixed: str = "Channel 1", scanned: str = "Channel 2",
