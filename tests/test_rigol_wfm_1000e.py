@@ -398,13 +398,16 @@ def test_converts_exactly(tmp_path, suffix):
 
 
 def test_dho_wfm_is_recognised_and_refused_naming_the_bin_export(tmp_path):
+    """A DHO block chain without the fields of the verified DHO1074 file (its channel
+    block holds zeros) is refused, pointing at the .bin export (test_rigol_dho_wfm.py
+    reads the real file)."""
     path = tmp_path / "DHO824.wfm"
     path.write_bytes(dho_wfm())
     assert rio.probe(path) is rigol_dho_wfm
     with pytest.raises(FormatError, match="save the waveform as .bin on the scope") as info:
         rio.read(path)
     assert "\n" not in str(info.value)
-    assert "rigol-dho-wfm" not in rio.names()  # never a capture's format
+    assert "rigol-dho-wfm" in rio.names()
     junk = tmp_path / "junk.wfm"  # the magic alone is not enough
     junk.write_bytes(b"\x02\x00\x00\x00" + bytes(range(200)))
     with pytest.raises(FormatError, match="not a supported capture format"):
