@@ -121,3 +121,26 @@ def png_size():
         return struct.unpack(">II", data[16:24])
 
     return size
+
+
+@pytest.fixture(scope="session")
+def run_main():
+    """``run_main(*args)``: ``randlidar_cli.cli.main`` in this process, as the console
+    script runs it (one-line errors, exit statuses), its streams captured.
+
+    Returns ``(exit status, stdout bytes, stderr text)``.
+    """
+    from click.testing import CliRunner
+
+    from randlidar_cli.cli import main
+
+    def run(*args):
+        with CliRunner().isolation() as (out, err, _):
+            try:
+                main([str(a) for a in args])
+                code = 0
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else 1
+            return code, out.getvalue(), err.getvalue().decode()
+
+    return run

@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "interference": ("interference", "Numerical study of cross-channel interference."),
     "results": ("results", "List what a results file holds."),
     "report": ("report", "HTML or Markdown report with figures from a results file."),
+    "watch": ("watch", "Run a command on each capture as it lands in a directory."),
+    "acquire": ("acquire", "Read waveforms from a Keysight Infiniium/UXR over the LAN."),
 }
 
 
