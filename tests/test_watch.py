@@ -108,9 +108,16 @@ def test_old_empty_renamed_and_rewritten_files(tmp_path):
     empty.touch()
     moved.write_bytes(b"y")
     for p in (old, empty):
-        tracker.found(p)
+        tracker.found(p, existing=True)
     tracker.moved_in(moved)
     assert tracker.due() == [old, moved]  # settled long ago, renamed in; empty never
+    skewed = tmp_path / "skewed.h5"  # appears now, with a time stamp of long ago
+    skewed.write_bytes(b"z")
+    os.utime(skewed, (time.time() - 600, time.time() - 600))
+    tracker.found(skewed)
+    assert tracker.due() == []
+    clock.now += 1.0
+    assert tracker.due() == [skewed]
     clock.now += 10
     assert tracker.due() == []
     tracker.renamed(moved, tmp_path / "m2.h5")  # the same capture under a new name

@@ -11,7 +11,8 @@ answers which files are complete now, each once, in the order they were complete
   writer pauses;
 * otherwise (a file found when the watch starts, a network share polled without events,
   a hard link): complete once its size and modification time have not changed for
-  ``settle`` seconds (a file last modified longer ago than that counts as settled).
+  ``settle`` seconds (a file found at the start last modified longer ago than that
+  counts as settled).
 
 An empty file is never complete (``touch`` before the writer starts).  A file that
 changes after it was delivered (written again in place, or replaced) becomes pending
@@ -72,15 +73,18 @@ class Tracker:
         self.delivered: dict[Path, Identity] = {}
 
     # ------------------------------------------------------------ what the watcher saw
-    def found(self, path: Path) -> None:
-        """A file is there (listed at the start, created, or changed as polling saw it)."""
+    def found(self, path: Path, existing: bool = False) -> None:
+        """A file is there (``existing``: listed at the start; else created, or changed as
+        polling saw it).  An existing file last modified at least ``settle`` ago counts
+        as settled; a new one waits ``settle`` whatever its time stamp says (a share's
+        clock may be behind ours)."""
         path = Path(path)
         now_id = identity(path)
         if now_id is None or self.delivered.get(path) == now_id:
             return
         entry = self.pending.get(path)
         if entry is None:
-            age = self.wall() - now_id[1] / 1e9  # old enough: settled already
+            age = self.wall() - now_id[1] / 1e9 if existing else 0.0
             self.pending[path] = _Pending(now_id, self.clock() - max(0.0, min(age,
                                                                               self.settle)))
         elif entry.seen != now_id:

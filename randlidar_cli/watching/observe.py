@@ -219,7 +219,7 @@ def captures(directory: str | Path, *, selection: Selection = Selection(),
             if new_only:  # as if delivered: read only once written again
                 tracker.skip(path)
             else:
-                tracker.found(path)
+                tracker.found(path, existing=True)
         if on_start is not None:
             on_start("polling (--poll)" if poll else f"polling ({shared} share)" if polled
                      else "events")
