@@ -3,13 +3,15 @@
 A ``randlidar watch DIR range --window 200ns --json`` runs as its own process, as in the
 lab; this script plays the scope:
 
-* **Latency.**  A 100 MB capture (a Keysight ``.bin``: S1 and R1, 25 M int16 samples
-  each, 195 us at 128 GS/s) lands in DIR three times each way: renamed in (an atomic
-  writer such as ``acquire``) and written in place (1 MB writes, then close).  The
-  latency is the time from the rename (or the close) returning to the JSON line reaching
-  this process.  The analysis's own time is that of ``randlidar range`` on the same file
-  in a process that is already running (imports done), median of 3; the watch's part
-  is the difference.  Goal: < 1 s plus the analysis.
+* **Latency.**  A 100 MB capture (a Keysight ``.bin``: S1 and R1, 12.5 M samples each,
+  98 us at 128 GS/s, stored as float32) lands in DIR three times each way: renamed in
+  (an atomic writer such as ``acquire``) and written in place (1 MB writes, then close).
+  The latency is the time from the rename (or the close) returning to the JSON line
+  reaching this process.  First with ``info --json`` (it reads the header only, so the
+  latency is the watch's own), then with ``range --window 200ns --json``, whose own
+  time is measured by running it on the same file in a process that is already running
+  (imports done, median of 3); the watch's part is the difference.  Goal: < 1 s plus
+  the analysis.
 * **Memory.**  100 captures of 10 MB land one after the other (renamed in), each
   different, with ``-o results.h5`` (each result appended, each capture hashed for the
   restart); the watch process's resident set (``VmRSS``) after the 3rd and after the
@@ -53,8 +55,7 @@ class Watch:
 
     def __init__(self, folder: Path, *args: str) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "randlidar_cli", "watch", str(folder), "range",
-             "--window", "200ns", "--json", *args],
+            [sys.executable, "-m", "randlidar_cli", "watch", str(folder), *args],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.lines: queue.Queue = queue.Queue()
         self.errors: list[str] = []
@@ -76,7 +77,7 @@ class Watch:
     def result(self, timeout: float = 300.0) -> float:
         """When the next JSON line arrived (perf_counter)."""
         when, line = self.lines.get(timeout=timeout)
-        if '"distance_m"' not in line:
+        if not line.startswith("{"):
             raise RuntimeError(f"unexpected output: {line[:200]} {''.join(self.errors)}")
         return when
 
@@ -111,8 +112,12 @@ def land_in_place(source: Path, target: Path) -> float:
     return time.perf_counter()
 
 
-def analysis_time(path: Path) -> float:
-    """``randlidar range`` on ``path`` in this (warm) process, median of 3, seconds."""
+RANGE = ("range", "--window", "200ns", "--json")
+INFO = ("info", "--json")
+
+
+def analysis_time(path: Path, command: tuple[str, ...]) -> float:
+    """The command on ``path`` in this (warm) process, median of 3, seconds."""
     from click.testing import CliRunner
 
     from randlidar_cli.cli import cli
@@ -120,20 +125,20 @@ def analysis_time(path: Path) -> float:
     times = []
     for _ in range(4):
         start = time.perf_counter()
-        result = CliRunner().invoke(cli, ["range", str(path), "--window", "200ns", "--json"])
+        result = CliRunner().invoke(cli, [command[0], str(path), *command[1:]])
         times.append(time.perf_counter() - start)
         assert result.exit_code == 0, result.output
     return statistics.median(times[1:])
 
 
-def latency(base: Path) -> None:
+def latency(base: Path, command: tuple[str, ...]) -> None:
     size = base.stat().st_size / 1e6
-    analysis = analysis_time(base)
-    print(f"analysis alone (range --window 200ns, {size:.0f} MB, warm process): "
-          f"{analysis:.2f} s")
+    analysis = analysis_time(base, command)
+    print(f"{' '.join(command)} alone on the {size:.0f} MB capture (warm process): "
+          f"{analysis:.3f} s")
     with tempfile.TemporaryDirectory(dir=base.parent) as tmp:
         folder = Path(tmp)
-        watch = Watch(folder)
+        watch = Watch(folder, *command)
         try:
             for how, land in (("renamed in", land_renamed), ("written in place", land_in_place)):
                 seen = []
@@ -143,7 +148,7 @@ def latency(base: Path) -> None:
                     seen.append(watch.result() - done)
                     target.unlink()
                 parts = ", ".join(f"{s:.2f}" for s in seen)
-                print(f"{how}: completion -> result {parts} s (median "
+                print(f"  {how}: completion -> result {parts} s (median "
                       f"{statistics.median(seen):.2f} s); the watch's part "
                       f"{statistics.median(seen) - analysis:+.2f} s (goal < 1 s)")
         finally:
@@ -151,13 +156,13 @@ def latency(base: Path) -> None:
 
 
 def memory(folder: Path) -> None:
-    sources = [write_capture(folder / f"src{k}.bin", 1_250_000 * 2, seed=100 + k)
+    sources = [write_capture(folder / f"src{k}.bin", 1_250_000, seed=100 + k)
                for k in range(4)]
     size = sources[0].stat().st_size / 1e6
     landing = folder / "landing"
     landing.mkdir()
     store = folder / "results.h5"
-    watch = Watch(landing, "-o", str(store))
+    watch = Watch(landing, *RANGE, "-o", str(store))
     rss = {}
     try:
         for k in range(100):
@@ -178,8 +183,9 @@ def memory(folder: Path) -> None:
 def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench-watch-") as tmp:
         folder = Path(tmp)
-        base = write_capture(folder / "base.bin", 25_000_000, seed=1)
-        latency(base)
+        base = write_capture(folder / "base.bin", 12_500_000, seed=1)
+        for command in (INFO, RANGE):
+            latency(base, command)
         base.unlink()
         memory(folder)
     return 0

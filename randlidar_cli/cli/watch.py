@@ -65,6 +65,7 @@ def command(ctx, directory, command_name, args, patterns, new_only, count, timeo
 
     from randlidar_cli.cli.errors import error_line
     from randlidar_cli.watching import DEFAULT_PATTERNS, Selection, captures
+    from randlidar_cli.watching.memory import release
 
     inner, output = _prepared(ctx, command_name, args)
     ignore = frozenset({Path(output).resolve()}) if output else frozenset()
@@ -86,6 +87,7 @@ def command(ctx, directory, command_name, args, patterns, new_only, count, timeo
                            "already: skipped", err=True)
                 continue
             status = run_one(inner, ctx.find_root(), str(path), args, error_line)
+            release()  # what the analysis freed goes back: RSS stays flat
             done += 1
             failed += status != 0
             if status == 0 and digest is not None:
