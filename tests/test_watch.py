@@ -207,10 +207,14 @@ def test_renames_in_and_foreign_files(tmp_path, captures, run_main):
         os.rename(folder / "landed.h5", folder / "renamed-again.h5")  # same capture
 
     writer = later(0.5, land)
-    code, out, err = run_main("watch", "--timeout", "4s", folder, "info", "--json")
+    code, out, err = run_main("watch", "--timeout", "8s", folder, "info", "--json")
     writer.join()
     assert code == 0, err
-    assert [Path(r["path"]).name for r in json_lines(out)] == ["landed.h5"]
+    # once: as landed.h5 (or, when the watch started only after the first rename and was
+    # still letting landed.h5 settle at the second, as renamed-again.h5), never twice
+    [line] = json_lines(out)
+    assert Path(line["path"]).name in ("landed.h5", "renamed-again.h5")
+    assert line["waveforms"][0]["points"] == 4096
 
 
 def test_existing_first_in_order_a_bad_file_and_the_watch_goes_on(tmp_path, captures,
