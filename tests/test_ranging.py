@@ -62,7 +62,7 @@ def test_distances_7_to_66_cm_within_2_mm_at_10_db(distance, tmp_path):
                         "mean_psl_db", "psl_averaged_db", "candidate_lag_s",
                         "candidate_distance_m", "candidate_psl_db", "fwhm_s", "resolution_m",
                         "targets", "windows", "detected_windows", "precision_m",
-                        "detection_probability", "correlation_band_hz"}
+                        "detection_probability", "correlation_band_hz", "revivals"}
     assert got["distance_m"] == pytest.approx(distance, abs=2e-3)
     assert got["detected"] and got["mean_psl_db"] > 3
     assert got["psl_averaged_db"] == pytest.approx(got["mean_psl_db"])   # one window

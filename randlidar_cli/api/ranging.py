@@ -54,8 +54,8 @@ def calibrate(signal: Waveform, reference: Waveform, at: float,
 
 
 def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | None = None,
-               *, truth: float | None = None, max_targets: int = 8, **keywords: Any
-               ) -> AnalysisResult:
+               *, truth: float | None = None, max_targets: int = 8,
+               round_trip: float | None = None, **keywords: Any) -> AnalysisResult:
     """Distance of the echo ``signal`` behind ``reference`` by cross-correlation.
 
     What ``randlidar range`` computes for one pair.  Positive lag: the signal arrives
@@ -74,6 +74,11 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
         True distance, for the detection probability.
     max_targets : int
         At most this many targets.
+    round_trip : float, seconds, optional
+        Cavity round-trip time ``1 / FSR`` (e.g. 2.67e-9): the summary's ``revivals``
+        lists the targets a whole number of round trips from a stronger one
+        (:func:`randlidar_cli.analysis.revivals.revivals`: perhaps the laser's correlation
+        revival, not a target); ``None`` (default): ``revivals`` is null, not checked.
     **keywords
         Fields of :class:`RangingOptions` replacing those of ``options``, by the names of
         the command's options: ``window=200e-9``, ``min_distance=0.1``,
@@ -95,7 +100,8 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
     tau0, calibration = ranging.tau0, ranging.calibration
     res = range_records(signal, reference, offset_s=tau0, truth_m=truth,
                         max_targets=max_targets, **opts)
-    summary = {"signal": name_of(signal), "reference": name_of(reference), **res.summary()}
+    summary = {"signal": name_of(signal), "reference": name_of(reference), **res.summary(),
+               "revivals": revival_summary(res.targets, round_trip)}
     step = float(res.lags_s[1] - res.lags_s[0]) if len(res.lags_s) > 1 else signal.dt
     curves: dict[str, Any] = {"correlation": Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
                                                    step),
@@ -103,7 +109,8 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
                               "trace_signal": trace_excerpt(signal)}
     cal_file = None if calibration is None or calibration.source is None \
         else str(calibration.source)
-    parameters = {**opts, "offset_s": tau0, "truth_m": truth, "calibrate": cal_file,
+    parameters = {**opts, "offset_s": tau0, "round_trip_s": round_trip, "truth_m": truth,
+                  "calibrate": cal_file,
                   "at_m": None if calibration is None else calibration.at_m}
     record = Result("range", summary, curves, {"windows": res.window_table}, parameters,
                     sources(signal, reference, extra=[cal_file] if cal_file else []),
@@ -113,4 +120,26 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
         "range_pair", signal, reference, window=r.window, min_distance=r.min_distance,
         max_distance=r.max_distance, offset=None if calibration else r.offset,
         group_index=r.group_index, method=r.method, threshold=r.threshold, truth=truth,
-        lowpass=r.lowpass))
+        lowpass=r.lowpass, round_trip=round_trip))
+
+
+def revival_summary(targets: list, round_trip: float | None) -> dict | None:
+    """The ``revivals`` field of a range summary: ``None`` without a round trip, else
+    ``{"round_trip_s": T, "targets": [...]}`` (:class:`~randlidar_cli.analysis.revivals.
+    Revival` summaries of the targets a whole number of round trips from a stronger one).
+
+    Raises
+    ------
+    randlidar_cli.errors.OptionError
+        A round trip that is not a positive time.
+    """
+    if round_trip is None:
+        return None
+    from randlidar_cli.analysis.revivals import revivals
+    from randlidar_cli.errors import OptionError
+
+    try:
+        found = revivals(targets, float(round_trip))
+    except ValueError as exc:
+        raise OptionError(f"--round-trip: {exc}") from None
+    return {"round_trip_s": float(round_trip), "targets": [r.summary() for r in found]}

@@ -13,6 +13,7 @@ import click
 
 from randlidar_cli.cli.options import (
     METRES,
+    POSITIVE_SECONDS,
     check_gate,
     lowpass_option,  # noqa: F401  (cli/image imports it from here)
     ranging_options,
@@ -70,11 +71,19 @@ def calibration_from(calibrate: str | None, at_distance: float | None, options: 
 @click.option("--truth", type=METRES, help="True distance: detection probability around it.")
 @click.option("--targets", "max_targets", type=click.IntRange(1, 100), default=8,
               show_default=True, help="At most this many targets per pair.")
+@click.option("--round-trip", type=POSITIVE_SECONDS,
+              help="Cavity round-trip time 1/FSR (the paper's laser: 2.67ns): a target a "
+                   "whole number of round trips from a stronger one, to half the peak's "
+                   "FWHM, gets a note on stderr and is listed under 'revivals' in --json "
+                   "(the laser's correlation revives at every round trip, weakly in a "
+                   "detuned cavity: in a long average that revival can pass for a target). "
+                   "Not measured from the capture (a detuned cavity's spectrum has no comb "
+                   "to read it from) [default: not checked, 'revivals' null].")
 @result_options
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
             offset, calibrate, at_distance, group_index, method, threshold, tolerance,
-            lowpass, truth,
-            max_targets, as_json, output, force, plot, workers, scheduler):
+            lowpass, truth, max_targets, round_trip, as_json, output, force, plot, workers,
+            scheduler):
     """Distance from signal and reference traces by cross-correlation.
 
     INPUTS: SIGNAL REFERENCE files, or captures (globs welcome) with --signal/--reference,
@@ -99,13 +108,36 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     explicit_pairs(*pairing)
     calibration = calibration_from(calibrate, at_distance, options, pairing)
     task = partial(range_capture, pairing=pairing, offset=offset, truth=truth,
-                   max_targets=max_targets, calibration=calibration, options=options)
+                   max_targets=max_targets, calibration=calibration,
+                   options={**options, "round_trip": round_trip})
     outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
                             scheduler=scheduler, description="range",
                             digests=output is not None)
-    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
-         render=_render, plot=plot, draw=plotter(plot))
+    results = values(outcomes, flatten=True)
+    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
+         draw=plotter(plot))
+    for line in revival_notes(results):
+        click.echo(f"randlidar: note: {line}", err=True)
     campaign_status(outcomes, "captures")
+
+
+def revival_notes(results: list) -> list[str]:
+    """One line per target that sits a whole number of cavity round trips (``--round-trip``)
+    from a stronger target of the same pair (the summaries' ``revivals``)."""
+    from randlidar_cli.report.numbers import quantity_text as q
+
+    lines = []
+    for result in results:
+        found = result.summary.get("revivals") or {}
+        for r in found.get("targets", []):
+            k = r["round_trips"]
+            lines.append(
+                f"{result.summary['signal']}: the target at {q(r['distance_m'], 'm')} sits "
+                f"{k:+d} cavity round trip{'s' if abs(k) != 1 else ''} "
+                f"({q(k * found['round_trip_s'], 's')}) from the one at "
+                f"{q(r['of_distance_m'], 'm')}: it may be the laser's correlation revival, "
+                "not a target")
+    return lines
 
 
 def range_capture(paths: tuple[Path, ...], progress=None, *, pairing: tuple, offset: float,
