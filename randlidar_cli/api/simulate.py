@@ -7,24 +7,92 @@ from typing import Any
 
 from randlidar_cli.analysis.progress import Progress
 from randlidar_cli.api._base import AnalysisResult, call_text
+from randlidar_cli.simulator.detection import (  # noqa: F401  (the named chains, for the CLI)
+    CHAIN_SOURCES,
+    CHAINS,
+    DetectionParams,
+)
+from randlidar_cli.simulator.laser import (  # noqa: F401  (the named lasers, for the CLI)
+    LASER_SOURCES,
+    LASERS,
+    LaserParams,
+)
+
+#: ``simulate`` option -> :class:`~randlidar_cli.simulator.laser.LaserParams` field: the
+#: options a named laser (``laser=``, :data:`~randlidar_cli.simulator.laser.LASERS`) sets.
+LASER_OPTIONS = {"modes": "modes", "groups": "groups", "fsr": "fsr_hz",
+                 "gain_bandwidth": "gain_bandwidth_hz", "wavelength": "wavelength_m",
+                 "w0": "w0_m", "mode_power_ratio": "mode_power_ratio"}
+#: ``simulate`` option -> :class:`~randlidar_cli.simulator.detection.DetectionParams`
+#: field: the options a named chain (``chain=``,
+#: :data:`~randlidar_cli.simulator.detection.CHAINS`) sets.
+CHAIN_OPTIONS = {"detector_bandwidth": "detector_bandwidth_hz",
+                 "detector_order": "detector_order",
+                 "amplifier_bandwidth": "amplifier_bandwidth_hz",
+                 "amplifier_order": "amplifier_order",
+                 "scope_bandwidth": "scope_bandwidth_hz", "power": "power_w",
+                 "responsivity": "responsivity_a_per_w", "gain": "gain_v_per_a",
+                 "bits": "bits", "full_scale": "full_scale_v", "noise_band": "noise_band"}
+
+
+def _dataclass_defaults() -> dict[str, Any]:
+    """The laser and chain options' defaults: the parameter dataclasses' own."""
+    laser, chain = LaserParams(), DetectionParams()
+    return {**{o: getattr(laser, f) for o, f in LASER_OPTIONS.items()},
+            **{o: getattr(chain, f) for o, f in CHAIN_OPTIONS.items()}}
+
 
 #: The parameters of :func:`simulate` and their defaults (SI), the ``randlidar simulate``
-#: options' own (a test holds the two equal); ``None``: chosen by the scene.
+#: options' own (a test holds the two equal); ``None``: chosen by the scene.  The laser's
+#: and the chain's come from their dataclasses; ``laser``/``chain`` name a configuration
+#: (``None``: the scene's, ``simulator.config.scene_laser``; the chain ``"paper"``) whose values
+#: replace those defaults, and any parameter given replaces the configuration's.
 DEFAULTS: dict[str, Any] = {
     "duration": None, "sample_rate": 128e9, "snr": (), "reference_snr": None,
-    "no_noise": False, "noise_band": "detector", "snr_definition": None, "distance": (),
+    "no_noise": False, "snr_definition": None, "distance": (),
     "channels": None, "position": (), "radius": 2.9, "no_isolation": False,
     "incoherent": False, "echo_overlap": None, "echoes_alone": False, "attenuation": 0.7,
-    "group_index": 1.0, "modes": 300,
-    "groups": None, "fsr": 375e6, "gain_bandwidth": None, "transverse_spread": None,
-    "wavelength": 1.064e-06, "w0": 150e-6, "magnification": 6.7,
-    "detector_bandwidth": 1.5e9, "detector_order": 3, "no_detector": False,
-    "scope_bandwidth": 20e9, "no_scope": False, "power": 0.18e-3, "responsivity": 0.8,
-    "gain": 1000.0, "no_gain": False, "bits": 10, "no_quantisation": False,
-    "full_scale": None, "ideal": False, "scan_step": 0.2e-3, "scan_extent": 0.6e-3,
-    "beam_profile": False, "noise_at_centre": False, "mode_power_ratio": 1.0,
+    "group_index": 1.0, "laser": None, "chain": None, "transverse_spread": None,
+    "magnification": 6.7, "no_detector": False, "no_amplifier": False, "no_scope": False,
+    "no_gain": False, "no_quantisation": False, "ideal": False, "scan_step": 0.2e-3,
+    "scan_extent": 0.6e-3, "beam_profile": False, "noise_at_centre": False,
     "target": "sphere", "spacing": 0.6e-3, "spot": 0.25, "crosstalk": -20.0,
+    **_dataclass_defaults(),
 }
+
+
+def configured(scene: str, params: dict[str, Any]) -> dict[str, Any]:
+    """Every parameter of :func:`simulate`: :data:`DEFAULTS`, then the named laser's and
+    chain's values, then ``params`` (the ones given), with ``laser``/``chain`` set to the
+    configurations' names (``name + option, ...`` where a given value differs).
+
+    Raises
+    ------
+    randlidar_cli.simulator.config.SimulationError
+        An unknown laser or chain name (one line listing the known ones).
+    """
+    from randlidar_cli.simulator.config import SimulationError, scene_laser
+    from randlidar_cli.simulator.detection import named_chain
+    from randlidar_cli.simulator.laser import named_laser
+
+    laser_name = params.get("laser") or scene_laser(scene)
+    chain_name = params.get("chain") or DetectionParams().configuration
+    try:
+        laser = named_laser(laser_name)
+        chain = named_chain(chain_name)
+    except KeyError as exc:
+        raise SimulationError(exc.args[0]) from None
+    preset = {**{o: getattr(laser, f) for o, f in LASER_OPTIONS.items()},
+              **{o: getattr(chain, f) for o, f in CHAIN_OPTIONS.items()}}
+    opts = {**DEFAULTS, **preset, **params}
+
+    def named(name: str, options: dict[str, str]) -> str:
+        changed = [o for o in options if o in params and params[o] != preset[o]]
+        return name + (" + " + ", ".join(changed) if changed else "")
+
+    opts["laser"] = named(laser_name, LASER_OPTIONS)
+    opts["chain"] = named(chain_name, CHAIN_OPTIONS)
+    return opts
 
 
 class Simulation(AnalysisResult):
@@ -74,10 +142,6 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
 
         snrs = _tuple(o["snr"]) or (FIG5_SNRS if scene == "fig5" else (20.0,))
     fig5 = scene == "fig5"
-    if o["groups"] is None:
-        o["groups"] = 640 if fig5 else 40
-    if o["gain_bandwidth"] is None and fig5:
-        o["gain_bandwidth"] = 100e9
     if o["snr_definition"] is None:
         o["snr_definition"] = "optical" if fig5 else "fluctuation"
     if o["duration"] is None:
@@ -87,21 +151,26 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
     detection = DetectionParams(
         detector_bandwidth_hz=None if (o["no_detector"] or ideal) else o["detector_bandwidth"],
         detector_order=o["detector_order"],
+        amplifier_bandwidth_hz=None if (o["no_amplifier"] or ideal)
+        else o["amplifier_bandwidth"],
+        amplifier_order=o["amplifier_order"],
         scope_bandwidth_hz=None if (o["no_scope"] or ideal) else o["scope_bandwidth"],
         responsivity_a_per_w=None if (o["no_gain"] or ideal) else o["responsivity"],
         gain_v_per_a=None if (o["no_gain"] or ideal) else o["gain"],
         power_w=o["power"],
         bits=None if (o["no_quantisation"] or ideal) else o["bits"],
         full_scale_v=o["full_scale"], noise_band=o["noise_band"],
-        snr_definition=o["snr_definition"])
-    if o["detector_order"] < 1:
-        raise SimulationError("--detector-order must be at least 1")
+        snr_definition=o["snr_definition"], configuration=o["chain"])
+    for order in ("detector_order", "amplifier_order"):
+        if o[order] < 1:
+            raise SimulationError(f"--{order.replace('_', '-')} must be at least 1")
     cfg = SceneConfig(
         scene=scene, seed=seed,
         laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],
                           wavelength_m=o["wavelength"], w0_m=o["w0"],
                           gain_bandwidth_hz=o["gain_bandwidth"],
-                          mode_power_ratio=o["mode_power_ratio"]),
+                          mode_power_ratio=o["mode_power_ratio"],
+                          configuration=o["laser"]),
         spread=o["transverse_spread"], detection=detection,
         sample_rate_hz=o["sample_rate"], duration_s=o["duration"], snr_db=snrs,
         reference_snr_db=None if (o["no_noise"] or ideal) else o["reference_snr"],
@@ -152,7 +221,7 @@ def simulate(scene: str, output: str | Path, *, seed: int = 0, format: str = "bi
     if unknown:
         raise DataError(f"simulate: unknown parameter(s) {', '.join(unknown)} (known: "
                         f"{', '.join(DEFAULTS)})")
-    opts = {**DEFAULTS, **params}
+    opts = configured(scene, params)
     cfg = scene_config(scene, seed, format, opts)
     out = Path(output)
     if scene == "image":

@@ -6,6 +6,15 @@ from typing import Any
 
 import click
 
+from randlidar_cli.api.simulate import (
+    CHAIN_OPTIONS,
+    CHAIN_SOURCES,
+    CHAINS,
+    DEFAULTS,
+    LASER_OPTIONS,
+    LASER_SOURCES,
+    LASERS,
+)
 from randlidar_cli.cli.options import (
     DECIBELS,
     GROUP_INDEX,
@@ -17,8 +26,44 @@ from randlidar_cli.cli.options import (
     WATTS,
     OutputPath,
 )
+from randlidar_cli.units import format_quantity
 
 SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5", "image")
+
+#: Said by every option a named configuration sets.
+FROM_LASER = " (not given: the --laser configuration's)"
+FROM_CHAIN = " (not given: the --chain configuration's)"
+
+
+#: The unit of every quantity option a named configuration sets.
+UNITS = {"fsr": "Hz", "gain_bandwidth": "Hz", "wavelength": "m", "w0": "m",
+         "detector_bandwidth": "Hz", "amplifier_bandwidth": "Hz", "scope_bandwidth": "Hz",
+         "power": "W", "full_scale": "V"}
+
+
+def value_text(key: str, value: Any) -> str:
+    """An option value as one writes it (``22GHz``, ``1596``)."""
+    if value is None:
+        return "none"
+    if key in UNITS:
+        return format_quantity(value, UNITS[key]).replace(" ", "")
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def shown(key: str) -> str:
+    """`` [default: ...]`` of an option: its :data:`DEFAULTS` value."""
+    return f" [default: {value_text(key, DEFAULTS[key])}]"
+
+
+def _named(table: dict, sources: dict, options: dict) -> str:
+    """The configurations of ``table`` for --help: name, the options each sets, sources."""
+    option_of = {field: option for option, field in options.items()}
+
+    def sets(values: dict) -> str:
+        return " ".join(f"--{option_of[k].replace('_', '-')} {value_text(option_of[k], v)}"
+                        for k, v in values.items()) or "the defaults"
+
+    return "; ".join(f"{name} ({sets(table[name])}): {sources[name]}" for name in table)
 
 
 class Position(click.ParamType):
@@ -55,9 +100,10 @@ class Position(click.ParamType):
               "[default: as --snr].")
 @click.option("--no-noise", is_flag=True, help="No detection noise.")
 @click.option("--noise-band", type=click.Choice(["detector", "scope", "white"]),
-              default="detector", show_default=True,
+              default=DEFAULTS["noise_band"], show_default=True,
               help="Spectrum of the detection noise: 'detector' shapes Gaussian noise by "
-                   "the photodetector response then the scope filter (an amplified "
+                   "the photodetector response, the amplifier's, then the scope filter (an "
+                   "amplified "
                    "detector's own noise, band-limited like the signal); 'scope' passes "
                    "white noise through the scope filter only; 'white' is white up to "
                    "the ADC's Nyquist frequency (the paper's simulation). The SNR "
@@ -95,41 +141,70 @@ class Position(click.ParamType):
               help="Echo power loss relative to the reference.")
 @click.option("--group-index", type=GROUP_INDEX, default=1.0, show_default=True,
               help="Group index of air in 2 D n_g / c.")
-@click.option("--modes", type=int, default=300, show_default=True,
-              help="Transverse modes M.")
-@click.option("--groups", type=int,
-              help="Longitudinal mode groups Q [default: 40; fig5: 640].")
-@click.option("--fsr", type=HERTZ, default="375MHz", show_default=True,
-              help="Free spectral range.")
-@click.option("--gain-bandwidth", type=HERTZ,
+@click.option("--laser", type=click.Choice(list(LASERS)),
+              help="Named laser configuration (the options below marked 'not given' take "
+                   "its values; each one given replaces its value): "
+                   + _named(LASERS, LASER_SOURCES, LASER_OPTIONS)
+                   + " [default: appendix; fig5: paper-fig2].")
+@click.option("--modes", type=int, default=DEFAULTS["modes"], show_default=True,
+              help="Transverse modes M" + FROM_LASER + ".")
+@click.option("--groups", type=int, default=DEFAULTS["groups"], show_default=True,
+              help="Longitudinal mode groups Q" + FROM_LASER + ".")
+@click.option("--fsr", type=HERTZ, default=DEFAULTS["fsr"],
+              help="Free spectral range" + FROM_LASER + "." + shown("fsr"))
+@click.option("--gain-bandwidth", type=HERTZ, default=DEFAULTS["gain_bandwidth"],
               help="FWHM of the optical spectrum: Gaussian power over the longitudinal "
-                   "groups (the paper measures 100 GHz; e.g. --groups 640 --gain-bandwidth "
-                   "100GHz) [default: every group equal; fig5: 100GHz].")
+                   "groups (the paper measures 100 GHz: --laser paper-fig2)" + FROM_LASER
+                   + " [default: none, every group equal].")
 @click.option("--transverse-spread", type=float,
               help="Transverse modes fill this fraction of an FSR [default: 1, degenerate "
                    "0.02].")
-@click.option("--wavelength", type=METRES, default="1064nm", show_default=True)
-@click.option("--w0", type=METRES, default="150um", show_default=True,
-              help="Fundamental beam radius at the output coupler.")
+@click.option("--wavelength", type=METRES, default=DEFAULTS["wavelength"],
+              help="Emission wavelength" + FROM_LASER + "." + shown("wavelength"))
+@click.option("--w0", type=METRES, default=DEFAULTS["w0"],
+              help="Fundamental beam radius at the output coupler" + FROM_LASER + "."
+                   + shown("w0"))
 @click.option("--magnification", type=float, default=6.7, show_default=True,
               help="Output-coupler to detector-plane magnification.")
-@click.option("--detector-bandwidth", type=HERTZ, default="1.5GHz", show_default=True)
-@click.option("--detector-order", type=int, default=3, show_default=True,
+@click.option("--chain", type=click.Choice(list(CHAINS)),
+              help="Named detection chain (the options below marked 'not given' take its "
+                   "values; each one given replaces its value): "
+                   + _named(CHAINS, CHAIN_SOURCES, CHAIN_OPTIONS) + " [default: paper].")
+@click.option("--detector-bandwidth", type=HERTZ, default=DEFAULTS["detector_bandwidth"],
+              help="Photodetector -3 dB bandwidth" + FROM_CHAIN + "."
+                   + shown("detector_bandwidth"))
+@click.option("--detector-order", type=int, default=DEFAULTS["detector_order"],
+              show_default=True,
               help="Butterworth order of the detector response (3 gives the paper's "
-                   "0.35 ns correlation FWHM at 1.5 GHz, Fig. 4f; 1: single pole).")
+                   "0.35 ns correlation FWHM at 1.5 GHz, Fig. 4f; 1: single pole)"
+                   + FROM_CHAIN + ".")
 @click.option("--no-detector", is_flag=True, help="No photodetector band limit.")
-@click.option("--scope-bandwidth", type=HERTZ, default="20GHz", show_default=True)
+@click.option("--amplifier-bandwidth", type=HERTZ, default=DEFAULTS["amplifier_bandwidth"],
+              help="-3 dB bandwidth of an amplifier stage between detector and scope (Fig. "
+                   "2: an LNA rated to 18 GHz, --chain paper-fig2)" + FROM_CHAIN
+                   + " [default: none, no such stage].")
+@click.option("--amplifier-order", type=int, default=DEFAULTS["amplifier_order"],
+              show_default=True,
+              help="Butterworth order of the amplifier stage" + FROM_CHAIN + ".")
+@click.option("--no-amplifier", is_flag=True, help="No amplifier stage.")
+@click.option("--scope-bandwidth", type=HERTZ, default=DEFAULTS["scope_bandwidth"],
+              help="Oscilloscope -3 dB bandwidth (4-pole Butterworth)" + FROM_CHAIN + "."
+                   + shown("scope_bandwidth"))
 @click.option("--no-scope", is_flag=True, help="No oscilloscope band limit.")
-@click.option("--power", type=WATTS, default="0.18mW", show_default=True,
-              help="Mean optical power of a reference at its detector.")
-@click.option("--responsivity", type=float, default=0.8, show_default=True, help="A/W.")
-@click.option("--gain", type=float, default=1000.0, show_default=True,
-              help="Transimpedance gain, V/A.")
+@click.option("--power", type=WATTS, default=DEFAULTS["power"],
+              help="Mean optical power of a reference at its detector" + FROM_CHAIN + "."
+                   + shown("power"))
+@click.option("--responsivity", type=float, default=DEFAULTS["responsivity"],
+              show_default=True, help="A/W" + FROM_CHAIN + ".")
+@click.option("--gain", type=float, default=DEFAULTS["gain"], show_default=True,
+              help="Transimpedance gain, V/A" + FROM_CHAIN + ".")
 @click.option("--no-gain", is_flag=True, help="Write the normalised intensity (1 V = mean).")
-@click.option("--bits", type=int, default=10, show_default=True, help="ADC resolution.")
+@click.option("--bits", type=int, default=DEFAULTS["bits"], show_default=True,
+              help="ADC resolution" + FROM_CHAIN + ".")
 @click.option("--no-quantisation", is_flag=True, help="Keep float32 samples (no ADC).")
-@click.option("--full-scale", type=VOLTS,
-              help="ADC full scale, peak to peak [default: fit the trace].")
+@click.option("--full-scale", type=VOLTS, default=DEFAULTS["full_scale"],
+              help="ADC full scale, peak to peak" + FROM_CHAIN + " [default: fit the "
+                   "trace].")
 @click.option("--ideal", is_flag=True, help="Switch off detector, scope, gain, noise, ADC.")
 @click.option("--scan-step", type=METRES, default="0.2mm", show_default=True)
 @click.option("--scan-extent", type=METRES, default="0.6mm", show_default=True,
@@ -143,10 +218,11 @@ class Position(click.ParamType):
                    "centre (a real detector's fixed noise), with the beam's mean "
                    "intensity relative to the centre: the SNR falls across the beam and "
                    "positions past its edge still get noise.")
-@click.option("--mode-power-ratio", type=float, default=1.0, show_default=True,
+@click.option("--mode-power-ratio", type=float, default=DEFAULTS["mode_power_ratio"],
+              show_default=True,
               help="Power of transverse mode (p,l) relative to the fundamental: "
                    "RATIO**(2p+|l|); 1: equal power (the appendix); the paper's 9.8 mm "
-                   "beam (Fig. 3): --modes 1596 --mode-power-ratio 0.97 --w0 175um.")
+                   "beam (Fig. 3): --laser paper-fig3" + FROM_LASER + ".")
 @click.option("--target", type=click.Choice(["sphere", "steps", "plate"]), default="sphere",
               show_default=True, help="image: a sphere before a back wall, three steps, or "
                                       "a tilted plate (randlidar_cli/simulator/image_scene.py).")
@@ -167,8 +243,13 @@ def command(scene: str, output: str, format: str, force: bool, seed: int,  # noq
 
     fig5 writes one capture per SNR step (-4..12 dB), target at 30 cm, 20 us each, the
     reference at the highest step's SNR; `randlidar sweep DIR/*.bin --window 200ns`
-    gives the three panels.  Its defaults are the paper's laser and SNR: --groups 640
-    --gain-bandwidth 100GHz --snr-definition optical (see docs/paper.md).
+    gives the three panels.  Its defaults are the paper's laser and SNR: --laser
+    paper-fig2 (640 groups, 100 GHz emission) --snr-definition optical (see
+    docs/paper.md).
+
+    --laser and --chain name the paper's configurations (each number's source in their
+    help and in docs/paper.md); truth.json records them (laser.configuration,
+    detection.configuration, with the options given apart from them).
 
     Every parameter, the seed and the true delay and distance of every channel go to
     DIR/truth.json.
@@ -185,10 +266,13 @@ def command(scene: str, output: str, format: str, force: bool, seed: int,  # noq
     if scene != "image":
         _warn_beyond_record(opts.get("distance") or (), opts.get("group_index") or 1.0,
                             opts.get("duration") or 1e-6)
+    ctx = click.get_current_context()
+    given = {k: v for k, v in opts.items()
+             if ctx.get_parameter_source(k) is not click.core.ParameterSource.DEFAULT}
     what = "traces" if scene == "image" else "captures"
     with progress_bar(f"simulate {scene}: {what}") as progress:
         truth = simulate(scene, output, seed=seed, format=format, force=force,
-                         progress=progress, **opts).truth
+                         progress=progress, **given).truth
     if scene == "image":
         on = sum(c["on_target"] for c in truth["channels"])
         sys.stdout.write(f"{output.rstrip('/')}/{truth['files']['capture']}\n")

@@ -23,6 +23,10 @@ SCENES = ("single", "parallel", "mixed", "degenerate", "detuned", "scan", "fig5"
 FIG5_SNRS = tuple(float(v) for v in range(-4, 13))
 #: fig5's capture length: 100 windows of 200 ns (the paper's 100 measurements).
 FIG5_DURATION = 20e-6
+#: The named laser (:data:`~randlidar_cli.simulator.laser.LASERS`) of a scene given
+#: none: fig5's is the paper's 100 GHz emission (Sec. III), every other scene's the
+#: appendix's (the :class:`LaserParams` default).
+SCENE_LASERS = {"fig5": "paper-fig2"}
 DEGENERATE_SPREAD = 0.02
 MAX_CHANNELS = 300
 GRID_SPACING_M = 0.6e-3
@@ -114,6 +118,11 @@ class Job:
     traces: list[TraceSpec]
     outputs: list[Output]
 
+
+
+def scene_laser(scene: str) -> str:
+    """The named laser of ``scene`` when none is given (:data:`SCENE_LASERS`)."""
+    return SCENE_LASERS.get(scene, LaserParams().configuration)
 
 
 def channel_positions(cfg: SceneConfig, count: int) -> np.ndarray:

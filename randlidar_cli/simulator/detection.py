@@ -8,16 +8,19 @@ the normalised intensity itself):
    bandwidth" (see :data:`DETECTOR_ORDER` for the evidence).
 2. **Responsivity and gain**: volts = ``responsivity [A/W] * gain [V/A] * P [W]``, where
    ``P = power * I`` and the intensity ``I`` of a channel has a mean of 1.
-3. **Oscilloscope** analog bandwidth: a 4-pole Butterworth (UXR: 20 GHz).
-4. **Detection noise**: Gaussian noise at the ADC of standard deviation
+3. **Amplifier** (off by default): an ``amplifier_order``-pole Butterworth low-pass of the
+   amplifier's -3 dB bandwidth, between detector and scope (the paper's Fig. 2 chain: a
+   low-noise amplifier rated to 18 GHz after the 22 GHz detector; :data:`CHAINS`).
+4. **Oscilloscope** analog bandwidth: a 4-pole Butterworth (UXR: 20 GHz).
+5. **Detection noise**: Gaussian noise at the ADC of standard deviation
    ``10**(-snr/20)`` times the standard deviation of the trace's fluctuation after steps
-   1-3 (the paper's definition, applied to the band-limited trace so that the SNR of the
+   1-4 (the paper's definition, applied to the band-limited trace so that the SNR of the
    written trace is the SNR asked for).  Its spectrum is set by ``noise_band`` (see
    :mod:`.noise`): ``"detector"`` (default; the amplified photodetector's own noise,
-   shaped by the detector response and then the scope), ``"scope"`` (white noise through
-   the scope only) or ``"white"`` (white up to the ADC's Nyquist frequency, the paper's
-   simulation).
-5. **Quantisation**: ``bits`` (UXR: 10) over a full scale that is either given (centred on
+   shaped by the detector response, the amplifier's and then the scope), ``"scope"``
+   (white noise through the scope only) or ``"white"`` (white up to the ADC's Nyquist
+   frequency, the paper's simulation).
+6. **Quantisation**: ``bits`` (UXR: 10) over a full scale that is either given (centred on
    the trace mean) or chosen to hold the trace with a 4-sigma noise margin; samples
    beyond it clip and are counted.
 
@@ -32,7 +35,7 @@ real oscilloscope does.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
@@ -49,14 +52,23 @@ SCOPE_ORDER = 4
 #: 233 ps), the overshoot 8 %.  ``--detector-order 1`` gives the single-pole RC response.
 DETECTOR_ORDER = 3
 
+#: Default Butterworth order of the amplifier stage (``--amplifier-order``).  No data sheet
+#: of the paper's AT-LNA-0018-3825H gives its roll-off; 3, as the detector's.  It hardly
+#: matters for Fig. 2: with the 22 GHz single-pole detector, an 18 GHz amplifier and the
+#: 20 GHz 4-pole scope, the autocorrelation FWHM of the 100 GHz laser's intensity,
+#: ``irfft(S_I |H_det|^2 |H_amp|^2 |H_scope|^2)``, is 38.5 / 38.4 / 38.2 / 38.0 / 37.9 ps
+#: for amplifier orders 1-5 (32.5 ps without the amplifier).
+AMPLIFIER_ORDER = 3
+
 #: The spectra of detection noise (:mod:`.noise` draws them).
 NOISE_BANDS = ("detector", "scope", "white")
 
 #: The sentence ``truth.json`` writes beside ``detection.noise_band``.
 NOISE_BAND_DEFINITIONS = {
-    "detector": "Gaussian noise shaped by the photodetector response, then the scope "
-                "filter (the amplifier's own noise, band-limited like the signal), scaled "
-                "to the SNR's standard deviation after shaping",
+    "detector": "Gaussian noise shaped by the photodetector response, the amplifier "
+                "stage's (when there is one), then the scope filter (the amplified "
+                "detector's own noise, band-limited like the signal), scaled to the SNR's "
+                "standard deviation after shaping",
     "scope": "white Gaussian noise through the scope filter only, scaled to the SNR's "
              "standard deviation after shaping",
     "white": "white Gaussian noise at the ADC sample rate, up to its Nyquist frequency "
@@ -75,6 +87,11 @@ class DetectionParams:
     detector_order : int
         Butterworth order of the photodetector response (default
         :data:`DETECTOR_ORDER` = 3; 1 = single pole).
+    amplifier_bandwidth_hz : float or None, Hz
+        -3 dB bandwidth of an amplifier stage between detector and scope; ``None``
+        (default): no such stage (the 818-BB-30A's amplifier is part of its response).
+    amplifier_order : int
+        Butterworth order of the amplifier stage (default :data:`AMPLIFIER_ORDER` = 3).
     scope_bandwidth_hz : float or None, Hz
         Oscilloscope -3 dB bandwidth (4-pole Butterworth).
     responsivity_a_per_w : float or None, A/W
@@ -96,10 +113,15 @@ class DetectionParams:
         (the mean level over the noise std, 20 log10) or ``"optical"`` (the mean level,
         proportional to the optical power, over the noise std, 10 log10: a
         neutral-density filter of optical density 0.1 lowers it by 1 dB).
+    configuration : str
+        The named chain (:data:`CHAINS`) these parameters start from; ``+ ...`` lists
+        the parameters given apart from it.
     """
 
     detector_bandwidth_hz: float | None = 1.5e9
     detector_order: int = DETECTOR_ORDER
+    amplifier_bandwidth_hz: float | None = None
+    amplifier_order: int = AMPLIFIER_ORDER
     scope_bandwidth_hz: float | None = 20e9
     responsivity_a_per_w: float | None = 0.8
     gain_v_per_a: float | None = 1000.0
@@ -108,6 +130,7 @@ class DetectionParams:
     full_scale_v: float | None = None
     noise_band: str = "detector"
     snr_definition: str = "fluctuation"
+    configuration: str = "paper"
 
     @property
     def volts_per_intensity(self) -> float:
@@ -121,6 +144,8 @@ class DetectionParams:
         out = asdict(self)
         out["detector_response"] = (f"Butterworth low-pass, order {self.detector_order}"
                                     if self.detector_bandwidth_hz else "off")
+        out["amplifier_response"] = (f"Butterworth low-pass, order {self.amplifier_order}"
+                                     if self.amplifier_bandwidth_hz else "off")
         out["scope_response"] = (f"Butterworth low-pass, order {SCOPE_ORDER}"
                                  if self.scope_bandwidth_hz else "off")
         out["volts_per_unit_intensity"] = self.volts_per_intensity
@@ -132,9 +157,54 @@ class DetectionParams:
         out = []
         if self.detector_bandwidth_hz:
             out.append((self.detector_bandwidth_hz, self.detector_order))
+        if self.amplifier_bandwidth_hz:
+            out.append((self.amplifier_bandwidth_hz, self.amplifier_order))
         if self.scope_bandwidth_hz:
             out.append((self.scope_bandwidth_hz, SCOPE_ORDER))
         return out
+
+
+#: The named measurement chains (``simulate --chain NAME``): the parameters each sets,
+#: every other one at its :class:`DetectionParams` default.  Where the numbers come from
+#: is :data:`CHAIN_SOURCES`.
+CHAINS: dict[str, dict] = {
+    "paper": {},
+    "paper-fig2": {"detector_bandwidth_hz": 22e9, "detector_order": 1,
+                   "amplifier_bandwidth_hz": 18e9, "amplifier_order": AMPLIFIER_ORDER},
+}
+
+#: Where every number of a named chain comes from (the paper's sections and figures).
+CHAIN_SOURCES: dict[str, str] = {
+    "paper": "the 1.5 GHz chain of Figs. 1 and 3-7: Newport 818-BB-30A amplified InGaAs "
+             "detector at its 'minimum 3-dB bandwidth tabulated' of 1.5 GHz (Sec. II), "
+             "3 poles (the only Butterworth order giving Fig. 4(f)'s 0.35 ns correlation "
+             "FWHM, see DETECTOR_ORDER), no separate amplifier; Keysight UXR0204A scope, "
+             "20 GHz (Sec. II), 4 poles (ours), 10-bit ADC (the UXR's); 0.18 mW on the "
+             "detector (Sec. V, the probe beam), 0.8 A/W and 1000 V/A (ours: they only "
+             "scale volts)",
+    "paper-fig2": "the fast chain of Fig. 2 (Sec. III): Newport 818-BB-36 detector, "
+                  "22 GHz, one pole (ours); AT Microwave AT-LNA-0018-3825H low-noise "
+                  "amplifier, rated to 18 GHz (taken as its -3 dB point), "
+                  f"{AMPLIFIER_ORDER} poles (ours, see AMPLIFIER_ORDER); the UXR0204A "
+                  "scope at 20 GHz; everything else as 'paper'",
+}
+
+
+def named_chain(name: str) -> DetectionParams:
+    """The :class:`DetectionParams` of a named chain (:data:`CHAINS`).
+
+    Raises
+    ------
+    KeyError
+        An unknown name (the message lists the known ones).
+    """
+    if name not in CHAINS:
+        raise KeyError(f"unknown chain {name!r} (known: {', '.join(CHAINS)})")
+    return replace(DetectionParams(), configuration=name, **CHAINS[name])
+
+
+#: The :class:`DetectionParams` fields (the ``--chain`` configurations set only these).
+DETECTION_FIELDS = tuple(f.name for f in fields(DetectionParams))
 
 
 def oversampling(params: DetectionParams, sample_rate: float, intensity_bandwidth: float

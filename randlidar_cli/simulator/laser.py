@@ -33,7 +33,7 @@ each block's ``t_mid``.  One thread by default: the output is then bit-reproduci
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
@@ -77,7 +77,10 @@ class LaserParams:
         the highest lasing order ``N_max`` truncates it.  The paper's beam (Fig. 3: 9.8 mm
         FWHM at the x6.7 plane, light out to 7 mm, channel HWHM 0.15 mm at the centre):
         ``modes=1596`` (orders up to 55), ``mode_power_ratio=0.97``, ``w0_m=175e-6``
-        (:data:`randlidar_cli.simulator.scan.PAPER_BEAM`).
+        (the named laser ``paper-fig3``, :data:`LASERS`).
+    configuration : str
+        The named laser (:data:`LASERS`) these parameters start from; ``+ ...`` lists
+        the parameters given apart from it.
     """
 
     modes: int = 300
@@ -88,6 +91,7 @@ class LaserParams:
     w0_m: float = 150e-6
     gain_bandwidth_hz: float | None = None
     mode_power_ratio: float = 1.0
+    configuration: str = "appendix"
 
     def as_dict(self) -> dict:
         """Parameters as a JSON-ready dict with unit-suffixed keys."""
@@ -102,6 +106,49 @@ class LaserParams:
                  "gain_bandwidth)^2) (Gaussian optical spectrum of FWHM gain_bandwidth), "
                  "mean 1 over the Q groups")
         return out
+
+
+#: The named lasers (``simulate --laser NAME``): the parameters each sets, every other
+#: one at its :class:`LaserParams` default.  Where the numbers come from is
+#: :data:`LASER_SOURCES`.
+LASERS: dict[str, dict] = {
+    "appendix": {},
+    "paper-fig2": {"groups": 640, "gain_bandwidth_hz": 100e9},
+    "paper-fig3": {"modes": 1596, "mode_power_ratio": 0.97, "w0_m": 175e-6},
+}
+
+#: Where every number of a named laser comes from (the paper's sections and figures).
+LASER_SOURCES: dict[str, str] = {
+    "appendix": "the appendix's model: M = 300 Laguerre-Gaussian transverse modes of equal "
+                "power, 40 longitudinal groups, FSR 375 MHz, lambda0 = 1064 nm, transverse "
+                "spacings uniform in [0, 2 FSR/M]; w0 = 150 um is ours (it sets only the "
+                "beam's scale)",
+    "paper-fig2": "the measured emission (Sec. III, 'Axial resolution'): optical FWHM "
+                  "0.4 nm = 100 GHz, a Gaussian over 640 groups x 375 MHz = 240 GHz (edge "
+                  "groups at 1.8 % of the peak); also fig5's laser.  Transverse modes as "
+                  "'appendix'",
+    "paper-fig3": "the beam of Fig. 3: thermal mode powers 0.97^(2p+|l|) over 1596 modes "
+                  "(orders up to 55) and w0 = 175 um, fitted by us to Fig. 3(a)'s 9.8 mm "
+                  "effective diameter at the x6.7 plane, Fig. 3(d)'s 0.15 mm channel HWHM "
+                  "at the centre and its light out to x = 7 mm; groups as 'appendix'",
+}
+
+
+def named_laser(name: str) -> LaserParams:
+    """The :class:`LaserParams` of a named laser (:data:`LASERS`).
+
+    Raises
+    ------
+    KeyError
+        An unknown name (the message lists the known ones).
+    """
+    if name not in LASERS:
+        raise KeyError(f"unknown laser {name!r} (known: {', '.join(LASERS)})")
+    return replace(LaserParams(), configuration=name, **LASERS[name])
+
+
+#: The :class:`LaserParams` fields (the ``--laser`` configurations set only these).
+LASER_FIELDS = tuple(f.name for f in fields(LaserParams))
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,9 @@ paper's simulation) puts almost all its power outside a 1.5 GHz detector's band,
 correlation of the trace barely sees it.  The choices (``DetectionParams.noise_band``):
 
 ========== ===========================================================================
-detector   Gaussian noise shaped by the photodetector response and then the scope filter
-           (the same digital filters, at the same internal rate, as the signal).
+detector   Gaussian noise shaped by the photodetector response, the amplifier stage's
+           (if any) and then the scope filter (the same digital filters, at the same
+           internal rate, as the signal).
 scope      White Gaussian noise through the scope filter only.
 white      White Gaussian noise at the ADC sample rate (no filter).
 ========== ===========================================================================
@@ -52,6 +53,8 @@ def noise_filters(params: DetectionParams, band: str | None = None) -> list[tupl
     out = []
     if band == "detector" and params.detector_bandwidth_hz:
         out.append((params.detector_bandwidth_hz, params.detector_order))
+    if band == "detector" and params.amplifier_bandwidth_hz:
+        out.append((params.amplifier_bandwidth_hz, params.amplifier_order))
     if band in ("detector", "scope") and params.scope_bandwidth_hz:
         out.append((params.scope_bandwidth_hz, SCOPE_ORDER))
     return out

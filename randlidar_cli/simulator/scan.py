@@ -31,7 +31,7 @@ from randlidar_cli.simulator.config import (
     file_extension,
     snr_tag,
 )
-from randlidar_cli.simulator.laser import Laser, Term
+from randlidar_cli.simulator.laser import LASERS, Laser, Term
 from randlidar_cli.simulator.modes import mode_order
 from randlidar_cli.simulator.render import TraceSpec
 
@@ -51,8 +51,9 @@ NOISE_AT_CENTRE_DEFINITION = (
 #: HWHM 0.15 mm at the centre.  Found by matching the semiclassical profile and the mean
 #: field correlation |sum_m P_m E_m(r1)* E_m(r2)|^2 / (I1 I2) of the LG mode sum
 #: (thermal weights, orders <= 55): FWHM 9.80 mm, I(5 mm)/I(0) = 0.48, I(7 mm)/I(0) =
-#: 0.19, correlation HWHM 0.149 / 0.172 / 0.221 mm at x = 0 / 5 / 7 mm.
-PAPER_BEAM = {"modes": 1596, "mode_power_ratio": 0.97, "w0_m": 175e-6}
+#: 0.19, correlation HWHM 0.149 / 0.172 / 0.221 mm at x = 0 / 5 / 7 mm.  The named laser
+#: ``paper-fig3`` (``simulate --laser paper-fig3``).
+PAPER_BEAM = LASERS["paper-fig3"]
 
 
 def mean_intensity(laser: Laser, xy: np.ndarray) -> np.ndarray:
