@@ -156,5 +156,5 @@ def test_library_refuses_an_unknown_configuration_in_one_line(tmp_path):
     import randlidar_cli as rl
     from randlidar_cli.errors import RandlidarError
 
-    with pytest.raises(RandlidarError, match="unknown laser 'x' .known: appendix"):
+    with pytest.raises(RandlidarError, match="laser='x': unknown laser .known: appendix"):
         rl.simulate("detuned", tmp_path / "x", laser="x")

@@ -141,5 +141,5 @@ def revival_summary(targets: list, round_trip: float | None) -> dict | None:
     try:
         found = revivals(targets, float(round_trip))
     except ValueError as exc:
-        raise OptionError(f"--round-trip: {exc}") from None
+        raise OptionError(f"round_trip={round_trip}: {exc}") from None
     return {"round_trip_s": float(round_trip), "targets": [r.summary() for r in found]}

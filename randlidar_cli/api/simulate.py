@@ -163,7 +163,7 @@ def scene_config(scene: str, seed: int, fmt: str, opts: dict[str, Any]):
         snr_definition=o["snr_definition"], configuration=o["chain"])
     for order in ("detector_order", "amplifier_order"):
         if o[order] < 1:
-            raise SimulationError(f"--{order.replace('_', '-')} must be at least 1")
+            raise SimulationError(f"{order}={o[order]} must be at least 1")
     cfg = SceneConfig(
         scene=scene, seed=seed,
         laser=LaserParams(modes=o["modes"], groups=o["groups"], fsr_hz=o["fsr"],

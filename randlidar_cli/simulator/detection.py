@@ -199,7 +199,8 @@ def named_chain(name: str) -> DetectionParams:
         An unknown name (the message lists the known ones).
     """
     if name not in CHAINS:
-        raise KeyError(f"unknown chain {name!r} (known: {', '.join(CHAINS)})")
+        raise KeyError(f"chain={name!r}: unknown chain (known: "
+                       f"{', '.join(CHAINS)})")
     return replace(DetectionParams(), configuration=name, **CHAINS[name])
 
 

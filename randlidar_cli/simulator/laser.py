@@ -143,7 +143,8 @@ def named_laser(name: str) -> LaserParams:
         An unknown name (the message lists the known ones).
     """
     if name not in LASERS:
-        raise KeyError(f"unknown laser {name!r} (known: {', '.join(LASERS)})")
+        raise KeyError(f"laser={name!r}: unknown laser (known: "
+                       f"{', '.join(LASERS)})")
     return replace(LaserParams(), configuration=name, **LASERS[name])
 
 
