@@ -211,3 +211,34 @@ def test_fig5_scene_writes_one_capture_per_snr_with_the_paper_defaults(tmp_path)
         # optical SNR: the fluctuation SNR is 2 * snr + 20 log10(std/mean); the 1.5 GHz
         # band holds ~2 % of a 100 GHz laser's intensity variance: std/mean ~ 0.14
         assert sig["snr_fluctuation_db"] == pytest.approx(2 * sig["snr_db"] - 16.8, abs=3)
+
+
+# ---------------------------------------------------------------- revivals (issue 25)
+def test_detuned_cavity_revives_at_round_trips_as_its_mode_offsets_predict():
+    """The intensity correlation of the detuned laser at k round trips T = 1/FSR: each
+    pair of modes j, l beats at (q_j - q_l) FSR + delta_j - delta_l, so at lag k T only the
+    offsets within the FSR are left, and the normalised correlation is
+    (|sum_j w_j exp(2 pi i k delta_j / FSR)|^2 - sum_j w_j^2) / ((sum_j w_j)^2 - sum_j w_j^2)
+    (w_j the mode powers at the point; ideal detection).  Small (the paper's 'suppressed'
+    long-range correlation, Fig. 1e), not zero."""
+    from randlidar_cli.simulator import TraceSpec, render
+    from randlidar_cli.simulator.laser import Laser, LaserParams, Term
+
+    params = LaserParams(modes=40, groups=8)
+    laser = Laser(params, np.random.default_rng(11))
+    a = laser.weights_at(np.array([[2.9 * params.w0_m, 0.0]]))[0]
+    w = (np.abs(a)[:, None] * laser.group_amplitudes[None, :]) ** 2   # (M, Q) powers
+    delta = laser.frequencies - params.fsr_hz * np.arange(params.groups)[None, :]
+    fs = 24 * params.fsr_hz                  # a round trip is 24 samples
+    ideal = DetectionParams(detector_bandwidth_hz=None, scope_bandwidth_hz=None,
+                            responsivity_a_per_w=None, gain_v_per_a=None, bits=None)
+    x = render(laser, [TraceSpec("I", [[Term(a)]])], ideal, fs, 1 << 19)[0]
+    x = x.astype(np.float64) - x.mean()
+    c = np.fft.irfft(np.abs(np.fft.rfft(x, 2 * x.size)) ** 2)[:24 * 6]
+    c /= c[0]
+    for k in (1, 2, 3, 5):
+        s = np.abs(np.sum(w * np.exp(2j * np.pi * k * delta / params.fsr_hz))) ** 2
+        predicted = (s - np.sum(w ** 2)) / (np.sum(w) ** 2 - np.sum(w ** 2))
+        assert c[24 * k] == pytest.approx(predicted, abs=0.01), k
+    assert max(abs(c[24 * k]) for k in (1, 2, 3)) > 0.02     # revivals there are
+    assert abs(c[12]) < 0.02                                 # not between them

@@ -15,10 +15,26 @@ function: the package is named ``simulator`` so that importing it never rebinds
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from randlidar_cli.simulator.detection import DetectionParams
 from randlidar_cli.simulator.laser import Laser, LaserParams, Term
 from randlidar_cli.simulator.render import TraceSpec, available_memory, render, render_plan
-from randlidar_cli.simulator.run import run_scene
 
 __all__ = ["Laser", "LaserParams", "DetectionParams", "Term", "TraceSpec", "render",
            "render_plan", "available_memory", "run_scene"]
+
+if TYPE_CHECKING:  # pragma: no cover - for readers and type checkers
+    from randlidar_cli.simulator.run import run_scene
+
+
+def __getattr__(name: str) -> Any:
+    """``run_scene`` is imported on first use (PEP 562): it brings the scenes, their mode
+    grids and SciPy, which the parameter dataclasses ``simulate``'s options read their
+    defaults from do not need, so ``randlidar --help`` stays without SciPy."""
+    if name != "run_scene":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from randlidar_cli.simulator.run import run_scene
+
+    globals()["run_scene"] = run_scene
+    return run_scene

@@ -37,7 +37,14 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from randlidar_cli.simulator.modes import mode_matrix, mode_order
+
+def _modes():
+    """:mod:`.modes` (SciPy's Laguerre polynomials), imported when a laser is built: the
+    parameters and the named lasers of this module load without SciPy."""
+    import randlidar_cli.simulator.modes as modes
+
+    return modes
+
 
 #: Relative accuracy asked of finufft (see the module docstring).
 NUFFT_EPS = 1e-9
@@ -197,7 +204,7 @@ class Laser:
         self.group_amplitudes = group_amplitudes(params)
         #: Field amplitude of every transverse mode, ``sqrt(ratio ** order)``, ``(M,)``.
         self.mode_amplitudes = np.sqrt(params.mode_power_ratio
-                                       ** mode_order(m_count).astype(np.float64))
+                                       ** _modes().mode_order(m_count).astype(np.float64))
 
     @property
     def bandwidth_hz(self) -> float:
@@ -234,13 +241,14 @@ class Laser:
             Positions in the plane of the output coupler.
         """
         xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
-        fields = mode_matrix(self.params.modes, xy[:, 0], xy[:, 1], self.params.w0_m)
+        fields = _modes().mode_matrix(self.params.modes, xy[:, 0], xy[:, 1],
+                                      self.params.w0_m)
         return fields * self.mode_amplitudes[np.newaxis, :]
 
     def gouy_phases(self, distance_m: float) -> np.ndarray:
         """Relative Gouy phase ``-(2p+|l|) atan(z / z_R)`` of every mode after ``z`` (rad)."""
         z_r = np.pi * self.params.w0_m ** 2 / self.params.wavelength_m
-        return -mode_order(self.params.modes) * np.arctan2(distance_m, z_r)
+        return -_modes().mode_order(self.params.modes) * np.arctan2(distance_m, z_r)
 
     def static_coefficients(self, terms: Sequence[Term]) -> np.ndarray:
         """Time-independent part of the NUFFT coefficients of a coherent sum of terms.
