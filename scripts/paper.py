@@ -23,6 +23,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 C = 299_792_458.0
+#: The named configurations (`simulate --laser/--chain`; their sources in
+#: `randlidar simulate --help`, listed in the document's head).
+APPENDIX = "--laser appendix --chain paper"
+EMISSION = "--laser paper-fig2"
 
 
 class Runner:
@@ -106,8 +110,8 @@ def main() -> None:
     dur = "1us" if q else "10us"
     for scene in ("degenerate", "detuned"):
         log: list[str] = []
-        run(f"simulate {scene} -o fig1_{scene} --sample-rate 20GS/s --duration {dur} "
-            "--snr 30dB --force", log)
+        run(f"simulate {scene} -o fig1_{scene} {APPENDIX} --sample-rate 20GS/s "
+            f"--duration {dur} --snr 30dB --force", log)
         spec = run(f"spectrum fig1_{scene}/{scene}.bin --json", log)[0]
         ac = run(f"autocorr fig1_{scene}/{scene}.bin --max-lag 10ns --json", log)[0]
         side = ac["side_peaks"][0] if ac["side_peaks"] else None
@@ -129,39 +133,51 @@ def main() -> None:
                 f"{ac['tds']:.3f} at {ac['tds_lag_s'] * 1e9:.2f} ns", log,
                 ok=spec["fsr_hz"] is None and ac["tds"] < 0.2)
 
+    _revivals(run, q, row)
+
     # ------------------------------------------------------------------ Fig. 2
     log = []
-    run("simulate detuned -o fig2_appendix --detector-bandwidth 22GHz --detector-order 1 "
-        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
+    d2 = "200ns" if q else "1us"
+    run(f"simulate detuned -o fig2 {EMISSION} --chain paper-fig2 --duration {d2} "
+        "--snr 30dB --force", log)
+    stated = run("autocorr fig2/detuned.bin --json", log)[0]["fwhm_s"]
+    run(f"simulate detuned -o fig2_no_amplifier {EMISSION} --chain paper-fig2 "
+        f"--no-amplifier --duration {d2} --snr 30dB --force", log)
+    a_noamp = run("autocorr fig2_no_amplifier/detuned.bin --json", log)[0]["fwhm_s"]
+    run(f"simulate detuned -o fig2_appendix --laser appendix --chain paper-fig2 "
+        f"--duration {d2} --snr 30dB --force", log)
     a40 = run("autocorr fig2_appendix/detuned.bin --json", log)[0]["fwhm_s"]
-    run("simulate detuned -o fig2 --groups 640 --gain-bandwidth 100GHz "
-        "--detector-bandwidth 22GHz --detector-order 1 "
-        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
-    a100 = run("autocorr fig2/detuned.bin --json", log)[0]["fwhm_s"]
-    run("simulate detuned -o fig2_13GHz --groups 640 --gain-bandwidth 100GHz "
-        "--detector-bandwidth 12GHz --detector-order 3 "
-        f"--duration {'200ns' if q else '1us'} --snr 30dB --force", log)
-    a12 = run("autocorr fig2_13GHz/detuned.bin --json", log)[0]["fwhm_s"]
-    row("Fig. 2(c): correlation FWHM with the 22 GHz detector and the 20 GHz scope",
-        "45 ps (ΔD = 7 mm)",
-        f"{a100 * 1e12:.1f} ps ({C * a100 / 2 * 1e3:.1f} mm) with the 100 GHz optical "
-        f"spectrum; {a40 * 1e12:.1f} ps with the appendix's 40 equal groups (15 GHz)",
+    run(f"simulate detuned -o fig2_12GHz {EMISSION} --chain paper --detector-bandwidth 12GHz "
+        f"--duration {d2} --snr 30dB --force", log)
+    a12 = run("autocorr fig2_12GHz/detuned.bin --json", log)[0]["fwhm_s"]
+    row("Fig. 2(c): correlation FWHM with the 22 GHz detector, the 18 GHz amplifier and "
+        "the 20 GHz scope", "45 ps (ΔD = 7 mm)",
+        f"{stated * 1e12:.1f} ps ({C * stated / 2 * 1e3:.1f} mm) with the stated chain "
+        "(`--chain paper-fig2`: 22 GHz detector, amplifier rated to 18 GHz, 20 GHz scope) "
+        f"and the 100 GHz emission, analytic 38.2 ps; {a_noamp * 1e12:.1f} ps without the "
+        f"amplifier; {a40 * 1e12:.1f} ps with the appendix's 40 equal groups (15 GHz)",
         log,
-        "The appendix's 40 groups x 375 MHz hold 15 GHz of optical bandwidth: their "
-        f"intensity correlation alone is 59 ps wide, so {a40 * 1e12:.0f} ps is the laser, "
-        "not the detection.  With the paper's 100 GHz emission (`--groups 640 "
-        "--gain-bandwidth 100GHz`, ideal correlation 6.2 ps) the width is the detection "
-        "chain's: a 1-pole 22 GHz detector and the 4-pole 20 GHz scope give "
-        f"{a100 * 1e12:.1f} ps (analytic 32.5 ps; the scope alone 28.3 ps, a 20 GHz brick "
-        "wall 30 ps).  45 ps needs a chain whose power response is about 12-13 GHz wide: "
-        f"a 3-pole 12 GHz detector gives {a12 * 1e12:.1f} ps (analytic 45.9 ps).  The "
-        "stated parts (22 GHz detector, an LNA rated to 18 GHz, 20 GHz scope) give "
-        "36-38 ps analytically, so the paper's chain was slower than its ratings.",
-        ok=abs(a100 - 45e-12) < 0.15 * 45e-12)
+        "The chain is modelled part by part (`randlidar simulate --help`, --chain): the "
+        "818-BB-36 detector as one pole at 22 GHz, the AT-LNA-0018-3825H amplifier as a "
+        "3-pole Butterworth whose -3 dB point is its 18 GHz rating, the UXR0204A as 4 "
+        "poles at 20 GHz.  Analytic width: the FWHM of irfft(S_I |H_det H_amp H_scope|^2), "
+        "S_I the 100 GHz laser's intensity spectrum (a Gaussian of FWHM √2 x 100 GHz): "
+        "38.2 ps (38.5 / 38.4 / 38.2 / 38.0 / 37.9 ps for amplifier orders 1-5: the order "
+        "hardly matters), 32.5 ps without the amplifier (tests/test_simulate_chain.py "
+        f"integrates it; simulated {stated * 1e12:.1f} and {a_noamp * 1e12:.1f} ps).  The "
+        "stated parts cannot make 45 ps: taking each rating as the -3 dB point is already "
+        "the slow reading (a part 'rated to 18 GHz' is flat there).  45 ps needs a "
+        "chain whose power response is about 12-13 GHz wide: a 3-pole 12 GHz detector "
+        f"and the scope give {a12 * 1e12:.1f} ps (analytic 45.9 ps).  So the paper's chain "
+        "was about a third slower than its parts' ratings (cables, connectors and the "
+        "parts' real responses are not given).  The appendix's 40 groups x 375 MHz hold "
+        f"15 GHz of optical bandwidth: their intensity correlation alone is 59 ps wide, so "
+        f"{a40 * 1e12:.0f} ps is the laser, not the detection.",
+        ok=abs(stated - 45e-12) < 0.15 * 45e-12)
 
     log = []
-    run("simulate detuned -o intrinsic --ideal --groups 640 --gain-bandwidth 100GHz "
-        "--sample-rate 2TS/s --duration 20ns --force", log)
+    run(f"simulate detuned -o intrinsic {EMISSION} --ideal --sample-rate 2TS/s "
+        "--duration 20ns --force", log)
     ai = run("autocorr intrinsic/detuned.bin --max-lag 200ps --json", log)[0]["fwhm_s"]
     row("Sec. III / Discussion: the 100 GHz emission bandwidth limits the resolution "
         "to about 1 mm", "≈ 1 mm",
@@ -170,7 +186,7 @@ def main() -> None:
         ok=abs(C * ai / 2 - 1e-3) < 0.2e-3)
 
     # ------------------------------------------------------------------ Fig. 3
-    beam = "--modes 1596 --mode-power-ratio 0.97 --w0 175um"
+    beam = "--laser paper-fig3 --chain paper"
     log = []
     step, extent = ("1.5mm", "6mm") if q else ("0.8mm", "8mm")
     run(f"simulate scan -o fig3_beam {beam} --position 0mm,0mm --noise-at-centre "
@@ -183,9 +199,10 @@ def main() -> None:
         f"{fmt(sp.get('beam_diameter_m') and sp['beam_diameter_m'] * 1e3, ' mm')} "
         f"(mean intensity of a scan over ±{extent}, {step} grid)", log,
         "The appendix's 300 equal-power modes make a flat top of 7.1 mm FWHM with a "
-        "hard edge near 4.9 mm.  The paper's beam needs more modes: thermal mode powers "
-        "0.97^(2p+|l|) up to order 55 (a Gaussian gain profile through a cavity of "
-        "limited NA), w0 = 175 µm (see `simulate --help`, --mode-power-ratio).",
+        "hard edge near 4.9 mm.  The paper's beam needs more modes: `--laser paper-fig3` "
+        "is thermal mode powers 0.97^(2p+|l|) over 1596 modes (orders up to 55: a "
+        "Gaussian gain profile through a cavity of limited NA) and w0 = 175 µm, fitted to "
+        "this row's 9.8 mm, Fig. 3(d)'s 0.15 mm HWHM at the centre and its light at 7 mm.",
         ok=bool(sp.get("beam_diameter_m")) and abs(sp["beam_diameter_m"] - 9.8e-3) < 0.5e-3)
     hw, snr_at, peaks, backgrounds = {}, {}, {}, {}
     for x in (0, 5, 7):
@@ -238,7 +255,7 @@ def main() -> None:
     log = []
     dists = (7, 30, 66) if q else (7, 16, 30, 45, 66)
     dflags = " ".join(f"--distance {d}cm" for d in dists)
-    run(f"simulate single -o fig4 {dflags} --duration {'400ns' if q else '2us'} "
+    run(f"simulate single -o fig4 {APPENDIX} {dflags} --duration {'400ns' if q else '2us'} "
         "--snr 10dB --force", log)
     ranged = run("range fig4/*.bin --window 200ns --json", log)
     errs = [abs((r["distance_m"] or math.inf) - d / 100) for d in dists for r in ranged
@@ -256,10 +273,11 @@ def main() -> None:
          if fwv else "—"), log,
         "The 818-BB-30A is modelled as a 3-pole Butterworth at its 1.5 GHz minimum "
         "bandwidth (analytic 0.351 ns with the scope; 1 pole gave 0.158 ns, 2 poles "
-        "0.304 ns): see `randlidar_cli.simulator.detection.DETECTOR_ORDER`.",
+        "0.304 ns): `--chain paper`, see `randlidar_cli.simulator.detection.DETECTOR_ORDER`.",
         ok=bool(fwv) and abs(sum(fwv) / len(fwv) - 0.35e-9) < 0.035e-9)
     log = []
-    run(f"simulate single -o fig4_unisolated --no-isolation --distance 67.5cm --duration "
+    run(f"simulate single -o fig4_unisolated {APPENDIX} --no-isolation --distance 67.5cm "
+        "--duration "
         f"{'400ns' if q else '2us'} --snr 10dB --force", log)
     un = run("range fig4_unisolated/single.bin --window 200ns --json", log)[0]
     row("Fig. 4(c,e): without channel isolation (1.35 m path difference) no peak at "
@@ -272,22 +290,18 @@ def main() -> None:
     # ------------------------------------------------------------------ Fig. 5
     log = []
     f5 = "--modes 60 --snr 0dB --snr 3dB --snr 6dB --duration 1us " if q else ""
-    run(f"simulate fig5 -o fig5 {f5}--force", log)
+    run(f"simulate fig5 -o fig5 {EMISSION} --chain paper {f5}--force", log)
     sw = run(f"sweep fig5/*.bin --window 200ns{' --windows 5' if q else ''} --json",
              log)[0]
     snr, prob = sw["snr_db"], sw["detection_probability"]
     p50 = crossing(snr, prob, 0.5)
     psl5 = crossing(snr, sw["mean_psl_db"], 5.0)
-    good = [s for s in snr if all((p or 1e9) < 1.5e-3 for t, p in
-                                  zip(snr, sw["precision_m"], strict=True) if t >= s)]
-    prec15 = min(good) if good else None
     psl_at = dict(zip(snr, sw["mean_psl_db"], strict=True))
-    prec_at = dict(zip(snr, sw["precision_m"], strict=True))
     t5 = truth(work, "fig5")
     fluct = {c["traces"][1]["snr_db"]: c["traces"][1].get("snr_fluctuation_db")
              for c in t5["captures"]}
     log_a: list[str] = []
-    run("simulate fig5 -o fig5_appendix --groups 40 --snr-definition fluctuation "
+    run(f"simulate fig5 -o fig5_appendix {APPENDIX} --snr-definition fluctuation "
         f"--snr -8dB --snr -4dB --snr 0dB --duration {'1us' if q else '4us'}"
         f"{' --modes 60' if q else ''} --force", log_a)
     swa = run(f"sweep fig5_appendix/*.bin --window 200ns --windows {5 if q else 20} "
@@ -317,8 +331,8 @@ def main() -> None:
         "is 2 x SNR - 16.8 dB: "
         + ", ".join(f"{s:g} dB → {fluct[s]:.1f} dB" for s in (0.0, 3.0, 6.0)
                     if fluct.get(s) is not None)
-        + ".  With that definition and the paper's 100 GHz laser (`simulate fig5` "
-        "defaults) the knee lands where the paper's is.  The reference keeps the "
+        + ".  With that definition and the paper's 100 GHz laser (`--laser paper-fig2`, "
+        "`simulate fig5`'s default) the knee lands where the paper's is.  The reference keeps the "
         "unattenuated 12 dB (the ND filters are in the probe path).",
         ok=p50 is not None and abs(p50 - 3.0) <= 2.0)
     row("Fig. 5(b): PSL > 5 dB for SNR > 3 dB", "PSL ≥ 5 dB above 3 dB",
@@ -326,18 +340,11 @@ def main() -> None:
         + ", ".join(f"{psl_at[s]:.2f} dB at {s:g} dB" for s in shown if s in psl_at), log,
         "Same shape as the paper's panel, about 1 dB to the right.",
         ok=psl5 is not None and abs(psl5 - 3.0) <= 1.5)
-    row("Fig. 5(a): precision < 1.5 mm (10 ps) for SNR > 3 dB, worse below",
-        "< 1.5 mm above 3 dB",
-        f"< 1.5 mm from {fmt(prec15, ' dB', 2)} up; "
-        + ", ".join(f"{fmt(prec_at[s] and prec_at[s] * 1e3, ' mm', 2)} at {s:g} dB"
-                    for s in shown if s in prec_at), log,
-        "Precision is the std of the 100 window distances (`sweep`), outliers "
-        "included; a single false peak in 100 windows makes it metres.",
-        ok=prec15 is not None and prec15 <= 4.5)
+    _fig5a(run, q, row, sw, shown, log)
 
     # ------------------------------------------------------------------ Fig. 6
     log = []
-    run(f"simulate parallel -o fig6 --distance 16cm --distance 53cm --duration "
+    run(f"simulate parallel -o fig6 {APPENDIX} --distance 16cm --distance 53cm --duration "
         f"{'400ns' if q else '2us'} --snr 10dB --force", log)
     pr = run("range fig6/parallel.bin --window 200ns --json", log)
     d = sorted(r["distance_m"] or math.nan for r in pr)
@@ -352,7 +359,7 @@ def main() -> None:
     # ------------------------------------------------------------------ Fig. 7
     _fig7a(run, q, row)
     log = []
-    run(f"simulate mixed -o fig7 --distance 17cm --distance 26cm --duration "
+    run(f"simulate mixed -o fig7 {APPENDIX} --distance 17cm --distance 26cm --duration "
         f"{'400ns' if q else '2us'} --snr 12dB --force", log)
     mx = run("range fig7/mixed.bin --pair Smix:R1 --pair Smix:R2 --window 200ns --json",
              log)
@@ -411,7 +418,8 @@ def _fig7a(run, q: bool, row) -> None:
 
     for g, definition in ((0, ""), (0.5, ""), (1, ""), (0, "optical"), (1, "optical")):
         sub = f"fig7a_g{g:g}" + (f"_{definition}" if definition else "")
-        run(f"simulate mixed -o {sub} --distance 17cm --distance 26cm --duration {dur} "
+        run(f"simulate mixed -o {sub} {APPENDIX} --distance 17cm --distance 26cm "
+            f"--duration {dur} "
             f"--snr 9dB{' --snr-definition ' + definition if definition else ''} "
             f"--echoes-alone --echo-overlap {g:g} --force", log)
         found[g, definition] = (measured(sub, "mixed_alone1", "Smix:R1", definition),
@@ -448,6 +456,166 @@ def _fig7a(run, q: bool, row) -> None:
         "the beat has no mean, so on that count the +3 dB follows from the definition "
         "and says nothing about the overlap.",
         ok=abs(rise[0, ""] - 3.0) < 0.5)
+
+
+def _revivals(run, q: bool, row) -> None:
+    """Fig. 1(c,e): what is left of the correlation at whole round trips in the detuned
+    cavity (side peaks of a long autocorrelation), and what `range --round-trip` says of
+    a target's revivals in a partly detuned cavity."""
+    log: list[str] = []
+    trip = 1 / 375e6
+    ac = run("autocorr fig1_detuned/detuned.bin --max-lag 12ns --side-threshold 0.01 "
+             "--json", log)[0]
+    at_trips = [(round(p["lag_s"] / trip), p["height"]) for p in ac["side_peaks"]
+                if abs(p["lag_s"] / trip - round(p["lag_s"] / trip)) < 0.05
+                and round(p["lag_s"] / trip) >= 1]
+    run(f"simulate single -o revivals {APPENDIX} --transverse-spread 0.6 --distance 30cm "
+        f"--duration {'400ns' if q else '2us'} --snr 20dB --force", log)
+    rg = run("range revivals/single.bin --window 200ns --max-distance 2m --round-trip "
+             "2.6667ns --json", log)[0]
+    flagged = (rg.get("revivals") or {}).get("targets", [])
+    targets = ", ".join(f"{t['distance_m'] * 100:.1f} cm" for t in rg["targets"]) or "—"
+    row("Fig. 1(c,e) and appendix: long-range correlation at whole round trips (2.67 ns): "
+        "strong before detuning, 'suppressed' after; the appendix picks r/w0 = 2.9 for "
+        "'minimal long-range temporal correlations'", "suppressed, not said to vanish",
+        "detuned: " + (", ".join(f"{h:.3f} at {k} round trip{'s' if k > 1 else ''}"
+                                  for k, h in at_trips) or "none above 0.01")
+        + f" (10 µs autocorrelation); partly detuned (spread 0.6 FSR): targets {targets}, "
+        f"{len(flagged)} flagged by `range --round-trip` as "
+        + (", ".join(f"{r['round_trips']:+d} round trip of {r['of_distance_m'] * 100:.0f} cm"
+                     for r in flagged) or "none"), log,
+        "The detuned cavity should have weak revivals, and has.  In a real cavity each "
+        "transverse mode's frequency offset is the same for every longitudinal group (the "
+        "Gouy phase does not depend on q, to dispersion), so each mode's own comb beats at "
+        "exact multiples of the FSR: the intensity correlation at k round trips is "
+        "|Σ_m w_m exp(2πi k δ_m/FSR)|² / (Σ_m w_m)², of order 1/M_eff for random "
+        "offsets, never zero.  The paper says as much: Fig. 1(e)'s long-range correlation "
+        "is 'suppressed', and the appendix takes the channels at r/w0 = 2.9 because the "
+        "most overlapping modes give 'minimal long-range temporal correlations'.  Our "
+        "laser draws the offsets independently for every group (the appendix's Δν_{m,q}); "
+        "its revivals follow the same formula with the sum over all (m, q) "
+        "(tests/test_simulate_model.py checks it against a rendered trace) and fade after "
+        "a few round trips, as the per-group offsets drift apart.  In one 200 ns window "
+        "(background std ~0.035) they are invisible; in an average of N windows the "
+        "background falls as 1/√N and a revival of the echo's own correlation, "
+        "c·k·T/2 = k x 40 cm behind the target, can pass the PSL threshold.  A partly "
+        "detuned cavity shows it in 10 windows (above); `range --round-trip 2.67ns` "
+        "notes every target a whole number of round trips from a stronger one "
+        "('revivals' in --json).  The round trip is the user's to give: the detuned "
+        "spectrum shows no comb to measure it from (the Fig. 1(d,e) row: FSR none).",
+        ok=bool(at_trips) and max(h for _, h in at_trips) < 0.1 and bool(flagged))
+
+
+def _fig5a(run, q: bool, row, sw: dict, shown: list, log: list[str]) -> None:
+    """Fig. 5(a): the precision against SNR, over several realisations, and each candidate
+    for its shift measured: the sub-sample fit, std against error to the truth, the
+    windows' scatter, the reference's SNR, the precision at the paper's PSL."""
+    log = list(log)
+    snr = sw["snr_db"]
+    steps = (0, 3, 6) if q else (2, 3, 4, 5, 6, 7, 8)
+    small = " --modes 60 --duration 1us" if q else ""
+    wins = " --windows 5" if q else ""
+    flags = " ".join(f"--snr {x}dB" for x in steps)
+    curves = {0: dict(zip(snr, sw["precision_m"], strict=True))}
+    psls = {0: dict(zip(snr, sw["mean_psl_db"], strict=True))}
+    for seed in (1,) if q else (1, 2):
+        sub = f"fig5_seed{seed}"
+        run(f"simulate fig5 -o {sub} {EMISSION} --chain paper {flags} --reference-snr 12dB "
+            f"--seed {seed}{small} --force", log)
+        r = run(f"sweep {sub}/*.bin --window 200ns{wins} --json", log)[0]
+        curves[seed] = dict(zip(r["snr_db"], r["precision_m"], strict=True))
+        psls[seed] = dict(zip(r["snr_db"], r["mean_psl_db"], strict=True))
+    common = [float(x) for x in steps if all(x in c for c in curves.values())]
+    per_step = {x: [c[x] for c in curves.values() if c[x] is not None] for x in common}
+    mean = {x: sum(v) / len(v) if v else None for x, v in per_step.items()}
+    good = [x for x in common if all((mean[t] or 1e9) < 1.5e-3 for t in common if t >= x)]
+    mean15 = min(good) if good else None
+    single = [x for x in snr if all((p or 1e9) < 1.5e-3 for t, p in curves[0].items()
+                                    if t >= x)]
+    pairs = [(psls[k][x], curves[k][x]) for k in curves for x in common
+             if curves[k].get(x) and psls[k].get(x) is not None and 3.5 <= psls[k][x] <= 8]
+    width = 0.35e-9                                 # the paper's FWHM (Fig. 4f)
+
+    def jitter(psl: float) -> float:
+        """c/2 FWHM / (2.355 peak/sigma), peak/sigma = 3 x 10^(PSL/10) (m)."""
+        return C / 2 * width / (2 * math.sqrt(2 * math.log(2)) * 3 * 10 ** (psl / 10))
+
+    ratio = (sum(p / jitter(x) for x, p in pairs) / len(pairs)) if pairs else None
+    at5 = ratio * jitter(5.0) if ratio else None
+    files = " ".join(f"fig5/fig5_snr{x}dB.bin" for x in ((3, 6) if q else (3, 4, 6)))
+    methods = {"gaussian": {x: curves[0].get(float(x)) for x in (3, 4, 6)}}
+    for method in ("parabolic", "fft"):
+        r = run(f"sweep {files} --window 200ns{wins} --method {method} --json", log)[0]
+        methods[method] = dict(zip(r["snr_db"], r["precision_m"], strict=True))
+    dist = dict(zip(snr, sw["distance_m"], strict=True))
+    bias = {x: (dist.get(x) - 0.30) if dist.get(x) is not None else None for x in (3.0, 4.0, 6.0)}
+    rms = {x: math.hypot(curves[0][x], bias[x]) if bias[x] is not None and curves[0].get(x)
+           else None for x in bias}
+    run(f"simulate fig5 -o fig5_ref33 {EMISSION} --chain paper --snr 3dB --snr 4dB "
+        f"--snr 6dB --reference-snr 33dB{small} --force", log)
+    r33 = run(f"sweep fig5_ref33/*.bin --window 200ns{wins} --json", log)[0]
+    p33 = dict(zip(r33["snr_db"], r33["precision_m"], strict=True))
+    l33 = dict(zip(r33["snr_db"], r33["mean_psl_db"], strict=True))
+    psl0 = psls[0]
+
+    def mm(x, digits=2):
+        return fmt(x and x * 1e3, "", digits)
+
+    def at(table: dict, keys=(3.0, 4.0, 6.0)) -> str:
+        return " / ".join(mm(table.get(k)) for k in keys)
+
+    scatter = "; ".join(f"{x:g} dB: {mm(min(v))}-{mm(max(v))} mm" for x, v in
+                        per_step.items() if v and x in (3.0, 4.0, 5.0))
+    dpsl = [l33[k] - psl0[k] for k in l33 if k in psl0 and l33[k] is not None
+            and psl0[k] is not None]
+    n_real = len(curves)
+    windows = max(sw["windows"]) if isinstance(sw.get("windows"), list) else sw.get("windows")
+    row("Fig. 5(a): precision < 1.5 mm (10 ps) for SNR > 3 dB, worse below",
+        "< 1.5 mm above 3 dB",
+        f"< 1.5 mm from {fmt(mean15, ' dB', 2)} up (mean of {n_real} realisations of "
+        f"{windows} windows; this one alone from "
+        f"{fmt(min(single) if single else None, ' dB', 2)}); "
+        + ", ".join(f"{fmt(curves[0][s] and curves[0][s] * 1e3, ' mm', 2)} at {s:g} dB"
+                    for s in shown if s in curves[0])
+        + "; mean of the realisations " + ", ".join(
+            f"{mm(mean[x])} mm at {x:g} dB" for x in common), log,
+        "Precision is the std (ddof 1) of the detected windows' distances (`sweep`, 100 "
+        "windows of 200 ns, the paper's 100 consecutive measurements).  Each candidate "
+        "for the shift, measured: (1) The sub-sample fit does not matter: at 3 / 4 / 6 dB "
+        f"the precision is {at(methods['gaussian'])} mm with the Gaussian fit (default), "
+        f"{at(methods['parabolic'])} mm parabolic, {at(methods['fft'])} mm FFT "
+        "(`sweep --method`); the integer-sample lag of the maximum, the paper's "
+        "'time lag for the maximal cross-correlation' (no `--method`: measured on the "
+        "same captures with the library's ranging steps and the argmax), is within 4 % "
+        "of them at 3-6 dB and up to 20 % worse from 8 dB, where the 7.8 ps sample step "
+        "shows.  (2) Std or error against the "
+        "truth: the same.  The mean distance is "
+        + " / ".join(fmt(b and b * 1e3, '', 2) for b in bias.values())
+        + " mm from the true 30 cm at 3 / 4 / 6 dB, so the RMS error is "
+        + at(rms) + " mm; every window is detected from 4 dB on, so counting the "
+        "undetected ones or not changes nothing there.  (3) How many windows: the std of "
+        "100 windows scatters from one realisation (laser and noise, `--seed`) to the "
+        "next far more than the ±7 % of a Gaussian sample: "
+        f"{scatter} over {n_real} realisations.  The paper's curve is one realisation; "
+        f"ours alone crossed 1.5 mm at {fmt(min(single) if single else None, ' dB', 2)}, "
+        f"the mean of {n_real} at {fmt(mean15, ' dB', 2)} (this was ours to fix: the "
+        "crossing is now read from the mean).  (4) The reference's SNR (not stated; ours "
+        "12 dB, the unattenuated probe's): at 33 dB, the detector's saturation SNR, the "
+        f"precision is {at(p33)} mm at 3 / 4 / 6 dB and the PSL rises "
+        f"{fmt(sum(dpsl) / len(dpsl) if dpsl else None, ' dB', 2)}: a small part.  (5) The "
+        "model: the precision follows the PSL.  A peak of FWHM W = 0.35 ns over "
+        "correlation noise sigma jitters by about W / (2.355 peak/sigma), peak/sigma = "
+        "3 x 10^(PSL/10): 2.35 mm at PSL 5 dB; our windows come in at "
+        f"{fmt(ratio, '', 2)} of that (every realisation and step with PSL 3.5-8 dB), so "
+        f"{mm(at5)} mm at PSL 5 dB, the PSL the paper reports at 3 dB.  The paper's "
+        "< 1.5 mm at that PSL asks for a lag jitter about "
+        f"{fmt(at5 and at5 / 1.5e-3, '', 2)} times smaller than its own PSL and FWHM give "
+        "here: its background holds something that lowers the PSL without moving the "
+        "peak (the residual long-range correlation of Fig. 1(e), for one, which our "
+        "laser has at the 0.03 level only), or its precision is counted in a way it does "
+        "not state.  The rest of the shift is thus the PSL's own (the Fig. 5(b) row) and this "
+        "relation, not our estimator.",
+        ok=mean15 is not None and mean15 <= 4.0)
 
 
 def _crosstalk_summary(ct: list[dict]) -> str:
@@ -491,6 +659,34 @@ def source_commit() -> str | None:
     return head + (" + local changes" if changed else "")
 
 
+def configurations() -> list[str]:
+    """The named configurations every command uses (`simulate --laser/--chain`), with
+    what each sets and where each number comes from (the simulator's own tables)."""
+    from randlidar_cli.api.simulate import (
+        CHAIN_OPTIONS,
+        CHAIN_SOURCES,
+        CHAINS,
+        LASER_OPTIONS,
+        LASER_SOURCES,
+        LASERS,
+    )
+    from randlidar_cli.cli.simulate import value_text
+
+    out = ["## Named configurations", "",
+           "Every `simulate` command below names its laser and detection chain "
+           "(`randlidar simulate --laser NAME --chain NAME`; an option given after them "
+           "replaces one of their values, and `truth.json` records both).", "",
+           "| configuration | sets | where the numbers come from |", "| --- | --- | --- |"]
+    for kind, table, sources, options in (("--laser", LASERS, LASER_SOURCES, LASER_OPTIONS),
+                                          ("--chain", CHAINS, CHAIN_SOURCES, CHAIN_OPTIONS)):
+        option_of = {field: option for option, field in options.items()}
+        for name, values in table.items():
+            sets = " ".join(f"`--{option_of[k].replace('_', '-')} "
+                            f"{value_text(option_of[k], v)}`" for k, v in values.items())
+            out.append(f"| `{kind} {name}` | {sets or 'the defaults'} | {sources[name]} |")
+    return out + [""]
+
+
 def render(rows: list[dict], quick: bool, elapsed: float, commit: str | None = None) -> str:
     head = [
         "# The paper, claim by claim",
@@ -509,7 +705,7 @@ def render(rows: list[dict], quick: bool, elapsed: float, commit: str | None = N
         "| --- | --- | --- | --- |",
     ]
     body = [f"| {r['claim']} | {r['paper']} | {r['ours']} | {r['status']} |" for r in rows]
-    detail = ["", "## Commands and differences", ""]
+    detail = ["", *configurations(), "## Commands and differences", ""]
     for i, r in enumerate(rows, 1):
         detail.append(f"### {i}. {r['claim']}")
         detail.append("")
