@@ -302,3 +302,35 @@ def test_no_such_directory(tmp_path, run_main):
     code, _, err = run_main("watch", tmp_path / "nope", "info")
     assert code == 2
     assert err.splitlines() == [f"randlidar: error: {tmp_path / 'nope'}: no such directory"]
+
+
+def test_live_depth_image_of_each_capture(tmp_path, delayed_traces, run_main, png_size):
+    """``watch DIR image --depth live.png --force``: each capture's image, as it lands."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    layout = tmp_path / "layout.csv"
+    layout.write_text("channel,x_m,y_m\n1,0,0\n2,0.0006,0\n")
+    truths = ((0.30, 0.45), (0.60, 0.75))
+    for k, distances in enumerate(truths):
+        records = []
+        for c, d in enumerate(distances):
+            s, r = delayed_traces(16384, (2 * d / 299792458.0, 0.0),
+                                  np.random.default_rng(10 * k + c))
+            records += [Waveform(raw=s.astype(np.float32), dt=DT, label=f"S{c + 1}"),
+                        Waveform(raw=r.astype(np.float32), dt=DT, label=f"R{c + 1}")]
+        io.write(records, folder / f"scan{k}.h5")
+        os.utime(folder / f"scan{k}.h5", (time.time() - 10 + k,) * 2)
+    live = tmp_path / "live.png"
+    code, out, err = run_main("watch", "--count", "2", "--timeout", "120s", folder, "image",
+                              "--layout", layout, "--window", "50ns", "--depth", live,
+                              "--force", "--json", "-o", tmp_path / "images.h5")
+    assert code == 0, err
+    lines = json_lines(out)
+    assert [x["capture"] for x in lines] == ["scan0.h5"] * 2 + ["scan1.h5"] * 2  # 2 frames
+    for x in lines:
+        near, far = truths[int(x["capture"][4])]
+        assert x["detected_channels"] == 2
+        assert x["min_distance_m"] == pytest.approx(near, abs=0.01)
+        assert x["max_distance_m"] == pytest.approx(far, abs=0.01)
+    assert png_size(live.read_bytes())[0] > 100
+    assert [r.kind for r in results.load(tmp_path / "images.h5")] == ["image", "image"]
