@@ -8,6 +8,8 @@ refused in one line naming the resource, with nothing written.
 
 from __future__ import annotations
 
+import json
+
 import h5py
 import numpy as np
 import pytest
@@ -172,3 +174,35 @@ def test_preamble_and_block_parsing():
     assert scpi.parse_error("0") == (0, "")
     assert scpi.parse_error('+0,"No error"') == (0, "No error")
     assert scpi.parse_error('-113,"Undefined header"') == (-113, "Undefined header")
+
+
+def test_the_lab_loop(scope, tmp_path, run_main):
+    """docs/lab.md: acquire into a directory while a watch ranges each capture."""
+    import threading
+    from pathlib import Path
+
+    from randlidar_cli import results
+    from randlidar_cli.instrument import acquisitions
+    from randlidar_cli.instrument.capture import write
+
+    run7 = tmp_path / "run7"
+    run7.mkdir()
+
+    def scope_side():
+        for k, a in enumerate(acquisitions(scope.resource, (1, 2), 3, timeout=30), 1):
+            write(a, run7 / f"acq-{k:05d}.h5", acquired_utc="2026-12-22T08:00:00Z")
+
+    writer = threading.Thread(target=scope_side, daemon=True)
+    writer.start()
+    code, out, err = run_main("watch", "--count", "3", "--timeout", "120s", run7, "range",
+                              "--signal", "Channel 2", "--reference", "Channel 1", "--json",
+                              "-o", tmp_path / "run7.h5")
+    writer.join()
+    assert code == 0, err
+    lines = [json.loads(x) for x in out.decode().splitlines()]
+    assert [x["signal"] for x in lines] == [f"acq-{k:05d}.h5:Channel 2" for k in (1, 2, 3)]
+    expected = 299792458.0 * scope.emulator.delay_s / 2  # the emulator's target
+    assert all(x["distance_m"] == pytest.approx(expected, abs=0.002) for x in lines)
+    stored = results.load(tmp_path / "run7.h5")
+    assert [Path(r.inputs[0]["path"]).name for r in stored] == [
+        f"acq-{k:05d}.h5" for k in (1, 2, 3)]
