@@ -4,7 +4,7 @@ The capture (a Keysight ``.bin`` of 600 int16 records ``S1..S300``, ``R1..R300``
 256,000 samples, 307 MB; band-limited noise, each echo the reference delayed and noisy)
 is written to a temporary folder, then read and ranged by:
 
-* ours: :func:`randlidar_cli.analysis.image_result.image` (pairs read one at a time, the
+* ours: :func:`randlidar_cli.api.image.image` (pairs read one at a time, the
   frames of many channels correlated in one batch), with 1 and 2 FFT threads;
 * the plain loop: :func:`randlidar_cli.analysis.ranging.range_pair` per pair (its own
   frames batched, one pair per call), on the same capture opened the same way.
@@ -27,8 +27,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from randlidar_cli import io
-from randlidar_cli.analysis.image_result import image
 from randlidar_cli.analysis.ranging import range_pair
+from randlidar_cli.api.image import image as rl_image
 from randlidar_cli.io.layout import Layout, layout_csv
 from randlidar_cli.waveform import Waveform
 
@@ -71,6 +71,8 @@ def write_capture(folder: Path, rng: np.random.Generator) -> tuple[Path, Path, n
 def plain_loop(path: Path, options: dict) -> np.ndarray:
     capture = io.read(path)
     out = []
+    keys = {"window": "window_s", "max_distance": "max_distance_m"}
+    options = {keys[k]: v for k, v in options.items()}
     for k in range(CHANNELS):
         s, r = capture.get(f"S{k + 1}"), capture.get(f"R{k + 1}")
         res = range_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
@@ -84,7 +86,8 @@ def run_gate(name: str, path: Path, layout: Path, truth: np.ndarray, options: di
     results: dict = {}
 
     def ours(workers: int) -> None:
-        results[f"ours{workers}"] = image([path], layout, workers=workers, **options)
+        results[f"ours{workers}"] = rl_image([path], layout, threads=workers,
+                                             **options).details
 
     def loop() -> None:
         results["loop"] = plain_loop(path, options)
@@ -103,7 +106,7 @@ def run_gate(name: str, path: Path, layout: Path, truth: np.ndarray, options: di
     mine = results["ours2"]
     same = np.array_equal(np.where(mine.frames.detected, mine.frames.distance_m, -1),
                           np.where(mine.frames.detected, results["loop"], -1))
-    err = np.nanmax(np.abs(mine.stats["median_distance_m"] - truth))
+    err = np.nanmax(np.abs(mine.stats["distance_m"] - truth))
     print(f"\n{name}: per-frame distances identical to the loop: {same}; largest median "
           f"error vs the true delay {err * 1e3:.3f} mm")
     loop_t = statistics.median(wall["plain loop"])
@@ -127,8 +130,8 @@ def main() -> int:
               f"{FS / 1e9:g} GS/s, {path.stat().st_size / 1e6:.0f} MB written in "
               f"{time.perf_counter() - start:.1f} s; load average {os.getloadavg()[0]:.1f}")
         for name, gate in (("default gate (0-15 m)", {}), ("0-1 m gate",
-                                                          {"max_distance_m": 1.0})):
-            best = run_gate(name, path, layout, truth, {"window_s": WINDOW, **gate})
+                                                          {"max_distance": 1.0})):
+            best = run_gate(name, path, layout, truth, {"window": WINDOW, **gate})
             print(f"  goal >= 1,000 channel-frames/s: {'met' if best >= 1000 else 'NOT met'}"
                   f" ({best:.0f}, best of ours)")
     return 0

@@ -476,7 +476,7 @@ def test_image_on_the_cluster_equals_serial(cluster, image_captures, tmp_path):
     (record,) = stored(tmp_path / "dask.h5")
     assert [i["path"] for i in record["inputs"]] == [str(p) for p in paths]
     assert record["tables"]["frames"]["capture"].tolist() == [0] * 4 + [1] * 4
-    median = record["tables"]["channels"]["median_distance_m"]
+    median = record["tables"]["channels"]["distance_m"]
     np.testing.assert_allclose(median[:5], IMAGE_DISTANCES[:5], atol=2e-4)  # construction
     assert np.isnan(median[5])
 

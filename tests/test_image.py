@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from randlidar_cli import io
-from randlidar_cli.analysis.image_result import image
 from randlidar_cli.analysis.imagegrid import grid_channels
 from randlidar_cli.analysis.ranging import range_pair
+from randlidar_cli.api.image import image as api_image
 from randlidar_cli.cli import cli
 from randlidar_cli.errors import DataError, FormatError
 from randlidar_cli.io.layout import Layout, layout_csv, parse_layout
@@ -61,6 +61,11 @@ def make_capture(folder, distances, *, second=None, snr=2.0, seed=0, coords=None
                     np.asarray(coords, float), "xy")
     (folder / "layout.csv").write_text(layout_csv(layout))
     return path, folder / "layout.csv"
+
+
+def image(paths, layout, *, window_s=None, **options):
+    """The :class:`ImageResult` of ``rl.image`` (analysis keywords as the tests use them)."""
+    return api_image(paths, layout, window=window_s, **options).details
 
 
 DISTANCES = [0.20 + 0.013 * k for k in range(11)] + [None]   # 4 x 3 grid, last: no echo
@@ -141,13 +146,13 @@ def test_image_distances_against_construction(analytic):
     truth = np.array([np.nan if d is None else d for d in DISTANCES])
     st = res.stats
     assert st["detected"].tolist() == [d is not None for d in DISTANCES]
-    err = st["median_distance_m"][:-1] - truth[:-1]
+    err = st["distance_m"][:-1] - truth[:-1]
     assert np.max(np.abs(err)) < 0.2e-3, err
     assert np.all(np.isnan(res.frames.distance_m[-1]))       # undetected: NaN
     imgs = res.images()
     assert imgs["distance_m"].shape == (FRAMES, 3, 4)
     assert np.isnan(imgs["distance_m"][:, 2, 3]).all() and np.isnan(res.depth()[2, 3])
-    np.testing.assert_allclose(res.depth().ravel()[:-1], st["median_distance_m"][:-1])
+    np.testing.assert_allclose(res.depth().ravel()[:-1], st["distance_m"][:-1])
     # the mixed channel (second echo at 0.80 m, 0.8 of the first): flagged, where it is
     assert st["second_target"].tolist() == [k == 5 for k in range(12)]
     assert st["second_distance_m"][5] == pytest.approx(0.80, abs=1e-3)
@@ -286,14 +291,15 @@ def test_public_api_and_pickling(analytic, tmp_path):
     import pickle
 
     import randlidar_cli as rl
-    from randlidar_cli.analysis.image import range_capture
+    from randlidar_cli.api.image import capture_frames
 
     _, path, layout = analytic
     res = rl.image(path, layout, window=WINDOW)
     back = pickle.loads(pickle.dumps(res))
     assert back.summary() == res.summary() and back.kind == "image"
     np.testing.assert_array_equal(back.depth(), res.depth())
-    unit = range_capture(path, [("S1", "R1"), ("S2", "R2")], window_s=WINDOW)
+    unit = capture_frames(path, pairs=[("S1", "R1"), ("S2", "R2")],
+                          options={"window_s": WINDOW})
     again = pickle.loads(pickle.dumps(unit))
     np.testing.assert_array_equal(again.distance_m, res.details.frames.distance_m[:2])
     group = res.save(tmp_path / "r.h5")
@@ -319,6 +325,6 @@ def test_command_tsv_is_one_row_per_channel(analytic):
     assert res.exit_code == 0
     rows = [line.split("\t") for line in res.stdout.strip().splitlines()]
     assert rows[0][:3] == ["channel", "signal", "reference"] and len(rows) == 1 + 12
-    d = [float(r[rows[0].index("median_distance_m")] or "nan") for r in rows[1:]]
+    d = [float(r[rows[0].index("distance_m")] or "nan") for r in rows[1:]]
     np.testing.assert_allclose(d[:-1], [x for x in DISTANCES if x is not None], atol=2e-4)
     assert rows[-1][rows[0].index("detected")] == "false"

@@ -14,7 +14,7 @@ import json
 import numpy as np
 import pytest
 
-from randlidar_cli.analysis.image_result import image
+from randlidar_cli.api.image import image
 from randlidar_cli.simulator.image_scene import (
     ImageScene,
     channel_truth,
@@ -43,7 +43,7 @@ def sphere(tmp_path_factory):
 def test_sphere_scene_depth_and_mask(sphere):
     folder, truth = sphere
     assert json.loads((folder / "truth.json").read_text())["channels"] == truth["channels"]
-    res = image([folder / "image.bin"], folder / "layout.csv", window_s=100e-9)
+    res = image([folder / "image.bin"], folder / "layout.csv", window=100e-9).details
     channels = truth["channels"]
     on = np.array([c["on_target"] for c in channels])
     assert 150 < on.sum() < 300 and not any(c["ambiguous"] for c in channels)
@@ -51,15 +51,18 @@ def test_sphere_scene_depth_and_mask(sphere):
     match = np.mean(det == on)
     assert match >= 0.98, match
     depth = np.array([np.nan if c["depth_m"] is None else c["depth_m"] for c in channels])
-    err = res.stats["median_distance_m"][det & on] - depth[det & on]
+    err = res.stats["distance_m"][det & on] - depth[det & on]
     rms = float(np.sqrt(np.mean(err ** 2)))
     assert rms <= 2e-3, rms
-    # the depth image carries those medians at the layout's pixels, NaN elsewhere
+    # the depth image carries the shown channels' distances at the layout's pixels, NaN
+    # elsewhere
     img = res.depth()
     grid = res.grid
-    np.testing.assert_array_equal(img[grid.iy[det], grid.ix[det]],
-                                  res.stats["median_distance_m"][det])
-    assert np.isnan(img[grid.iy[~det], grid.ix[~det]]).all()
+    shown = res.stats["shown"]
+    assert not (shown & ~det).any()
+    np.testing.assert_array_equal(img[grid.iy[shown], grid.ix[shown]],
+                                  res.stats["distance_m"][shown])
+    assert np.isnan(img[grid.iy[~shown], grid.ix[~shown]]).all()
     # spots on the sphere's rim also see the wall: flagged as mixed echoes at the wall
     mixed = np.array([c["mixed"] for c in channels])
     flag = res.stats["second_target"]

@@ -10,15 +10,19 @@ difference: the windows of *many channels* are correlated in one call (a batch o
 read one at a time (a memory-mapped capture is never loaded whole).
 
 Per channel and frame: distance (m; NaN when not detected), PSL (dB), detected
-(``PSL > threshold``).  Per channel: median distance over the detected frames, precision
-(standard deviation, ddof 1, of those distances), detection probability (detected frames
-/ frames), ``detected`` (probability at least ``min_probability``), and the targets of
-the frame-averaged correlation: a second detected target (PSL above the threshold, more
-than one resolution from the first) flags a mixed echo and gives its distance.
+(``PSL > threshold``).  Per channel, over all its frames (of every capture): the
+statistics of ``range`` on that pair, from the same function
+(:func:`~randlidar_cli.analysis.ranging.window_statistics`: distance, lag and FWHM the
+means over the detected frames, precision their standard deviation (ddof 1), mean PSL,
+detected when the mean PSL exceeds the threshold, detection probability within
+``tolerance_m`` of the detected frames' median), so that a channel of ``image`` and
+``range`` on the same pair give the same numbers; and the targets of the frame-averaged
+correlation: a second detected target (PSL above the threshold, more than one
+resolution from the first) flags a mixed echo and gives its distance.
 
-:func:`range_capture` (a path and labels in, a picklable :class:`ChannelFrames` out) is
-the unit of work a scheduler can run per capture; :func:`range_pairs` the same on
-Waveforms already open.  The assembly into images is :mod:`.image_result`.
+:func:`range_pairs` ranges Waveforms already open (the reading is
+:func:`randlidar_cli.api.image.capture_frames`); the assembly into images is
+:mod:`.image_result`.
 """
 
 from __future__ import annotations
@@ -26,12 +30,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from randlidar_cli.analysis.alignment import lag_gate
-from randlidar_cli.analysis.ranging import analyse_windows, correlate, gate_index, prepare_pair
+from randlidar_cli.analysis.ranging import (
+    analyse_windows,
+    correlate,
+    gate_index,
+    prepare_pair,
+    window_statistics,
+)
 from randlidar_cli.errors import DataError
 
 #: Samples (signal + reference, float32) correlated in one batch.
@@ -43,7 +52,10 @@ class ChannelFrames:
     """What one capture gives: per channel (rows) and frame (columns).
 
     All arrays have shape ``(channels, frames)`` except ``start_s`` (frames) and the
-    per-channel lists; SI units.  Picklable (plain numpy arrays and floats).
+    per-channel lists; SI units.  ``distance_m`` and ``lag_s`` are NaN where a frame is
+    not detected.  ``threshold_db`` and ``tolerance_m`` are those the frames were ranged
+    with, for their statistics (:func:`channel_statistics`).  Picklable (plain numpy
+    arrays and floats).
     """
 
     distance_m: np.ndarray
@@ -55,35 +67,15 @@ class ChannelFrames:
     targets_m: list[list[float]] = field(default_factory=list)
     targets_psl_db: list[list[float]] = field(default_factory=list)
     dt: float = math.nan
-
-
-def range_capture(path: str | Path, pairs: Sequence[tuple[str, str]], **options
-                  ) -> ChannelFrames:
-    """Read the capture at ``path`` and range the ``(signal, reference)`` labels.
-
-    The capture is opened through :func:`randlidar_cli.io.read` (memory-mapped where the
-    format allows) and each pair read when its turn comes; ``options`` go to
-    :func:`range_pairs`.
-    """
-    from randlidar_cli import io
-
-    capture = io.read(path)
-    missing = [lab for pair in pairs for lab in pair if lab not in capture.labels]
-    if missing:
-        raise DataError(f"{Path(path).name}: no record {missing[0]!r} (layout channel); "
-                        f"the capture holds {', '.join(capture.labels[:8])}"
-                        + (" ..." if len(capture.labels) > 8 else ""))
-    try:
-        return range_pairs([(capture.get(s), capture.get(r)) for s, r in pairs], **options)
-    except DataError as exc:
-        raise DataError(f"{Path(path).name}: {exc}") from None
+    threshold_db: float = 3.0
+    tolerance_m: float = 0.01
 
 
 def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
                 min_distance_m: float | None = None, max_distance_m: float | None = None,
                 offset_s: float = 0.0, n_group: float = 1.0, threshold_db: float = 3.0,
-                method: str = "gaussian", resample: bool = False, max_targets: int = 2,
-                lowpass_hz: float | None = None,
+                method: str = "gaussian", resample: bool = False, max_targets: int = 8,
+                lowpass_hz: float | None = None, tolerance_m: float = 0.01,
                 workers: int = 1, batch_bytes: int = BATCH_BYTES,
                 progress: Callable[[int, int], None] | None = None) -> ChannelFrames:
     """Range every ``(signal, reference)`` Waveform pair frame by frame, batched.
@@ -100,8 +92,12 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         Pre-filter both traces (as ``range_pair``); the correlation itself is always
         low-passed to the band estimated from the data, per channel, as there.
     max_targets : int
-        Targets kept from each channel's frame-averaged correlation (2: the mixed-echo
-        flag needs the second).
+        Targets sought in each channel's frame-averaged correlation (their lobes are
+        left out of every frame's PSL background, as in ``range_pair``, whose default
+        this is; the mixed-echo flag needs at least 2).
+    tolerance_m : float, metres
+        Carried to the channel statistics: a frame counts for the detection
+        probability when detected within this of the median distance (as ``range``).
     workers : int
         FFT threads.
     batch_bytes : int
@@ -146,7 +142,9 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         rows.extend(_flush(batch, settings))
     if progress is not None:
         progress(len(pairs), len(pairs))
-    return _assemble(rows, pairs)
+    frames = _assemble(rows, pairs)
+    frames.tolerance_m = tolerance_m
+    return frames
 
 
 def _flush(batch: list, settings: dict) -> list[dict]:
@@ -250,7 +248,8 @@ def _assemble(rows: list[dict], pairs: Sequence[tuple]) -> ChannelFrames:
     return ChannelFrames(distance, psl, detected, np.where(detected, stack("lag_s"), np.nan),
                          stack("fwhm_s"), np.asarray(rows[0]["start_s"], dtype=np.float64),
                          [row["targets_m"] for row in rows],
-                         [row["targets_psl_db"] for row in rows], rows[0]["dt"])
+                         [row["targets_psl_db"] for row in rows], rows[0]["dt"],
+                         rows[0]["threshold_db"])
 
 
 def concat_frames(parts: Sequence[ChannelFrames]) -> ChannelFrames:
@@ -260,6 +259,8 @@ def concat_frames(parts: Sequence[ChannelFrames]) -> ChannelFrames:
     shapes = {p.distance_m.shape[0] for p in parts}
     if len(shapes) > 1:
         raise DataError("the captures hold different numbers of channels")
+    if len({(p.threshold_db, p.tolerance_m) for p in parts}) > 1:
+        raise ValueError("the captures were ranged with different thresholds or tolerances")
 
     def cat(key: str) -> np.ndarray:
         return np.concatenate([getattr(p, key) for p in parts], axis=-1)
@@ -270,40 +271,54 @@ def concat_frames(parts: Sequence[ChannelFrames]) -> ChannelFrames:
     return ChannelFrames(cat("distance_m"), cat("psl_db"), cat("detected"), cat("lag_s"),
                          cat("fwhm_s"), cat("start_s"),
                          [best[k].targets_m[k] for k in range(n)],
-                         [best[k].targets_psl_db[k] for k in range(n)], parts[0].dt)
+                         [best[k].targets_psl_db[k] for k in range(n)], parts[0].dt,
+                         parts[0].threshold_db, parts[0].tolerance_m)
 
 
 def channel_statistics(frames: ChannelFrames, min_probability: float = 0.5
                        ) -> dict[str, np.ndarray]:
-    """Per-channel figures from the frames (see the module docstring).
+    """Per-channel figures from the frames: ``range``'s, by its own function.
+
+    Each channel's frames go through
+    :func:`~randlidar_cli.analysis.ranging.window_statistics` with the frames'
+    ``threshold_db`` and ``tolerance_m`` (no truth: the median), exactly as ``range``
+    treats the windows of one pair.
+
+    Parameters
+    ----------
+    frames : ChannelFrames
+    min_probability : float
+        A detected channel is *shown* (depth image) when its detection probability is at
+        least this (always, for a single frame: no probability).
 
     Returns
     -------
     dict of numpy.ndarray, shape (channels,)
-        ``median_distance_m``, ``precision_m``, ``detection_probability``, ``detected``,
-        ``mean_psl_db`` (finite PSLs), ``second_target``, ``second_distance_m``,
-        ``second_psl_db``, ``targets``.
+        ``window_statistics``' ``distance_m``, ``lag_s``, ``fwhm_s`` (m, s, s: NaN when
+        the channel is not detected), ``detected``, ``mean_psl_db``,
+        ``detected_windows``, ``precision_m``, ``detection_probability`` (NaN where
+        ``range`` gives None); ``shown``; ``second_target``, ``second_distance_m``,
+        ``second_psl_db``, ``targets`` (the frame-averaged correlation's).
     """
-    d = frames.distance_m
-    hits = np.isfinite(d)
-    count = hits.sum(axis=1)
-    prob = count / d.shape[1]
-    with np.errstate(invalid="ignore"):
-        median = np.array([np.median(row[ok]) if ok.any() else math.nan
-                           for row, ok in zip(d, hits, strict=True)])
-        precision = np.array([np.std(row[ok], ddof=1) if ok.sum() > 1 else math.nan
-                              for row, ok in zip(d, hits, strict=True)])
-    finite = np.isfinite(frames.psl_db)
-    psl_sum = np.where(finite, frames.psl_db, 0.0).sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_psl = np.where(finite.any(axis=1), psl_sum / np.maximum(finite.sum(axis=1), 1),
-                            -np.inf)
-    second = np.array([len(t) > 1 for t in frames.targets_m])
-    return {"median_distance_m": median, "precision_m": precision,
-            "detection_probability": prob, "detected": prob >= min_probability,
-            "mean_psl_db": mean_psl, "second_target": second,
-            "second_distance_m": np.array([t[1] if len(t) > 1 else math.nan
-                                           for t in frames.targets_m]),
-            "second_psl_db": np.array([t[1] if len(t) > 1 else math.nan
-                                       for t in frames.targets_psl_db]),
-            "targets": np.array([len(t) for t in frames.targets_m])}
+    keys = ("distance_m", "lag_s", "fwhm_s", "detected", "mean_psl_db", "detected_windows",
+            "precision_m", "detection_probability")
+    columns: dict[str, list] = {k: [] for k in keys}
+    for k in range(frames.psl_db.shape[0]):
+        per = {"psl_db": frames.psl_db[k], "lag_s": frames.lag_s[k],
+               "distance_m": frames.distance_m[k], "fwhm_s": frames.fwhm_s[k]}
+        stats = window_statistics(per, frames.threshold_db, tolerance_m=frames.tolerance_m)
+        for key in keys:
+            columns[key].append(math.nan if stats[key] is None else stats[key])
+    out = {k: np.array(v, dtype=bool if k == "detected" else
+                       np.int64 if k == "detected_windows" else np.float64)
+           for k, v in columns.items()}
+    prob = out["detection_probability"]
+    out["shown"] = out["detected"] & (np.isnan(prob) | (prob >= min_probability))
+    targets = frames.targets_m
+    out.update({"second_target": np.array([len(t) > 1 for t in targets], dtype=bool),
+                "second_distance_m": np.array([t[1] if len(t) > 1 else math.nan
+                                               for t in targets]),
+                "second_psl_db": np.array([t[1] if len(t) > 1 else math.nan
+                                           for t in frames.targets_psl_db]),
+                "targets": np.array([len(t) for t in targets], dtype=np.int64)})
+    return out

@@ -1,15 +1,19 @@
-"""``image``: captures and a layout in, depth images, channel tables and points out.
+"""Depth images from ranged channels: the frames put on the layout's grid.
 
-:func:`image` ranges every channel of every capture (:func:`.image.range_capture`, one
-capture at a time; the captures' frames follow each other), puts the channels on the
-layout's grid (:func:`.imagegrid.grid_channels`) and returns an :class:`ImageResult`:
+:func:`assemble` takes each capture's :class:`~.image.ChannelFrames` (read and ranged by
+:func:`randlidar_cli.api.image.capture_frames`, the captures' frames following each
+other), puts the channels on the layout's grid (:func:`.imagegrid.grid_channels`) and
+returns an :class:`ImageResult`:
 
 * ``images()``: ``(frames, ny, nx)`` distance (NaN where not detected), PSL and
-  detection, and ``(ny, nx)`` per-channel maps (median distance, precision, detection
-  probability, mixed-echo flag);
+  detection, and ``(ny, nx)`` per-channel maps (distance of the shown channels,
+  precision, detection probability, mixed-echo flag);
 * ``summary()`` (the ``--json`` object), ``frame_summaries()`` / ``channel_summaries()``
-  (the ``--json`` lines), ``save(results_h5)`` (the ``-o`` group, schema in
-  ``docs/results.md``) and ``points()`` (the point cloud).
+  (the ``--json`` lines) and ``points()`` (the point cloud).
+
+The per-channel figures are ``range``'s on that pair (:func:`.image.channel_statistics`).
+Nothing here reads or writes a file: the results-file record is
+:func:`randlidar_cli.api.image.image_record`.
 
 Point coordinates (metres): a layout of ``x_m, y_m`` (parallel beams along ``z``) gives
 ``(x, y, D)``; a layout of ``azimuth_rad, elevation_rad`` gives the point at distance
@@ -20,7 +24,7 @@ Point coordinates (metres): a layout of ``x_m, y_m`` (parallel beams along ``z``
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,7 +34,6 @@ from randlidar_cli.analysis.image import (
     ChannelFrames,
     channel_statistics,
     concat_frames,
-    range_capture,
 )
 from randlidar_cli.analysis.imagegrid import Grid, grid_channels
 from randlidar_cli.io.layout import Layout
@@ -50,8 +53,9 @@ class ImageResult:
 
     # ------------------------------------------------------------------ images
     def depth(self) -> np.ndarray:
-        """``(ny, nx)`` median distance of each detected channel (NaN elsewhere)."""
-        d = np.where(self.stats["detected"], self.stats["median_distance_m"], np.nan)
+        """``(ny, nx)`` distance of each shown channel (detected, detection probability
+        at least ``min_probability``; NaN elsewhere)."""
+        d = np.where(self.stats["shown"], self.stats["distance_m"], np.nan)
         return self.grid.image(d)
 
     def images(self) -> dict[str, np.ndarray]:
@@ -62,7 +66,7 @@ class ImageResult:
             "psl_db": g(np.where(np.isfinite(self.frames.psl_db), self.frames.psl_db,
                                  np.nan)),
             "detected": g(self.frames.detected.astype(np.float64)),
-            "median_distance_m": self.depth(),
+            "depth_m": self.depth(),
             "precision_m": g(self.stats["precision_m"]),
             "detection_probability": g(self.stats["detection_probability"]),
             "second_target": g(self.stats["second_target"].astype(np.float64)),
@@ -88,7 +92,7 @@ class ImageResult:
         """The object ``randlidar image --json`` prints (without ``--per-channel``)."""
         st = self.stats
         det = st["detected"]
-        med = st["median_distance_m"][det]
+        med = st["distance_m"][det]
         prec = st["precision_m"][det]
         ny, nx = self.grid.shape
         return {"captures": [p.name for p in self.captures],
@@ -129,105 +133,21 @@ class ImageResult:
                         "reference": lay.references[k], a: float(lay.coords[k, 0]),
                         b: float(lay.coords[k, 1]), "ix": int(self.grid.ix[k]),
                         "iy": int(self.grid.iy[k]),
-                        **{key: _py(st[key][k]) for key in (
-                            "detected", "median_distance_m", "precision_m",
-                            "detection_probability", "mean_psl_db", "second_target",
-                            "second_distance_m", "second_psl_db")}})
+                        **{key: _py(st[key][k]) for key in CHANNEL_KEYS}})
         return out
 
-    # ------------------------------------------------------------------ storage
-    def to_result(self):
-        """The :class:`randlidar_cli.results.Result` that ``save`` appends."""
-        from randlidar_cli.results import Curve, Result
 
-        images = self.images()
-        units = {"distance_m": "m", "psl_db": "dB", "median_distance_m": "m",
-                 "precision_m": "m", "second_distance_m": "m"}
-        curves = {k: Curve(v.astype(np.float32) if v.ndim == 3 else v, units.get(k, ""))
-                  for k, v in images.items()}
-        unit = "m" if self.layout.kind == "xy" else "rad"
-        a, b = self.layout.columns
-        curves["pixel_" + a] = Curve(self.grid.x, unit)
-        curves["pixel_" + b] = Curve(self.grid.y, unit)
-        curves["channel_index"] = Curve(self.grid.channel_index())
-        f = self.frames
-        curves["channel_distance_m"] = Curve(f.distance_m, "m")
-        curves["channel_psl_db"] = Curve(np.where(np.isfinite(f.psl_db), f.psl_db, np.nan),
-                                         "dB")
-        curves["channel_detected"] = Curve(f.detected.astype(np.uint8))
-        lay = self.layout
-        st = self.stats
-        tables = {
-            "layout": {"channel": _bytes(lay.channels), "signal": _bytes(lay.signals),
-                       "reference": _bytes(lay.references), a: lay.coords[:, 0],
-                       b: lay.coords[:, 1], "ix": self.grid.ix, "iy": self.grid.iy},
-            "channels": {key: np.asarray(st[key]) for key in (
-                "median_distance_m", "precision_m", "detection_probability", "detected",
-                "mean_psl_db", "second_target", "second_distance_m", "second_psl_db")},
-            "frames": {"frame": np.arange(f.psl_db.shape[1]), "capture": self.frame_capture,
-                       "start_s": f.start_s},
-        }
-        return Result("image", self.summary(), curves, tables,
-                      {**self.parameters, "gridding": self.grid.method},
-                      list(self.captures))
-
-    def save(self, path: str | Path, *, force: bool = False) -> str:
-        """Append this result to a results file (``-o``); the new group's path."""
-        from randlidar_cli import results
-
-        return results.append(path, self.to_result(), force=force)[0]
-
-
-def image(captures: Sequence[str | Path], layout: Layout | str | Path, *,
-          min_probability: float = 0.5, progress: Callable[[int, int], None] | None = None,
-          **options) -> ImageResult:
-    """Depth images from captures of the layout's channels.
-
-    Parameters
-    ----------
-    captures : sequence of path
-        Consecutive acquisitions of the same channels; each frame of each capture is a
-        frame of the result, in order.
-    layout : Layout or path
-        The channels and where they look (:func:`randlidar_cli.io.layout.read_layout`).
-    min_probability : float
-        A channel is detected (shown in the depth image) when detected in at least this
-        fraction of the frames.
-    progress : callable, optional
-        ``progress(pairs done, pairs)`` over all captures.
-    **options
-        Ranging options of :func:`randlidar_cli.analysis.image.range_pairs`
-        (``window_s``, ``min_distance_m``, ``max_distance_m``, ``offset_s``, ``n_group``,
-        ``threshold_db``, ``method``, ``workers`` (FFT threads), ...).
-
-    Returns
-    -------
-    ImageResult
-    """
-    layout = as_layout(layout)
-    paths = [Path(p) for p in captures]
-    n = len(layout) * len(paths)
-    parts = []
-    for i, path in enumerate(paths):
-        def step(done: int, total: int, i=i) -> None:
-            if progress is not None:
-                progress(i * len(layout) + done, n)
-
-        parts.append(range_capture(path, layout.pairs, progress=step, **options))
-    return assemble(layout, paths, parts, min_probability=min_probability, **options)
-
-
-def as_layout(layout: Layout | str | Path) -> Layout:
-    """``layout``, read from its CSV when given as a path."""
-    from randlidar_cli.io.layout import read_layout
-
-    return layout if isinstance(layout, Layout) else read_layout(layout)
+#: The per-channel figures of :meth:`ImageResult.channel_summaries` and the results
+#: file's ``channels`` table: ``range``'s names for ``range``'s quantities.
+CHANNEL_KEYS = ("detected", "distance_m", "lag_s", "fwhm_s", "precision_m",
+                "detection_probability", "detected_windows", "mean_psl_db", "shown",
+                "second_target", "second_distance_m", "second_psl_db")
 
 
 def assemble(layout: Layout, captures: Sequence[str | Path], parts: Sequence[ChannelFrames],
              *, min_probability: float = 0.5, **options) -> ImageResult:
-    """The image of the captures from their per-capture :func:`.image.range_capture`
-    results (in capture order; computed here or on a cluster's workers).
+    """The image of the captures from their per-capture :class:`~.image.ChannelFrames`
+    (in capture order; computed here or on a cluster's workers).
 
     ``options`` are the ranging options used, stored as parameters (except ``workers``,
     the FFT threads, which do not change a number).
@@ -251,9 +171,7 @@ def _stat(fn, values: np.ndarray) -> float | None:
 def _py(value):
     if isinstance(value, np.bool_ | bool):
         return bool(value)
+    if isinstance(value, np.integer | int):
+        return int(value)
     value = float(value)
     return value if math.isfinite(value) else None
-
-
-def _bytes(values: Sequence[str]) -> np.ndarray:
-    return np.array([v.encode() for v in values])

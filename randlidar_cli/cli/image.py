@@ -22,7 +22,8 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @lowpass_option
 @click.option("--min-probability", type=click.FloatRange(0, 1), default=0.5,
               show_default=True,
-              help="A channel is detected (drawn) when detected in this fraction of frames.")
+              help="A detected channel is drawn when its detection probability is at least "
+                   "this.")
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True,
               help="FFT threads.")
 @click.option("--depth", "depth_path", type=click.Path(dir_okay=False),
@@ -43,24 +44,23 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
 
     CAPTURES (globs welcome) are consecutive acquisitions of the layout's channels; every
     window (--window, or every record/segment) is a frame.  Per channel and frame:
-    distance (NaN when not detected), PSL, detected; per channel: median distance over
-    detected frames, precision (std), detection probability, and a mixed-echo flag when
-    the frame-averaged correlation shows a second target.  A regular layout is one pixel
+    distance (NaN when not detected), PSL, detected; per channel: what `range` gives for
+    that pair over the same frames (distance, precision, detection probability within
+    --tolerance, detected), and a mixed-echo flag when the frame-averaged correlation
+    shows a second target.  A regular layout is one pixel
     per channel; scattered channels are binned (the method is stored and printed).
-    -o stores the images (frames, ny, nx), tables and layout; --depth draws the median
-    depth; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
+    -o stores the images (frames, ny, nx), tables and layout; --depth draws the depth
+    image; --cloud writes points (x, y, z in metres; PSL and frame as extra fields).
     One task per capture (--workers/--scheduler: on a Dask cluster); a capture that
     fails is named on stderr and the image is made of the others (exit 1 at the end).
     """
     from functools import partial
 
-    from randlidar_cli.analysis.image_result import as_layout
-    from randlidar_cli.api.image import capture_frames, image_from, ranging_options
+    from randlidar_cli.api.image import as_layout, capture_frames, image_from, ranging_options
     from randlidar_cli.cli.pairing import expand
     from randlidar_cli.cli.tasks import campaign_status, run_campaign
     from randlidar_cli.errors import DataError
 
-    del tolerance   # detection here is per frame (PSL); no distance window applies
     for path, suffixes, what in ((depth_path, FIGURE_SUFFIXES, "--depth"),
                                  (cloud_path, (".las", ".laz", ".ply", ".csv"), "--cloud")):
         if path and Path(path).suffix.lower() not in suffixes:
@@ -69,7 +69,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
     options = dict(window=window, min_distance=min_distance, max_distance=max_distance,
                    group_index=group_index, threshold=threshold, method=method,
-                   lowpass=lowpass)
+                   tolerance=tolerance, lowpass=lowpass)
     calibration = calibration_from(calibrate, at_distance, options, (None, None, ()))
     paths = expand(captures)
     grid = as_layout(layout)
@@ -103,7 +103,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
 
 
 #: Columns of the per-channel table (``--tsv``: one row per channel, the --json keys).
-CHANNEL_KEYS = ("channel", "signal", "reference", "ix", "iy", "detected", "median_distance_m",
+CHANNEL_KEYS = ("channel", "signal", "reference", "ix", "iy", "detected", "distance_m",
                 "precision_m", "detection_probability", "mean_psl_db", "second_target",
                 "second_distance_m")
 

@@ -1,4 +1,4 @@
-"""The depth image of an ``image`` result: median distance per channel, in metres."""
+"""The depth image of an ``image`` result: distance per channel, in metres."""
 
 from __future__ import annotations
 
@@ -8,11 +8,12 @@ from randlidar_cli.plotting._common import new_figure
 
 
 def depth_figure(result):
-    """Median depth of every channel (colour, metres); undetected channels crossed."""
+    """Depth of every channel (colour, metres); undetected channels crossed."""
     curves = result.curves
-    if "median_distance_m" not in curves or "channel_index" not in curves:
+    key = "depth_m" if "depth_m" in curves else "median_distance_m"  # (older files)
+    if key not in curves or "channel_index" not in curves:
         return None
-    depth = np.asarray(_values(curves["median_distance_m"]), dtype=np.float64)
+    depth = np.asarray(_values(curves[key]), dtype=np.float64)
     index = np.asarray(_values(curves["channel_index"]))
     names = [k for k in curves if k.startswith("pixel_")]
     angle = any("azimuth" in k for k in names)
@@ -33,7 +34,7 @@ def depth_figure(result):
     shown = ax.imshow(np.ma.masked_invalid(depth), origin="lower", extent=extent,
                       cmap="viridis", interpolation="nearest", aspect="equal")
     bar = fig.colorbar(shown, ax=ax)
-    bar.set_label("median distance (m)")
+    bar.set_label("distance (m)")
     bar.formatter.set_useOffset(False)
     bar.update_ticks()
     missing = (index >= 0) & ~finite
