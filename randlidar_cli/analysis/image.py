@@ -28,12 +28,13 @@ resolution from the first) flags a mixed echo and gives its distance.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from randlidar_cli.analysis.alignment import lag_gate
+from randlidar_cli.analysis.pipeline import ordered_map
 from randlidar_cli.analysis.ranging import (
     analyse_windows,
     correlate,
@@ -99,7 +100,9 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         Carried to the channel statistics: a frame counts for the detection
         probability when detected within this of the median distance (as ``range``).
     workers : int
-        FFT threads.
+        Threads: batches of channels are read, correlated and analysed this many at a
+        time (one thread each, :func:`~randlidar_cli.analysis.pipeline.ordered_map`),
+        so one's FFTs overlap another's peak analysis; the numbers do not depend on it.
     batch_bytes : int
         Signal and reference samples correlated per call.
     progress : callable, optional
@@ -117,46 +120,64 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
     """
     settings = dict(min_distance_m=min_distance_m, max_distance_m=max_distance_m,
                     offset_s=offset_s, n_group=n_group, threshold_db=threshold_db,
-                    method=method, max_targets=max_targets, workers=workers)
+                    method=method, max_targets=max_targets,
+                    workers=1 if workers > 1 else workers)   # threads: one batch each
+    prepare = dict(resample=resample, window_s=window_s, lowpass_hz=lowpass_hz,
+                   workers=settings["workers"])
+
+    def run(batch: list[tuple]) -> list[dict]:
+        return [row for group in _correlated(_prepared(batch, prepare), settings)
+                for row in _analyse(*group, settings)]
+
     rows: list[dict] = []
-    batch: list[tuple] = []
-    used = 0
-    for k, (s, r) in enumerate(pairs):
-        name = f"{s.label}/{r.label}"
-        try:
-            pair = prepare_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
-                                t0_reference=r.t0, resample=resample, window_s=window_s,
-                                lowpass_hz=lowpass_hz, time_tags=s.time_tags,
-                                segment_t0=s.segment_t0, workers=workers)
-        except DataError as exc:
-            raise type(exc)(f"{name}: {exc}") from None
-        if batch and ((batch[0][1].dt, batch[0][1].points) != (pair.dt, pair.points)
-                      or used >= batch_bytes):
-            rows.extend(_flush(batch, settings))
-            batch, used = [], 0
-        batch.append((k, pair, name))
-        used += 8 * pair.signal.size
-        if progress is not None and (k + 1) % 8 == 0:
-            progress(k, len(pairs))
-    if batch:
-        rows.extend(_flush(batch, settings))
-    if progress is not None:
-        progress(len(pairs), len(pairs))
+    for done in ordered_map(run, _batches(pairs, batch_bytes), workers):
+        rows.extend(done)
+        if progress is not None:
+            progress(len(rows), len(pairs))
     frames = _assemble(rows, pairs)
     frames.tolerance_m = tolerance_m
     return frames
 
 
-def _flush(batch: list, settings: dict) -> list[dict]:
-    """Correlate a batch of pairs (same dt and window) together, then analyse each."""
-    dt, points = batch[0][1].dt, batch[0][1].points
-    residuals = {b[1].residual_s for b in batch}
-    if len(residuals) > 1:   # sub-sample offsets differ: one call per offset
-        out = []
-        for res in sorted(residuals):
-            out.extend(_flush([b for b in batch if b[1].residual_s == res], settings))
-        return sorted(out, key=lambda row: row["index"])
-    residual = residuals.pop()
+def _batches(pairs: Sequence[tuple], batch_bytes: int) -> Iterator[list[tuple]]:
+    """Consecutive ``(index, signal, reference)`` of about ``batch_bytes`` of float32
+    samples (nothing is read here)."""
+    batch: list[tuple] = []
+    used = 0
+    for k, (s, r) in enumerate(pairs):
+        if batch and used >= batch_bytes:
+            yield batch
+            batch, used = [], 0
+        batch.append((k, s, r))
+        used += 4 * (s.raw.size + r.raw.size)
+    if batch:
+        yield batch
+
+
+def _prepared(batch: list[tuple], prepare: dict) -> list[tuple]:
+    """The batch's pairs on their grids and in windows (:func:`prepare_pair`):
+    ``(index, PreparedPair, "S/R")``."""
+    out = []
+    for k, s, r in batch:
+        name = f"{s.label}/{r.label}"
+        try:
+            pair = prepare_pair(s.samples, r.samples, s.dt, dt_reference=r.dt, t0_signal=s.t0,
+                                t0_reference=r.t0, time_tags=s.time_tags,
+                                segment_t0=s.segment_t0, **prepare)
+        except DataError as exc:
+            raise type(exc)(f"{name}: {exc}") from None
+        out.append((k, pair, name))
+    return out
+
+
+def _correlated(batch: list, settings: dict) -> list[tuple]:
+    """Correlate prepared pairs together, those with the same ``dt``, window and
+    sub-sample offset in one call: ``(pairs, lags, correlations, gate)`` for each."""
+    keys = sorted({(b[1].dt, b[1].points, b[1].residual_s) for b in batch})
+    if len(keys) > 1:
+        return [group for key in keys for group in _correlated(
+            [b for b in batch if (b[1].dt, b[1].points, b[1].residual_s) == key], settings)]
+    dt, points, residual = keys[0]
     gate_s = lag_gate(settings["min_distance_m"], settings["max_distance_m"], points, dt,
                       offset_s=settings["offset_s"], n_group=settings["n_group"])
     sw = np.concatenate([b[1].signal for b in batch])
@@ -170,7 +191,13 @@ def _flush(batch: list, settings: dict) -> list[dict]:
             except DataError as exc:
                 raise DataError(f"{name}: {exc}") from None
         raise
-    gate = gate_index(lags, gate_s, dt)
+    return [(batch, lags, c, gate_index(lags, gate_s, dt))]
+
+
+def _analyse(batch: list, lags: np.ndarray, c: np.ndarray, gate: tuple[int, int],
+             settings: dict) -> list[dict]:
+    """Each pair of a correlated batch analysed (:func:`analyse_windows`)."""
+    dt = batch[0][1].dt
     threshold = settings["threshold_db"]
     out, row0 = [], 0
     for index, pair, _ in batch:
