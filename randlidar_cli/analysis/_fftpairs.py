@@ -35,6 +35,9 @@ from randlidar_cli.errors import DataError
 # FFT input handled at a time (S and R of a few windows): fits the caches of a shared
 # machine, yet batches enough rows for pocketfft's SIMD
 _CHUNK_BYTES = 2 << 20
+#: Rows pocketfft transforms at once in SIMD lanes (8 float32 lanes with AVX; 8 is also a
+#: multiple of SSE's 4).
+_SIMD_ROWS = 8
 _MIN_BLOCK = 1024
 
 
@@ -116,7 +119,18 @@ def correlate_rows(s: np.ndarray, r: np.ndarray, lo: int, hi: int, dtype, worker
 
 
 def _rows_per_chunk(chunk: int | None, bytes_per_row: int, n_rows: int) -> int:
-    return max(1, min(n_rows, chunk or _CHUNK_BYTES // bytes_per_row))
+    """Rows transformed at a time: ``chunk``, or about :data:`_CHUNK_BYTES` of FFT input
+    rounded to a multiple of :data:`_SIMD_ROWS` (pocketfft transforms that many rows
+    together in SIMD lanes and the rest one by one: 6 rows of 38,880 points took 1.65x
+    as long a row as 8 did)."""
+    if chunk:
+        return max(1, min(n_rows, chunk))
+    rows = _CHUNK_BYTES // bytes_per_row
+    if rows < _SIMD_ROWS < n_rows and _SIMD_ROWS * bytes_per_row <= 4 * _CHUNK_BYTES:
+        rows = _SIMD_ROWS          # up to 8 MiB (long rows stay few: memory)
+    elif rows > _SIMD_ROWS:
+        rows -= rows % _SIMD_ROWS
+    return max(1, min(n_rows, rows))
 
 
 def _long_fft(s, r, lo, hi, out, workers, chunk, block):

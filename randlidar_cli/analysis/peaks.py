@@ -237,11 +237,14 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
         total1 -= out_cols.sum(axis=1)
         total2 -= np.einsum("ij,ij->i", out_cols, out_cols)
     out = {k: np.full(n, math.nan) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
+    near = _near_peak(c, peak, dt)
     for row, i in enumerate(peak.tolist()):
         curve = c[row]
         height = float(curve[i])
         local = a <= i < b and curve[i - 1] < height > curve[i + 1]
-        fw = resolved_fwhm(curve, i, dt) if local and math.isfinite(height) else math.nan
+        quick = near[row]
+        fw = math.nan if not (local and math.isfinite(height)) else (
+            quick[0] if quick is not None else resolved_fwhm(curve, i, dt))
         if not math.isfinite(fw):
             # not the strongest peak's shape: the general path (next peaks, or none)
             curve64 = np.asarray(curve, np.float64)
@@ -256,7 +259,7 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             else:
                 out["psl_db"][row] = -math.inf
             continue
-        lo, hi = corr.central_lobe(curve, i)
+        lo, hi = quick[1:] if quick is not None else corr.central_lobe(curve, i)
         out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
                                             background, in_gate, others)
         out["height"][row] = height
@@ -265,6 +268,78 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
                                    dtype=np.float64)
     return out
+
+
+def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
+               ) -> list[tuple[float, int, int] | None]:
+    """Every row's :func:`resolved_fwhm` and :func:`central_lobe` at ``peak``, for all
+    rows at once, where each is found within ``reach`` samples of the peak.
+
+    The same tests, on the same values (half-maximum crossings in float64, lobe ends on
+    the stored values) and the same interpolation as the one-row functions, which search
+    outwards from the peak and return the first hit: within ``reach`` the first hit is
+    the same, so the numbers are identical.  A row is ``None`` when a search would have
+    to go further, or when the FWHM is undefined (a non-positive peak, no crossing
+    before the curve's end, a higher sample first): the caller takes the one-row path.
+
+    Returns
+    -------
+    list of (float, int, int) or None
+        ``(fwhm_s, lobe_lo, lobe_hi)`` per row.
+    """
+    n, width = c.shape
+    rows = np.arange(n)
+    # one gather: columns peak-reach-1 .. peak+reach+1 (clipped; masked below)
+    offsets = np.arange(-reach - 1, reach + 2)
+    idx = peak[:, np.newaxis] + offsets
+    inside = (idx >= 0) & (idx < width)
+    win = c[rows[:, np.newaxis], np.clip(idx, 0, width - 1)]
+    wide = win.astype(np.float64)
+    mid = reach + 1                                   # the peak's column in ``win``
+    top = wide[:, mid:mid + 1]
+    half = top / 2.0
+
+    def last(hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Column (in ``win``) of each row's last hit, and whether it has one."""
+        return hit.shape[1] - 1 - hit[:, ::-1].argmax(axis=1), hit.any(axis=1)
+
+    def first(hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return hit.argmax(axis=1), hit.any(axis=1)
+
+    # half-maximum crossings with stop_above (half_crossing): the first sample below
+    # half, or above the top, walking out; interpolated with the neighbour towards the
+    # peak.  Left: peak-reach .. peak-1; right: peak+1 .. peak+reach
+    x = wide[:, 1:mid]
+    kl, okl = last(inside[:, 1:mid] & ((x < half) | (x > top)))
+    kl = kl + 1
+    x = wide[:, mid + 1:mid + 1 + reach]
+    kr, okr = first(inside[:, mid + 1:mid + 1 + reach] & ((x < half) | (x > top)))
+    kr = kr + mid + 1
+    cl, pl = wide[rows, kl], wide[rows, kl + 1]
+    cr, pr = wide[rows, kr], wide[rows, kr - 1]
+    half = half[:, 0]
+    jl, jr = peak + (kl - mid), peak + (kr - mid)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        left = (jl + 1) + (-(pl - half)) / (pl - cl)
+        right = (jr - 1) + (pr - half) / (pr - cr)
+    fwhm = (right - left) * dt
+    ok = okl & okr & (top[:, 0] > 0) & (cl < half) & (cr < half)
+    # the central lobe (central_lobe), on the stored values: from the last j <= peak
+    # with j == 0, c[j] <= 0 or c[j-1] >= c[j] (peak-reach+1 .. peak), to the first
+    # j >= peak with j == n-1, c[j] <= 0 or c[j+1] >= c[j] (peak .. peak+reach-1)
+    j = idx[:, 2:mid + 1]
+    x, before = win[:, 2:mid + 1], win[:, 1:mid]
+    klo, oklo = last(inside[:, 2:mid + 1] & ((j == 0) | ~(x > 0) | ~(before < x)))
+    j = idx[:, mid:mid + reach]
+    x, after = win[:, mid:mid + reach], win[:, mid + 1:mid + 1 + reach]
+    khi, okhi = first(inside[:, mid:mid + reach]
+                      & ((j == width - 1) | ~(x > 0) | ~(after < x)))
+    lo = peak + (klo + 2 - mid)
+    hi = peak + khi
+    ok &= oklo & okhi
+    return [(float(f), int(a), int(b) + 1) if good else None
+            for f, a, b, good in zip(fwhm.tolist(), lo.tolist(), hi.tolist(), ok.tolist(),
+                                     strict=True)]
 
 
 def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,

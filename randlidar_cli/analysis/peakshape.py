@@ -78,7 +78,8 @@ def peak_offset(c: np.ndarray, i: int, method: str = "gaussian") -> float:
     denominator = a - 2 * b + d
     if denominator >= 0:
         return 0.0
-    return float(np.clip(0.5 * (a - d) / denominator, -1.0, 1.0))
+    offset = 0.5 * (a - d) / denominator
+    return offset if -1.0 <= offset <= 1.0 else float(np.clip(offset, -1.0, 1.0))
 
 
 def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> float:
