@@ -69,7 +69,8 @@ def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.
     numpy.ndarray, shape (n, 1), float64
         Population standard deviation of each row (input units).
     """
-    mean = x.mean(axis=-1, keepdims=True, dtype=np.float64)
+    # x.mean's own arithmetic (float64 sum, then one division), without its overhead
+    mean = np.add.reduce(x, axis=-1, keepdims=True, dtype=np.float64) / x.shape[-1]
     if x.dtype == out.dtype:
         np.subtract(x, mean.astype(out.dtype), out=out)
     else:
