@@ -122,6 +122,40 @@ def prefix(values: Any, unit: str) -> tuple[float, str]:
     return DISPLAY_PREFIXES[-1][0], DISPLAY_PREFIXES[-1][1] + unit
 
 
+def distance_unit(lag_scale: float) -> tuple[float, str]:
+    """Scale and unit of a distance axis beside a lag axis drawn in ``lag_scale`` seconds.
+
+    The distance of one lag unit, ``c * lag_scale / 2``, is shown in the largest of m,
+    mm and µm in which it is at least 0.1: metres beside ns (and µs), millimetres beside
+    ps.  Every panel with the same lag unit gets the same distance unit, whatever its
+    span (prefix() of the span gave m for 0-1.1 m and cm for 0-0.95 m).
+    """
+    from randlidar_cli.units import SPEED_OF_LIGHT
+
+    per_unit = SPEED_OF_LIGHT * lag_scale / 2
+    for scale, unit in ((1.0, "m"), (1e-3, "mm"), (1e-6, "µm")):
+        if per_unit >= 0.1 * scale:
+            return scale, unit
+    return 1e-9, "nm"
+
+
+def legend_below(fig, ncols: int | None = None, **kwargs):
+    """One legend for the whole figure, below its axes (constrained layout makes room):
+    off every line.  Handles of all axes, each label once; ``None`` when there is none.
+    """
+    handles, labels = [], []
+    for ax in fig.axes:
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            if text not in labels:
+                handles.append(handle)
+                labels.append(text)
+    if not handles:
+        return None
+    ncols = ncols or min(len(handles), 3)
+    return fig.legend(handles, labels, loc="outside lower center", ncols=ncols,
+                      fontsize="small", frameon=False, **kwargs)
+
+
 def label(name: str, unit: str) -> str:
     """Axis label ``"name (unit)"``, or ``name`` alone for dimensionless values."""
     return f"{name} ({unit})" if unit else name

@@ -13,6 +13,7 @@ from randlidar_cli.plotting._common import (
     find_curve,
     fmt,
     label,
+    legend_below,
     new_figure,
     number,
     prefix,
@@ -54,7 +55,7 @@ def trace_figure(result):
     ax.set_ylabel(label("intensity − mean" + (", offset for clarity" if len(values) > 1
                                               else ""), vunit))
     if len(values) > 1:
-        ax.legend(loc="upper right", fontsize="small")
+        legend_below(fig)
     ax.set_title(f"Intensity trace excerpt — {title(result)}".rstrip(" —"), fontsize="medium")
     return fig
 
@@ -105,10 +106,6 @@ def spectrum_figure(result):
         for i, fk in enumerate(k[:200] * fsr):
             ax.axvline(fk / fscale, color="C3", ls=":", lw=0.8, alpha=0.6,
                        label="FSR multiples" if i == 0 else None)
-        ax.text(0.98, 0.95, f"FSR = {fmt(fsr, 'Hz', 5)}\nround trip = "
-                f"{fmt(number(s.get('round_trip_s', 1 / fsr)), 's', 4)}",
-                transform=ax.transAxes, ha="right", va="top", fontsize="small",
-                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     peaks = [number(pk.get("frequency_hz")) for pk in s.get("peaks") or []]
     peaks = [fp for fp in peaks if np.isfinite(fp) and fi.size and fi[0] <= fp <= fi[-1]]
     if peaks and f.size > 1:
@@ -121,13 +118,17 @@ def spectrum_figure(result):
         ax.set_xlim(left=fi[0] / fscale if lo > 0 else 0.0, right=fi[-1] / fscale)
     ax.set_xlabel(label("frequency", funit))
     ax.set_ylabel(ylabel)
+    # what the reader needs beside the curve goes above it, never over a line
+    notes = []
     rbw = number(s.get("rbw_hz"))
     if np.isfinite(rbw):
-        ax.text(0.02, 0.97, f"RBW {fmt(rbw, 'Hz')}", transform=ax.transAxes,
-                fontsize="small", color="0.3", va="top")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper center", fontsize="small")
-    ax.set_title(f"RF spectrum — {title(result)}".rstrip(" —"), fontsize="medium")
+        notes.append(f"RBW {fmt(rbw, 'Hz')}")
+    if np.isfinite(fsr) and fsr > 0:
+        notes.append(f"FSR {fmt(fsr, 'Hz', 5)}, round trip "
+                     f"{fmt(number(s.get('round_trip_s', 1 / fsr)), 's', 4)}")
+    legend_below(fig)
+    ax.set_title(f"RF spectrum — {title(result)}".rstrip(" —")
+                 + ("\n" + "; ".join(notes) if notes else ""), fontsize="medium")
     return fig
 
 
@@ -153,7 +154,9 @@ def autocorr_figure(result):
     """Intensity autocorrelation against lag: FWHM, side peaks and the time-delay signature.
 
     Uses the curve ``autocorr`` (or ``correlation``, or the first curve on a seconds
-    axis), beside a zoom on the central peak. Returns ``None`` without one.
+    axis), beside a zoom on the central peak (both lag axes in one unit); the values are
+    in the legend below and the zoom's title, never over the curve.  Returns ``None``
+    without one.
     """
     curve = find_curve(result, ("autocorr", "autocorrelation", "correlation"), axis_unit="s")
     if curve is None:
@@ -165,40 +168,37 @@ def autocorr_figure(result):
     fig, axes = new_figure(ncols=2, width=9.6, height=4.0, width_ratios=(2, 1))
     ax, zoom = axes
     xs, ys = decimate(lag, c)
-    ax.plot(xs / scale, ys, lw=0.8, color="C0", label=r"$C_t(\Delta t)$")
+    ax.plot(xs / scale, ys, lw=0.8, color="C0", label="Cₜ(Δt)")
     side = [(number(p.get("lag_s")), number(p.get("height"))) for p in s.get("side_peaks") or []]
     side = [(x, y) for x, y in side if np.isfinite(x) and np.isfinite(y)]
     if side:
         sx, sy = np.array(side).T
-        ax.plot(sx / scale, sy, "o", mfc="none", color="C3", ms=7, label="side peaks")
-        for x, y in side[:6]:
-            ax.annotate(fmt(x, "s"), (x / scale, y), textcoords="offset points",
-                        xytext=(0, 8), ha="center", fontsize="x-small", color="C3")
+        at = ", ".join(f"{x / scale:.3g}" for x in sx[:6]) + ("…" if sx.size > 6 else "")
+        ax.plot(sx / scale, sy, "o", mfc="none", color="C3", ms=7,
+                label=f"side peaks at {at} {unit}")
     tds, tds_lag = number(s.get("tds")), number(s.get("tds_lag_s"))
     if np.isfinite(tds) and np.isfinite(tds_lag):
-        ax.plot(tds_lag / scale, tds, "x", color="k", ms=8, label=f"TDS = {tds:.3g}")
+        ax.plot(tds_lag / scale, tds, "x", color="k", ms=8,
+                label=f"time-delay signature {tds:.3g} at {fmt(tds_lag, 's')}")
     fwhm = number(s.get("fwhm_s"))
+    heading = "central peak"
     if np.isfinite(fwhm):
         res = number(s.get("axial_resolution_m", C * fwhm / 2))
-        text = f"FWHM = {fmt(fwhm, 's')}  (c·Δt/2 = {fmt(res, 'm')})"
-        zoom.text(0.97, 0.80, text.replace("  ", "\n"), transform=zoom.transAxes,
-                  ha="right", va="top", fontsize="small")
+        heading += f"\nFWHM {fmt(fwhm, 's')}, c·Δt/2 = {fmt(res, 'm')}"
         near = np.abs(lag) <= 4 * fwhm
         if near.sum() >= 2:
-            iscale, iunit = prefix(4 * fwhm, "s")
             x, y = lag[near], c[near]
             if lag[0] >= 0:  # one-sided curve: C_t(-Δt) = C_t(Δt) drawn for the full peak
                 x, y = np.concatenate([-x[:0:-1], x]), np.concatenate([y[:0:-1], y])
-            zoom.plot(x / iscale, y, ".-", lw=0.8, ms=3, color="C0")
+            zoom.plot(x / scale, y, ".-", lw=0.8, ms=3, color="C0")
             # the bar spans the full width at half maximum, -FWHM/2 to +FWHM/2
-            zoom.plot([-fwhm / 2 / iscale, fwhm / 2 / iscale], [0.5, 0.5], "|-", color="C3",
+            zoom.plot([-fwhm / 2 / scale, fwhm / 2 / scale], [0.5, 0.5], "|-", color="C3",
                       lw=1.2, ms=10, label="FWHM")
-            zoom.set_xlabel(label("lag Δt", iunit))
-            zoom.legend(loc="upper right", fontsize="small")
-    zoom.set_title("central peak", fontsize="medium")
+            zoom.set_xlabel(label("lag Δt", unit))
+    zoom.set_title(heading, fontsize="medium")
     ax.set_xlabel(label("lag Δt", unit))
-    ax.set_ylabel(r"$C_t(\Delta t)$")
-    ax.legend(loc="lower left", fontsize="small")
+    ax.set_ylabel("Cₜ(Δt)")
+    legend_below(fig, ncols=2)
     fig.suptitle(f"Intensity autocorrelation — {title(result)}".rstrip(" —"),
                  fontsize="medium")
     return fig

@@ -10,9 +10,11 @@ from randlidar_cli.plotting._common import (
     array,
     axis,
     decimate,
+    distance_unit,
     find_curve,
     fmt,
     label,
+    legend_below,
     new_figure,
     number,
     prefix,
@@ -22,6 +24,8 @@ from randlidar_cli.units import SPEED_OF_LIGHT as C
 
 #: Most pair correlations overlaid on one crosstalk figure.
 MAX_PAIRS = 16
+#: Colour and line style of the targets' lines, strongest first (at most this many drawn).
+TARGET_STYLES = (("C3", "--"), ("C1", "-."), ("C2", ":"), ("C4", (0, (5, 1, 1, 1))))
 
 
 def _psl_averaged(d: dict):
@@ -70,52 +74,52 @@ def xcorr_figure(result):
     view = _view(lag, targets, number(s.get("fwhm_s")))
     lag, c = lag[view], c[view]
     scale, unit = prefix(lag, "s")
-    fig, (ax,) = new_figure()
+    fig, (ax,) = new_figure(height=4.8)  # room for the title and the legend below
     xs, ys = decimate(lag, c)
     band = number(s.get("correlation_band_hz"))
+    windows = s.get("windows") or 1
     ax.plot(xs / scale, ys, lw=0.8, color="C0",
             label="S ⋆ R" + (f", low-passed at {fmt(band, 'Hz')}" if np.isfinite(band) else "")
-            + (" (mean of windows)" if (s.get("windows") or 1) > 1 else ""))
-    if lag.size and (lag[0] > full[0] or lag[-1] < full[1]):
-        ax.text(0.98, 0.04, f"lags {fmt(full[0], 's')} to {fmt(full[1], 's')} computed; "
-                "shown near the targets", transform=ax.transAxes, ha="right",
-                fontsize="x-small", color="0.4")
-    for i, (tl, dist, psl) in enumerate(targets):
-        ax.axvline(tl / scale, color="C3", ls="--", lw=0.9,
-                   label="detected target" if i == 0 else None)
-        text = f"D = {fmt(dist, 'm')}" + (f"\nPSL of mean corr. {psl:.1f} dB"
-                                          if np.isfinite(psl) else "")
-        ax.annotate(text, (tl / scale, 1.0), xycoords=("data", "axes fraction"),
-                    xytext=(4, -4), textcoords="offset points", va="top", fontsize="x-small",
-                    color="C3")
+            + (f" (mean of {windows} windows)" if windows > 1 else ""))
+    # the values go in the legend and the title, never over the curve (issue 23)
+    for i, (tl, dist, psl) in enumerate(targets[:len(TARGET_STYLES)]):
+        color, style = TARGET_STYLES[i]
+        text = (f"target {i + 1}: " if len(targets) > 1 else "target: ") + \
+            f"D = {fmt(dist, 'm')}" + (f", PSL of mean corr. {psl:.1f} dB"
+                                       if np.isfinite(psl) else "")
+        ax.axvline(tl / scale, color=color, ls=style, lw=0.9, label=text)
     if targets and np.isfinite(targets[0][1]):
         params = getattr(result, "parameters", None) or {}
         n_air = number(params.get("n_group", params.get("group_index", 1.0)))
         n_air = n_air if np.isfinite(n_air) and n_air > 0 else 1.0
         tau0 = targets[0][0] - 2 * n_air * targets[0][1] / C
-        dscale, dunit = prefix([C * (lag[-1] - tau0) / (2 * n_air)], "m")
+        dscale, dunit = distance_unit(scale)
         top = ax.secondary_xaxis(
             "top", functions=(lambda x: C * (x * scale - tau0) / (2 * n_air) / dscale,
                               lambda d: (d * dscale * 2 * n_air / C + tau0) / scale))
-        top.set_xlabel(label("distance D", dunit), fontsize="small")
+        top.set_xlabel(label("distance D", dunit))
     candidate = number(s.get("candidate_lag_s"))
     if not targets and np.isfinite(candidate):
         ax.axvline(candidate / scale, color="0.5", ls=":", lw=0.9,
                    label="strongest peak (not detected)")
-    mean_psl = number(s.get("mean_psl_db"))
-    if np.isfinite(mean_psl) and (s.get("windows") or 1) > 1:
-        ax.text(0.98, 0.96, f"mean PSL of the {s.get('windows')} windows {mean_psl:.1f} dB",
-                transform=ax.transAxes, ha="right", va="top", fontsize="x-small")
+    notes = []
     fwhm = number(s.get("fwhm_s"))
     if np.isfinite(fwhm):
-        ax.text(0.02, 0.10, f"peak FWHM {fmt(fwhm, 's')} → resolution "
-                f"{fmt(number(s.get('resolution_m', C * fwhm / 2)), 'm')}",
-                transform=ax.transAxes, fontsize="x-small")
+        notes.append(f"peak FWHM {fmt(fwhm, 's')} → resolution "
+                     f"{fmt(number(s.get('resolution_m', C * fwhm / 2)), 'm')}")
+    mean_psl = number(s.get("mean_psl_db"))
+    if np.isfinite(mean_psl) and windows > 1:
+        notes.append(f"mean PSL of the {windows} windows {mean_psl:.1f} dB")
     ax.set_xlabel(label("lag τ (S after R)", unit))
     ax.set_ylabel("normalised cross-correlation")
-    ax.legend(loc="upper left", fontsize="small")
-    ax.set_title(f"Cross-correlation — {title(result)}".rstrip(" —"), fontsize="medium",
-                 loc="left")
+    shown = ""
+    if lag.size and (lag[0] > full[0] or lag[-1] < full[1]):
+        shown = f"shown near the targets of the lags {fmt(full[0], 's')} to " \
+                f"{fmt(full[1], 's')} computed"
+    legend_below(fig, ncols=1, title=shown or None, title_fontsize="small")
+    # a figure title: above the top distance axis and its label, never on them
+    fig.suptitle(f"Cross-correlation — {title(result)}".rstrip(" —")
+                 + ("\n" + "; ".join(notes) if notes else ""), fontsize="medium")
     return fig
 
 
@@ -164,7 +168,7 @@ def crosstalk_pairs_figure(result):
                 label=name.removeprefix("xcorr_").replace("_", " ⋆ "))
     ax.set_xlabel(label("lag τ", unit))
     ax.set_ylabel("cross-correlation (offset for clarity)")
-    ax.legend(loc="upper right", fontsize="x-small")
+    legend_below(fig, ncols=min(4, len(curves)))
     ax.set_title("Signal–reference correlations", fontsize="medium")
     return fig
 
@@ -205,6 +209,6 @@ def sweep_figure(result):
     threshold = number(getattr(result, "parameters", {}).get("threshold_db", 3.0))
     axes[1].axhline(threshold if np.isfinite(threshold) else 3.0, color="k", ls="--", lw=0.9,
                     label="detection threshold")
-    axes[1].legend(loc="lower right", fontsize="small")
+    legend_below(fig)
     axes[2].set_ylim(-0.05, 1.05)
     return fig

@@ -12,6 +12,7 @@ from randlidar_cli.plotting._common import (
     find_curve,
     fmt,
     label,
+    legend_below,
     new_figure,
     number,
     prefix,
@@ -44,6 +45,22 @@ def _map_points(result):
     return None
 
 
+def _radial(result, profile):
+    """``(Δr, mean, sem)`` of the radial profile (table ``radial`` or the curve), SI;
+    ``(None, None, None)`` without one."""
+    radial = (getattr(result, "tables", None) or {}).get("radial") or {}
+    if "mean" in radial and ("dr_m" in radial or "centre_m" in radial):
+        r = np.asarray(radial.get("dr_m", radial.get("centre_m")), dtype=float)
+        if "centre_m" in radial:  # an empty bin has no mean distance: use its centre
+            r = np.where(np.isfinite(r), r, np.asarray(radial["centre_m"], dtype=float))
+        err = np.asarray(radial["sem"], dtype=float) if "sem" in radial else None
+        return r, np.asarray(radial["mean"], dtype=float), err
+    if profile is not None:
+        r = axis(profile)
+        return r, np.asarray(profile.values, dtype=float).reshape(-1, r.size)[0], None
+    return None, None, None
+
+
 def spatial_figure(result):
     """Spatial correlation map (Δx, Δy) and its azimuthal average against Δr with the fit.
 
@@ -57,67 +74,59 @@ def spatial_figure(result):
         return None
     fig, axes = new_figure(ncols=2, width=11.0, height=4.4)
     ax_map, ax_r = axes
+    hwhm = number(s.get("hwhm_m"))
+    r, y, err = _radial(result, profile)
+    # one unit for every distance of the figure: the map's Δx, Δy and the profile's Δr
+    spans = [np.ravel(a) for a in (points[:2] if points is not None else ())]
+    spans += [np.ravel(r)] if r is not None else []
+    scale, unit = prefix(np.concatenate(spans) if spans else [], "m")
     if points is not None:
         dx, dy, v = points
-        scale, unit = prefix(np.concatenate([dx, dy]), "m")
         art = ax_map.scatter(dx / scale, dy / scale, c=v, s=max(4.0, 4000.0 / max(v.size, 1)),
                              marker="s", cmap="viridis", vmin=0)
-        fig.colorbar(art, ax=ax_map, label=r"max$_{\Delta t}$ $|C_s|$")
+        fig.colorbar(art, ax=ax_map, label="maximum over Δt of |Cₛ|")
         ax_map.set_aspect("equal")
         ax_map.set_xlabel(label("Δx", unit))
         ax_map.set_ylabel(label("Δy", unit))
     else:
         ax_map.set_axis_off()
     ax_map.set_title("(c) maximal cross-correlation", fontsize="medium")
-    hwhm = number(s.get("hwhm_m"))
-    radial = (getattr(result, "tables", None) or {}).get("radial") or {}
-    if "mean" in radial and ("dr_m" in radial or "centre_m" in radial):
-        r = np.asarray(radial.get("dr_m", radial.get("centre_m")), dtype=float)
-        if "centre_m" in radial:  # an empty bin has no mean distance: use its centre
-            r = np.where(np.isfinite(r), r, np.asarray(radial["centre_m"], dtype=float))
-        y = np.asarray(radial["mean"], dtype=float)
-        err = np.asarray(radial["sem"], dtype=float) if "sem" in radial else None
-    elif profile is not None:
-        r = axis(profile)
-        y = np.asarray(profile.values, dtype=float).reshape(-1, r.size)[0]
-        err = None
-    else:
-        r = None
+    heading = "(d) radial profile"
     if r is not None:
-        rscale, runit = prefix(r, "m")
-        ax_r.errorbar(r / rscale, y, yerr=err, fmt="o", ms=4, capsize=2,
+        ax_r.errorbar(r / scale, y, yerr=err, fmt="o", ms=4, capsize=2,
                       label="azimuthal average")
         fit = find_curve(result, ("radial_fit", "fit"))
         if fit is not None:
             fr = axis(fit)
-            ax_r.plot(fr / rscale, np.asarray(fit.values, dtype=float).reshape(-1, fr.size)[0],
+            ax_r.plot(fr / scale, np.asarray(fit.values, dtype=float).reshape(-1, fr.size)[0],
                       "-", color="C3", label="Gaussian + constant fit")
         elif np.isfinite(hwhm) and hwhm > 0:
             peak, bg = number(s.get("peak")), number(s.get("background"))
             fr = np.linspace(0, np.nanmax(r) if r.size else 4 * hwhm, 200)
             if np.isfinite(peak) and np.isfinite(bg):
-                ax_r.plot(fr / rscale, bg + (peak - bg) * 2.0 ** (-(fr / hwhm) ** 2), "-",
+                ax_r.plot(fr / scale, bg + (peak - bg) * 2.0 ** (-(fr / hwhm) ** 2), "-",
                           color="C3", label="Gaussian + constant fit")
         if np.isfinite(hwhm):
-            ax_r.axvline(hwhm / rscale, color="k", ls=":", lw=0.9)
-            err = number(s.get("hwhm_err_m"))
+            ax_r.axvline(hwhm / scale, color="k", ls=":", lw=0.9, label="HWHM")
+            hwhm_err = number(s.get("hwhm_err_m"))
             hscale, hunit = prefix([hwhm], "m")
-            text = f"HWHM = {hwhm / hscale:.3g}" + (f" ± {err / hscale:.2g}"
-                                                    if np.isfinite(err) else "") + f" {hunit}"
+            heading += f": HWHM {hwhm / hscale:.3g}" + (
+                f" ± {hwhm_err / hscale:.2g}" if np.isfinite(hwhm_err) else "") + f" {hunit}"
+            more = []
             width = number(s.get("channel_width_m"))
             if np.isfinite(width):
-                text += f"\nchannel width {fmt(width, 'm')}"
+                more.append(f"channel width {fmt(width, 'm')}")
             n = number(s.get("channels_estimate"))
             if np.isfinite(n):
-                text += f"\n≈ {n:.0f} channels"
-            ax_r.text(0.97, 0.95, text, transform=ax_r.transAxes, ha="right", va="top",
-                      fontsize="small")
-        ax_r.set_xlabel(label("Δr", runit))
+                more.append(f"≈ {n:.0f} channels")
+            if more:
+                heading += "\n" + ", ".join(more)
+        ax_r.set_xlabel(label("Δr", unit))
         ax_r.set_ylabel("max cross-correlation")
-        ax_r.legend(loc="center right", fontsize="small")
     else:
         ax_r.set_axis_off()
-    ax_r.set_title("(d) radial profile", fontsize="medium")
+    ax_r.set_title(heading, fontsize="medium")
+    legend_below(fig)
     pos = s.get("fixed_position_m")
     if pos is not None:
         where = ", ".join(f"{number(p) / 1e-3:.3g}" for p in np.ravel(pos)) + " mm"
@@ -125,6 +134,11 @@ def spatial_figure(result):
         fig.suptitle(f"Spatial correlation — {name}, fixed detector at ({where})",
                      fontsize="medium")
     return fig
+
+
+#: The interference study's correlations, in plain text (mathtext subscripts drew 5 pt).
+AUTO, CROSS, INTERFERENCE = "Iα ⋆ Iα", "Iα ⋆ Iβ", "Iα ⋆ Iα,β (interference)"
+INCOHERENT, COHERENT = "Iα ⋆ I(inc)", "Iα ⋆ I(coh)"
 
 
 def _loglog_fit(ax, x, y, slope, color, name, err=None, word="slope"):
@@ -141,8 +155,9 @@ def _loglog_fit(ax, x, y, slope, color, name, err=None, word="slope"):
     if np.isfinite(slope):
         intercept = np.mean(np.log10(y[ok]) - slope * np.log10(x[ok]))
         xf = np.geomspace(x[ok].min(), x[ok].max(), 50)
-        ax.loglog(xf, 10 ** intercept * xf ** slope, "-", color=color, lw=1,
-                  label=f"fit, {word} {slope:.2f}")
+        ax.plot(xf, 10 ** intercept * xf ** slope, "-", color=color, lw=1,
+                label=f"{name}: fit, {word} {slope:.2f}")
+    _plain_log_labels(ax.yaxis)
 
 
 def interference_figure(result):
@@ -165,10 +180,9 @@ def interference_figure(result):
     for ax, panel in zip(axes, panels, strict=True):
         letter = f"({next(letters)})"
         if panel == "snr":
-            for key, style, name in (("auto_vs_snr", "ks-", r"$I_\alpha\star I_\alpha$"),
-                                     ("cross_vs_snr", "o:", r"$I_\alpha\star I_\beta$"),
-                                     ("interference_vs_snr", "^--",
-                                      r"$I_\alpha\star I_{\alpha,\beta}$")):
+            for key, style, name in (("auto_vs_snr", "ks-", AUTO),
+                                     ("cross_vs_snr", "o:C0", CROSS),
+                                     ("interference_vs_snr", "^--C3", INTERFERENCE)):
                 y, err = array(s.get(key)), array(s.get(key + "_sem"))
                 if y.size == snr.size:
                     ax.errorbar(snr, y, yerr=err if err.size == y.size else None, fmt=style,
@@ -180,19 +194,19 @@ def interference_figure(result):
         elif panel == "T":
             tscale, tunit = prefix(t, "s")
             _loglog_fit(ax, t / tscale, array(s.get("cross")), number(s.get("slope_cross")),
-                        "C0", r"$I_\alpha\star I_\beta$", array(s.get("cross_sem")))
+                        "C0", CROSS, array(s.get("cross_sem")))
             _loglog_fit(ax, t / tscale, array(s.get("interference")),
                         number(s.get("slope_interference")), "C3",
-                        r"$I_\alpha\star I_{\alpha,\beta}$", array(s.get("interference_sem")))
+                        INTERFERENCE, array(s.get("interference_sem")))
             ax.set_xlabel(label("accumulation time T", tunit))
             ax.set_ylabel("maximal correlation")
             ax.set_title(f"{letter} decay with accumulation time", fontsize="medium")
             _sparse_log_ticks(ax.xaxis, t[np.isfinite(t) & (t > 0)] / tscale)
         else:
             _loglog_fit(ax, m, array(s.get("inc")), number(s.get("exponent_inc")), "C2",
-                        r"$I_\alpha\star I_{inc}$", array(s.get("inc_sem")), "exponent")
+                        INCOHERENT, array(s.get("inc_sem")), "exponent")
             _loglog_fit(ax, m, array(s.get("coh")), number(s.get("exponent_coh")), "C4",
-                        r"$I_\alpha\star I_{coh}$", array(s.get("coh_sem")), "exponent")
+                        COHERENT, array(s.get("coh_sem")), "exponent")
             from matplotlib.ticker import NullFormatter
 
             ok = m[np.isfinite(m) & (m > 0)]
@@ -201,10 +215,18 @@ def interference_figure(result):
             ax.set_xlabel("overlapping channels M")
             ax.set_ylabel("maximal correlation")
             ax.set_title(f"{letter} growth with channel count", fontsize="medium")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize="x-small")
         ax.grid(alpha=0.3, which="both")
+    legend_below(fig, ncols=4)
     return fig
+
+
+def _plain_log_labels(axis) -> None:
+    """Decades written as plain numbers (0.01, 0.1, 1): the default 10^-2 drew its
+    exponent at 7 pt."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def _sparse_log_ticks(axis, values: np.ndarray, most: int = 6) -> None:
