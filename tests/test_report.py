@@ -175,9 +175,10 @@ def interference_result(path: Path) -> Result:
                   parameters={"modes": 300, "channels": 15})
 
 
-#: Figures each fabricated result must give (trace + main figure where a trace is stored;
-#: none for a kind the plotting does not know).
-EXPECTED = [("spectrum", 2), ("autocorr", 2), ("autocorr", 1), ("range", 2),
+#: Figures each fabricated result must give (trace + main figure where a trace is stored,
+#: the trace once: the autocorrelation's is the spectrum's; none for a kind the plotting
+#: does not know).
+EXPECTED = [("spectrum", 2), ("autocorr", 1), ("autocorr", 1), ("range", 2),
             ("crosstalk", 2), ("sweep", 1), ("spatial", 1), ("interference", 1),
             ("calibration", 0)]
 
@@ -243,7 +244,7 @@ def test_html_report_embeds_every_figure(results_file, tmp_path, png_size):
         assert section["id"] == f"r{i}" and section["heading"].startswith(f"{i}. {kind}")
         assert len(section["images"]) == count, kind
     images = [src for s in parser.sections for src in s["images"]]
-    assert len(images) == sum(count for _, count in EXPECTED) == 12
+    assert len(images) == sum(count for _, count in EXPECTED) == 11
     for src in images:
         width, height = png_size(base64.b64decode(src.split(",", 1)[1], validate=True))
         assert width > 100 and height > 100
@@ -286,7 +287,7 @@ def test_plot_option_draws_one_png(tmp_path, png_size):
     assert png_size(one.read_bytes()) == (1280, 380)
     stacked = tmp_path / "stacked.png"
     plotting.draw([range_result(capture)], stacked)  # trace and correlation, stacked
-    assert png_size(stacked.read_bytes()) == (640, 800)
+    assert png_size(stacked.read_bytes()) == (640, 400 + 480)  # the correlation 4.8 in tall
     with pytest.raises(RandlidarError, match="nothing to plot for calibration"):
         plotting.draw([Result("calibration", {})], tmp_path / "none.png")
 
@@ -370,3 +371,79 @@ def test_report_of_real_command_results(tmp_path, png_size):
     assert stored.parameters["psd_unit"] == "V^2/Hz"
     for png in ranged.figures + spectrum.figures:
         assert min(png_size(png)) > 100
+
+
+def test_a_trace_excerpt_is_drawn_once(tmp_path):
+    """The spectrum and the autocorrelation of one channel showed the same excerpt twice."""
+    from randlidar_cli import report
+
+    capture = _touch(tmp_path)
+    path = tmp_path / "r.h5"
+    other = autocorr_result(capture)
+    other.curves["trace"] = _trace_curve(shift=100)  # another excerpt: drawn
+    store.append(path, [spectrum_result(capture), autocorr_result(capture), other])
+    first, same, different = report.sections(path)
+    assert [len(s.figures) for s in (first, same, different)] == [2, 1, 2]
+    assert "trace" in first.captions[0] and not any("trace" in c for c in same.captions)
+    assert same.notes == ["The intensity trace excerpt is that of section 1 (the same "
+                          "samples)."] and different.notes == []
+    html = tmp_path / "r.html"
+    report.write(path, html)
+    assert html.read_text(encoding="utf-8").count("that of section 1") == 1
+
+
+def test_rows_that_do_not_apply_are_hidden(tmp_path):
+    """A detected target had 'candidate' rows (—), one window a precision and P(detection)
+    (—), a correlation not low-passed a band (—)."""
+    import dataclasses
+
+    from randlidar_cli import report
+
+    capture = _touch(tmp_path)
+    ranged = range_result(capture)
+    one = dict(ranged.summary, windows=1, precision_m=None, detection_probability=None,
+               candidate_lag_s=None, candidate_distance_m=None, candidate_psl_db=None,
+               correlation_band_hz=None)
+    missed = dict(one, detected=False, distance_m=None, lag_s=None, targets=[],
+                  candidate_lag_s=2e-9, candidate_distance_m=0.3, candidate_psl_db=2.1)
+    windows = dict(ranged.summary, candidate_lag_s=None, correlation_band_hz=1.5e10)
+    path = tmp_path / "r.h5"
+    store.append(path, [dataclasses.replace(ranged, summary=s) for s in (one, missed, windows)])
+    detected, not_detected, windowed = (dict(s.numbers) for s in report.sections(path))
+    for key in ("candidate_lag_s", "candidate_distance_m", "candidate_psl_db", "precision_m",
+                "detection_probability", "correlation_band_hz"):
+        assert key not in detected, key
+    assert detected["distance_m"].endswith(" mm") and detected["windows"] == "1"
+    # not detected: no distance is a finding ("—"), the candidate applies
+    assert not_detected["distance_m"] == "—" and not_detected["candidate_psl_db"] == "2.10 dB"
+    assert "candidate_distance_m" in not_detected
+    # windows: precision and P(detection) apply; a low-passed correlation has its band
+    assert windowed["precision_m"].endswith("mm") and windowed["detection_probability"] != "—"
+    assert windowed["correlation_band_hz"].endswith(" GHz")
+    assert "candidate_lag_s" not in windowed
+
+
+def test_image_gridding_is_in_the_unit_of_its_figure(tmp_path):
+    """'pitch 0.0006 x 0.0006 (layout units)' stood beside a depth figure in mm."""
+    from randlidar_cli import report
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_figure_svg import image_result
+
+    result = image_result()
+    text = "regular grid 9 x 9, pitch 0.0006 x 0.0006 (layout units), one channel per " \
+           "pixel, 2 pixels without a channel"
+    result.summary.update(regular_grid=True, gridding=text)
+    result.parameters = {"gridding": text}
+    path = tmp_path / "r.h5"
+    store.append(path, result)
+    (section,) = report.sections(path)
+    expected = ("regular grid 9 × 9, pitch 0.6 × 0.6 mm, one channel per pixel, "
+                "2 pixels without a channel")
+    assert dict(section.numbers)["gridding"] == expected
+    assert dict(section.parameters)["gridding"] == expected
+    fig = plotting.depth_figure(result)
+    assert fig.axes[0].get_xlabel() == "x (mm)"  # the figure beside it
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)

@@ -96,24 +96,56 @@ def _have_browser() -> bool:
     return False
 
 
+#: The demo's analyses of the sample captures (its simulated image is left out: 30 s).
+DEMO_COMMANDS = ("range", "crosstalk", "spectrum", "autocorr")
+
+
+def demo_runs() -> list[list[str]]:
+    """The ``randlidar`` analysis commands of scripts/demo.sh, as written there (options
+    included, ``"$results"`` left for the caller): the test follows the demo."""
+    import shlex
+
+    script = (ROOT / "scripts/demo.sh").read_text(encoding="utf-8").replace("\\\n", " ")
+    runs = []
+    for line in script.splitlines():
+        words = shlex.split(line.split("|")[0], comments=True)
+        if len(words) > 1 and words[0] == "randlidar" and words[1] in DEMO_COMMANDS:
+            runs.append(words[1:])
+    return runs
+
+
 @pytest.fixture(scope="module")
 def demo_report(tmp_path_factory) -> Path:
     """The report of the ``make demo`` runs (scripts/demo.sh) on the sample captures."""
     tmp = tmp_path_factory.mktemp("demo")
     results = tmp / "results.h5"
-    runs = [["range", SAMPLES / "single/single.bin"],
-            ["range", SAMPLES / "parallel/parallel.bin"],
-            ["crosstalk", SAMPLES / "parallel/parallel.bin"]]
-    for cavity in ("degenerate", "detuned"):
-        capture = SAMPLES / cavity / f"{cavity}.bin"
-        runs += [["spectrum", capture, "--rbw", "10MHz"], ["autocorr", capture]]
+    runs = demo_runs()
+    assert [r[0] for r in runs] == ["range", "range", "crosstalk", "spectrum", "autocorr",
+                                    "spectrum", "autocorr"]
     for args in runs:
-        run = CliRunner().invoke(cli, [*map(str, args), "-o", str(results), "--json"])
+        args = [str(results) if a == "$results" else str(ROOT / a)
+                if a.startswith("sample_data/") else a for a in args]
+        run = CliRunner().invoke(cli, args, catch_exceptions=False)
         assert run.exit_code == 0, run.output
     out = tmp / "report.html"
     run = CliRunner().invoke(cli, ["report", str(results), "-o", str(out)])
     assert run.exit_code == 0, run.output
     return out
+
+
+def test_demo_ranges_in_windows(demo_report):
+    """The demo ranged without --window: its report showed precision and P(detection) as
+    "—".  Now every range section has both, and no 'candidate' row (all detected)."""
+    from randlidar_cli import report
+
+    ranged = [s for s in report.sections(demo_report.with_name("results.h5"))
+              if s.kind == "range"]
+    assert len(ranged) == 3
+    for sec in ranged:
+        numbers = dict(sec.numbers)
+        assert numbers["detected"] == "yes" and numbers["windows"] != "1"
+        assert numbers["precision_m"] != "—" and numbers["detection_probability"] != "—"
+        assert not any(key.startswith("candidate") for key in numbers)
 
 
 def _chromium(args: list[str], profile: Path) -> str:
@@ -141,8 +173,9 @@ def test_report_in_chromium(demo_report, tmp_path, width, name):
     assert m["sections"] == 8 and m["summary_rows"] == 8  # one summary row per result
     assert m["summary_first"]
     assert m["details_closed"]  # provenance folded away
-    # every figure of the page was decoded by the browser (trace + analysis per result)
-    assert len(m["images"]) == demo_report.read_text(encoding="utf-8").count("<img ") >= 14
+    # every figure of the page was decoded by the browser (trace + analysis per result;
+    # an autocorrelation's trace is its spectrum's, drawn once)
+    assert len(m["images"]) == demo_report.read_text(encoding="utf-8").count("<img ") >= 13
     assert all(im["ok"] for im in m["images"]), m["images"]
     assert all(0 < im["w"] <= m["viewport"] for im in m["images"])
     # sharp on a 2x HiDPI screen: two figure pixels or more per CSS pixel shown

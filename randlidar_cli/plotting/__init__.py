@@ -10,7 +10,7 @@ PNG for ``--plot``.  matplotlib is imported only when a figure is drawn (``Agg``
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 
 from randlidar_cli.plotting.cavity import autocorr_figure, spectrum_figure, trace_figure
@@ -41,15 +41,17 @@ FIGURES: dict[str, tuple[Callable, ...]] = {
 }
 
 
-def figures(result) -> list[tuple[str, object]]:
+def figures(result, omit: Collection[Callable] = ()) -> list[tuple[str, object]]:
     """The figures of one result as ``(caption, matplotlib figure)`` pairs.
 
     The caption is the first paragraph of the figure function's docstring (its lines
     joined). An unknown kind, or a result without the data a figure needs, gives fewer
-    (possibly no) figures.
+    (possibly no) figures; the functions in ``omit`` are not drawn.
     """
     out = []
     for make in FIGURES.get(result.kind, ()):
+        if make in omit:
+            continue
         fig = make(result)
         if fig is not None:
             out.append((caption_of(make), fig))
@@ -64,16 +66,17 @@ def caption_of(make) -> str:
     return " ".join(doc.split("\n\n")[0].split())
 
 
-def captioned_png(result, *, dpi: float | None = None, palette: bool = False
-                  ) -> list[tuple[str, bytes]]:
+def captioned_png(result, *, dpi: float | None = None, palette: bool = False,
+                  omit: Collection[Callable] = ()) -> list[tuple[str, bytes]]:
     """Every figure of one result as ``(caption, PNG bytes)``, in :data:`FIGURES` order.
 
-    ``dpi`` and ``palette``: see :func:`randlidar_cli.plotting._common.to_png`.
+    ``dpi`` and ``palette``: see :func:`randlidar_cli.plotting._common.to_png`;
+    ``omit``: see :func:`figures`.
     """
     from randlidar_cli.plotting._common import to_png
 
     return [(caption, to_png(fig, dpi=dpi, palette=palette))
-            for caption, fig in figures(result)]
+            for caption, fig in figures(result, omit)]
 
 
 def figure_png(result) -> list[bytes]:

@@ -19,6 +19,7 @@ from pathlib import Path
 from randlidar_cli import __version__
 from randlidar_cli.atomic import write_bytes
 from randlidar_cli.errors import ResultsError
+from randlidar_cli.report.applies import shown_parameters, shown_summary
 from randlidar_cli.report.inputs import FROM_INPUT, instrument_of, with_excerpts
 from randlidar_cli.report.numbers import headline, rows, value_text
 from randlidar_cli.report.render import Section, render_html, render_markdown
@@ -50,6 +51,7 @@ def sections(results_path: str | Path) -> list[Section]:
 
     out = []
     cache: dict = {}
+    excerpts: dict[str, int] = {}  # a trace excerpt's samples -> the section showing it
     for i, stored in enumerate(store.load(results_path), start=1):
         name = title(stored)
         about = [("result group", stored.group), ("run (UTC)", stored.created_utc),
@@ -61,21 +63,53 @@ def sections(results_path: str | Path) -> list[Section]:
             inputs = [*inputs[:MAX_INPUTS], (f"… and {more} more (randlidar results "
                                              "--json lists them all)", "", "")]
         result = with_excerpts(stored, cache)
+        # the spectrum and the autocorrelation of one channel store the same excerpt:
+        # drawn once, in the first section that has it
+        key = excerpt_key(result)
+        notes = []
+        if key in excerpts:
+            notes.append(f"The intensity trace excerpt is that of section {excerpts[key]} "
+                         "(the same samples).")
+        elif key is not None:
+            excerpts[key] = i
+        omit = (plotting.trace_figure,) if notes else ()
         drawn = [(caption + (FROM_INPUT if result is not stored and "trace" in caption
                              else ""), png)
                  for caption, png in plotting.captioned_png(result, dpi=REPORT_DPI,
-                                                            palette=True)]
+                                                            palette=True, omit=omit)]
         names = [Path(str(item.get("path", ""))).name for item in stored.inputs]
         shown = ", ".join(names[:2]) + (f" (+{len(names) - 2} more)" if len(names) > 2
                                         else "")
         out.append(Section(f"r{i}", f"{i}. {result.kind}" + (f" — {name}" if name else ""),
-                           about, inputs, rows(result.parameters),
-                           rows(result.summary, context=_reference(result.parameters)),
+                           about, inputs,
+                           rows(shown_parameters(result.kind, result.parameters,
+                                                 result.summary, result.curves)),
+                           rows(shown_summary(result.kind, result.summary, result.curves),
+                                context=_reference(result.parameters)),
                            [png for _, png in drawn], [caption for caption, _ in drawn],
                            kind=result.kind, input_text=name or shown or "—",
                            headline=headline(result.kind, result.summary),
-                           pixel_ratio=PIXELS_PER_CSS_PX))
+                           pixel_ratio=PIXELS_PER_CSS_PX, notes=notes))
     return out
+
+
+def excerpt_key(result) -> str | None:
+    """A digest of a result's trace excerpts (samples, time axis, units); ``None``
+    without one.  Equal keys: the same trace figure."""
+    import hashlib
+
+    import numpy as np
+
+    from randlidar_cli.plotting._common import trace_curves
+
+    traces = trace_curves(result)
+    if not traces:
+        return None
+    digest = hashlib.sha256()
+    for name, curve in sorted(traces.items()):
+        digest.update(repr((name, curve.axis_start, curve.axis_step, curve.unit)).encode())
+        digest.update(np.ascontiguousarray(curve.values).tobytes())
+    return digest.hexdigest()
 
 
 def _reference(parameters: dict) -> dict:

@@ -32,6 +32,8 @@ class Section:
     headline: list[tuple[str, str]] = field(default_factory=list)
     #: Figure pixels per CSS pixel (the HTML shows each figure at its pixels / this).
     pixel_ratio: float = 1.0
+    #: Sentences shown under the figures (e.g. a trace excerpt drawn in another section).
+    notes: list[str] = field(default_factory=list)
 
 
 _STYLE = """
@@ -133,6 +135,7 @@ def render_html(secs: list[Section], header: dict[str, str]) -> str:
                              f'alt="{e(caption)}" src="data:image/png;base64,{data}">'
                              f"<figcaption>{e(caption)}</figcaption></figure>")
             parts.append("</div>")
+        parts += [f'<p class="meta">{e(note)}</p>' for note in sec.notes]
         parts.append("<details><summary>Provenance: run, inputs (SHA-256), command line, "
                      "parameters</summary>")
         parts.append(_table(("", ""), sec.about))
@@ -172,6 +175,7 @@ def render_markdown(secs: list[Section], header: dict[str, str],
                              v, f"`{k}`") for k, v in sec.numbers])
         for name, caption in zip(names, sec.captions, strict=True):
             lines += [f"![{caption}]({name})", "", f"*{caption}*", ""]
+        lines += [f"{note}\n" for note in sec.notes]
         lines += ["<details><summary>Provenance: run, inputs (SHA-256), command line, "
                   "parameters</summary>", ""]
         lines += _md_table(("", ""), [(k, f"`{v}`" if k == "command line" else v)
