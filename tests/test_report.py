@@ -379,9 +379,11 @@ def test_a_trace_excerpt_is_drawn_once(tmp_path):
 
     capture = _touch(tmp_path)
     path = tmp_path / "r.h5"
+    shorter = autocorr_result(capture)  # the autocorr command stores 20 ns, spectrum 22
+    shorter.curves["trace"] = Curve(_trace()[:1500], "V", "time", "s", 0.0, DT)
     other = autocorr_result(capture)
     other.curves["trace"] = _trace_curve(shift=100)  # another excerpt: drawn
-    store.append(path, [spectrum_result(capture), autocorr_result(capture), other])
+    store.append(path, [spectrum_result(capture), shorter, other])
     first, same, different = report.sections(path)
     assert [len(s.figures) for s in (first, same, different)] == [2, 1, 2]
     assert "trace" in first.captions[0] and not any("trace" in c for c in same.captions)

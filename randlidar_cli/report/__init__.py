@@ -47,11 +47,11 @@ def sections(results_path: str | Path) -> list[Section]:
     """
     from randlidar_cli import plotting
     from randlidar_cli import results as store
-    from randlidar_cli.plotting._common import title
+    from randlidar_cli.plotting._common import title, trace_curves
 
     out = []
     cache: dict = {}
-    excerpts: dict[str, int] = {}  # a trace excerpt's samples -> the section showing it
+    excerpts: list[tuple[int, dict]] = []  # (section, trace excerpts) of the drawn traces
     for i, stored in enumerate(store.load(results_path), start=1):
         name = title(stored)
         about = [("result group", stored.group), ("run (UTC)", stored.created_utc),
@@ -65,13 +65,14 @@ def sections(results_path: str | Path) -> list[Section]:
         result = with_excerpts(stored, cache)
         # the spectrum and the autocorrelation of one channel store the same excerpt:
         # drawn once, in the first section that has it
-        key = excerpt_key(result)
+        traces = trace_curves(result)
+        shown_in = next((n for n, seen in excerpts if same_excerpt(traces, seen)), None)
         notes = []
-        if key in excerpts:
-            notes.append(f"The intensity trace excerpt is that of section {excerpts[key]} "
+        if shown_in is not None:
+            notes.append(f"The intensity trace excerpt is that of section {shown_in} "
                          "(the same samples).")
-        elif key is not None:
-            excerpts[key] = i
+        elif traces:
+            excerpts.append((i, traces))
         omit = (plotting.trace_figure,) if notes else ()
         drawn = [(caption + (FROM_INPUT if result is not stored and "trace" in caption
                              else ""), png)
@@ -93,23 +94,24 @@ def sections(results_path: str | Path) -> list[Section]:
     return out
 
 
-def excerpt_key(result) -> str | None:
-    """A digest of a result's trace excerpts (samples, time axis, units); ``None``
-    without one.  Equal keys: the same trace figure."""
-    import hashlib
-
+def same_excerpt(a: dict, b: dict) -> bool:
+    """Whether two results' trace excerpts (:func:`~randlidar_cli.plotting._common.
+    trace_curves`) draw the same panel: the same names, time axes and units, and the
+    shorter excerpt of each trace the start of the longer (the spectrum of a channel
+    stores 22 ns of it, its autocorrelation 20 ns)."""
     import numpy as np
 
-    from randlidar_cli.plotting._common import trace_curves
-
-    traces = trace_curves(result)
-    if not traces:
-        return None
-    digest = hashlib.sha256()
-    for name, curve in sorted(traces.items()):
-        digest.update(repr((name, curve.axis_start, curve.axis_step, curve.unit)).encode())
-        digest.update(np.ascontiguousarray(curve.values).tobytes())
-    return digest.hexdigest()
+    if not a or a.keys() != b.keys():
+        return False
+    for name, x in a.items():
+        y = b[name]
+        if (x.axis_start, x.axis_step, x.unit) != (y.axis_start, y.axis_step, y.unit):
+            return False
+        u, v = (np.asarray(c.values).reshape(-1) for c in (x, y))
+        n = min(u.size, v.size)
+        if n == 0 or not np.array_equal(u[:n], v[:n]):
+            return False
+    return True
 
 
 def _reference(parameters: dict) -> dict:
