@@ -296,7 +296,8 @@ def test_figures_skip_missing_data_and_use_physical_prefixes(tmp_path):
     bare = Result("spectrum", {"fsr_hz": None})
     assert plotting.figures(bare) == []
     assert prefix([2.5e-9], "s") == (1e-9, "ns") and prefix([4e9], "Hz") == (1e9, "GHz")
-    assert prefix([0.3], "m") == (1e-2, "cm") and prefix([0.6e-3], "m") == (1e-3, "mm")
+    # metres as the tables write them (one formatter): 0.3 m in mm, 0.6 mm in µm
+    assert prefix([0.3], "m") == (1e-3, "mm") and prefix([0.6e-3], "m") == (1e-6, "µm")
     assert prefix([3.0], "dB") == (1.0, "dB") and fmt(4.5e-11, "s") == "45 ps"
 
 

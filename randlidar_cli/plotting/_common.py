@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from randlidar_cli.errors import RandlidarError
-from randlidar_cli.units import DISPLAY_PREFIXES
 
 #: Figure size in inches and resolution in dots per inch of every figure (640 × 400 px).
 SIZE = (6.4, 4.0)
@@ -87,13 +86,16 @@ def to_png(fig, fmt: str = "png", *, dpi: float | None = None, palette: bool = F
 def prefix(values: Any, unit: str) -> tuple[float, str]:
     """Scale and prefixed unit to show SI ``values`` with, e.g. ``(1e-9, "ns")``.
 
+    The one rule of the tables and the report (:func:`randlidar_cli.report.numbers.
+    axis_scale`): the prefix that puts the largest finite magnitude in 1-999 (metres
+    too: 0.3 m is shown in mm); dB and bare numbers take none.
+
     Parameters
     ----------
     values : array_like
-        Values in SI ``unit``; the largest finite magnitude chooses the prefix.
+        Values in SI ``unit``.
     unit : str
-        Base unit symbol (``"s"``, ``"Hz"``, ``"m"``, ...). Distances below 1 m use
-        ``cm`` from 10 cm to 1 m and ``mm`` from 0.1 mm to 10 cm, as a lab writes them.
+        Base unit symbol (``"s"``, ``"Hz"``, ``"m"``, ...).
 
     Returns
     -------
@@ -102,24 +104,15 @@ def prefix(values: Any, unit: str) -> tuple[float, str]:
     label : str
         The prefixed unit for the axis label.
     """
+    from randlidar_cli.report.numbers import axis_scale
+
     if unit not in _PREFIXABLE:
         return 1.0, unit
     arr = np.abs(np.asarray(values, dtype=float)).ravel()
     arr = arr[np.isfinite(arr) & (arr > 0)]
     if arr.size == 0:
         return 1.0, unit
-    magnitude = float(arr.max())
-    if unit == "m":
-        if magnitude >= 1.0:
-            return 1.0, "m"
-        if magnitude >= 0.1:
-            return 1e-2, "cm"
-        if magnitude >= 1e-4:
-            return 1e-3, "mm"
-    for scale, p in DISPLAY_PREFIXES:
-        if magnitude >= scale * 0.9995:
-            return scale, p + unit
-    return DISPLAY_PREFIXES[-1][0], DISPLAY_PREFIXES[-1][1] + unit
+    return axis_scale([float(arr.max())], unit)
 
 
 def distance_unit(lag_scale: float) -> tuple[float, str]:
@@ -161,14 +154,20 @@ def label(name: str, unit: str) -> str:
     return f"{name} ({unit})" if unit else name
 
 
-def fmt(value: Any, unit: str, digits: int = 3) -> str:
-    """A value for an annotation, e.g. ``fmt(4.5e-11, "s") == "45 ps"``; ``—`` for null."""
+def fmt(value: Any, unit: str, digits: int = 3, uncertainty: float | None = None) -> str:
+    """A value for a figure's legend or title, by the report's formatter
+    (:func:`randlidar_cli.report.numbers.quantity_text`): ``fmt(4.5e-11, "s") == "45 ps"``;
+    rounded to ``uncertainty`` when given; ``—`` for null."""
+    from randlidar_cli.report.numbers import quantity_text
+
     if value is None or isinstance(value, float) and not math.isfinite(value):
         return "—"
     if unit == "dB":
         return f"{value:.{digits}g} dB"
-    scale, text = prefix([value], unit)
-    return f"{value / scale:.{digits}g} {text}".strip()
+    if uncertainty is not None and not (math.isfinite(uncertainty) and uncertainty > 0):
+        uncertainty = None
+    return quantity_text(float(value), unit, digits=digits, zeros=False,
+                         uncertainty=uncertainty)
 
 
 def axis(curve) -> np.ndarray:

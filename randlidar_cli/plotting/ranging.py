@@ -84,9 +84,9 @@ def xcorr_figure(result):
     # the values go in the legend and the title, never over the curve (issue 23)
     for i, (tl, dist, psl) in enumerate(targets[:len(TARGET_STYLES)]):
         color, style = TARGET_STYLES[i]
-        text = (f"target {i + 1}: " if len(targets) > 1 else "target: ") + \
-            f"D = {fmt(dist, 'm')}" + (f", PSL of mean corr. {psl:.1f} dB"
-                                       if np.isfinite(psl) else "")
+        text = ((f"target {i + 1}: " if len(targets) > 1 else "target: ")
+                + f"D = {fmt(dist, 'm', uncertainty=number(s.get('precision_m')))}"
+                + (f", PSL of mean corr. {psl:.1f} dB" if np.isfinite(psl) else ""))
         ax.axvline(tl / scale, color=color, ls=style, lw=0.9, label=text)
     if targets and np.isfinite(targets[0][1]):
         params = getattr(result, "parameters", None) or {}

@@ -17,6 +17,7 @@ from randlidar_cli.plotting._common import (
     number,
     prefix,
 )
+from randlidar_cli.report.numbers import quantity_text
 
 
 def _map_points(result):
@@ -109,9 +110,11 @@ def spatial_figure(result):
         if np.isfinite(hwhm):
             ax_r.axvline(hwhm / scale, color="k", ls=":", lw=0.9, label="HWHM")
             hwhm_err = number(s.get("hwhm_err_m"))
-            hscale, hunit = prefix([hwhm], "m")
-            heading += f": HWHM {hwhm / hscale:.3g}" + (
-                f" ± {hwhm_err / hscale:.2g}" if np.isfinite(hwhm_err) else "") + f" {hunit}"
+            if np.isfinite(hwhm_err) and hwhm_err > 0:
+                heading += ": HWHM " + quantity_text(hwhm, "m", uncertainty=hwhm_err,
+                                                     plus_minus=True)
+            else:
+                heading += f": HWHM {fmt(hwhm, 'm')}"
             more = []
             width = number(s.get("channel_width_m"))
             if np.isfinite(width):
