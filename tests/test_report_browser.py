@@ -133,6 +133,36 @@ def demo_report(tmp_path_factory) -> Path:
     return out
 
 
+def test_demo_report_has_no_exponent_beside_a_prefix(demo_report):
+    """'precision (1σ) 3.2e+02 µm' stood in the demo report's summary and tables."""
+    from html.parser import HTMLParser
+
+    class Text(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.parts = []
+
+        def handle_data(self, data):
+            self.parts.append(data)
+
+    page = Text()
+    page.feed(demo_report.read_text(encoding="utf-8"))
+    text = " ".join(page.parts).replace("\xa0", " ")
+    assert "precision (1σ)" in text
+    beside = re.findall(r"\d[eE][+-]?\d+ ?[yzafpnµumkMGTPE](?:s|m|Hz|V|W|A)\b", text)
+    assert beside == []
+
+
+def test_image_headline_counts_channels():
+    """The image result's summary row read 'channels 300; frames 4; nx 19'."""
+    from randlidar_cli.report.numbers import headline
+
+    summary = {"channels": 300, "frames": 4, "nx": 19, "detected_channels": 221,
+               "median_distance_m": 0.3196, "median_precision_m": 9.97e-4}
+    labels = [label for label, _ in headline("image", summary)]
+    assert labels[:2] == ["detected channels", "channels"] and "nx" not in labels
+
+
 def test_demo_ranges_in_windows(demo_report):
     """The demo ranged without --window: its report showed precision and P(detection) as
     "—".  Now every range section has both, and no 'candidate' row (all detected)."""

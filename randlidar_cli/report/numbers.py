@@ -259,6 +259,7 @@ HEADLINES = {
     "sweep": ("snr_db", "precision_m"),
     "spatial": ("hwhm_m", "channels_estimate"),
     "interference": ("slope_cross", "slope_interference", "exponent_inc", "exponent_coh"),
+    "image": ("detected_channels", "channels", "median_distance_m", "median_precision_m"),
 }
 
 
