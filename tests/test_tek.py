@@ -206,12 +206,18 @@ def test_long_keys_lsb_int16_and_pt_off(tmp_path):
     assert (w.dt, w.t0) == (1e-9, -2e-9)  # XZERO - PT_OFF * XINCR
 
 
+def test_quoted_values_keep_their_semicolons_and_colons(tmp_path):
+    text = LONG.replace('CH2:WFID "Ch2, DC"', 'CH2:WFID "Ch2; DC: ""x"""')
+    w = _read(tmp_path, isf(text, np.array([2, 4, -6], "<i2").tobytes()), "q.isf").waveforms[0]
+    assert w.label == "Ch2; DC: \"x\"" and w.samples.tolist() == [0.25, 1.25, -3.75]
+
+
 @pytest.mark.parametrize(("change", "message"), [
     (("ENCDG BIN", "ENCDG ASC"), "encoding 'ASC'"),
     (("NR_PT 3", "NR_PT 4"), "curve block is 6 bytes but 4 points"),
-    (("YMULT 0.5", "YMULT 0"), "YMULT is 0"),
-    (("XINCR 1.0E-9", "XINCR nan"), "XINCR is not finite"),
-    (("BYT_NR 2", "BYT_NR 3"), "BYT_N must be within"),
+    (("YMULT 0.5", "YMULT 0"), "YMUlt is 0"),
+    (("XINCR 1.0E-9", "XINCR nan"), "XINcr is not finite"),
+    (("BYT_NR 2", "BYT_NR 3"), "BYT_Nr must be within"),
     (("BN_FMT RI", "BN_FMT FP"), "binary format"),
     (("YOFF 2.0;", ""), "preamble has no YOF"),
 ])
@@ -238,3 +244,128 @@ def test_probes(tmp_path, real_captures):
     other = tmp_path / "x"
     other.write_bytes(b"\x0f\x0f:WFM#004" + bytes(900))
     assert not tek_wfm.probe(other)
+
+
+# ------------------------------------------------------------ .isf, WFMOutpre long form
+#: The preamble keywords as the Tektronix programmer manuals print them in their
+#: ``WFMOutpre?`` query results (MSO/MDO/DPO; TDS ``WFMPre?`` has the same): SCPI style,
+#: the upper-case part is the short form, the whole word the long form.
+MANUAL = ("BYT_Nr", "BIT_Nr", "ENCdg", "BN_Fmt", "BYT_Or", "WFId", "NR_Pt", "PT_Fmt",
+          "XUNit", "XINcr", "XZEro", "PT_Off", "YUNit", "YMUlt", "YOFf", "YZEro")
+
+
+def _forms(keyword: str) -> tuple[str, str]:
+    return "".join(c for c in keyword if c.isupper() or not c.isalpha()), keyword.upper()
+
+
+def _real_isf(real_captures):
+    """The real file's first preamble as ``[(short key, value)]`` (its own spelling: the
+    short forms under ``:WFMP:``), the bytes from its curve's ``#`` on, and the record."""
+    path = real_captures / "tektronix/T0000CH1.ISF"
+    data = path.read_bytes()
+    curve = data.index(b":CURV #")
+    items = []
+    for item in data[:curve].decode("latin-1").split(";"):
+        key, _, value = item.strip().removeprefix(":WFMP:").partition(" ")
+        if key:
+            items.append((key, value))
+    return items, data[curve + len(b":CURV "):], rio.read(path).waveforms[0]
+
+
+def _rewrite(items, rest: bytes, *, long=True, root=":WFMOUTPRE:", every=False,
+             curve=":CURVE", case=str.upper, order=None, change=None) -> bytes:
+    """The real preamble in another spelling: long (or short) manual keywords, the root
+    header on the first item (or on every one, or none), another case, order, values."""
+    by_short = {_forms(k)[0]: k for k in MANUAL}
+    out = []
+    for key, value in items:
+        if key in by_short:
+            short, full = _forms(by_short[key])
+            key = full if (long if not callable(long) else long(key)) else short
+        if change and key in change:
+            value = change[key]
+        out.append([case(key), value])
+    if order is not None:
+        out = [out[i] for i in order(len(out))]
+    text = ";".join((root if (every or i == 0) else "") + f"{k} {v}"
+                    for i, (k, v) in enumerate(out))
+    return (text + ";" + curve + " ").encode("latin-1") + rest
+
+
+def _same(a, b) -> None:
+    assert (a.label, a.points, a.dt, a.t0, a.y_units) == (b.label, b.points, b.dt, b.t0,
+                                                           b.y_units)
+    assert a.raw.dtype == b.raw.dtype and np.array_equal(a.samples, b.samples)
+
+
+def _shuffled(n: int) -> list[int]:
+    return list(np.random.default_rng(7).permutation(n))
+
+
+@pytest.mark.parametrize("spelling", [
+    dict(),                                                   # :WFMOUTPRE:BYT_NR ...;:CURVE
+    dict(every=True, curve=":CURV"),                          # the header on every item
+    dict(root="", curve="CURVE"),                             # no header names at all
+    dict(root=":WFMO:", long=False, every=True),              # short root, short keywords
+    dict(root="WFMOutpre:", case=lambda k: k.capitalize(), curve=":CURVe"),
+    dict(long=lambda k: len(k) % 2, order=_shuffled, root=":WFMOUTPRE:"),  # mixed, any order
+])
+def test_long_form_isf_reads_like_the_wfmpre_form(real_captures, tmp_path, spelling):
+    """The real T0000CH1.ISF rewritten into the WFMOutpre long form: the same samples,
+    dt, t0, label and units come out."""
+    items, rest, original = _real_isf(real_captures)
+    path = tmp_path / "long.isf"
+    path.write_bytes(_rewrite(items, rest, **spelling))
+    assert rio.probe(path) is tek_isf
+    (w,) = rio.read(path).waveforms
+    _same(w, original)
+
+
+def test_every_manual_keyword_in_both_forms(tmp_path):
+    """Each keyword of the manual's list, alone in its short and in its long form, is
+    read; a spelling between the two (not SCPI) is an unknown keyword."""
+    base = dict(zip(MANUAL, ("2", "16", "BIN", "RI", "LSB", '"Ch2, DC"', "3", "Y", '"s"',
+                             "1.0E-9", "-1.0E-9", "1", '"V"', "0.5", "2.0", "0.25"),
+                    strict=True))
+    curve = np.array([2, 4, -6], "<i2").tobytes()
+    for keyword in MANUAL:
+        for form in _forms(keyword):
+            text = ";".join(f"{form if k == keyword else _forms(k)[1]} {v}"
+                            for k, v in base.items())
+            w = _read(tmp_path, isf(":WFMOUTPRE:" + text + ";", curve), "k.isf").waveforms[0]
+            assert w.samples.tolist() == [0.25, 1.25, -3.75] and w.t0 == -2e-9, form
+    text = ";".join(f"{'XINC' if k == 'XINcr' else _forms(k)[1]} {v}" for k, v in base.items())
+    with pytest.raises(FormatError, match="preamble has no XINcr"):
+        _read(tmp_path, isf(":WFMOUTPRE:" + text + ";", curve), "between.isf")
+
+
+def test_long_form_with_a_non_zero_yzero_against_a_second_reader(real_captures, tmp_path):
+    """YZERO 1.25 V: volts = (code - YOFF) * YMULT + YZERO from the raw bytes here, and
+    RigolWFM 1.6.0's ISF reader on the same file."""
+    from RigolWFM import isf as rigolwfm_isf
+
+    items, rest, original = _real_isf(real_captures)
+    path = tmp_path / "yzero.isf"
+    path.write_bytes(_rewrite(items, rest, change={"YZERO": "1.25E+0"}))
+    (w,) = rio.read(path).waveforms
+    codes = np.asarray(original.raw, np.float64)
+    expected = (codes - (-0.5)) * 0.2 + 1.25  # YOF -500.0000E-3, YMU 200.0000E-3
+    assert np.allclose(w.samples, expected, rtol=0, atol=1e-6)
+    assert np.array_equal(w.raw, original.raw) and (w.dt, w.t0) == (original.dt, original.t0)
+    other = rigolwfm_isf.from_file(str(path)).header
+    assert other.n_pts == w.points and other.x_increment == w.dt
+    assert other.x_origin == pytest.approx(w.t0, abs=1e-15)
+    assert np.allclose(other.channel_data[0], w.samples, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"YMULT": "0.4;YMU 0.2"}, "preamble gives YMUlt twice"),
+    ({"XUNIT": '"Hz"'}, "x unit 'Hz' is not seconds"),
+])
+def test_long_form_contradictions_are_refused(real_captures, tmp_path, change, message):
+    items, rest, _ = _real_isf(real_captures)
+    path = tmp_path / "bad.isf"
+    path.write_bytes(_rewrite(items, rest, change=change))
+    with pytest.raises(FormatError, match=message) as info:
+        rio.read(path)
+    assert "\n" not in str(info.value)
