@@ -57,8 +57,9 @@ def test_real_mso64_wfm_matches_the_scopes_csv(real_captures):
 
 def wfm(version=3, order="<", codes=(1, -2, 3, 4), frames=1, digital=False, pre=2, post=2,
         scale=0.5, offset=0.25, dt=1e-9, t_off=-2e-9, tt=(0.25,), stamps=((0.0, 100),),
-        fmt_code=0, storage=0, curve_override=None, label=b"CH2") -> bytes:
-    """A .wfm file built at the manual's offsets (``codes``: one frame, or a list)."""
+        fmt_code=0, storage=0, curve_override=None, label=b"CH2", later_curve=None) -> bytes:
+    """A .wfm file built at the manual's offsets (``codes``: one frame, or a list);
+    ``later_curve``: the curve offsets stored for frames 2..N (default frame 1's)."""
     x, t, c = LAYOUT[version]
     end_of_header = c + 30
     dtype = np.dtype(order + {0: "i2", 6: "u1", 7: "i1", 4: "f4"}[fmt_code])
@@ -95,7 +96,7 @@ def wfm(version=3, order="<", codes=(1, -2, 3, 4), frames=1, digital=False, pre=
     struct.pack_into(order + "5I", head, c + 10, *curve)
     extra = b"".join(struct.pack(order + "Iddi", 0, tt[k], *stamps[k])
                      for k in range(1, frames))
-    extra += b"".join(b"\0" * 10 + struct.pack(order + "5I", *curve)
+    extra += b"".join(b"\0" * 10 + struct.pack(order + "5I", *(later_curve or curve))
                       for _ in range(1, frames))
     body = b""
     for row in rows:
@@ -136,6 +137,63 @@ def test_fastframe_becomes_segments_with_trigger_times(tmp_path):
     assert w.raw.shape == (3, 3) and w.samples[2].tolist() == [7, 8, 9]
     assert np.allclose(w.segment_t0, [-2e-9 + 0.25e-9, -2e-9 + 0.5e-9, -2e-9 - 0.5e-9])
     assert np.allclose(w.time_tags, [0.0, 0.25, 0.95])
+
+
+def _tek_reader(path: Path):
+    """Tektronix's own tm_data_types reading ``path`` (the second reader)."""
+    import tm_data_types
+
+    return tm_data_types.read_file(str(path))
+
+
+def test_fastframe_with_zero_curve_offsets_after_frame_1(tmp_path):
+    """Frames 2..N whose curve offsets are all zero (only frame 1's filled in) are read
+    with frame 1's layout and their own trigger times, as tm_data_types reads them."""
+    codes = [[1, 2, 3, 5], [4, 5, 6, 7], [7, 8, 9, 10], [-3, 0, 3, 6]]
+    stamps = ((0.1, 100), (0.35, 100), (0.05, 101), (0.6, 101))
+    blob = wfm(codes=codes, frames=4, tt=(0.25, 0.5, -0.5, 0.0), scale=0.5, offset=0.25,
+               stamps=stamps, later_curve=(0, 0, 0, 0, 0))
+    path = tmp_path / "ff.wfm"
+    path.write_bytes(blob)
+    (w,) = rio.read(path).waveforms
+    tek = _tek_reader(path)
+    assert tek.is_fastframe and tek.frame_count == w.segments == 4
+    assert np.array_equal(w.raw, tek.all_frames) and w.raw.tolist() == codes
+    assert np.array_equal(w.samples, np.asarray(codes, np.float32) * 0.5 + 0.25)
+    assert w.dt == tek.x_axis_spacing == 1e-9
+    assert np.allclose(w.segment_t0, -2e-9 + np.asarray(tek.tt_offsets) * 1e-9,
+                       rtol=0, atol=1e-21)
+    tags = (np.asarray(tek.frame_gmt_sec) - tek.frame_gmt_sec[0]) + (
+        np.asarray(tek.frame_gmt_fract) - tek.frame_gmt_fract[0])
+    assert np.allclose(w.time_tags, tags, rtol=0, atol=1e-12)
+    assert np.allclose(w.time_tags, [0.0, 0.25, 0.95, 1.5])
+
+
+def test_fastframe_with_a_frame_of_another_size_is_still_refused(tmp_path):
+    blob = wfm(codes=[[1, 2, 3, 4], [5, 6, 7, 8]], frames=2, tt=(0.0, 0.0),
+               stamps=((0.0, 1), (0.0, 2)), later_curve=(0, 4, 10, 14, 14))
+    with pytest.raises(FormatError, match="frame 2 has curve offsets"):
+        _read(tmp_path, blob)
+
+
+def test_digital_record_stored_as_int8_is_line_states(tmp_path):
+    """The same bytes as uint8: -1 is 0xFF, every line high; against tm_data_types's
+    bytes of the same file."""
+    stored = [0, 1, -1, -128, 5, 64, 127]
+    path = tmp_path / "d8.wfm"
+    path.write_bytes(wfm(digital=True, fmt_code=7, codes=stored))
+    (w,) = rio.read(path).waveforms
+    assert (w.waveform_type, w.raw.dtype, w.y_units) == ("logic", np.uint8, "")
+    assert w.samples.tolist() == [0, 1, 255, 128, 5, 64, 127]
+    assert np.array_equal(w.samples, np.asarray(stored, np.int8).view(np.uint8))
+    tek = _tek_reader(path)
+    assert np.array_equal(w.samples, np.asarray(tek.y_axis_byte_values).view(np.uint8))
+    frames = wfm(digital=True, fmt_code=7, codes=[[-1, 2], [3, -2]], frames=2,
+                 tt=(0.0, 0.0), stamps=((0.0, 1), (0.0, 2)))
+    assert _read(tmp_path, frames, "d8ff.wfm").waveforms[0].samples.tolist() == [
+        [255, 2], [3, 254]]
+    with pytest.raises(FormatError, match="digital record stored as int16"):
+        _read(tmp_path, wfm(digital=True, fmt_code=0, codes=[1, 2]), "d16.wfm")
 
 
 def test_digital_record_is_logic(tmp_path):

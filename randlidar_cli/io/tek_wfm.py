@@ -14,7 +14,9 @@ points from data start to post-charge start are returned.  The first sample is a
 the same record includes it).  Analog records are ``raw * scale + offset``; digital
 records (data type 6) are logic records whose byte holds line Dn in bit n.  A FastFrame
 set becomes one ``(frames, points)`` record with each frame's time origin and its trigger
-time since the first frame's.  Samples stay in a read-only memory map.  Read only.
+time since the first frame's; frames 2..N whose curve offsets are all zero have frame 1's
+layout.  A digital record may be stored as uint8 or int8: the byte is the line states
+either way.  Samples stay in a read-only memory map.  Read only.
 """
 
 from __future__ import annotations
@@ -174,9 +176,11 @@ def read(path: Path, **options) -> Capture:
     if frames > 1:
         fields.update(segment_t0=segment_t0, time_tags=time_tags)
     if data_type == _DATA_DIGITAL:
-        if dtype.kind != "u" or dtype.itemsize != 1:
-            raise FormatError(path, f"digital record stored as {dtype.name} (expected uint8)")
-        fields.update(waveform_type="logic", y_units="")
+        if dtype.itemsize != 1 or dtype.kind not in "iu":
+            raise FormatError(path, f"digital record stored as {dtype.name} (expected one "
+                                    "byte a point)")
+        # int8 or uint8, the byte is the same: line Dn is bit n (-1 = 0xFF, all high)
+        fields.update(raw=raw.view(np.uint8), waveform_type="logic", y_units="")
     else:
         fields.update(y_increment=scale, y_origin=offset)
     try:
@@ -187,7 +191,9 @@ def read(path: Path, **options) -> Capture:
 
 def _frame_tables(path: Path, e: str, table: int, frames: int,
                   first: tuple[int, ...]) -> list[tuple[float, float, int]]:
-    """Update specs of frames 2..N (their curve information must equal the first's)."""
+    """Update specs of frames 2..N.  Their curve information must equal the first's, or
+    be all zeros: some scopes fill in only frame 1's, and every frame has its layout
+    (Tektronix's own ``tm_data_types`` reads such files so)."""
     n = frames - 1
     with path.open("rb") as fh:
         fh.seek(table)
@@ -198,7 +204,7 @@ def _frame_tables(path: Path, e: str, table: int, frames: int,
     base = n * _UPDATE_SPEC
     for k in range(n):
         curve = struct.unpack_from(e + "5I", blob, base + k * _CURVE_INFO + 10)
-        if curve != first:
+        if curve != first and any(curve):  # all zero: the scope filled in frame 1's only
             raise FormatError(path, f"frame {k + 2} has curve offsets {curve}, frame 1 "
                                     f"{first} (frames of different sizes)")
     return [(s[1], s[2], s[3]) for s in specs]
