@@ -11,6 +11,7 @@ multi-channel export, the settling samples left out, and damaged variants."""
 from __future__ import annotations
 
 import random
+import re
 import struct
 from decimal import Decimal
 from pathlib import Path
@@ -146,13 +147,65 @@ def test_xy_export_with_a_uniform_time_axis(tmp_path):
     props = {**BASE, "SignalFormat": "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT"}
     w = rio.read(export(tmp_path, props, 6, 7, table.tobytes())).waveforms[0]
     assert w.samples.tolist() == [0.5, -0.25, 1.0, 2.0] and (w.t0, w.dt) == (-0.0025, 0.00125)
-    table["x"][4] += 1e-6 * 0.00125  # one time a millionth of dt off the axis: refused
+    table["x"][4] += 0.011 * 0.00125  # one time 1.1 % of a sample off the axis: refused
     with pytest.raises(FormatError, match=r"^rs.Wfm.bin: XY export with a non-uniform time "
-                                          r"axis \(sample 2 at "):
+                                          r"axis \(sample 2 at .*\): more than 1% of a sample"):
         rio.read(export(tmp_path, props, 6, 7, table.tobytes()))
     table["x"][4] = np.nan  # a time that is not a number is not on the axis either
     with pytest.raises(FormatError, match=r"sample 2 at nan s"):
         rio.read(export(tmp_path, props, 6, 7, table.tobytes()))
+
+
+def _rounded_real_xy(rigolwfm_files, folder: Path, grid: float) -> tuple[Path, float]:
+    """The real XY export rs_rtp_04 with its time column rounded to multiples of ``grid``
+    seconds; returns the header and the largest change (s)."""
+    import shutil
+
+    src = rigolwfm_files / "rs"
+    shutil.copyfile(src / "rs_rtp_04.bin", folder / "rs_rtp_04.bin")
+    data = bytearray((src / "rs_rtp_04.Wfm.bin").read_bytes())
+    rows = struct.unpack_from("<I", data, 4)[0]
+    table = np.frombuffer(data, np.dtype([("x", "<f8"), ("y0", "<f4")]), rows, 8).copy()
+    rounded = np.round(table["x"] / grid) * grid
+    change = float(np.abs(rounded - table["x"]).max())
+    table["x"] = rounded
+    data[8:] = table.tobytes()
+    (folder / "rs_rtp_04.Wfm.bin").write_bytes(bytes(data))
+    return folder / "rs_rtp_04.bin", change
+
+
+def test_real_xy_export_with_a_rounded_time_column(rigolwfm_files, tmp_path):
+    """rs_rtp_04 (dt 25 ps) with its times rounded to multiples of 0.12 ps (0.04 ps, 0.16 %
+    of a sample, off at most): the same samples on the same uniform axis, and one note
+    line; to multiples of 1.2 ps (more than 1 % off): refused in one line."""
+    import subprocess
+    import sys
+
+    original = rio.read(rigolwfm_files / "rs" / "rs_rtp_04.bin").waveforms[0]
+    header, change = _rounded_real_xy(rigolwfm_files, tmp_path, 1.2e-13)
+    assert 0.001 * 2.5e-11 < change <= 0.0025 * 2.5e-11
+    (w,) = rio.read(header).waveforms
+    assert np.array_equal(w.samples, original.samples)
+    assert (w.dt, w.t0, w.points) == (original.dt, original.t0, original.points)
+    run = subprocess.run([sys.executable, "-m", "randlidar_cli", "info", str(header)],
+                         capture_output=True, text=True, timeout=300)
+    err = run.stderr.splitlines()
+    assert run.returncode == 0, run.stderr
+    notes = [line for line in err if line.startswith("randlidar: note: ")]
+    assert len(notes) == 1 and len(err) == 1, err
+    shown = re.search(r"rs_rtp_04.Wfm.bin: XY export's stored times are up to ([0-9.]+) % of "
+                      r"a sample \(([0-9.e-]+) s at dt 2.5e-11 s\) off the uniform axis",
+                      notes[0])
+    assert shown and float(shown[1]) == pytest.approx(100 * change / 2.5e-11, rel=0.05)
+    assert float(shown[2]) == pytest.approx(change, rel=1e-2)
+
+    far = tmp_path / "far"
+    far.mkdir()
+    header, change = _rounded_real_xy(rigolwfm_files, far, 1.2e-12)
+    assert change > 0.01 * 2.5e-11
+    with pytest.raises(FormatError, match="more than 1% of a sample off") as refused:
+        rio.read(header)
+    assert "\n" not in str(refused.value)
 
 
 # --- real RTP exports and the scope's own CSV of them --------------------------------

@@ -8,6 +8,7 @@ not text, so that no ``int(inf)`` or ``chr(2**31)`` is ever reached."""
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -16,6 +17,12 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.waveform import Waveform
+
+#: Log level of a reader's note: a value read otherwise than the file stores it, within
+#: what was verified (an XY export's rounded times read on the uniform axis).  Above
+#: WARNING, so that the command line prints it (``randlidar: note: ...``) without --debug.
+NOTE = logging.WARNING + 1
+logging.addLevelName(NOTE, "NOTE")
 
 
 def read_head(path: Path, n: int) -> bytes:

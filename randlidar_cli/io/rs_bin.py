@@ -9,8 +9,10 @@ exported channel.  Each row's record starts ``LeadingSettlingSamples`` rows in a
 ``RecordLength`` long.  Times: ``XStart + i * (XStop - XStart) / RecordLength``.
 An XY export (format 6, ``XYDOUBLEFLOAT``) stores each row as a float64 time followed by
 one float32 value a channel (checked on RigolWFM's real RTP exports ``rs_rtp_04``/``05``
-against the scope's own CSV); its times are read and must lie on that uniform axis
-(within ``1e-9 * dt``), else the file is refused: a ``Waveform`` has no other time axis.
+against the scope's own CSV); its times are read and must lie on that uniform axis: within
+``1e-9 * dt`` (float64 rounding) silently, within 1 % of a sample (a time column rounded
+to fewer digits) with one ``note:`` line saying how far, else the file is refused: a
+``Waveform`` has no other time axis.
 Float samples are volts; integer codes are ``code * StepFactor * VerticalScale /
 NofQuantisationLevels + VerticalOffset - VerticalPosition * VerticalScale`` (per channel
 from the ``MultiChannel…`` items when ``MultiChannelExport`` is on).
@@ -22,6 +24,7 @@ the XML header is recognised by content, the ``.Wfm.bin`` by its companion XML.
 
 from __future__ import annotations
 
+import logging
 import re
 import struct
 import xml.etree.ElementTree as ET
@@ -31,6 +34,7 @@ import numpy as np
 
 from randlidar_cli.errors import FormatError
 from randlidar_cli.io._binary import (
+    NOTE,
     VOLT_BOUNDS,
     check_span,
     header_dt,
@@ -46,12 +50,15 @@ NAME = "rs-bin"
 EXTENSIONS: tuple[str, ...] = ()  # not written
 _FORMATS = {"eRS_SIGNAL_FORMAT_INT8BIT": (0, "i1"), "eRS_SIGNAL_FORMAT_INT16BIT": (1, "<i2"),
             "eRS_SIGNAL_FORMAT_FLOAT": (4, "<f4"), "eRS_SIGNAL_FORMAT_XYDOUBLEFLOAT": (6, "xy")}
-#: An XY export's times may differ from XStart + i * dt by this fraction of dt (the
-#: scope's own float64 rounding: 4e-13 dt measured on real RTP exports).
+#: An XY export's times may differ from XStart + i * dt by this fraction of dt without a
+#: word (the scope's own float64 rounding: 4e-13 dt measured on real RTP exports) ...
 XY_TIME_TOLERANCE = 1e-9
+#: ... and by this fraction with a note (a rounded time column): read on the uniform axis.
+XY_TIME_ROUNDING = 0.01
 _XY_BLOCK = 1 << 20
 _MAX_XML = 8 << 20
 _SOURCE = re.compile(r"(?:CH|C)(\d)")
+_log = logging.getLogger(__name__)
 
 
 def _is_header(head: bytes) -> bool:
@@ -84,8 +91,8 @@ def read(path: Path, **options) -> Capture:
     ------
     FormatError
         Damaged XML, a missing or inconsistent item, a payload whose format code or
-        length disagrees with the XML, a history export, an XY export whose times are not
-        on the uniform axis.
+        length disagrees with the XML, a history export, an XY export whose times are more
+        than 1 % of a sample off the uniform axis.
     """
     path = Path(path)
     xml_path = header_of(path)
@@ -155,7 +162,11 @@ def read(path: Path, **options) -> Capture:
     table = np.memmap(data_path, dtype=row, mode="r", offset=8,
                       shape=(rows,) if xy else (rows, len(channels)))
     if xy:
-        _check_uniform(data_path, table["x"][lead:lead + points], x_start, dt)
+        worst = _check_uniform(data_path, table["x"][lead:lead + points], x_start, dt)
+        if worst > XY_TIME_TOLERANCE * dt:
+            _log.log(NOTE, "%s: XY export's stored times are up to %.2g %% of a sample "
+                     "(%.3g s at dt %.6g s) off the uniform axis XStart + i * dt: read on "
+                     "that axis", data_path.name, 100 * worst / dt, worst, dt)
     model = header_text(xml_path, props.get("InstrumentModel", {}).get("Value", ""), "model") \
         if "InstrumentModel" in props else ""
     instrument = Instrument(model=model)
@@ -169,18 +180,24 @@ def read(path: Path, **options) -> Capture:
     return Capture(path=path, format=NAME, waveforms=tuple(waveforms))
 
 
-def _check_uniform(path: Path, x: np.ndarray, x_start: float, dt: float) -> None:
-    """Refuse an XY export whose times are not ``x_start + i * dt`` (checked in blocks of
-    a million rows: memory stays bounded on a long record)."""
+def _check_uniform(path: Path, x: np.ndarray, x_start: float, dt: float) -> float:
+    """The largest distance (s) of an XY export's times from ``x_start + i * dt``; refuse
+    one beyond :data:`XY_TIME_ROUNDING` of a sample (checked in blocks of a million rows:
+    memory stays bounded on a long record)."""
+    worst = 0.0
     for start in range(0, x.size, _XY_BLOCK):
         block = np.asarray(x[start:start + _XY_BLOCK], dtype=np.float64)
         i = np.arange(start, start + block.size, dtype=np.float64)
         off = np.abs(block - (x_start + i * dt))
-        bad = np.flatnonzero(~(off <= XY_TIME_TOLERANCE * dt))  # NaN is not uniform either
+        bad = np.flatnonzero(~(off <= XY_TIME_ROUNDING * dt))  # NaN is not uniform either
         if bad.size:
             k = start + int(bad[0])
             raise FormatError(path, f"XY export with a non-uniform time axis (sample {k} at "
-                                    f"{float(x[k])!r} s, uniform axis {x_start + k * dt!r} s)")
+                                    f"{float(x[k])!r} s, uniform axis {x_start + k * dt!r} s)"
+                                    f": more than {XY_TIME_ROUNDING:.0%} of a sample off")
+        if off.size:
+            worst = max(worst, float(off.max()))
+    return worst
 
 
 def _channels(path: Path, props: dict, value) -> list[tuple[str, float, float]]:
