@@ -406,7 +406,7 @@ def test_rows_that_do_not_apply_are_hidden(tmp_path):
     ranged = range_result(capture)
     one = dict(ranged.summary, windows=1, precision_m=None, detection_probability=None,
                candidate_lag_s=None, candidate_distance_m=None, candidate_psl_db=None,
-               correlation_band_hz=None)
+               correlation_band_hz=None, revivals=None)
     missed = dict(one, detected=False, distance_m=None, lag_s=None, targets=[],
                   candidate_lag_s=2e-9, candidate_distance_m=0.3, candidate_psl_db=2.1)
     windows = dict(ranged.summary, candidate_lag_s=None, correlation_band_hz=1.5e10)
@@ -414,7 +414,7 @@ def test_rows_that_do_not_apply_are_hidden(tmp_path):
     store.append(path, [dataclasses.replace(ranged, summary=s) for s in (one, missed, windows)])
     detected, not_detected, windowed = (dict(s.numbers) for s in report.sections(path))
     for key in ("candidate_lag_s", "candidate_distance_m", "candidate_psl_db", "precision_m",
-                "detection_probability", "correlation_band_hz"):
+                "detection_probability", "correlation_band_hz", "revivals"):
         assert key not in detected, key
     assert detected["distance_m"].endswith(" mm") and detected["windows"] == "1"
     # not detected: no distance is a finding ("—"), the candidate applies

@@ -3,7 +3,8 @@
 A stored summary keeps every key of its kind (``--json`` is the same whatever the
 options); a person reading the report needs only what applies: a detected target has no
 "candidate" (the strongest peak that was *not* a target), one window has no precision
-or detection probability, a correlation not low-passed has no band.  An image's gridding
+or detection probability, a correlation not low-passed has no band, a range without a
+cavity round trip no revivals.  An image's gridding
 is written in the unit its depth figure is drawn in (mm or rad), not in "layout units".
 """
 
@@ -21,6 +22,7 @@ NOT_APPLICABLE: dict[str, tuple[tuple[Callable[[dict], bool], tuple[str, ...]], 
          ("candidate_lag_s", "candidate_distance_m", "candidate_psl_db")),
         (lambda s: (s.get("windows") or 1) < 2, ("precision_m", "detection_probability")),
         (lambda s: s.get("correlation_band_hz") is None, ("correlation_band_hz",)),
+        (lambda s: s.get("revivals") is None, ("revivals",)),  # no --round-trip given
     ),
 }
 
