@@ -103,8 +103,8 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
     summary = {"signal": name_of(signal), "reference": name_of(reference), **res.summary(),
                "revivals": revival_summary(res.targets, round_trip)}
     step = float(res.lags_s[1] - res.lags_s[0]) if len(res.lags_s) > 1 else signal.dt
-    curves: dict[str, Any] = {"correlation": Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]),
-                                                   step),
+    correlation = Curve(res.correlation, "", "lag", "s", float(res.lags_s[0]), step)
+    curves: dict[str, Any] = {"correlation": correlation,
                               "trace_reference": trace_excerpt(reference),
                               "trace_signal": trace_excerpt(signal)}
     cal_file = None if calibration is None or calibration.source is None \
