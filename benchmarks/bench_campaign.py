@@ -89,7 +89,7 @@ def main() -> int:
     from distributed import Client, LocalCluster
 
     from randlidar_cli import campaign
-    from randlidar_cli.cli.range import range_capture
+    from randlidar_cli.batch.ranging import range_capture
 
     threadpool_limits(1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -105,7 +105,7 @@ def main() -> int:
         print(f"  serial {serial_cmd:.2f} s, --workers 2 {dask_cmd:.2f} s: speed-up "
               f"{serial_cmd / dask_cmd:.2f}x (JSON lines equal: {same}; {load()})")
 
-        task = functools.partial(range_capture, pairing=(None, None, ()), offset=0.0,
+        task = functools.partial(range_capture, explicit=(), offset=0.0,
                                  truth=None, max_targets=8, calibration=None,
                                  options=dict(window=200e-9))
         units = [(f,) for f in files]

@@ -7,13 +7,17 @@ The library, as a notebook uses it (``docs/api.md``)::
     res = rl.range_pair(cap["S1"], cap["R1"])      # Waveforms and SI floats in
     res.summary()                                  # what `randlidar range --json` prints
     res.save("results.h5")                         # the group `randlidar range -o` appends
+    many = rl.batch.range("campaign/*.bin", workers=2)   # `randlidar range campaign/*.bin`
 
 Every name below is imported on first use, so ``import randlidar_cli`` (and the
 ``randlidar`` command's start-up) loads neither scipy, h5py nor matplotlib.
 
-Layers (dependencies point down): ``cli`` -> ``api`` -> ``results``/``plotting`` ->
-``analysis`` and ``simulator`` -> ``io`` -> ``waveform``/``units``/``errors``.  SI units
-everywhere inside.
+Layers (dependencies point down; ``tests/test_import_layers.py`` checks the order):
+``cli`` -> ``batch`` (many captures: ``rl.batch.range``, ...) -> ``api`` (and ``report``)
+-> ``results``/``plotting`` -> ``analysis`` and ``simulator`` -> ``io`` (and
+``capture_info``) -> ``waveform``/``units``/``errors`` with ``atomic``, ``jsonio`` and
+``campaign``, which every layer may use.  ``cli`` reaches the library only through
+``batch``, ``api`` and that bottom layer.  SI units everywhere inside.
 """
 
 from __future__ import annotations
@@ -79,6 +83,8 @@ _PUBLIC: dict[str, tuple[str, str]] = {
     "spatial": ("randlidar_cli.api.spatial", "spatial"),
     "interference": ("randlidar_cli.api.interference", "interference"),
     "simulate": ("randlidar_cli.api.simulate", "simulate"),
+    # many captures, one call per command: rl.batch.range(paths, workers=2), ...
+    "batch": ("randlidar_cli.batch", ""),
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -144,3 +144,17 @@ def run_main():
             return code, out.getvalue(), err.getvalue().decode()
 
     return run
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """The address of a local Dask cluster of 2 single-threaded worker processes, one per
+    test module that asks for it (its start-up is slow; commands reach it with
+    ``--scheduler``, library calls with ``scheduler=``)."""
+    import logging
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0",
+                                  silence_logs=logging.ERROR) as local:
+        yield local.scheduler_address

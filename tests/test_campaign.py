@@ -31,17 +31,6 @@ DISTANCES = (0.1, 0.2, 0.3, 0.4, 0.5)
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    """The address of a local Dask cluster of 2 single-threaded worker processes."""
-    import logging
-
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=":0",
-                                  silence_logs=logging.ERROR) as local:
-        yield local.scheduler_address
-
-
-@pytest.fixture(scope="module")
 def captures(tmp_path_factory):
     """Five single-channel captures (10-50 cm) and a two-channel one, with truth.json."""
     from click.testing import CliRunner
@@ -386,7 +375,7 @@ def test_welch_sums_of_blocks_are_scipys_welch():
 
 def test_long_capture_spectrum_in_blocks_on_the_cluster(cluster, captures, tmp_path,
                                                         monkeypatch):
-    from randlidar_cli.cli import spectrum as command
+    from randlidar_cli.batch import cavity
 
     long = tmp_path / "long"
     out = invoke("simulate", "degenerate", "-o", long, "--duration", "4us")
@@ -395,7 +384,7 @@ def test_long_capture_spectrum_in_blocks_on_the_cluster(cluster, captures, tmp_p
     serial = invoke("spectrum", capture, "--rbw", "100MHz", "--json", "-o", tmp_path / "s.h5")
     from randlidar_cli.analysis import spectrum as analysis
 
-    monkeypatch.setattr(command, "BLOCK_SAMPLES", 60_000)  # 512k samples: 9 blocks each
+    monkeypatch.setattr(cavity, "BLOCK_SAMPLES", 60_000)  # 512k samples: 9 blocks each
     blocks = []
     combine = analysis.welch_spectrum
 

@@ -240,3 +240,11 @@ def simulate(scene: str, output: str | Path, *, seed: int = 0, format: str = "bi
                                                 **params}, files)
     return Simulation(record, truth, call_text("simulate", scene, str(out), seed=seed,
                                                format=format, **params))
+
+
+def round_trip(distance: float, group_index: float = 1.0) -> float:
+    """The round-trip time ``2 n_g D / c`` of a target at ``distance`` (metres), seconds
+    (:func:`randlidar_cli.analysis.alignment.lag_from_distance`)."""
+    from randlidar_cli.analysis.alignment import lag_from_distance
+
+    return float(lag_from_distance(distance, 0.0, group_index))

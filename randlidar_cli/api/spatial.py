@@ -29,6 +29,14 @@ def noise_variance(noise: str | Path | Capture | Waveform, label: str) -> tuple[
     return variance(record.samples), source
 
 
+def mean_snr_db(snr_db) -> float:
+    """The SNR of a scan: the mean of its positions' SNRs, dB
+    (:func:`randlidar_cli.analysis.spatial.mean_snr_db`)."""
+    from randlidar_cli.analysis.spatial import mean_snr_db as mean
+
+    return mean(snr_db)
+
+
 def spatial(manifest: str | Path, *, fixed: str = "Channel 1", scanned: str = "Channel 2",
             max_lag: float = 10e-9, bin_width: float | None = None,
             spacing_factor: float = 2.0, spacing: float | None = None,

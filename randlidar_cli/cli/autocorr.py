@@ -38,19 +38,18 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     With --json, one JSON line per channel; -o FILE.h5 stores the correlation curve
     (lag axis as start/step) and a 20 ns trace excerpt with those figures and
     provenance; --plot FILE.png draws the trace excerpt and the correlation."""
-    from randlidar_cli.api.autocorr import autocorrelation
-    from randlidar_cli.cli.output import emit, plotter
-    from randlidar_cli.cli.tasks import campaign_status, each_channel, values
+    from pathlib import Path
 
-    def one(path: str, w, progress) -> object:
-        return autocorrelation(w, max_lag, window=window, side_threshold=side_threshold,
-                               progress=progress).record
+    from randlidar_cli import batch
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
-    outcomes = each_channel(files, channels, dt, one, workers=workers, scheduler=scheduler,
-                            description="autocorr", digests=output is not None)
-    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
-         render=_render, plot=plot, draw=plotter(plot))
-    campaign_status(outcomes, "captures")
+    curves = run_batch(batch.autocorr, [Path(f) for f in files], max_lag, window=window,
+                       channels=channels, side_threshold=side_threshold, dt=dt,
+                       workers=workers, scheduler=scheduler, digests=output is not None,
+                       description="autocorr")
+    emit(curves, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    exit_status(curves, "captures")
 
 
 def _render(results: list) -> None:

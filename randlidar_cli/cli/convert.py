@@ -25,20 +25,14 @@ def command(source: str, target: str, channels: tuple[str, ...], dt: float | Non
     An existing TARGET is refused unless --force."""
     from pathlib import Path
 
-    from randlidar_cli import io
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.errors import FormatError
+    from randlidar_cli.api.convert import check_target, convert
+    from randlidar_cli.batch.inputs import load_capture
 
     if Path(source).resolve() == Path(target).resolve():
         raise click.UsageError("SOURCE and TARGET are the same file")
-    io.writer_for(target)  # unknown extension: fail before reading anything
-    if Path(target).exists() and not force:
-        raise FormatError(target, "exists already (use --force to replace it)")
-    options = {"dt": dt} if dt else {}
-    capture = load_capture(source, **options)
-    waveforms = [capture.get(c) for c in channels] if channels else list(capture.waveforms)
-    notes: list[str] = []
-    io.write(waveforms, target, force=force, notes=notes)
+    check_target(target, force=force)  # unknown extension, existing file: before reading
+    capture = load_capture(source, **({"dt": dt} if dt else {}))
+    waveforms, notes = convert(capture, target, channels=channels, force=force)
     for note in notes:
         click.echo(f"randlidar: note: {note}", err=True)
     click.echo(f"wrote {target} ({len(waveforms)} record(s) from {capture.format})", err=True)

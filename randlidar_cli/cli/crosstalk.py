@@ -39,32 +39,18 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     span) and the gate applies to the true lag, t0 of each record included.  One matrix
     per capture; --workers/--scheduler compute them on a Dask cluster.
     """
-    from functools import partial
+    from randlidar_cli import batch
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
-    from randlidar_cli.cli.output import emit, plotter
-    from randlidar_cli.cli.pairing import explicit_pairs, units
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
-
-    explicit_pairs(signal, reference, pairs)
-    task = partial(crosstalk_capture, pairing=(signal, reference, pairs), options=dict(
-        window=window, min_distance=min_distance, max_distance=max_distance,
-        max_lag=max_lag, offset=offset, group_index=group_index, resample=resample))
-    outcomes = run_campaign(task, units(inputs, signal, reference, pairs), workers=workers,
-                            scheduler=scheduler, description="crosstalk",
-                            digests=output is not None)
-    emit(values(outcomes, flatten=True), as_json=as_json, output=output, force=force,
-         render=_render, plot=plot, draw=plotter(plot))
-    campaign_status(outcomes, "captures")
-
-
-def crosstalk_capture(unit: tuple, progress=None, *, pairing: tuple, options: dict) -> list:
-    """The crosstalk records of one capture (or of one SIGNAL REFERENCE pair of files):
-    :func:`randlidar_cli.api.crosstalk.crosstalk` with ``options``, one per group."""
-    from randlidar_cli.api.crosstalk import crosstalk
-    from randlidar_cli.cli.pairing import resolve_pairs
-
-    return [crosstalk(pairs=channel_pairs, **options).record
-            for _, channel_pairs in resolve_pairs(unit, *pairing)]
+    matrices = run_batch(batch.crosstalk, inputs, signal=signal, reference=reference,
+                         pairs=pairs, resample=resample, window=window,
+                         min_distance=min_distance, max_distance=max_distance,
+                         max_lag=max_lag, offset=offset, group_index=group_index,
+                         workers=workers, scheduler=scheduler, digests=output is not None,
+                         description="crosstalk")
+    emit(matrices, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    exit_status(matrices, "captures")
 
 
 def _render(results: list) -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from randlidar_cli.cli.options import cluster_option, json_option, output_option
-from randlidar_cli.cli.range import PSL_HELP, calibration_from, lowpass_option, ranging_options
+from randlidar_cli.cli.range import PSL_HELP, lowpass_option, ranging_options
 from randlidar_cli.cli.tables import table_options
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
@@ -56,11 +56,9 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
     One task per capture (--workers/--scheduler: on a Dask cluster); a capture that
     fails is named on stderr and the image is made of the others (exit 1 at the end).
     """
-    from functools import partial
-
-    from randlidar_cli.api.image import as_layout, capture_frames, image_from, ranging_options
-    from randlidar_cli.cli.pairing import expand
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign
+    from randlidar_cli import batch
+    from randlidar_cli.batch.inputs import expand
+    from randlidar_cli.cli.tasks import exit_status, run_batch
     from randlidar_cli.errors import DataError
 
     for path, suffixes, what in ((depth_path, FIGURE_SUFFIXES, "--depth"),
@@ -69,27 +67,21 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: must end in {', '.join(suffixes)}")
         if path and Path(path).exists() and not force:
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
-    options = dict(window=window, min_distance=min_distance, max_distance=max_distance,
-                   group_index=group_index, threshold=threshold, method=method,
-                   tolerance=tolerance, lowpass=lowpass)
-    calibration = calibration_from(calibrate, at_distance, options, (None, None, ()))
-    paths = expand(captures)
-    grid = as_layout(layout)
-    ranging = ranging_options(offset=offset, calibration=calibration, threads=threads,
-                              **options)
-    task = partial(capture_frames, pairs=grid.pairs, options=ranging)
-    outcomes = run_campaign(task, paths, workers=workers, scheduler=scheduler,
-                            description=f"image: {len(paths)} capture(s)")
-    done = [o for o in outcomes if o.ok]
-    if not done:
-        campaign_status(outcomes, "captures")
-    result = image_from([o.item for o in done], [o.value for o in done], layout,
-                        options=ranging, min_probability=min_probability,
-                        calibration=calibration, window=window)
+    imaged = run_batch(batch.image, captures, layout, window=window,
+                       min_distance=min_distance, max_distance=max_distance, offset=offset,
+                       calibrate=calibrate, at=at_distance, group_index=group_index,
+                       method=method, threshold=threshold, tolerance=tolerance,
+                       lowpass=lowpass,
+                       min_probability=min_probability, threads=threads, workers=workers,
+                       scheduler=scheduler,
+                       description=f"image: {len(expand(captures))} capture(s)")
+    if not imaged.results:
+        exit_status(imaged, "captures")
+    (result,) = imaged.results
     if output:
-        from randlidar_cli import results
+        import sys
 
-        results.append(output, result.record, force=force)   # command line as provenance
+        imaged.save(output, force=force, argv=["randlidar", *sys.argv[1:]])
     if depth_path:
         result.draw_depth(depth_path, force=force)
     if cloud_path:
@@ -101,7 +93,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             echo_json(line)
     else:
         _render(result)
-    campaign_status(outcomes, "captures")
+    exit_status(imaged, "captures")
 
 
 #: Columns of the per-channel table (``--tsv``: one row per channel, the --json keys).

@@ -27,57 +27,25 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
     The header is read and the samples are memory-mapped, so even a multi-gigabyte capture
     opens at once; --check reads every sample (--workers/--scheduler: on a Dask cluster,
     one file a task)."""
-    from functools import partial
+    from pathlib import Path
 
+    from randlidar_cli import batch
     from randlidar_cli.cli.options import echo_json
     from randlidar_cli.cli.tables import show
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
-    # `info dir/*` lists a .npy and its .npy.json sidecar: the sidecar is the .npy's metadata
-    files = [f for f in files if not (f.endswith(".npy.json") and f[:-5] in files)]
-    outcomes = run_campaign(partial(file_info, dt=dt, check=check), files, workers=workers,
-                            scheduler=scheduler, description="info", raise_single=False)
+    described = run_batch(batch.info, [Path(f) for f in files], dt=dt, check=check,
+                          workers=workers, scheduler=scheduler, description="info",
+                          raise_single=False)
     tables = []
-    for outcome in outcomes:
-        if not outcome.ok:
-            continue
-        summary, records = outcome.value
+    for entry in described.results:
         if as_json:
-            echo_json(summary)
+            echo_json(entry.summary())
         else:
-            tables.append(_table(records, summary))
+            tables.append(_table(entry.capture, entry.description))
     if tables:
         show(tables)
-    campaign_status(outcomes, "files", summary=False)
-
-
-def file_info(path: str, progress=None, *, dt: float | None, check: bool):
-    """``(describe(capture), capture without its samples)`` of one file.
-
-    The second is what the table shows (labels, sizes, sample rates, instruments): it
-    travels back from a worker, where the samples stay.
-
-    Raises
-    ------
-    randlidar_cli.errors.RandlidarError
-        The file cannot be read; with ``check``, a record holds NaN or infinite values.
-    """
-    from types import SimpleNamespace
-
-    from randlidar_cli.api._base import checked
-    from randlidar_cli.capture_info import describe
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.waveform import record_kind
-
-    capture = load_capture(path, **({"dt": dt} if dt else {}))
-    if check:
-        checked(capture, capture.labels)
-    records = [SimpleNamespace(
-        label=w.label, points=w.points, segments=w.segments, dt=w.dt,
-        sample_rate=w.sample_rate, duration=w.duration, t0=w.t0, y_units=w.y_units,
-        waveform_type=w.waveform_type, instrument=w.instrument, kind=record_kind(w),
-        raw=SimpleNamespace(dtype=w.raw.dtype)) for w in capture.waveforms]
-    return describe(capture), SimpleNamespace(path=capture.path, waveforms=records)
+    exit_status(described, "files", summary=False)
 
 
 def _table(capture, summary: dict):

@@ -83,6 +83,7 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
     log-log slopes, and I_a*I_inc, I_a*I_coh against the number of mixed channels M
     with their power-law exponents (the paper: about sqrt(M) and M)."""
     from randlidar_cli.api.interference import interference
+    from randlidar_cli.batch import Batch
     from randlidar_cli.cli.output import emit
     from randlidar_cli.cli.progress import progress_bar
 
@@ -98,11 +99,8 @@ def command(modes, groups, channels, radius, dt, realisations, window, t_min, t_
             t_points=t_points, snr=_floats(snr_text, "dB"), mixed=mixed,
             fit_min_mixed=fit_min_mixed, repeats=repeats, max_lag=max_lag, seed=seed,
             w0=w0, fsr=fsr, progress=progress)
-    draw = None
-    if plot:
-        from randlidar_cli.plotting import draw
-    emit([result.record], as_json=as_json, output=output, force=force, render=_render,
-         plot=plot, draw=draw)
+    emit(Batch([result], inputs=1), as_json=as_json, output=output, force=force,
+         render=_render, plot=plot)
 
 
 def _render(results) -> None:

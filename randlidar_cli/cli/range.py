@@ -1,13 +1,11 @@
 """``randlidar range``: distance from signal and reference traces by cross-correlation.
 
-A thin wrapper over :func:`randlidar_cli.api.ranging.range_pair` (``rl.range_pair``).
-Also shared with ``sweep``: :data:`PSL_HELP` and :func:`ranging_options`.  The pairing
-itself is in :mod:`randlidar_cli.cli.pairing`.
+Parse, :func:`randlidar_cli.batch.range` (``rl.batch.range``: every pair of every
+capture, :func:`randlidar_cli.api.ranging.range_pair` each), render.  Also shared with
+``sweep`` and ``image``: :data:`PSL_HELP`.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import click
 
@@ -19,7 +17,7 @@ from randlidar_cli.cli.options import (
     ranging_options,
     result_options,
 )
-from randlidar_cli.cli.pairing import pair_errors, pairing_options, resolve_pairs
+from randlidar_cli.cli.pairing import pairing_options
 
 PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak / (3 * "
             "std(background))) dB, c_peak the correlation at the peak and the background "
@@ -34,33 +32,6 @@ PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak
             "(an echo cannot precede its reference) and lag <= N*dt/2 (N samples per "
             "window), where the correlation's taper 1 - |lag|/(N dt) is mild; "
             "--min-distance/--max-distance replace either end.")
-
-
-def calibration_from(calibrate: str | None, at_distance: float | None, options: dict,
-                     pairing: tuple):
-    """``--calibrate FILE --at D``: the :class:`~randlidar_cli.api.ranging.Calibration`
-    measured on the file's pair (``None`` without ``--calibrate``).
-
-    The calibration capture is searched over lags ``+-N dt / 2``, not the measurement's
-    range gate (which assumes a known ``tau0``); errors name the calibration file.
-    """
-    from randlidar_cli.errors import DataError
-
-    if calibrate is None:
-        if at_distance is not None:
-            raise DataError("--at needs --calibrate FILE")
-        return None
-    if at_distance is None:
-        raise DataError("--calibrate needs --at DISTANCE (the target's known distance)")
-    from randlidar_cli.api.ranging import calibrate as measure
-
-    try:
-        (paths, [(s, r), *_]), *_ = resolve_pairs((calibrate,), *pairing)
-    except (DataError, KeyError) as exc:
-        raise DataError(f"calibration: {Path(calibrate).name}: "
-                        f"{exc.args[0] if exc.args else exc}") from None
-    with pair_errors(paths[0], s, paths[-1], r, "calibration: "):
-        return measure(s, r, at_distance, **options)
 
 
 @click.command("range", epilog=PSL_HELP)
@@ -94,31 +65,22 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     draws them.  A capture that fails prints its error and the others go on (exit 1 at
     the end); --workers/--scheduler range the captures on a Dask cluster.
     """
-    from functools import partial
-
-    from randlidar_cli.cli.output import emit, plotter
-    from randlidar_cli.cli.pairing import explicit_pairs, units
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
+    from randlidar_cli import batch
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
     check_gate(min_distance, max_distance)
-    options = dict(resample=resample, window=window, min_distance=min_distance,
-                   max_distance=max_distance, group_index=group_index, threshold=threshold,
-                   method=method, tolerance=tolerance, lowpass=lowpass)
-    pairing = (signal, reference, pairs)
-    explicit_pairs(*pairing)
-    calibration = calibration_from(calibrate, at_distance, options, pairing)
-    task = partial(range_capture, pairing=pairing, offset=offset, truth=truth,
-                   max_targets=max_targets, calibration=calibration,
-                   options={**options, "round_trip": round_trip})
-    outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
-                            scheduler=scheduler, description="range",
-                            digests=output is not None)
-    results = values(outcomes, flatten=True)
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
-    for line in revival_notes(results):
+    ranged = run_batch(batch.range, inputs, signal=signal, reference=reference, pairs=pairs,
+                       resample=resample, window=window, min_distance=min_distance,
+                       max_distance=max_distance, offset=offset, calibrate=calibrate,
+                       at=at_distance, group_index=group_index, method=method,
+                       threshold=threshold, tolerance=tolerance, lowpass=lowpass, truth=truth,
+                       max_targets=max_targets, round_trip=round_trip, workers=workers,
+                       scheduler=scheduler, digests=output is not None, description="range")
+    emit(ranged, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    for line in revival_notes(ranged.records()):
         click.echo(f"randlidar: note: {line}", err=True)
-    campaign_status(outcomes, "captures")
+    exit_status(ranged, "captures")
 
 
 def revival_notes(results: list) -> list[str]:
@@ -138,38 +100,6 @@ def revival_notes(results: list) -> list[str]:
                 f"{q(r['of_distance_m'], 'm')}: it may be the laser's correlation revival, "
                 "not a target")
     return lines
-
-
-def range_capture(paths: tuple[Path, ...], progress=None, *, pairing: tuple, offset: float,
-                  truth: float | None, max_targets: int, calibration, options: dict) -> list:
-    """The ``range`` results of one capture (or of one SIGNAL REFERENCE pair of files).
-
-    Parameters
-    ----------
-    paths : tuple of Path
-        One capture, or the signal and the reference file.
-    progress : callable, optional
-        Unused (a pair is ranged at once).
-    pairing : tuple
-        ``(signal, reference, pairs)`` labels, as for :func:`resolve_pairs`.
-    offset, truth, max_targets, calibration, options
-        As for :func:`randlidar_cli.api.ranging.range_pair`.
-
-    Returns
-    -------
-    list of randlidar_cli.results.Result
-        One per channel pair, in the capture's order.
-    """
-    from randlidar_cli.api.ranging import range_pair
-
-    results = []
-    for group, channel_pairs in resolve_pairs(paths, *pairing):
-        for s, r in channel_pairs:
-            with pair_errors(group[0], s, group[-1], r):
-                results.append(range_pair(s, r, offset=offset, truth=truth,
-                                          max_targets=max_targets, calibration=calibration,
-                                          **options).record)
-    return results
 
 
 #: Columns of the ranging table: (--json key, heading), shown when any result has it.

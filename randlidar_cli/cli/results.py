@@ -22,10 +22,10 @@ def command(path: str, as_json: bool) -> None:
     """
     from pathlib import Path
 
-    from randlidar_cli import results as store
+    import randlidar_cli as rl
     from randlidar_cli.cli.options import echo_json
 
-    stored = store.load(path)
+    stored = rl.load_results(path)
     if as_json:
         for r in stored:
             echo_json({"group": r.group, "kind": r.kind, "created_utc": r.created_utc,

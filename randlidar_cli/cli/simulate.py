@@ -295,12 +295,12 @@ def _warn_beyond_record(distances, group_index: float, duration: float) -> None:
     """A stderr warning for a target whose round trip 2 n_g D / c is not inside the first
     half of the record (what ``range`` searches by default): the capture is written, but
     no ranging of it can find the target."""
-    from randlidar_cli.analysis.alignment import lag_from_distance
+    from randlidar_cli.api.simulate import round_trip
     from randlidar_cli.cli.tables import warn
     from randlidar_cli.report.numbers import quantity_text as q
 
     for d in distances:
-        delay = float(lag_from_distance(d, 0.0, group_index))
+        delay = round_trip(d, group_index)
         if delay >= duration / 2:
             warn(f"--distance {q(d, 'm', zeros=False)}: the round trip {q(delay, 's')} is not "
                  f"within half the {q(duration, 's', zeros=False)} record (--duration): range "

@@ -49,49 +49,34 @@ def command(manifests: tuple[str, ...], fixed_label: str, scanned_label: str, ma
     dr, a Gaussian-plus-constant fit (HWHM with its uncertainty), the channel width
     (2 HWHM), a suggested spacing and the number of channels in the beam.
     """
-    from functools import partial
-
-    from randlidar_cli.api.spatial import noise_variance, position, scan_result
+    from randlidar_cli import batch
+    from randlidar_cli.cli.errors import error_line
     from randlidar_cli.cli.output import emit
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign
+    from randlidar_cli.cli.tasks import run_batch
     from randlidar_cli.errors import DataError
-    from randlidar_cli.io.manifest import read_manifest
 
-    noise_var, noise_path = noise_variance(noise, scanned_label) if noise else (None, None)
-    scans = [(Path(m), read_manifest(Path(m))) for m in manifests]
-    task = partial(position, fixed=fixed_label, scanned=scanned_label, max_lag=max_lag,
-                   noise_variance=noise_var)
-    outcomes = run_campaign(task, [f for _, manifest in scans for f in manifest.files],
-                            workers=workers, scheduler=scheduler, description="spatial")
-    results, first = [], 0
-    for path, manifest in scans:
-        mine = outcomes[first:first + len(manifest.files)]
-        first += len(manifest.files)
-        if not all(o.ok for o in mine):
-            if len(scans) == 1:
-                campaign_status(outcomes, "positions")
-            click.echo(f"randlidar: error: {path.name}: not analysed: "
-                       f"{sum(not o.ok for o in mine)} position(s) failed", err=True)
-            continue
-        results.append(scan_result(
-            path, manifest, [o.value[:4] for o in mine], fixed=fixed_label,
-            scanned=scanned_label, max_lag=max_lag, bin_width=bin_width,
-            spacing_factor=spacing_factor, spacing=spacing, beam_diameter=beam_diameter,
-            fixed_position=fixed_position, noise_path=noise_path,
-            instruments=mine[0].value[4] if mine else {}).record)
-    draw = None
-    if plot:
-        from randlidar_cli.plotting import draw
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=draw)
-    if len(results) < len(scans):
-        raise DataError(f"{len(scans) - len(results)} of {len(scans)} scans not analysed "
+    scans = run_batch(batch.spatial, manifests, fixed=fixed_label, scanned=scanned_label,
+                      max_lag=max_lag, bin_width=bin_width, spacing_factor=spacing_factor,
+                      spacing=spacing, beam_diameter=beam_diameter,
+                      fixed_position=fixed_position, noise=noise, workers=workers,
+                      scheduler=scheduler, description="spatial")
+    if scans.failures and scans.inputs == 1:  # the one scan: its positions' errors
+        (failure,) = scans.failures
+        error = DataError(f"{len(failure.causes)} of {scans.tasks} positions failed "
+                          "(errors above)")
+        error.exit_code = failure.exit_code
+        raise error
+    for failure in scans.failures:
+        click.echo(error_line(failure.message), err=True)
+    emit(scans, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    if scans.failures:
+        raise DataError(f"{len(scans.failures)} of {scans.inputs} scans not analysed "
                         "(errors above)")
 
 
 def _render(results) -> None:
     """One row per scan (the TSV rows); HWHM to its standard error."""
-    from randlidar_cli.analysis.spatial import mean_snr_db
+    from randlidar_cli.api.spatial import mean_snr_db
     from randlidar_cli.cli.tables import Column, Table, show
     from randlidar_cli.report.numbers import quantity_text
 

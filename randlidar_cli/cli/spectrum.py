@@ -1,4 +1,7 @@
-"""``randlidar spectrum FILE...``: RF power spectrum of the intensity and the cavity figures."""
+"""``randlidar spectrum FILE...``: RF power spectrum of the intensity and the cavity figures.
+
+Parse, :func:`randlidar_cli.batch.spectrum` (Welch blocks on a cluster), render.
+"""
 
 from __future__ import annotations
 
@@ -41,132 +44,18 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
     With --json, one JSON line per channel; -o FILE.h5 stores the spectrum (frequency
     axis as start/step) and a 20 ns trace excerpt with those figures and provenance;
     --plot FILE.png draws the trace excerpt and the spectrum."""
-    from randlidar_cli.api.spectrum import spectrum
-    from randlidar_cli.cli.output import emit, plotter
-    from randlidar_cli.cli.tasks import campaign_status, each_channel, values
+    from pathlib import Path
 
-    def one(path: str, w, progress) -> object:
-        return spectrum(w, rbw, peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth,
-                        progress=progress).record
+    from randlidar_cli import batch
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
-    if rbw is not None and (workers is not None or scheduler is not None):
-        results, outcomes = blocked_spectra(files, channels, dt, rbw, one, dict(
-            peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth), workers, scheduler)
-    else:
-        outcomes = each_channel(files, channels, dt, one, workers=workers,
-                                scheduler=scheduler, description="spectrum",
-                                digests=output is not None)
-        results = values(outcomes, flatten=True)
-    emit(results, as_json=as_json, output=output, force=force, render=_render, plot=plot,
-         draw=plotter(plot))
-    campaign_status(outcomes, "captures")
-
-
-#: On a cluster with --rbw, a record of more samples than this (all its segments) is
-#: split into blocks of whole Welch segments of about this many samples, one task each.
-BLOCK_SAMPLES = 1 << 26
-
-
-def blocked_spectra(files, channels, dt, rbw: float, one, figures: dict, workers,
-                    scheduler) -> tuple[list, list]:
-    """Welch spectra on a cluster, records longer than :data:`BLOCK_SAMPLES` in blocks.
-
-    The client reads each file's header (the samples are memory-mapped, not read) to
-    plan the tasks: a file whose records are all short is one task
-    (:func:`~randlidar_cli.cli.tasks.channels_of`); a long record is split into blocks
-    of whole Welch segments (each block's segments overlap as in the serial run, since
-    every segment is read whole), whose sums the client adds
-    (:func:`~randlidar_cli.analysis.spectrum.welch_spectrum`): the serial result to
-    float rounding.
-
-    Returns
-    -------
-    tuple
-        ``(results in serial order, outcomes)``.
-    """
-    from functools import partial
-
-    from randlidar_cli.analysis.spectrum import (
-        segment_length,
-        welch_blocks,
-        welch_segment_count,
-        welch_spectrum,
-    )
-    from randlidar_cli.api._base import with_context
-    from randlidar_cli.api.spectrum import spectrum
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.cli.tasks import run_campaign
-    from randlidar_cli.errors import DataError, RandlidarError
-    from randlidar_cli.waveform import is_analog
-
-    items, records = [], {}
-    for path in files:
-        try:
-            capture = load_capture(path, **({"dt": dt} if dt else {}))
-            chosen = ([capture.get(label) for label in channels] if channels
-                      else [w for w in capture.waveforms if is_analog(w)])
-        except (RandlidarError, KeyError):
-            chosen = []  # the task reports it
-        if all(w.points * w.segments <= BLOCK_SAMPLES for w in chosen):
-            items.append(("file", path))
-            continue
-        for w in chosen:
-            nperseg = segment_length(rbw, w.dt)
-            total = welch_segment_count(w, nperseg) if w.points >= nperseg else 0
-            if w.points * w.segments <= BLOCK_SAMPLES or total < 2:
-                items.append(("channel", path, w.label))
-                continue
-            records[(path, w.label)] = w
-            items += [("block", path, w.label, nperseg, first, count)
-                      for first, count in welch_blocks(w, nperseg, BLOCK_SAMPLES)]
-    task = partial(spectrum_task, channels=tuple(channels), dt=dt, analyse=one)
-    outcomes = run_campaign(task, items, workers=workers, scheduler=scheduler,
-                            description="spectrum")
-    results, parts = [], []
-    for outcome in outcomes:
-        kind, path, *rest = outcome.item
-        if kind != "block":
-            results += outcome.value if outcome.ok else []
-            continue
-        label, nperseg, first, count = rest
-        parts.append(outcome)
-        if first + count < welch_segment_count(records[(path, label)], nperseg):
-            continue
-        if all(p.ok for p in parts):
-            w = records[(path, label)]
-            try:
-                spec = welch_spectrum([p.value for p in parts], w, nperseg)
-                results.append(spectrum(w, rbw, computed=spec, **figures).record)
-            except DataError as exc:
-                from click import echo
-
-                from randlidar_cli.cli.errors import error_line
-
-                echo(error_line(with_context(path, label, exc)), err=True)
-                outcomes.append(type(outcome)(outcome.item, error=str(exc), exit_code=1))
-        parts = []
-    return results, outcomes
-
-
-def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
-    """One task of :func:`blocked_spectra`: a file, one channel, or a block's Welch sums."""
-    from randlidar_cli.analysis.spectrum import welch_sums
-    from randlidar_cli.api._base import with_context
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.cli.tasks import channels_of
-    from randlidar_cli.errors import DataError
-
-    kind, path, *rest = item
-    if kind == "file":
-        return channels_of(path, progress, channels=channels, dt=dt, analyse=analyse)
-    if kind == "channel":
-        return channels_of(path, progress, channels=(rest[0],), dt=dt, analyse=analyse)
-    label, nperseg, first, count = rest
-    w = load_capture(path, **({"dt": dt} if dt else {})).get(label)
-    try:
-        return welch_sums(w, nperseg, first, count, workers=1, progress=progress)
-    except DataError as exc:
-        raise DataError(with_context(path, label, exc)) from None
+    spectra = run_batch(batch.spectrum, [Path(f) for f in files], rbw, channels=channels,
+                        peaks=n_peaks, fmin=fmin, fmax=fmax, smooth=smooth, dt=dt,
+                        workers=workers, scheduler=scheduler, digests=output is not None,
+                        description="spectrum")
+    emit(spectra, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    exit_status(spectra, "captures")
 
 
 def _render(results: list) -> None:

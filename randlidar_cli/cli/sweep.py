@@ -13,7 +13,7 @@ from randlidar_cli.cli.options import (
     result_options,
 )
 from randlidar_cli.cli.pairing import pairing_options
-from randlidar_cli.cli.range import PSL_HELP, calibration_from
+from randlidar_cli.cli.range import PSL_HELP
 
 
 def parse_snr_list(text: str) -> list[float]:
@@ -72,79 +72,24 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
     `range`.
     """
-    from functools import partial
-
-    from randlidar_cli.api.sweep import point_options, sweep
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.cli.output import emit, plotter
-    from randlidar_cli.cli.pairing import expand, explicit_pairs, resolve_pairs, units
-    from randlidar_cli.cli.tasks import campaign_status, run_campaign, values
+    from randlidar_cli import batch
+    from randlidar_cli.cli.output import emit
+    from randlidar_cli.cli.tasks import exit_status, run_batch
 
     check_gate(min_distance, max_distance)
-    pairing = (signal, reference, pairs)
-    explicit_pairs(*pairing)
-    ranging = dict(window=window, min_distance=min_distance, max_distance=max_distance,
-                   group_index=group_index, method=method, threshold=threshold,
-                   tolerance=tolerance, lowpass=lowpass, resample=resample)
-    calibration = calibration_from(calibrate, at_distance, ranging, pairing)
-    if snr_definition != "fluctuation" and noise_file is None:
-        from randlidar_cli.errors import OptionError
-
-        raise OptionError(f"--snr-definition {snr_definition}: the SNR is measured only "
-                          "against a noise-only capture: give --noise FILE")
-    every = dict(noise_channel=noise_channel, noise_shape=noise_shape, windows=windows,
-                 snr_definition=snr_definition,
-                 truth=truth, seed=seed, offset=offset, calibration=calibration, **ranging)
-    if snr_text is not None:  # one clean pair, noise added: one task
-        task = partial(sweep_inputs, pairing=pairing, noise_file=noise_file,
-                       options=dict(snr_db=parse_snr_list(snr_text), **every))
-        outcomes = run_campaign(task, [tuple(expand(inputs))], workers=workers,
-                                scheduler=scheduler, description="sweep")
-        record = outcomes[0].value
-    else:  # one task a capture: its pairs' SNR and ranging; the sweep from them all
-        point = dict(options=point_options(
-            min_distance=min_distance, max_distance=max_distance, tolerance=tolerance,
-            group_index=group_index, method=method, threshold=threshold, lowpass=lowpass,
-            offset=offset, calibration=calibration),
-            noise_channel=noise_channel, snr_definition=snr_definition, windows=windows,
-            window=window, truth=truth, resample=resample)
-        task = partial(sweep_capture, pairing=pairing, noise_file=noise_file, point=point)
-        outcomes = run_campaign(task, units(inputs, *pairing), workers=workers,
-                                scheduler=scheduler, description="sweep")
-        if not any(o.ok for o in outcomes):
-            campaign_status(outcomes, "captures")
-        channel_pairs = [p for o in outcomes if o.ok
-                         for _, ps in resolve_pairs(o.item, *pairing) for p in ps]
-        noise = None if noise_file is None else load_capture(noise_file)
-        record = sweep(channel_pairs, noise=noise, measured=values(outcomes, flatten=True),
-                       **every).record
-    emit([record], as_json=as_json, output=output, force=force, render=_render,
-         plot=plot, draw=plotter(plot))
-    campaign_status(outcomes, "captures")
-
-
-def sweep_inputs(unit: tuple, progress=None, *, pairing: tuple, noise_file: str | None,
-                 options: dict):
-    """The sweep record of these inputs: :func:`randlidar_cli.api.sweep.sweep`."""
-    from randlidar_cli.api.sweep import sweep
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.cli.pairing import resolve_pairs
-
-    channel_pairs = [p for _, ps in resolve_pairs(unit, *pairing) for p in ps]
-    noise = None if noise_file is None else load_capture(noise_file)
-    return sweep(channel_pairs, noise=noise, **options).record
-
-
-def sweep_capture(unit: tuple, progress=None, *, pairing: tuple, noise_file: str | None,
-                  point: dict) -> list:
-    """:func:`randlidar_cli.api.sweep.sweep_point` of every pair of one capture."""
-    from randlidar_cli.api.sweep import sweep_point
-    from randlidar_cli.cli.inputs import load_capture
-    from randlidar_cli.cli.pairing import resolve_pairs
-
-    noise = None if noise_file is None else load_capture(noise_file)
-    return [sweep_point(s, r, noise=noise, **point)
-            for _, ps in resolve_pairs(unit, *pairing) for s, r in ps]
+    swept = run_batch(
+        batch.sweep, inputs, signal=signal, reference=reference, pairs=pairs,
+        resample=resample, snr_db=None if snr_text is None else parse_snr_list(snr_text),
+        noise=noise_file, noise_channel=noise_channel, snr_definition=snr_definition,
+        noise_shape=noise_shape, windows=windows, window=window, min_distance=min_distance,
+        max_distance=max_distance, offset=offset, calibrate=calibrate, at=at_distance,
+        group_index=group_index, method=method, threshold=threshold, tolerance=tolerance,
+        lowpass=lowpass, truth=truth, seed=seed, workers=workers, scheduler=scheduler,
+        description="sweep")
+    if not swept.results:
+        exit_status(swept, "captures")
+    emit(swept, as_json=as_json, output=output, force=force, render=_render, plot=plot)
+    exit_status(swept, "captures")
 
 
 #: Columns of the sweep table: (--json key, heading), shown when the summary has them.
