@@ -13,11 +13,11 @@ Every name below is imported on first use, so ``import randlidar_cli`` (and the
 ``randlidar`` command's start-up) loads neither scipy, h5py nor matplotlib.
 
 Layers (dependencies point down; ``tests/test_import_layers.py`` checks the order):
-``cli`` -> ``batch`` (many captures: ``rl.batch.range``, ...) -> ``api`` (and ``report``)
--> ``results``/``plotting`` -> ``analysis`` and ``simulator`` -> ``io`` (and
-``capture_info``) -> ``waveform``/``units``/``errors`` with ``atomic``, ``jsonio`` and
-``campaign``, which every layer may use.  ``cli`` reaches the library only through
-``batch``, ``api`` and that bottom layer.  SI units everywhere inside.
+``cli`` -> ``batch`` (many captures: ``rl.batch.range``, ...; ``watching``) -> ``api`` (and
+``report``, ``instrument``) -> ``results``/``plotting`` -> ``analysis`` and ``simulator``
+-> ``io`` (and ``capture_info``) -> ``waveform``/``units``/``errors`` with ``atomic``,
+``jsonio`` and ``campaign``, which every layer may use.  ``cli`` reaches the library only
+through ``batch``, ``api`` and that bottom layer.  SI units everywhere inside.
 """
 
 from __future__ import annotations

@@ -122,6 +122,8 @@ def test_results_pickle():
     assert back.summary() == res.summary() and back.kind == "range"
 
 
+@pytest.mark.filterwarnings(  # docs/api.md starts a Dask cluster (rl.batch, workers=2)
+    "ignore:Exception ignored in. <socket.socket:pytest.PytestUnraisableExceptionWarning")
 def test_docs_api_examples_run(monkeypatch):
     import doctest
 

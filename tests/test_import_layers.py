@@ -1,4 +1,8 @@
-"""Imports between the library's modules point one way (no import circles).
+"""Imports between the library's modules point one way: no import circles, and down the
+documented layer order (``randlidar_cli/__init__.py``, README Layout)::
+
+    cli -> batch -> api -> results/plotting -> analysis/simulator -> io
+        -> waveform/units/errors
 
 The graph is read from the source with :mod:`ast` (every ``import``, also those inside
 functions), so a circle is caught even when a lazy import would hide it at run time.
@@ -156,3 +160,95 @@ def test_click_commands_do_no_numerics():
                  for p in (PACKAGE / "cli").glob("*.py")}
     assert {k: v for k, v in offenders.items() if v} == {}
     assert "numpy" in _third_party(PACKAGE / "analysis" / "ranging.py")  # the reader works
+
+
+#: The layers, top first: a module imports from its own layer and those below it only.
+#: The last is the vocabulary every layer shares (the data object, quantities, errors,
+#: atomic files, the JSON encoder, the task executor).
+LAYERS = (
+    {"cli", "__main__", "fuzzing", "testing"},  # click commands; the fuzzer, the emulator
+    {"batch", "watching"},                  # many captures: a call per command; as they come
+    {"api", "report", "instrument"},        # one analysis -> a result; a results file ->
+                                            # a report; a live oscilloscope -> captures
+    {"results", "plotting"},
+    {"analysis", "simulator"},
+    {"io", "capture_info"},
+    {"waveform", "units", "errors", "atomic", "jsonio", "campaign"},
+)
+
+#: Below ``batch``/``api``, ``cli`` may use only the shared vocabulary (exit statuses,
+#: quantities, --json, the cluster options' checks): no analysis, reader, results file or
+#: figure but through the public calls.
+CLI_MAY_IMPORT = set().union(*LAYERS[:3], LAYERS[-1])
+
+#: Imports against the order that are known and being removed (issue 22: saving results
+#: leaves analysis/image_result.py; watch hashes a capture with results.sha256); each must
+#: still exist, so the list only shrinks.
+KNOWN = {("analysis/image_result.py", "results"), ("cli/watch.py", "results")}
+
+
+def _top(module: str, root: Path) -> str | None:
+    """The top-level part of ``randlidar_cli.X...`` (None for the package's own names:
+    ``randlidar_cli``, ``__version__``, the lazily exported public names)."""
+    parts = module.split(".")
+    if len(parts) < 2 or not (root / parts[1]).is_dir() and not (
+            root / f"{parts[1]}.py").is_file():
+        return None
+    return parts[1]
+
+
+def _layer_of(name: str) -> int:
+    for i, layer in enumerate(LAYERS):
+        if name in layer:
+            return i
+    raise AssertionError(f"randlidar_cli.{name} is in no layer of tests/test_import_layers."
+                         "LAYERS: place it (and say so in randlidar_cli/__init__.py)")
+
+
+def _upward(root: Path = PACKAGE) -> dict[tuple[str, str], int]:
+    """``{(file, imported top-level module): line count}`` for every import that points up
+    the layer order (or from cli to a layer it may not use)."""
+    found: dict[tuple[str, str], int] = {}
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root)
+        here = rel.parts[0].removesuffix(".py")
+        if here == "__init__":
+            continue  # the package's lazy facade imports nothing itself
+        package = ".".join(["randlidar_cli", *rel.parts[:-1]])
+        for module in _imports(path, package):
+            there = _top(module, root)
+            if there is None or there == here:
+                continue
+            wrong = _layer_of(there) < _layer_of(here) or (
+                here == "cli" and there not in CLI_MAY_IMPORT)
+            if wrong:
+                key = (rel.as_posix(), there)
+                found[key] = found.get(key, 0) + 1
+    return found
+
+
+def test_every_module_is_in_a_layer():
+    names = {p.name.removesuffix(".py") for p in PACKAGE.iterdir()
+             if p.suffix == ".py" or (p / "__init__.py").is_file()} - {"__init__"}
+    for name in sorted(names):
+        _layer_of(name)
+
+
+def test_imports_point_down_the_layer_order():
+    upward = _upward()
+    assert set(upward) - KNOWN == set(), sorted(set(upward) - KNOWN)
+    assert KNOWN <= set(upward), f"no longer imported, drop from KNOWN: {KNOWN - set(upward)}"
+
+
+def test_layer_check_finds_planted_violations(tmp_path):
+    """A reader importing an analysis, and a click command importing a reader (down the
+    order, but past the public calls), are both found; a command using batch is not."""
+    for name in ("io", "analysis", "cli", "batch"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "__init__.py").write_text("")
+    (tmp_path / "io" / "reader.py").write_text("from randlidar_cli.analysis import peaks\n")
+    (tmp_path / "cli" / "cmd.py").write_text(
+        "def f():\n    from randlidar_cli.io import read\n"
+        "    from randlidar_cli.batch import range\n")
+    found = _upward(tmp_path)
+    assert set(found) == {("io/reader.py", "analysis"), ("cli/cmd.py", "io")}
