@@ -74,7 +74,7 @@ def spectrum_of(path, waveform, progress, *, rbw: float | None, figures: dict):
 
 
 def blocked_spectra(items: list, channels: Sequence[str], dt: float | None, rbw: float,
-                    one, figures: dict, call: str, run: dict) -> Batch:
+                    one, figures: dict, call: str, run: RunOptions) -> Batch:
     """Welch spectra on a cluster, records longer than :data:`BLOCK_SAMPLES` in blocks.
 
     The client reads each file's header (the samples are memory-mapped, not read) to
@@ -97,7 +97,8 @@ def blocked_spectra(items: list, channels: Sequence[str], dt: float | None, rbw:
     from randlidar_cli.errors import DataError, RandlidarError
     from randlidar_cli.waveform import is_analog
 
-    tasks, records = [], {}
+    tasks: list[tuple] = []
+    records = {}
     for item in items:
         try:
             capture = capture_of(item, dt)
@@ -142,8 +143,9 @@ def blocked_spectra(items: list, channels: Sequence[str], dt: float | None, rbw:
             except DataError as exc:
                 failed = Outcome(outcome.item, error=with_context(w.source, label, exc),
                                  exit_code=1)
-                if run.get("on_outcome") is not None:
-                    run["on_outcome"](failed, len(tasks))
+                report = run.get("on_outcome")
+                if report is not None:
+                    report(failed, len(tasks))
                 entries.append(Failure.of(failed))
                 inputs += 1
         parts = []

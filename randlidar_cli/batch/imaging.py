@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Unpack
+from typing import Any, Unpack
 
 from randlidar_cli.batch.inputs import Input, call_inputs, expand, path_of
 from randlidar_cli.batch.pairing import calibration as measure_calibration
@@ -50,9 +50,9 @@ def image(captures: Input | Sequence[Input], layout, *, window: float | None = N
 
     from randlidar_cli.api.image import as_layout, capture_frames, image_from, ranging_options
 
-    options = dict(window=window, min_distance=min_distance, max_distance=max_distance,
-                   group_index=group_index, threshold=threshold, method=method,
-                   lowpass=lowpass)
+    options: dict[str, Any] = dict(
+        window=window, min_distance=min_distance, max_distance=max_distance,
+        group_index=group_index, threshold=threshold, method=method, lowpass=lowpass)
     calibration = calibration or measure_calibration(calibrate, at, options, ())
     paths = [path_of(item) for item in expand(captures)]
     ranging = ranging_options(offset=offset, calibration=calibration, threads=threads,

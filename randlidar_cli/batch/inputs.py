@@ -32,8 +32,8 @@ def expand(inputs: Input | Sequence[Input]) -> list[Path | Capture]:
         if isinstance(item, Capture):
             out.append(item)
             continue
-        pattern = isinstance(item, str) and any(ch in item for ch in "*?[")
-        matches = sorted(glob.glob(item)) if pattern else []
+        matches = sorted(glob.glob(item)) if isinstance(item, str) and any(
+            ch in item for ch in "*?[") else []
         out.extend([Path(m) for m in matches] or [Path(item)])
     return out
 

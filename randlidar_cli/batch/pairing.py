@@ -31,10 +31,11 @@ def explicit_pairs(signal: str | None = None, reference: str | None = None,
 
     if (signal is None) != (reference is None):
         raise DataError("give both --signal and --reference (or --pair S:R)")
-    explicit = [tuple(p.split(":", 1)) if isinstance(p, str) else tuple(p) for p in pairs]
-    if any(len(p) != 2 or not all(p) for p in explicit):
+    given = [tuple(p.split(":", 1)) if isinstance(p, str) else tuple(p) for p in pairs]
+    if any(len(p) != 2 or not all(p) for p in given):
         raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {tuple(pairs)!r}")
-    if signal is not None:
+    explicit: list[Labels] = [(p[0], p[1]) for p in given]
+    if signal is not None and reference is not None:
         explicit.insert(0, (signal, reference))
     return tuple(explicit)
 

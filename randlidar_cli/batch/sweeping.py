@@ -84,9 +84,8 @@ def sweep(inputs: Input | Sequence[Input], *, signal: str | None = None,
                        options=dict(snr_db=list(snr_db), **every))
         outcomes = execute(task, [tuple(expand(inputs))], **run)
         (outcome,) = outcomes
-        entries = [AnalysisResult(outcome.value, None, call) if outcome.ok
-                   else Failure.of(outcome)]
-        return Batch(entries, inputs=1, call=call)
+        return Batch([AnalysisResult(outcome.value, None, call) if outcome.ok
+                      else Failure.of(outcome)], inputs=1, call=call)
     point = dict(options=point_options(
         min_distance=min_distance, max_distance=max_distance, tolerance=tolerance,
         group_index=group_index, method=method, threshold=threshold, lowpass=lowpass,
