@@ -294,12 +294,55 @@ def test_image_of_many_captures(tmp_path, cluster):
     assert np.isnan(result.depth()).sum() == 1
 
 
-def test_batch_names_are_the_commands():
+#: The commands that take captures: each has its rl.batch call of the same name.
+TAKES_CAPTURES = ("range", "spectrum", "autocorr", "crosstalk", "sweep", "image", "spatial",
+                  "info")
+
+#: An option the command takes and drops, so its call does not take it either: image's
+#: --tolerance (detection there is per frame; issue 22 gives image range's statistics).
+DROPPED = {("image", "tolerance")}
+
+#: Options about how results are delivered, not what is computed: no keyword.
+DELIVERY = {"json", "tsv", "no_color", "output", "force", "plot", "dpi", "log_frequency",
+            "per_channel", "depth", "cloud", "help"}
+
+
+@pytest.mark.parametrize("name", TAKES_CAPTURES)
+def test_each_option_of_the_command_is_a_keyword_of_its_call(name):
+    """``--pair S:R`` is ``pairs=``, ``--channel L`` ``channels=`` (repeatable: plural);
+    every other option its own name in snake case (``--snr-db`` ``snr_db``, ``--at``
+    ``at``); the command's arguments are the first parameter."""
+    import inspect
+
+    from randlidar_cli.cli import cli
+
+    command = cli.get_command(None, name)
+    call = inspect.signature(getattr(rl.batch, name))
+    keywords = set(call.parameters)
+    for param in command.params:
+        if param.param_type_name == "argument":
+            assert list(call.parameters)[0] in ("inputs", "captures", "manifests")
+            continue
+        option = max(param.opts, key=len).lstrip("-").replace("-", "_")
+        if option in DELIVERY or (name, option) in DROPPED:
+            assert option not in keywords, (name, option)
+            continue
+        if option in ("workers", "scheduler"):
+            assert call.parameters["run"].kind is inspect.Parameter.VAR_KEYWORD
+            continue
+        assert (option + "s" if param.multiple else option) in keywords, (name, option)
+
+
+def test_every_batch_call_returns_a_batch_documented_in_api_md():
+    import typing
+
     from randlidar_cli.cli import COMMANDS
 
-    takes_captures = {"range", "spectrum", "autocorr", "crosstalk", "sweep", "image",
-                      "spatial", "info"}
-    assert takes_captures <= set(COMMANDS)
-    assert all(callable(getattr(rl.batch, name)) for name in takes_captures)
-    assert set(rl.batch.__all__) >= takes_captures | {"Batch", "Failure"}
-    assert Path(rl.batch.__file__).parent.name == "batch"
+    api_md = (Path(__file__).resolve().parents[1] / "docs" / "api.md").read_text()
+    assert set(TAKES_CAPTURES) <= set(COMMANDS)
+    for name in TAKES_CAPTURES:
+        assert typing.get_type_hints(getattr(rl.batch, name))["return"] is rl.batch.Batch
+        assert f"rl.batch.{name}" in api_md or f"`{name}`" in api_md, name
+    assert set(rl.batch.__all__) >= set(TAKES_CAPTURES) | {"Batch", "Failure", "FileInfo"}
+    for cls in ("Batch", "Failure", "FileInfo"):
+        assert f"`{cls}`" in api_md and isinstance(getattr(rl.batch, cls), type)

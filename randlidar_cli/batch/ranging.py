@@ -30,7 +30,7 @@ def range(inputs: Input | Sequence[Input], *, signal: str | None = None,
           offset: float = 0.0, calibrate: Input | None = None, at: float | None = None,
           calibration=None, group_index: float = 1.0, method: str = "gaussian",
           threshold: float = 3.0, tolerance: float = 0.01, lowpass: float | None = None,
-          truth: float | None = None, max_targets: int = 8, round_trip: float | None = None,
+          truth: float | None = None, targets: int = 8, round_trip: float | None = None,
           **run: Unpack[RunOptions]
           ) -> Batch:
     """Range every signal/reference pair of many captures (``randlidar range``).
@@ -53,8 +53,11 @@ def range(inputs: Input | Sequence[Input], *, signal: str | None = None,
     calibration : Calibration, optional
         A calibration already measured (instead of ``calibrate``/``at``).
     resample, window, min_distance, max_distance, offset, group_index, method, threshold,
-    tolerance, lowpass, truth, max_targets, round_trip
+    tolerance, lowpass, truth, round_trip
         As for :func:`randlidar_cli.api.ranging.range_pair`.
+    targets : int
+        At most this many targets per pair (``--targets``; ``max_targets`` of
+        :func:`~randlidar_cli.api.ranging.range_pair`).
     **run
         ``workers``, ``scheduler``, ``progress``, ``on_outcome``, ``digests``, ``debug``
         (:class:`~randlidar_cli.batch.run.RunOptions`).
@@ -82,7 +85,7 @@ def range(inputs: Input | Sequence[Input], *, signal: str | None = None,
                    method=method, tolerance=tolerance, lowpass=lowpass)
     cal = calibration or measure_calibration(calibrate, at, options, explicit)
     task = partial(range_capture, explicit=explicit, offset=offset, truth=truth,
-                   max_targets=max_targets, calibration=cal,
+                   max_targets=targets, calibration=cal,
                    options={**options, "round_trip": round_trip})
     outcomes = execute(task, units(inputs, explicit), **run)
     return flat(outcomes, call_text("batch.range", call_inputs(expand(inputs)),

@@ -75,7 +75,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
                        max_distance=max_distance, offset=offset, calibrate=calibrate,
                        at=at_distance, group_index=group_index, method=method,
                        threshold=threshold, tolerance=tolerance, lowpass=lowpass, truth=truth,
-                       max_targets=max_targets, round_trip=round_trip, workers=workers,
+                       targets=max_targets, round_trip=round_trip, workers=workers,
                        scheduler=scheduler, digests=output is not None, description="range")
     emit(ranged, as_json=as_json, output=output, force=force, render=_render, plot=plot)
     for line in revival_notes(ranged.records()):
