@@ -16,7 +16,8 @@ Layers (dependencies point down; ``tests/test_import_layers.py`` checks the orde
 ``cli`` -> ``batch`` (many captures: ``rl.batch.range``, ...; ``watching``) -> ``api`` (and
 ``report``, ``instrument``) -> ``results``/``plotting`` -> ``analysis`` and ``simulator``
 -> ``io`` (and ``capture_info``) -> ``waveform``/``units``/``errors`` with ``atomic``,
-``jsonio`` and ``campaign``, which every layer may use.  ``cli`` reaches the library only
+``jsonio``, ``campaign`` and ``report.numbers`` (the one number formatter), which every
+layer may use.  ``cli`` reaches the library only
 through ``batch``, ``api`` and that bottom layer.  SI units everywhere inside.
 """
 

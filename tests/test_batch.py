@@ -298,9 +298,8 @@ def test_image_of_many_captures(tmp_path, cluster):
 TAKES_CAPTURES = ("range", "spectrum", "autocorr", "crosstalk", "sweep", "image", "spatial",
                   "info")
 
-#: An option the command takes and drops, so its call does not take it either: image's
-#: --tolerance (detection there is per frame; issue 22 gives image range's statistics).
-DROPPED = {("image", "tolerance")}
+#: An option the command takes and drops, so its call does not take it either.
+DROPPED: set[tuple[str, str]] = set()
 
 #: Options about how results are delivered, not what is computed: no keyword.
 DELIVERY = {"json", "tsv", "no_color", "output", "force", "plot", "dpi", "log_frequency",

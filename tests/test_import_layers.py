@@ -173,18 +173,21 @@ LAYERS = (
     {"results", "plotting"},
     {"analysis", "simulator"},
     {"io", "capture_info"},
-    {"waveform", "units", "errors", "atomic", "jsonio", "campaign"},
+    {"waveform", "units", "errors", "atomic", "jsonio", "campaign",
+     "report.numbers"},                     # the one number formatter (imports units only)
 )
+
+#: Modules placed apart from their package (the rest of ``report`` renders results files).
+APART = ("report.numbers",)
 
 #: Below ``batch``/``api``, ``cli`` may use only the shared vocabulary (exit statuses,
 #: quantities, --json, the cluster options' checks): no analysis, reader, results file or
 #: figure but through the public calls.
 CLI_MAY_IMPORT = set().union(*LAYERS[:3], LAYERS[-1])
 
-#: Imports against the order that are known and being removed (issue 22: saving results
-#: leaves analysis/image_result.py; watch hashes a capture with results.sha256); each must
-#: still exist, so the list only shrinks.
-KNOWN = {("analysis/image_result.py", "results"), ("cli/watch.py", "results")}
+#: Imports against the order that are known and being removed (watch hashes a capture
+#: with results.sha256); each must still exist, so the list only shrinks.
+KNOWN = {("cli/watch.py", "results")}
 
 
 def _top(module: str, root: Path) -> str | None:
@@ -194,6 +197,9 @@ def _top(module: str, root: Path) -> str | None:
     if len(parts) < 2 or not (root / parts[1]).is_dir() and not (
             root / f"{parts[1]}.py").is_file():
         return None
+    for apart in APART:
+        if ".".join(parts[1:]).startswith(apart):
+            return apart
     return parts[1]
 
 
@@ -212,6 +218,8 @@ def _upward(root: Path = PACKAGE) -> dict[tuple[str, str], int]:
     for path in sorted(root.rglob("*.py")):
         rel = path.relative_to(root)
         here = rel.parts[0].removesuffix(".py")
+        dotted = ".".join(rel.with_suffix("").parts)
+        here = next((apart for apart in APART if dotted.startswith(apart)), here)
         if here == "__init__":
             continue  # the package's lazy facade imports nothing itself
         package = ".".join(["randlidar_cli", *rel.parts[:-1]])
