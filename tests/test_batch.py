@@ -288,9 +288,8 @@ def test_image_of_many_captures(tmp_path, cluster):
         (result,) = imaged.results
         assert imaged.inputs == 2 and imaged.failures == []
         assert plain(result.frame_summaries()) == lines(out)
-    median = result.details.channel_summaries()
-    assert [c["median_distance_m"] for c in median[:2]] == pytest.approx([0.2, 0.25],
-                                                                         abs=2e-4)
+    channels = result.channel_summaries()                  # distances by construction
+    assert [c["distance_m"] for c in channels[:2]] == pytest.approx([0.2, 0.25], abs=2e-4)
     assert np.isnan(result.depth()).sum() == 1
 
 
