@@ -60,6 +60,15 @@ class OptionError(DataError):
     exit_code = 2
 
 
+class LabelError(OptionError, KeyError):
+    """A record label the file does not hold (``--signal S9``): a usage error (exit
+    status 2) whose message names the labels the file has.  A ``KeyError`` too, as
+    :meth:`~randlidar_cli.waveform.Capture.get` has always raised."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 class RecordWarning(UserWarning):
     """An option asks for more than this record holds (a window longer than the capture,
     a range gate or lag beyond the window): the analysis uses what the record holds and

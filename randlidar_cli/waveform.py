@@ -362,8 +362,9 @@ class Capture:
 
         Raises
         ------
-        KeyError
-            With a message that lists the labels the file holds.
+        randlidar_cli.errors.LabelError
+            A ``KeyError`` (and a usage error, exit 2, on the command line) whose
+            message lists the labels the file holds.
         """
         for w in self.waveforms:
             if w.label == label:
@@ -372,8 +373,10 @@ class Capture:
         matches = [w for w in self.waveforms if normalise_label(w.label) == wanted]
         if len(matches) == 1:
             return matches[0]
-        raise KeyError(f"{self.path.name}: no waveform labelled {label!r} "
-                       f"(the file has {', '.join(map(repr, self.labels)) or 'none'})")
+        from randlidar_cli.errors import LabelError
+
+        raise LabelError(f"{self.path.name}: no waveform labelled {label!r} "
+                         f"(the file has {', '.join(map(repr, self.labels)) or 'none'})")
 
 
 def record_kind(waveform) -> str:

@@ -88,7 +88,7 @@ def test_range_summary_is_the_json_line_and_save_is_the_group(run_cli, tmp_path)
     cap = rl.read(SINGLE)
     res = rl.range_pair(cap["S1"], cap["R1"], window=200e-9)
     assert same(res.summary()) == line
-    assert line["signal"] == "single.bin:S1" and line["distance_m"] == pytest.approx(
+    assert line["signal"] == f"{SINGLE}:S1" and line["distance_m"] == pytest.approx(
         0.30, abs=0.01)                                   # truth.json: 30 cm
     mine = tmp_path / "lib.h5"
     res.save(mine)
@@ -101,7 +101,7 @@ def test_range_summary_is_the_json_line_and_save_is_the_group(run_cli, tmp_path)
     for key in a.tables["windows"]:
         assert np.array_equal(a.tables["windows"][key], b.tables["windows"][key],
                               equal_nan=True)
-    assert b.command_line.startswith("rl.range_pair('single.bin:S1', 'single.bin:R1'")
+    assert b.command_line.startswith(f"rl.range_pair('{SINGLE}:S1', '{SINGLE}:R1'")
 
 
 def test_range_calibration_as_the_command(run_cli):
@@ -141,7 +141,7 @@ def test_crosstalk_summary_is_the_json_line(run_cli):
     assert same(res.summary()) == line
     assert same(rl.crosstalk(cap, pairs=[("S1", "R1"), ("S2", "R2")]).summary()) == line
     m = np.array(line["max_correlation"])
-    assert line["signals"] == ["parallel.bin:S1", "parallel.bin:S2"]
+    assert line["signals"] == [f"{PARALLEL}:S1", f"{PARALLEL}:S2"]   # the paths as given
     assert m[0, 0] > 3 * m[0, 1] and m[1, 1] > 3 * m[1, 0]  # channels stand out
 
 
@@ -218,7 +218,8 @@ def test_spatial_noise_capture_must_name_the_channel(run_cli, tmp_path):
     two = [rl.Waveform(noise, 1e-11, label="A"), rl.Waveform(noise, 1e-11, label="B")]
     rl.write(two, tmp_path / "two.h5")
     out = run_cli("spatial", tmp_path / "scan.csv", "--noise", tmp_path / "two.h5")
-    assert out.exit_code == 1 and "no waveform labelled 'Channel 2'" in str(out.exception)
+    assert "no waveform labelled 'Channel 2'" in str(out.exception)
+    assert out.exception.exit_code == 2   # a usage error on the command line (issue 23)
     with pytest.raises(DataError, match="2 to choose from"):
         rl.spatial(tmp_path / "scan.csv", noise=tmp_path / "two.h5")
     rl.write(two[:1], tmp_path / "one.h5")           # one record: it is the noise

@@ -50,9 +50,10 @@ def test_brick_wall_noise_has_the_sinc_fwhm_in_windows():
     # C(t) = sinc(2 B t): half maximum at 2 B t = 0.60335
     assert result.fwhm == pytest.approx(0.60335 / band, rel=0.03)
     assert result.windows == n // 20_000 and result.window_points == 20_000
-    # its first negative lobe (-0.217 at 1.43 / 2B) is the time-delay signature
-    assert result.tds == pytest.approx(0.217, abs=0.02)
-    assert result.tds_lag == pytest.approx(1.4303 / (2 * band), rel=0.05)
+    # its first negative lobe (-0.217 at 1.43 / 2B) is the central lobe's own undershoot;
+    # the highest peak beyond it is the sinc's next lobe, 0.128 at 2.459 / 2B (issue 23)
+    assert result.tds == pytest.approx(0.128, abs=0.02)
+    assert result.tds_lag == pytest.approx(2.459 / (2 * band), rel=0.05)
 
 
 def test_periodic_intensity_has_side_peaks_at_the_round_trip():

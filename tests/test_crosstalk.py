@@ -50,7 +50,7 @@ def test_mixed_signal_correlates_with_both_references(parallel, run_cli):
     out = run_cli("crosstalk", parallel, "--pair", "Smix:R1", "--pair", "Smix:R2", "--json",
               "--max-lag", "5ns")
     got = json.loads(out.output)
-    assert got["signals"] == ["parallel.h5:Smix"] and got["off_diagonal_max"] is None
+    assert got["signals"] == [f"{parallel}:Smix"] and got["off_diagonal_max"] is None
     lag = np.array(got["lag_s"])[0]
     np.testing.assert_allclose(LIGHT * lag / 2, [0.16, 0.53], atol=4e-3)
     # Expected peaks.  Every trace is band-limited noise of one variance v; S1 = s1 + 0.3 n
@@ -93,7 +93,8 @@ def test_bad_inputs(parallel, tmp_path, run_cli):
     for args, message in [(("--pair", "S1", ), "SIGNAL:REFERENCE"),
                           (("--pair", "S9:R1",), "no waveform labelled")]:
         out = run_cli("crosstalk", parallel, *args)
-        assert out.exit_code == 1, out.output
+        assert out.exit_code == 1, out.output   # CliRunner: any exception
+        assert out.exception.exit_code == 2     # the shell's status: usage (issue 23)
         assert message in str(out.exception)
         assert isinstance(out.exception, RandlidarError | KeyError)
 

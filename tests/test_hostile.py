@@ -226,7 +226,7 @@ def test_denormal_dt_in_library_code_does_not_overflow() -> None:
     w = Waveform(raw=np.arange(64, dtype=np.float32), dt=5e-324)
     assert trace_excerpt(w).values.size == 64
     assert sp.segment_length(1e6, 5e-324) == 2**62
-    with pytest.raises(Exception, match="fewer than one 4611686018427387904-sample"):
+    with pytest.raises(Exception, match="needs 4611686018427387904-sample segments"):
         sp.averaged_spectrum(w, 1e6)
 
 

@@ -207,7 +207,7 @@ def test_angle_layout_points():
                            np.zeros(2), [[2.0], [3.0]], [[9.0], [8.0]], 1e-11)
     res = ImageResult(lay, grid_channels(lay.coords), frames, {}, [], np.zeros(2, int))
     p = res.points()
-    assert p["channel"].tolist() == [0, 1, 1] and p["frame"].tolist() == [0, 0, 1]
+    assert p["channel"].tolist() == [1, 2, 2] and p["frame"].tolist() == [0, 0, 1]
     np.testing.assert_allclose(p["x_m"], [2 * np.sin(0.1), 0, 0], atol=1e-15)
     np.testing.assert_allclose(p["y_m"], [0, 3 * np.sin(-0.2), 4 * np.sin(-0.2)])
     np.testing.assert_allclose(p["z_m"], [2 * np.cos(0.1), 3 * np.cos(-0.2), 4 * np.cos(-0.2)])

@@ -121,6 +121,7 @@ def test_noise_capture_waveform_follows_the_signal_label(tmp_path, delayed_trace
     assert got["snr_db"] == [pytest.approx(expected)]          # S1, not the first (R1)
     out = run_cli(*base, "--noise", tmp_path / "n2.h5")
     assert out.exit_code == 1 and "--noise-channel" in str(out.exception)
+    assert out.exception.exit_code == 2   # the shell's status: a usage error (issue 23)
     got = json.loads(run_cli(*base, "--noise", tmp_path / "n2.h5", "--noise-channel",
                              "B").output)
     assert got["snr_db"] == [pytest.approx(expected)]

@@ -243,3 +243,54 @@ def test_precision_is_written_alike_in_table_listing_and_report(tmp_path):
         assert expected in text
         assert not re.search(_EXPONENT_BESIDE_UNIT, text), re.search(
             _EXPONENT_BESIDE_UNIT, text)
+
+
+# -- stable machine outputs (issue 23) ---------------------------------------------
+
+def _keys_of(*args):
+    return [sorted(json.loads(line)) for line in cli(*args, "--json").splitlines()]
+
+
+@pytest.mark.parametrize(("command", "variants"), [
+    # range F --tsv had 7 columns, with --window 200ns 12
+    (("range", SAMPLES / "single" / "single.bin"),
+     [(), ("--window", "200ns"), ("--window", "200ns", "--truth", "30cm"),
+      ("--targets", "1"), ("--max-distance", "1m")]),
+    (("autocorr", SAMPLES / "detuned" / "detuned.bin"),
+     [(), ("--window", "200ns"), ("--max-lag", "3ns")]),
+    (("info", SAMPLES / "single" / "single.bin"), [(), ("--check",)]),
+])
+def test_tsv_columns_and_json_keys_do_not_depend_on_options(command, variants):
+    headers = {tuple(cli(*command, *v, "--tsv").splitlines()[0].split("\t"))
+               for v in variants}
+    assert len(headers) == 1, headers
+    keys = {tuple(map(tuple, _keys_of(*command, *v))) for v in variants}
+    assert len(keys) == 1, keys
+
+
+@pytest.mark.parametrize("command", [
+    ("autocorr", SAMPLES / "degenerate" / "degenerate.bin", "--window", "200ns"),
+    ("info", SAMPLES / "single" / "single.bin", SAMPLES / "parallel" / "parallel.bin"),
+])
+def test_info_and_autocorr_tsv_and_json_have_the_same_keys(command):
+    """``info --tsv`` had duration_s and ``autocorr --tsv`` windows, which --json lacks
+    (and the TSV lacked side_peaks, notes, format and the instrument)."""
+    header, *rows = [line.split("\t") for line in cli(*command, "--tsv").splitlines()]
+    objects = [json.loads(line) for line in cli(*command, "--json").splitlines()]
+    if command[0] == "info":   # one row a record: the file's keys, then the record's
+        objects = [{"path": o["path"], "format": o["format"], **w}
+                   for o in objects for w in o["waveforms"]]
+    assert len(rows) == len(objects)
+    for row, obj in zip(rows, objects, strict=True):
+        assert header == list(obj)
+        for text, value in zip(row, obj.values(), strict=True):
+            if isinstance(value, dict) or (isinstance(value, list) and value):
+                assert json.loads(text) == value
+            elif isinstance(value, float):
+                assert float(text) == value
+            elif value is None or value == []:
+                assert text == ""
+            elif isinstance(value, bool):
+                assert text == str(value).lower()
+            else:
+                assert text == str(value)

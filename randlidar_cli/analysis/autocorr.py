@@ -15,7 +15,10 @@ From the averaged curve (symmetric, ``C_t(-dt) = C_t(dt)``):
 * the central lobe, out to the first minimum or zero crossing
   (:func:`~randlidar_cli.analysis.correlation.central_lobe`); beyond it, the side peaks
   (local maxima at least ``side_threshold`` high, lag refined to a fraction of a sample)
-  and the time-delay signature: the largest ``|C_t|`` beyond the lobe, with its lag.
+  and the time-delay signature: the highest correlation peak (a positive local maximum)
+  beyond the lobe, with its lag.  The lobe ends where ``C_t`` stops falling from the
+  peak, its undershoot included: the bottom of that descent (a sinc's first negative
+  lobe, a detector's undershoot) is the peak's own shape, not a delay.
 """
 
 from __future__ import annotations
@@ -67,8 +70,8 @@ class Autocorrelation:
     side_peaks : list of SidePeak
         Peaks beyond the central lobe, by increasing lag.
     tds : float
-        Time-delay signature: ``max |C_t|`` beyond the central lobe (NaN if no lag lies
-        beyond it).
+        Time-delay signature: the highest positive local maximum of ``C_t`` beyond the
+        central lobe (NaN, with a note, when there is none).
     tds_lag : float, seconds
         Lag of that maximum.
     """
@@ -90,7 +93,7 @@ class Autocorrelation:
         return self.dt * np.arange(self.c.size)
 
 
-def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
+def correlation_curve(waveform: Waveform, max_lag: float | None = DEFAULT_MAX_LAG,
                       window: float | None = None, *, batch: int = 64,
                       progress: Progress | None = None) -> tuple[np.ndarray, int, int]:
     """Window-averaged ``C_t`` for lags ``0..max_lag``.
@@ -99,8 +102,9 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     ----------
     waveform : Waveform
         The record (every segment contributes its windows).
-    max_lag : float, seconds
-        Largest lag.
+    max_lag : float or None, seconds
+        Largest lag; ``None``: :data:`DEFAULT_MAX_LAG`, or the longest lag the window
+        holds when that is shorter, without a warning (no option asked for it).
     window : float, seconds, optional
         Window length; default the whole segment, or :data:`DEFAULT_WINDOW_POINTS` samples
         when the segment is longer.  Windows are consecutive, not overlapping; the
@@ -127,6 +131,8 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
         the window does not hold (lags up to one sample less than the window).
     """
     label, dt, points = waveform.label, waveform.dt, waveform.points
+    asked = max_lag is not None
+    max_lag = DEFAULT_MAX_LAG if max_lag is None else max_lag
     lag_points = math.floor(max_lag / dt + 1e-9)
     if lag_points < 1:
         raise DataError(f"{label}: max lag {_q(max_lag, 's')} is shorter than one sample "
@@ -143,9 +149,10 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     if width <= lag_points:  # lags the window does not hold: up to the longest it holds
         if width < 2:
             raise DataError(f"{label}: a window of {width} sample(s) holds no lag")
-        warn_record(f"--max-lag {_q(max_lag, 's')} is not shorter than the "
-                    f"{_q(width * dt, 's')} window: lags up to {_q((width - 1) * dt, 's')} "
-                    "only")
+        if asked:   # warn only of an option the user set
+            warn_record(f"--max-lag {_q(max_lag, 's')} is not shorter than the "
+                        f"{_q(width * dt, 's')} window: lags up to "
+                        f"{_q((width - 1) * dt, 's')} only")
         lag_points = width - 1
     per_segment = points // width
     total = per_segment * waveform.segments
@@ -168,7 +175,7 @@ def correlation_curve(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     return acc / total, total, width
 
 
-def autocorrelation(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
+def autocorrelation(waveform: Waveform, max_lag: float | None = DEFAULT_MAX_LAG,
                     window: float | None = None, *, side_threshold: float = SIDE_THRESHOLD,
                     max_side_peaks: int = 10, progress: Progress | None = None
                     ) -> Autocorrelation:
@@ -177,7 +184,7 @@ def autocorrelation(waveform: Waveform, max_lag: float = DEFAULT_MAX_LAG,
     Parameters
     ----------
     waveform : Waveform
-    max_lag : float, seconds
+    max_lag : float or None, seconds
     window : float, seconds, optional
         See :func:`correlation_curve`.
     side_threshold : float
@@ -200,6 +207,8 @@ def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 
     width = fwhm(full, k, dt)
     _, hi = central_lobe(full, k)
     end = lobe_end(c, hi - k)
+    while 0 < end < k and c[end + 1] < c[end]:   # the lobe's descent, undershoot included
+        end += 1
     beyond = c[end:]
     side: list[SidePeak] = []
     tds = tds_lag = math.nan
@@ -208,8 +217,15 @@ def measure(c: np.ndarray, dt: float, *, windows: int = 1, window_points: int = 
         notes["fwhm_s"] = (f"C_t does not fall to 1/2 within the {_q(k * dt, 's')} of lags "
                            "computed: raise --max-lag (or the record is too short)")
     if beyond.size:
-        j = int(np.argmax(np.abs(beyond)))
-        tds, tds_lag = float(abs(beyond[j])), (end + j) * dt
+        peaks = local_maxima(beyond)
+        peaks = peaks[beyond[peaks] > 0] if peaks.size else peaks
+        if peaks.size:   # the delay signature: the highest correlation peak beyond
+            at = end + int(peaks[np.argmax(beyond[peaks])])
+            shift = peak_offset(c, at, "parabolic") if 0 < at < k else 0.0
+            tds, tds_lag = float(c[at]), (at + shift) * dt   # lag as a side peak's
+        else:
+            notes["tds"] = (f"no correlation peak beyond the central lobe within the "
+                            f"{_q(k * dt, 's')} computed: no delay signature")
         found = local_maxima(beyond)
         found = found[beyond[found] >= side_threshold]
         # a side peak rises out of a dip: half the threshold above the lowest value

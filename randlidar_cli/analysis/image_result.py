@@ -75,8 +75,12 @@ class ImageResult:
 
     def points(self) -> dict[str, np.ndarray]:
         """One point per detected channel and frame: ``x_m, y_m, z_m`` (metres),
-        ``psl_db``, ``frame``, ``channel`` (index into the layout)."""
+        ``psl_db``, ``frame``, ``channel`` (the layout's channel number ``k``, as in
+        ``S<k>``/``R<k>`` and the layout file; a layout of ``SIGNAL:REFERENCE`` names:
+        its row, counted from 1)."""
         channel, frame = np.nonzero(self.frames.detected)
+        numbers = np.array([int(n) if n.isdigit() else k + 1
+                            for k, n in enumerate(self.layout.channels)], np.int64)
         d = self.frames.distance_m[channel, frame]
         a, b = self.layout.coords[channel, 0], self.layout.coords[channel, 1]
         if self.layout.kind == "xy":
@@ -85,7 +89,7 @@ class ImageResult:
             x, y, z = d * np.cos(b) * np.sin(a), d * np.sin(b), d * np.cos(b) * np.cos(a)
         return {"x_m": x, "y_m": y, "z_m": z,
                 "psl_db": self.frames.psl_db[channel, frame], "frame": frame,
-                "channel": channel}
+                "channel": numbers[channel]}
 
     # ------------------------------------------------------------------ figures
     def summary(self) -> dict:
@@ -95,7 +99,7 @@ class ImageResult:
         med = st["distance_m"][det]
         prec = st["precision_m"][det]
         ny, nx = self.grid.shape
-        return {"captures": [p.name for p in self.captures],
+        return {"captures": [str(p) for p in self.captures],   # as given
                 "channels": len(self.layout), "frames": int(self.frames.psl_db.shape[1]),
                 "layout": self.layout.kind, "nx": nx, "ny": ny,
                 "regular_grid": self.grid.regular, "gridding": self.grid.method,
@@ -114,7 +118,7 @@ class ImageResult:
             d = f.distance_m[:, k]
             ok = np.isfinite(d)
             psl = f.psl_db[:, k]
-            out.append({"frame": k, "capture": self.captures[self.frame_capture[k]].name,
+            out.append({"frame": k, "capture": str(self.captures[self.frame_capture[k]]),
                         "start_s": float(f.start_s[k]), "channels": int(d.size),
                         "detected_channels": int(ok.sum()),
                         "median_distance_m": _stat(np.median, d[ok]),

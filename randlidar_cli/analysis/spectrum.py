@@ -92,6 +92,28 @@ def segment_length(rbw: float, dt: float) -> int:
     return 2 * max(1, round(half))
 
 
+def finest_rbw(points: int, dt: float) -> float:
+    """The finest RBW (Hz) whose Hann segment fits in ``points`` samples, rounded up to
+    two significant digits (so that its segment fits)."""
+    longest = max(4, points - points % 2)
+    rbw = HANN_ENBW_BINS / (longest * dt)
+    if not math.isfinite(rbw) or rbw <= 0:   # a denormal dt: no number to round
+        return rbw
+    step = 10.0 ** (math.floor(math.log10(rbw)) - 1)
+    return math.ceil(rbw / step * (1 - 1e-12)) * step
+
+
+def too_fine(waveform: Waveform, nperseg: int, rbw: float | None) -> str:
+    """The message for an RBW whose segment is longer than the record: it names the
+    finest RBW the record gives (``rbw=`` is ``--rbw`` on the command line)."""
+    held = f"the record's {waveform.points} samples ({_q(waveform.duration, 's')})"
+    if rbw is None:
+        return f"{waveform.label}: a {nperseg}-sample segment is longer than {held}"
+    return (f"{waveform.label}: rbw={_q(rbw, 'Hz')} needs {nperseg}-sample segments, more "
+            f"than {held}: the finest RBW this record gives is "
+            f"rbw={_q(finest_rbw(waveform.points, waveform.dt), 'Hz')} (or coarser)")
+
+
 def _workers(workers: int | None) -> int:
     if workers is not None:
         return workers
@@ -211,8 +233,7 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
         raise DataError(f"{label}: a {nperseg}-sample segment (RBW {rbw or 0:.4g} Hz) is too "
                         f"short for the sample rate {waveform.sample_rate:.4g} Sa/s")
     if waveform.points < nperseg:
-        raise DataError(f"{label}: {waveform.points} samples ({waveform.duration:.4g} s) are "
-                        f"fewer than one {nperseg}-sample segment for this RBW")
+        raise OptionError(too_fine(waveform, nperseg, rbw))   # usage: exit 2
     step = nperseg - nperseg // 2
     per_record = (waveform.points - nperseg) // step + 1
     stop = per_record * waveform.segments if count is None else first + count

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from randlidar_cli.errors import DataError, record_warnings, warn_record
+from randlidar_cli.errors import DataError, LabelError, record_warnings, warn_record
 from randlidar_cli.results import Curve, Result
 from randlidar_cli.waveform import is_analog, record_kind
 
@@ -99,9 +99,41 @@ def call_text(name: str, *args: Any, **kwargs: Any) -> str:
 
 
 def name_of(waveform) -> str:
-    """``file:label`` of a record read from a file (as in JSON), its label otherwise."""
+    """``file:label`` of a record read from a file (as in JSON), the file named by the
+    path it was read from, as given (``run1/single.bin:S1``); its label otherwise."""
     source = getattr(waveform, "source", None)
-    return f"{Path(source).name}:{waveform.label}" if source else waveform.label
+    return f"{source}:{waveform.label}" if source else waveform.label
+
+
+def refuse_same_samples(signal, reference) -> None:
+    """Refuse a pair whose signal and reference are the same samples: a trace against
+    itself peaks at zero lag with any PSL one likes, and is no target.
+
+    Raises
+    ------
+    randlidar_cli.errors.OptionError
+        The same record twice (``--signal S1 --reference S1``: a usage error).
+    randlidar_cli.errors.DataError
+        Two records that hold the same samples (a file and its copy).
+    """
+    import numpy as np
+
+    from randlidar_cli.errors import OptionError
+
+    what = (f"{signal.label}/{reference.label}: signal and reference are the same "
+            "samples: a trace against itself has no delay to measure; choose two records")
+    if signal is reference or (
+            getattr(signal, "source", None) is not None
+            and getattr(signal, "source", None) == getattr(reference, "source", None)
+            and signal.label == reference.label):
+        raise OptionError(what)
+    a, b = signal.raw, reference.raw
+    if a.shape != b.shape or signal.dt != reference.dt or signal.t0 != reference.t0:
+        return
+    flat_a, flat_b = a.reshape(-1), b.reshape(-1)
+    head = min(flat_a.size, 4096)   # distinct traces differ at once: no full pass
+    if np.array_equal(flat_a[:head], flat_b[:head]) and np.array_equal(flat_a, flat_b):
+        raise DataError(what)
 
 
 def sources(*waveforms, extra: Sequence[str | Path] = ()) -> list[Path]:
@@ -228,23 +260,20 @@ def noise_record(capture, label: str, channel: str | None = None):
 
     Raises
     ------
-    randlidar_cli.errors.DataError
+    randlidar_cli.errors.LabelError
         ``channel`` not in the capture, or no record labelled ``label`` and not exactly
-        one analog record to take instead (the message names them).
+        one analog record to take instead (the message names them; a usage error).
     """
     name = capture.path.name
     analog = [w.label for w in capture.waveforms if is_analog(w)]
     if channel is not None:
-        if channel not in capture.labels:
-            raise DataError(f"{name}: no waveform labelled {channel!r} (labels: "
-                            f"{', '.join(capture.labels)})")
-        return capture.get(channel)
+        return capture.get(channel)   # LabelError (usage, exit 2) naming the labels
     if label in capture.labels:
         return capture.get(label)
     if len(analog) == 1:
         return capture.get(analog[0])
-    raise DataError(f"{name}: no waveform labelled {label!r} and {len(analog)} to choose "
-                    f"from ({', '.join(analog) or 'none'}): use noise_channel=LABEL")
+    raise LabelError(f"{name}: no waveform labelled {label!r} and {len(analog)} to choose "
+                     f"from ({', '.join(analog) or 'none'}): use noise_channel=LABEL")
 
 
 def checked(capture, labels: Sequence[str] = ()) -> list:
@@ -252,8 +281,8 @@ def checked(capture, labels: Sequence[str] = ()) -> list:
 
     Raises
     ------
-    KeyError
-        Unknown label (message lists the file's labels).
+    randlidar_cli.errors.LabelError
+        Unknown label (a ``KeyError``; the message lists the file's labels).
     DataError
         A selected record holds NaN or infinite samples (position reported), or no
         label was given and the file holds no analog record.

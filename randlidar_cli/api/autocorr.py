@@ -7,21 +7,24 @@ from randlidar_cli.api._base import AnalysisResult, call_text, channel_record
 from randlidar_cli.waveform import Waveform
 
 
-def autocorrelation(waveform: Waveform, max_lag: float = 10e-9, *,
+def autocorrelation(waveform: Waveform, max_lag: float | None = None, *,
                     window: float | None = None, side_threshold: float = 0.1,
                     progress: Progress | None = None) -> AnalysisResult:
     """Autocorrelation C_t of the normalised intensity (C_t(0) = 1) and its figures.
 
     What ``randlidar autocorr`` computes for one channel: the FWHM of the central peak
     and the axial resolution c·FWHM/2, the side peaks beyond the central lobe and the
-    time-delay signature (largest |C_t| beyond the lobe) with its lag.
+    time-delay signature (the highest correlation peak beyond the lobe, which ends where
+    C_t stops falling from its peak) with its lag.
 
     Parameters
     ----------
     waveform : Waveform
         The record.
-    max_lag : float, seconds
-        Largest lag (several cavity round trips; 10 ns by default).
+    max_lag : float, seconds, optional
+        Largest lag (several cavity round trips); by default 10 ns, or the longest lag
+        the window holds when that is shorter (a ``max_lag`` given that the window does
+        not hold gets a :class:`~randlidar_cli.errors.RecordWarning`).
     window : float, seconds, optional
         Correlate consecutive windows of this length and average them (the paper: 200 ns);
         default the whole record, at most 2**22 samples a window.
@@ -47,7 +50,8 @@ def autocorrelation(waveform: Waveform, max_lag: float = 10e-9, *,
         "tds": ac.tds, "tds_lag_s": ac.tds_lag,
         "notes": ac.notes,  # why a figure is null, by its key
     }
-    parameters = {"max_lag_s": max_lag, "window_s": window,
+    parameters = {"max_lag_s": (ac.c.size - 1) * ac.dt if max_lag is None else max_lag,
+                  "window_s": window,
                   "window_points": ac.window_points, "windows": ac.windows,
                   "estimator": "biased, per-window mean and variance removed, averaged"}
     curve = Curve(ac.c, "", "lag", "s", 0.0, ac.dt)

@@ -93,8 +93,10 @@ def range_pair(signal: Waveform, reference: Waveform, options: RangingOptions | 
         ``trace_reference``, ``trace_signal``; table ``windows``; ``details`` is the
         :class:`~randlidar_cli.analysis.ranging.RangeResult`.
     """
+    from randlidar_cli.api._base import refuse_same_samples
     from randlidar_cli.results import Curve, Result, trace_excerpt
 
+    refuse_same_samples(signal, reference)
     ranging = RangingOptions.of(options, **keywords)
     opts = ranging.analysis_kwargs(with_offset=False)
     tau0, calibration = ranging.tau0, ranging.calibration

@@ -171,7 +171,7 @@ def spectrum_task(item: tuple, progress, *, channels, dt, analyse):
         raise DataError(with_context(w.source, label, exc)) from None
 
 
-def autocorr(inputs: Input | Sequence[Input], max_lag: float = 10e-9, *,
+def autocorr(inputs: Input | Sequence[Input], max_lag: float | None = None, *,
              window: float | None = None, channels: Sequence[str] = (),
              side_threshold: float = 0.1, dt: float | None = None,
              **run: Unpack[RunOptions]) -> Batch:

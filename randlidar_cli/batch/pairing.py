@@ -24,16 +24,17 @@ def explicit_pairs(signal: str | None = None, reference: str | None = None,
 
     Raises
     ------
-    DataError
-        Only one of ``signal``/``reference``, or a pair that is not two labels.
+    OptionError
+        Only one of ``signal``/``reference``, or a pair that is not two labels (usage
+        errors, exit 2 on the command line).
     """
-    from randlidar_cli.errors import DataError
+    from randlidar_cli.errors import OptionError
 
     if (signal is None) != (reference is None):
-        raise DataError("give both --signal and --reference (or --pair S:R)")
+        raise OptionError("give both --signal and --reference (or --pair S:R)")
     given = [tuple(p.split(":", 1)) if isinstance(p, str) else tuple(p) for p in pairs]
     if any(len(p) != 2 or not all(p) for p in given):
-        raise DataError(f"--pair takes SIGNAL:REFERENCE labels, got {tuple(pairs)!r}")
+        raise OptionError(f"--pair takes SIGNAL:REFERENCE labels, got {tuple(pairs)!r}")
     explicit: list[Labels] = [(p[0], p[1]) for p in given]
     if signal is not None and reference is not None:
         explicit.insert(0, (signal, reference))
@@ -60,8 +61,8 @@ def resolve_pairs(unit: Sequence, explicit: tuple[Labels, ...]) -> list[tuple[li
     labels (``S<k>`` with ``R<k>``; one ``S..`` with every ``R..``; two records: the
     second is the signal).
     """
-    from randlidar_cli.api._base import auto_pairs, checked
-    from randlidar_cli.errors import DataError
+    from randlidar_cli.api._base import auto_pairs, checked, refuse_same_samples
+    from randlidar_cli.errors import DataError, OptionError
     from randlidar_cli.waveform import is_analog
 
     items = expand(list(unit))
@@ -71,14 +72,29 @@ def resolve_pairs(unit: Sequence, explicit: tuple[Labels, ...]) -> list[tuple[li
     if not explicit and len(paths) == 2 and all(len(a) == 1 for a in analog):
         s, r = checked(captures[0], [analog[0][0].label])[0], \
             checked(captures[1], [analog[1][0].label])[0]
+        try:
+            refuse_same_samples(s, r)
+        except DataError as exc:
+            raise type(exc)(f"{paths[0]} and {paths[1]}: {exc}") from None
         return [(paths, [(s, r)])]
     groups = []
     for path, capture, records in zip(paths, captures, analog, strict=True):
         wanted = list(explicit) or auto_pairs([w.label for w in records])
+        if not wanted and len(records) == 1:
+            raise OptionError(f"{path}: one record ({records[0].label}), no pair to "
+                              "correlate: give the signal and the reference as two files "
+                              "(randlidar range SIGNAL.bin REFERENCE.bin)")
         if not wanted:
-            raise DataError(f"{path.name}: cannot tell signal from reference among "
-                            f"{', '.join(capture.labels)}: use --signal/--reference or --pair")
-        groups.append(([path], [tuple(checked(capture, list(p))) for p in wanted]))
+            raise OptionError(f"{path.name}: cannot tell signal from reference among "
+                              f"{', '.join(capture.labels)}: use --signal/--reference or "
+                              "--pair")
+        chosen = [tuple(checked(capture, list(p))) for p in wanted]
+        for s, r in chosen:
+            try:
+                refuse_same_samples(s, r)
+            except DataError as exc:
+                raise type(exc)(f"{path}: {exc}") from None
+        groups.append(([path], chosen))
     return groups
 
 

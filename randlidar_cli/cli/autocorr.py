@@ -32,17 +32,22 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
     """Autocorrelation C_t of the mean-removed, variance-normalised intensity
     (C_t(0) = 1), by FFT, for lags 0 to --max-lag: the FWHM of the central peak
     (interpolated half-maximum crossings) and the axial resolution c·FWHM/2, the side
-    peaks beyond the central lobe, and the time-delay signature (largest |C_t| beyond
-    the lobe) with its lag.
+    peaks beyond the central lobe, and the time-delay signature (the highest correlation
+    peak beyond the lobe, which ends where C_t stops falling) with its lag.
 
     With --json, one JSON line per channel; -o FILE.h5 stores the correlation curve
     (lag axis as start/step) and a 20 ns trace excerpt with those figures and
     provenance; --plot FILE.png draws the trace excerpt and the correlation."""
     from pathlib import Path
 
+    from click.core import ParameterSource
+
     from randlidar_cli import batch
     from randlidar_cli.cli.output import emit
     from randlidar_cli.cli.tasks import exit_status, run_batch
+
+    if click.get_current_context().get_parameter_source("max_lag") is ParameterSource.DEFAULT:
+        max_lag = None   # the default: no warning when a short record holds less
 
     curves = run_batch(batch.autocorr, [Path(f) for f in files], max_lag, window=window,
                        channels=channels, side_threshold=side_threshold, dt=dt,
@@ -53,25 +58,24 @@ def command(files: tuple[str, ...], max_lag: float, window: float | None,
 
 
 def _render(results: list) -> None:
-    """One row of figures per channel (the TSV rows), then each channel's side peaks."""
-    from pathlib import Path
+    """One row of figures per channel, then each channel's side peaks; ``--tsv``: the
+    ``--json`` objects, one row each (:data:`TSV_KEYS`)."""
 
-    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, show
+    from randlidar_cli.cli.tables import Cell, Column, Table, json_rows, quantity, show
 
     figures = Table("Intensity autocorrelation", [
         Column("path", "file", "left"), Column("channel", "channel", "left"),
         Column("fwhm_s", "FWHM Δt_c"), Column("axial_resolution_m", "c·Δt_c/2"),
-        Column("tds", "TDS max|C_t|"), Column("tds_lag_s", "TDS lag"),
-        Column("windows", "windows")])
+        Column("tds", "TDS (peak C_t)"), Column("tds_lag_s", "TDS lag"),
+        Column("windows", "windows")], tsv=False)
     tables, notes = [figures], []
     for r in results:
         s, p = r.summary, r.parameters
-        name = Path(s["path"]).name
+        name = s["path"]   # as given
         curve = r.curves.get("autocorrelation")
         dt = getattr(curve, "axis_step", None)  # the lag step: what a lag is known to
         tds = s["tds"]
         figures.add_dict({**s, "windows": p["windows"]}, {
-            "path": name,
             "fwhm_s": quantity(s["fwhm_s"], "s", resolution=dt, digits=3),
             "axial_resolution_m": quantity(s["axial_resolution_m"], "m", digits=3),
             "tds": "—" if tds is None or tds != tds else f"{tds:.3f}",
@@ -85,4 +89,9 @@ def _render(results: list) -> None:
                              Cell(peak["height"], f"{peak['height']:.3f}"))
             tables.append(side)
     figures.caption = "\n".join(notes)
-    show(tables)
+    show([*tables, json_rows("", [r.summary for r in results], TSV_KEYS)])
+
+
+#: ``--tsv`` columns: the keys of ``--json`` (side peaks and notes as compact JSON).
+TSV_KEYS = ("path", "channel", "fwhm_s", "axial_resolution_m", "side_peaks", "tds",
+            "tds_lag_s", "notes")

@@ -49,10 +49,14 @@ def command(files: tuple[str, ...], as_json: bool, dt: float | None, check: bool
 
 
 def _table(capture, summary: dict):
-    """The records of one capture (with --tsv: the same columns for every file)."""
-    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, tsv_mode
+    """The records of one capture for people; ``--tsv``: the ``--json`` keys, one row a
+    record (:data:`TSV_KEYS`, the instrument as compact JSON), the same for every file."""
+    from randlidar_cli.cli.tables import Cell, Column, Table, json_rows, quantity, tsv_mode
     from randlidar_cli.report.numbers import quantity_text as q
 
+    if tsv_mode():
+        return json_rows("", [{"path": summary["path"], "format": summary["format"], **w}
+                              for w in summary["waveforms"]], TSV_KEYS)
     instruments = {(w.instrument.describe(), w.instrument.date, w.instrument.time)
                    for w in capture.waveforms}
     shared = len(instruments) == 1
@@ -60,28 +64,27 @@ def _table(capture, summary: dict):
     if shared:
         name, date, clock = next(iter(instruments))
         caption = "  ".join(x for x in (name, date, clock) if x)
-    tsv = tsv_mode()
     columns = [Column("label", "label", "left"), Column("points", "points"),
                Column("segments", "segs"), Column("dt_s", "rate (1/dt)"),
                Column("duration_s", "duration"), Column("t0_s", "t0"),
                Column("y_units", "units", "left"), Column("waveform_type", "type", "left")]
-    if tsv:
-        columns = [Column("path", "file", "left"), *columns,
-                   Column("instrument", "instrument", "left"), Column("date", "date", "left")]
-    elif not shared:
+    if not shared:
         columns += [Column("instrument", "instrument", "left"), Column("date", "date", "left")]
-    table = Table(f"{capture.path.name} ({summary['format']})", columns,
-                  caption=caption, tsv=True)
+    table = Table(f"{capture.path} ({summary['format']})", columns, caption=caption,
+                  tsv=False)
     for w in capture.waveforms:
         row = [w.label, Cell(w.points, f"{w.points:,}"), w.segments,
                Cell(w.dt, q(w.sample_rate, "Sa/s", zeros=False)),
                quantity(w.duration, "s", zeros=False),
                quantity(w.t0, "s", zeros=False), w.y_units or "-",
                w.kind]
-        if tsv:
-            row = [str(capture.path), *row]
-        if tsv or not shared:
+        if not shared:
             row += [w.instrument.describe(),
                     " ".join(x for x in (w.instrument.date, w.instrument.time) if x)]
         table.add_row(*row)
     return table
+
+
+#: ``--tsv`` columns: the keys of ``--json`` (``path``, ``format``, then each record's).
+TSV_KEYS = ("path", "format", "label", "points", "segments", "dt_s", "t0_s", "y_units",
+            "waveform_type", "instrument")

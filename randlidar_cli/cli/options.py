@@ -155,7 +155,8 @@ def output_option(f: Callable) -> Callable:
     """``-o/--output FILE.h5`` and ``--force``: append the result to a results file."""
     f = click.option("--force", is_flag=True,
                      help="Replace an existing output (file or result group).")(f)
-    return click.option("-o", "--output", type=OutputPath(what="results file"),
+    return click.option("-o", "--output",
+                        type=OutputPath((".h5", ".hdf5"), what="results file"),
                         help="Append the result, with provenance, to this HDF5 file.")(f)
 
 

@@ -28,7 +28,7 @@ PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak
             "its half-maximum crossings: a curve still rising at the gate's edge is no "
             "target.  Noise beyond the signal's band is filtered out of the correlation "
             "first (cutoff estimated from the data, correlation_band_hz in --json; see "
-            "the README).  Default range gate: D >= 0 "
+            "docs/definitions.md).  Default range gate: D >= 0 "
             "(an echo cannot precede its reference) and lag <= N*dt/2 (N samples per "
             "window), where the correlation's taper 1 - |lag|/(N dt) is mild; "
             "--min-distance/--max-distance replace either end.")
@@ -114,7 +114,9 @@ RANGE_COLUMNS = (("signal", "signal"), ("reference", "reference"),
 
 
 def _render(results: list) -> None:
-    """One row per pair; columns that say nothing for these results are left out."""
+    """One row per pair.  People see the columns that say something for these results;
+    ``--tsv`` has every column of :data:`RANGE_COLUMNS`, whatever the options (empty
+    cells where a value does not apply), so a pipeline's header never changes."""
     from randlidar_cli.cli.tables import Column, Table, quantity, show
     from randlidar_cli.report.numbers import UNCERTAINTY_DIGITS
     from randlidar_cli.report.numbers import quantity_text as q
@@ -125,6 +127,7 @@ def _render(results: list) -> None:
     files = {str(s.get(k, "")).rsplit(":", 1)[0] for s in summaries
              for k in ("signal", "reference")}
     one_file = len(files) == 1
+    windowed = any((s.get("windows") or 1) > 1 for s in summaries)
 
     def shown(key: str) -> bool:
         if key in ("signal", "reference", "distance_m", "mean_psl_db", "detected"):
@@ -134,18 +137,24 @@ def _render(results: list) -> None:
             return any(len(v) > 1 for v in values)
         if key in ("windows", "detected_windows", "precision_m", "detection_probability",
                    "psl_averaged_db"):
-            return any((s.get("windows") or 1) > 1 for s in summaries)
+            return windowed
         return any(v is not None for v in values)
 
-    columns = [Column(k, h, "left" if k in ("signal", "reference") else "right")
-               for k, h in RANGE_COLUMNS if shown(k)]
-    table = Table(f"Ranging: {next(iter(files))}" if one_file else "Ranging", columns,
-                  caption="PSL = 10 log10(peak / (3 std background)); mean PSL: the mean "
-                          "of the windows' PSLs, detected when above the threshold; PSL of "
-                          "mean corr.: of the window-averaged correlation (its background "
-                          "falls ~√windows: not comparable); distance over the detected "
-                          "windows, to its precision (1σ); not detected: no distance, the "
-                          "strongest peak as candidate")
+    def column(key: str, heading: str) -> Column:
+        return Column(key, heading, "left" if key in ("signal", "reference") else "right")
+
+    notes = []
+    if windowed:
+        notes.append("mean PSL (of the windows' PSLs) decides 'detected'; PSL of mean corr. "
+                     "is not comparable with it (its background falls ~√windows)")
+    if not all(s.get("detected") for s in summaries):
+        notes.append("not detected: no distance; candidate: the strongest peak")
+    if notes:
+        notes[-1] += " (docs/definitions.md)"
+    people = Table(f"Ranging: {next(iter(files))}" if one_file else "Ranging",
+                   [column(k, h) for k, h in RANGE_COLUMNS if shown(k)],
+                   caption="\n".join(notes), tsv=False)
+    machines = Table("", [column(k, h) for k, h in RANGE_COLUMNS], people=False)
     for s in summaries:
         precision = s.get("precision_m")
         texts = {k: str(s.get(k, "")).rsplit(":", 1)[-1] if one_file else str(s.get(k, ""))
@@ -157,5 +166,7 @@ def _render(results: list) -> None:
                                                 for d in s["targets_distance_m"]) or "—"
         prob = s.get("detection_probability")
         texts["detection_probability"] = "—" if prob is None else f"{prob:.2f}"
-        table.add_dict(s, {k: v for k, v in texts.items() if k in {c.key for c in columns}})
-    show(table)
+        people.add_dict(s, {k: v for k, v in texts.items()
+                            if k in {c.key for c in people.columns}})
+        machines.add_dict(s)
+    show([people, machines])

@@ -41,7 +41,7 @@ def command(path: str, as_json: bool) -> None:
                                                    "left"),
                    Column("inputs", "inputs", "left"), Column("figures", "figures", "left")])
     for r in stored:
-        names = [Path(i.get("path", "")).name for i in r.inputs]
+        names = [_shown(str(i.get("path", ""))) for i in r.inputs]
         inputs = ", ".join(names[:3]) + (f" (+{len(names) - 3} more)" if len(names) > 3
                                          else "") or "—"
         figures = "; ".join(f"{label} {text}" for label, text in
@@ -52,3 +52,15 @@ def command(path: str, as_json: bool) -> None:
                       Cell(" ".join(f"{k}={r.summary[k]}" for k in shown
                                     if not isinstance(r.summary[k], list)), figures))
     show(table)
+
+
+def _shown(path: str) -> str:
+    """An input's stored (absolute) path as a person here names it: relative to the
+    working directory when it lies below it."""
+    import os
+
+    try:
+        relative = os.path.relpath(path)
+    except ValueError:
+        return path
+    return path if relative.startswith("..") or path == "-" else relative

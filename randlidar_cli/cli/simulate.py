@@ -274,10 +274,9 @@ def command(scene: str, output: str, format: str, force: bool, seed: int,  # noq
         truth = simulate(scene, output, seed=seed, format=format, force=force,
                          progress=progress, **given).truth
     if scene == "image":
-        on = sum(c["on_target"] for c in truth["channels"])
         sys.stdout.write(f"{output.rstrip('/')}/{truth['files']['capture']}\n")
-        click.echo(f"{len(truth['channels'])} channels ({on} on the {opts['target']}), "
-                   "layout in layout.csv, true depths in truth.json", err=True)
+        click.echo(f"{scene_counts(truth['channels'])}; layout in layout.csv, true depths "
+                   "in truth.json", err=True)
         return
     for capture in truth["captures"]:
         sys.stdout.write(f"{output.rstrip('/')}/{capture['file']}\n")
@@ -289,6 +288,22 @@ def command(scene: str, output: str, format: str, force: bool, seed: int,  # noq
     for channel in channels:
         click.echo(f"channel {channel['channel']}: D = {channel['distance_m']:.4g} m, "
                    f"delay = {channel['delay_s'] * 1e9:.5g} ns", err=True)
+
+
+def scene_counts(channels: list[dict]) -> str:
+    """What an image scene's truth holds, counted from it, each channel once: the mixed
+    ones (a second surface holds at least 0.2 of the spot), the others on target by the
+    surface they see, and those off every target."""
+    mixed = [c for c in channels if c["mixed"]]
+    surfaces: dict[str, int] = {}
+    for c in channels:
+        if c["on_target"] and not c["mixed"]:
+            name = c["portions"][0]["surface"]
+            surfaces[name] = surfaces.get(name, 0) + 1
+    off = len(channels) - len(mixed) - sum(surfaces.values())
+    parts = [f"{n} on the {name}" for name, n in surfaces.items()]
+    return (f"{len(channels)} channels: {', '.join([*parts, ''])}{len(mixed)} mixed "
+            f"(two surfaces in the spot), {off} off target")
 
 
 def _warn_beyond_record(distances, group_index: float, duration: float) -> None:

@@ -60,9 +60,9 @@ def command(files: tuple[str, ...], rbw: float | None, channels: tuple[str, ...]
 
 def _render(results: list) -> None:
     """Per channel, its peak table; then one row of figures per channel (the TSV rows)."""
-    from pathlib import Path
 
-    from randlidar_cli.cli.tables import Column, Table, quantity, show
+    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, show
+    from randlidar_cli.report.numbers import linewidth_text
     from randlidar_cli.report.numbers import quantity_text as q
 
     tables = []
@@ -80,7 +80,7 @@ def _render(results: list) -> None:
         s, p = r.summary, r.parameters
         unit = p["psd_unit"].replace("^2", "²")
         rbw = s["rbw_hz"]
-        peaks = Table(f"{Path(s['path']).name}  {s['channel']}  ({p['window']}, RBW "
+        peaks = Table(f"{s['path']}  {s['channel']}  ({p['window']}, RBW "
                       f"{q(rbw, 'Hz', digits=3)}, {p['averages']} average(s))",
                       [Column("frequency_hz", "frequency"),
                        Column("power_db", f"density (dB re 1 {unit})"),
@@ -89,18 +89,17 @@ def _render(results: list) -> None:
         for peak in s["peaks"]:
             lw = peak["linewidth_hz"]
             peaks.add_row(quantity(peak["frequency_hz"], "Hz", resolution=rbw),
-                          peak["power_db"], quantity(lw, "Hz", resolution=rbw))
+                          peak["power_db"], Cell(lw, linewidth_text(lw, rbw)))
         if not s["peaks"]:
             peaks.caption = peaks.caption or "no peak stands above the noise floor"
         tables.append(peaks)
         fsr = s["fsr_hz"]
         figures.add_dict(s, {
-            "path": Path(s["path"]).name,
             "fsr_hz": quantity(fsr, "Hz", resolution=rbw / 10, digits=6),
             "round_trip_s": quantity(s["round_trip_s"], "s", digits=5),
             "rbw_hz": quantity(rbw, "Hz", digits=3),
             "flatness": "—" if s["flatness"] is None else f"{s['flatness']:.3g}"})
-        notes += [f"{Path(s['path']).name} {s['channel']}: {key}: {why}"
+        notes += [f"{s['path']} {s['channel']}: {key}: {why}"
                   for key, why in (s.get("notes") or {}).items() if key != "peaks"]
     figures.caption = "\n".join(notes)
     show([*tables, figures])

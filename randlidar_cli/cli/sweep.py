@@ -101,18 +101,20 @@ SWEEP_COLUMNS = (("snr_db", "SNR"), ("precision_m", "precision"), ("psl_db", "PS
 
 def _render(results: list) -> None:
     """One row per SNR (the TSV rows)."""
-    from randlidar_cli.cli.tables import Cell, Column, Table, show
-    from randlidar_cli.report.numbers import quantity_text as q
+    from randlidar_cli.cli.tables import Cell, Column, Table, quantity, show
+    from randlidar_cli.report.numbers import UNCERTAINTY_DIGITS
 
     s = results[0].summary
     keys = [k for k, _ in SWEEP_COLUMNS if isinstance(s.get(k), list)]
     table = Table("SNR sweep", [Column(k, h) for k, h in SWEEP_COLUMNS if k in keys])
     for values in zip(*(s[k] for k in keys), strict=True):
         row = dict(zip(keys, values, strict=True))
-        texts = {"snr_db": "—" if row["snr_db"] is None else f"{row['snr_db']:g} dB",
-                 "precision_m": q(row.get("precision_m"), "m", digits=2)}
+        texts = {"snr_db": "—" if row["snr_db"] is None else f"{row['snr_db']:g} dB"}
         if "detection_probability" in row:
             prob = row["detection_probability"]
             texts["detection_probability"] = "—" if prob is None else f"{prob:.2f}"
-        table.add_row(*(Cell(row[k], texts[k]) if k in texts else row[k] for k in keys))
+        cells = {k: Cell(row[k], texts[k]) for k in texts}
+        cells["precision_m"] = quantity(row.get("precision_m"), "m",
+                                        digits=UNCERTAINTY_DIGITS)   # one prefix a column
+        table.add_row(*(cells.get(k, row[k]) for k in keys))
     show(table)

@@ -184,6 +184,16 @@ def _flag(name: str) -> bool:
     return bool(ctx is not None and ctx.meta.get(name))
 
 
+def json_rows(title: str, objects: Sequence[dict], keys: Sequence[str]) -> Table:
+    """A ``--tsv``-only table whose columns are ``keys`` of ``--json`` objects and whose
+    rows are the objects (a missing key is an empty cell): TSV and JSON with one set of
+    keys, whatever the options."""
+    table = Table(title, [Column(k) for k in keys], people=False)
+    for obj in objects:
+        table.rows.append([Cell(obj.get(k), "") for k in keys])
+    return table
+
+
 def tsv_mode() -> bool:
     """True when the running command was given ``--tsv``."""
     return _flag(_TSV)
@@ -226,6 +236,7 @@ def console(stderr: bool = False):
 
 def tsv_field(value: Any) -> str:
     """One TSV field: SI floats exactly (shortest repr), null/NaN empty, booleans as in
+    JSON, lists of numbers comma-separated, an object or a list of objects as compact
     JSON, text with tabs and newlines replaced by spaces."""
     if hasattr(value, "item") and not isinstance(value, list | tuple):
         value = value.item()  # numpy scalar: written as the Python number it holds
@@ -237,6 +248,11 @@ def tsv_field(value: Any) -> str:
         return repr(float(value)) if math.isfinite(value) else ""
     if isinstance(value, int):
         return str(value)
+    if isinstance(value, dict) or (isinstance(value, list | tuple)
+                                   and any(isinstance(v, dict | list) for v in value)):
+        from randlidar_cli.jsonio import dumps  # an object or a list of them: one JSON text
+
+        return " ".join(dumps(value).replace("\t", " ").splitlines())
     if isinstance(value, list | tuple):
         return ",".join(tsv_field(v) for v in value)
     return " ".join(str(value).replace("\t", " ").splitlines())
@@ -332,6 +348,6 @@ def warn(message: str) -> None:
     click.echo(f"randlidar: warning: {as_options(message)}", err=True)
 
 
-__all__ = ["PIPE_WIDTH", "Cell", "Column", "Table", "console", "plain", "quantity",
+__all__ = ["PIPE_WIDTH", "Cell", "Column", "Table", "console", "json_rows", "plain", "quantity",
            "render_tsv", "rich_table", "show", "table_options", "tsv_field", "tsv_mode", "unit_of",
            "unified_rows", "warn", "width"]

@@ -1,7 +1,7 @@
 """Point clouds: LAS/LAZ (through laspy), PLY and CSV, chosen by the file's extension.
 
 The points are columns ``x_m, y_m, z_m`` (metres, float64), ``psl_db`` (float64),
-``frame`` and ``channel`` (integers), as
+``frame`` and ``channel`` (integers; ``channel`` the layout's number), as
 :meth:`randlidar_cli.analysis.image_result.ImageResult.points` gives them.
 
 * **LAS 1.4, point format 6** (what CloudCompare, PDAL and QGIS open): coordinates are
@@ -106,7 +106,7 @@ def _write_las(points: dict, path: Path, laspy, *, compressed: bool) -> None:
     header = laspy.LasHeader(point_format=6, version="1.4")
     header.add_extra_dims([laspy.ExtraBytesParams("psl_db", np.float64, "PSL (dB)"),
                            laspy.ExtraBytesParams("frame", np.uint32, "frame index"),
-                           laspy.ExtraBytesParams("channel", np.uint32, "layout row")])
+                           laspy.ExtraBytesParams("channel", np.uint32, "layout channel")])
     xyz = np.column_stack([points["x_m"], points["y_m"], points["z_m"]]).astype(np.float64)
     header.scales = np.full(3, SCALE_M)
     header.offsets = xyz.min(axis=0) if len(xyz) else np.zeros(3)

@@ -77,8 +77,8 @@ def with_excerpts(result, cache: dict | None = None):
     curves = {}
     try:
         for name, file, label in wanted:
-            item = next((i for i in result.inputs if Path(i.get("path", "")).name == file),
-                        None)
+            item = next((i for i in result.inputs
+                         if _same_file(str(i.get("path", "")), file)), None)
             capture = _capture(item, {} if cache is None else cache)
             if capture is None:
                 return result
@@ -86,3 +86,12 @@ def with_excerpts(result, cache: dict | None = None):
     except (KeyError, ValueError):
         return result
     return dataclasses.replace(result, curves={**result.curves, **curves})
+
+
+def _same_file(stored: str, given: str) -> bool:
+    """Whether an input stored as ``stored`` (absolute) is the file a summary names as
+    ``given`` (the path typed, relative to where the command ran): its last parts."""
+    parts = [p for p in Path(given).parts if p not in (".", "")]
+    if ".." in parts or Path(given).is_absolute():
+        return Path(stored).name == Path(given).name
+    return list(Path(stored).parts[-len(parts):]) == parts if parts else False

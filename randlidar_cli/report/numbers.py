@@ -198,6 +198,31 @@ def column_texts(values, unit: str, *, uncertainties=None, resolution: float | N
             for v, e in zip(values, errs, strict=True)]
 
 
+#: A measured linewidth no wider than this many RBWs says only that the line is at most
+#: an RBW wide: a Hann window shows a pure tone 0.96 RBW wide (FWHM 1.44 bins, the RBW
+#: its noise bandwidth of 1.5 bins), and a line of true width W about
+#: sqrt(W² + (0.96 RBW)²) wide, so a reading up to sqrt(1 + 0.96²) = 1.39 RBW is a line
+#: no wider than the RBW: unresolved.
+UNRESOLVED_RBWS = math.sqrt(1 + 0.96 ** 2)
+
+
+def linewidth_text(linewidth: float | None, rbw: float | None) -> str:
+    """A spectral line's width for a person: ``"≤ 10 MHz"`` (the RBW) when the line is
+    no wider than the window shows a pure tone (:data:`UNRESOLVED_RBWS`), else the
+    width to the RBW's decade.
+
+    >>> linewidth_text(10.2e6, 10e6), linewidth_text(52e6, 10e6)
+    ('≤ 10 MHz', '50 MHz')
+    """
+    if linewidth is None or not math.isfinite(linewidth):
+        return "—"
+    if rbw is not None and math.isfinite(rbw) and rbw > 0:
+        if linewidth <= UNRESOLVED_RBWS * rbw:
+            return f"≤ {quantity_text(rbw, 'Hz', digits=3, zeros=False)}"
+        return quantity_text(linewidth, "Hz", resolution=rbw)
+    return quantity_text(linewidth, "Hz")
+
+
 def value_text(key: str, value: Any) -> str:
     """A summary value for a person, in the unit its key's suffix names.
 
@@ -284,7 +309,9 @@ def precise_text(key: str, value: Any, context: dict[str, Any]) -> str:
         return quantity_text(value, "m", uncertainty=precision)
     if key in ("hwhm_m", "channel_width_m") and isinstance(context.get("hwhm_err_m"), float):
         return quantity_text(value, "m", uncertainty=context["hwhm_err_m"])
-    if key in ("frequency_hz", "linewidth_hz") and isinstance(context.get("rbw_hz"), float):
+    if key == "linewidth_hz" and isinstance(context.get("rbw_hz"), float):
+        return linewidth_text(value, context["rbw_hz"])
+    if key == "frequency_hz" and isinstance(context.get("rbw_hz"), float):
         return quantity_text(value, "Hz", resolution=context["rbw_hz"])
     if key == "power_db" and context.get("power_db_reference") and math.isfinite(value):
         # a PSD level: dB of a density, with its reference (1 V²/Hz for volts)
