@@ -112,8 +112,8 @@ def test_range_on_the_cluster_stores_exactly_the_serial_results(cluster, capture
     truth = json.loads((captures / "single" / "truth.json").read_text())["captures"]
     true_d = {c["file"]: c["distance_m"] for c in truth}
     for line in lines[:len(DISTANCES)]:
-        assert line["distance_m"] == pytest.approx(true_d[line["signal"].split(":")[0]],
-                                                   abs=2e-3)
+        given = line["signal"].rsplit(":", 1)[0]   # the path as given (issue 23)
+        assert line["distance_m"] == pytest.approx(true_d[Path(given).name], abs=2e-3)
     assert_same(stored(tmp_path / "serial.h5"), stored(tmp_path / "dask.h5"))
 
 
@@ -154,8 +154,8 @@ def test_a_failing_capture_is_reported_and_the_others_go_on(cluster, captures, t
         errors = out.stderr.strip().splitlines()
         assert len(errors) == 1 and errors[0].startswith("randlidar: error: bad.bin: ")
         assert str(out.exception) == "1 of 3 captures failed (errors above)"
-        assert [x["signal"].split(":")[0] for x in jsonl(out.stdout)] == \
-            [good[0].name, good[1].name]
+        assert [x["signal"].rsplit(":", 1)[0] for x in jsonl(out.stdout)] == \
+            [str(good[0]), str(good[1])]   # the paths as given (issue 23)
     assert len(stored(tmp_path / "r.h5")) == 4  # the good ones of both runs were kept
 
 
