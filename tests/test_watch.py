@@ -257,7 +257,7 @@ def test_restart_with_the_same_results_file_skips_what_it_holds(tmp_path, captur
     code, out, err = run_main("watch", "--count", "1", "--timeout", "60s", *args)
     assert code == 0, err
     [line] = json_lines(out)
-    assert line["signal"] == "c2.h5:S1"
+    assert line["signal"] == f"{folder / 'c2.h5'}:S1"   # the file as named (issue 23)
     assert sorted(ln.split(":")[1].strip() for ln in err.splitlines() if "skipped" in ln) \
         == ["c0.h5", "c1.h5", "copy-of-c0.h5"]
     stored = results.load(store)
@@ -276,7 +276,7 @@ def test_ctrl_c_ends_with_130_and_the_results_intact(tmp_path, captures):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         first = proc.stdout.readline()  # the first result, flushed as it came
-        assert json.loads(first)["signal"] == "c0.h5:S1"
+        assert json.loads(first)["signal"] == f"{folder / 'c0.h5'}:S1"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
