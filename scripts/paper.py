@@ -130,8 +130,9 @@ def main() -> None:
                 "suppressed", "no comb; side peaks gone",
                 f"FSR {'none' if spec['fsr_hz'] is None else fmt(spec['fsr_hz'])} "
                 f"(comb power {fmt(spec['comb_power_fraction'], '', 2)}); largest side lobe "
-                f"{ac['tds']:.3f} at {ac['tds_lag_s'] * 1e9:.2f} ns", log,
-                ok=spec["fsr_hz"] is None and ac["tds"] < 0.2)
+                + ("none beyond the central lobe" if ac["tds"] is None else
+                   f"{ac['tds']:.3f} at {ac['tds_lag_s'] * 1e9:.2f} ns"), log,
+                ok=spec["fsr_hz"] is None and (ac["tds"] is None or ac["tds"] < 0.2))
 
     _revivals(run, q, row)
 
