@@ -104,7 +104,7 @@ def test_signal_reference_pair_of_files(captures, tmp_path, cluster):
     files = [tmp_path / "s.npy", tmp_path / "r.npy"]
     ranged = same_as_command(["range", *files], lambda **run: rl.batch.range(files, **run),
                              cluster, expected=1)
-    assert ranged.inputs == 1 and ranged.summaries()[0]["signal"] == "s.npy:S1"
+    assert ranged.inputs == 1 and ranged.summaries()[0]["signal"] == f"{files[0]}:S1"
 
 
 def test_captures_in_memory_give_what_their_files_give(captures):
