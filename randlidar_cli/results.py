@@ -98,10 +98,13 @@ def trace_excerpt(waveform, duration: float = TRACE_EXCERPT_S) -> Curve:
         Float32 values in the record's units (V), axis ``time`` (s) from ``t0`` in steps
         of ``dt``.
     """
+    from randlidar_cli.waveform import detached
+
     # min() before round(): a tiny dt makes duration / dt inf, which round() cannot take
     n = min(waveform.points, max(16, round(min(duration / waveform.dt, waveform.points))))
-    values = np.asarray(waveform.block(0, n, 0 if waveform.is_segmented else None),
-                        dtype=np.float32)
+    # a copy, never a view: a view would keep the whole capture mapped (see detached)
+    values = detached(np.asarray(waveform.block(0, n, 0 if waveform.is_segmented else None),
+                                 dtype=np.float32))
     return Curve(values, waveform.y_units, "time", "s", float(waveform.t0),
                  float(waveform.dt))
 
@@ -140,6 +143,24 @@ class Result:
     inputs: list[Path] = field(default_factory=list)
     instruments: dict[str, str] = field(default_factory=dict)
     digests: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Curves and table columns that view a memory-mapped capture become copies.
+
+        A result outlives the capture it was computed from (a campaign keeps every
+        result until the end): holding a view would keep that capture mapped, its
+        touched pages resident (:func:`randlidar_cli.waveform.detached`).
+        """
+        from randlidar_cli.waveform import detached
+
+        for key, curve in self.curves.items():
+            if isinstance(curve, Curve):
+                curve.values = detached(curve.values)
+            else:
+                self.curves[key] = detached(curve)
+        for columns in self.tables.values():
+            for key, values in columns.items():
+                columns[key] = detached(values)
 
 
 def sha256(path: str | Path, block: int = 1 << 22) -> str:

@@ -272,6 +272,42 @@ class Waveform:
                               else raw[start:stop])
 
 
+def mapping_of(array: np.ndarray):
+    """The :class:`mmap.mmap` whose memory ``array`` views, or ``None``.
+
+    Views of views are followed through ``.base`` (``np.asarray`` of a
+    :class:`numpy.memmap` slice drops the subclass but keeps the base chain).
+    """
+    import mmap
+
+    owner = array
+    for _ in range(32):
+        if isinstance(owner, mmap.mmap):
+            return owner
+        if getattr(owner, "_mmap", None) is not None:
+            return owner._mmap
+        owner = getattr(owner, "base", None)
+        if owner is None:
+            return None
+    return None
+
+
+def detached(array):
+    """``array`` itself, or a copy of it when its memory belongs to a memory map.
+
+    What outlives a task (a result's curves and tables, an excerpt of a trace) must not
+    view the samples of the capture it came from: a view keeps the whole file mapped,
+    with every page the analysis touched still resident, until the view goes.  Over a
+    campaign of ``N`` captures that is ``N`` captures' worth of memory (``range`` over 6
+    captures of 100 MB peaked at 725 MB against 227 MB for one, each result holding a
+    20 ns excerpt that viewed its capture).  Anything else than an ndarray is returned
+    as it is.
+    """
+    if isinstance(array, np.ndarray) and mapping_of(array) is not None:
+        return np.array(array, copy=True, subok=False)
+    return array
+
+
 def release_pages(array: np.ndarray) -> None:
     """Give the whole pages under a view of a memory map back to the system.
 
@@ -286,17 +322,7 @@ def release_pages(array: np.ndarray) -> None:
     except ImportError:  # NumPy 1.26
         byte_bounds = np.byte_bounds  # noqa: NPY201
 
-    mm, owner = None, array
-    for _ in range(32):  # views of views (np.asarray drops the memmap subclass): walk .base
-        if isinstance(owner, mmap.mmap):
-            mm = owner
-            break
-        if getattr(owner, "_mmap", None) is not None:
-            mm = owner._mmap
-            break
-        owner = getattr(owner, "base", None)
-        if owner is None:
-            break
+    mm = mapping_of(array)
     if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
         return
     if array.size == 0:
