@@ -8,7 +8,9 @@ A *mutant* is a file changed the way damage and careless tools change files: bit
 overwritten bytes, truncation, a header field set to a hostile value (0, -1, 2**31-1,
 inf, NaN, 5e-324, ...), a text header value replaced (``Points: inf``, a 400-digit
 number), a JSON value replaced (``"["*100000``), or, for HDF5 files, an attribute or
-dataset rewritten through h5py (an empty attribute, a 4 GiB dataset with no storage).
+dataset rewritten through h5py (an empty attribute, a 4 GiB dataset with no storage) or
+an object of a global heap collection (where variable-length strings live) given a
+hostile index or size (index 0 and size 0 once made ``libhdf5`` loop for ever).
 
 :func:`run_cli` runs one ``randlidar`` command in this process and classifies how it
 ended: ``ok`` (exit 0), ``refused`` (a one-line ``randlidar: error:``), ``internal``
@@ -183,10 +185,46 @@ def _rewrite_one(fh, rng: random.Random) -> None:
         target.attrs[key] = _hostile_attribute(rng)
 
 
+def mutate_heap(data: bytes, rng: random.Random) -> bytes | None:
+    """One object header of one global heap collection of an HDF5 file, hostile.
+
+    A collection is ``GCOL``, version 1, 3 reserved bytes, its size (8 bytes), then
+    objects: index (2 bytes), reference count (2), reserved (4), size (8), data padded
+    to 8 bytes.  The index or the size (or both) of one object is replaced.  Returns
+    ``None`` when the file holds no collection.
+    """
+    starts, i = [], data.find(b"GCOL")
+    while i >= 0:
+        starts.append(i)
+        i = data.find(b"GCOL", i + 1)
+    if not starts:
+        return None
+    start = rng.choice(starts)
+    size = int.from_bytes(data[start + 8:start + 16], "little")
+    objects, p = [], 16
+    while p + 16 <= min(size, len(data) - start) and len(objects) < 1000:
+        objects.append(start + p)
+        length = int.from_bytes(data[start + p + 8:start + p + 16], "little")
+        if int.from_bytes(data[start + p:start + p + 2], "little") == 0 or length >= size:
+            break
+        p += 16 + -(-length // 8) * 8
+    buf = bytearray(data)
+    at = rng.choice(objects or [start + 16])
+    kind = rng.choice(("loop", "index", "size", "size"))
+    if kind in ("loop", "index"):
+        buf[at:at + 2] = (0 if kind == "loop" else rng.choice((1, 2, 255, 65535))).to_bytes(
+            2, "little")
+    if kind in ("loop", "size"):
+        value = 0 if kind == "loop" else rng.choice((1, 7, size, 2 * size, 2**31, 2**63))
+        buf[at + 8:at + 16] = value.to_bytes(8, "little")
+    return bytes(buf)
+
+
 def mutant(seed: Path, out: Path, rng: random.Random) -> str:
     """Write a mutant of ``seed`` to ``out`` (and of its sidecar, if any); return its kind.
 
-    HDF5 files get structural mutations (through h5py) half of the time; text files
+    HDF5 files get a global heap mutation (:func:`mutate_heap`) some of the time and
+    structural mutations (through h5py) half of the rest; text files
     (CSV, JSON) get text mutations; everything else byte mutations.
     """
     import shutil
@@ -203,6 +241,9 @@ def mutant(seed: Path, out: Path, rng: random.Random) -> str:
             return "sidecar"
         target_sidecar.write_bytes(meta)
     is_hdf5 = b"\x89HDF\r\n\x1a\n" in data[:4096]
+    if is_hdf5 and rng.random() < 0.15 and (heap := mutate_heap(data, rng)) is not None:
+        out.write_bytes(heap)
+        return "heap"
     if is_hdf5 and rng.random() < 0.5:
         shutil.copyfile(seed, out)
         if mutate_hdf5(out, rng):

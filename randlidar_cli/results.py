@@ -180,10 +180,12 @@ def is_results_file(path: str | Path) -> bool:
     """True when ``path`` is an HDF5 file written by this module."""
     import h5py
 
+    from randlidar_cli.io._hdf5 import attribute
+
     try:
         with h5py.File(path, "r") as fh:
-            return fh.attrs.get("randlidar_results") is not None
-    except (OSError, RuntimeError, ValueError):
+            return attribute(fh, "randlidar_results", None) is not None
+    except (OSError, RuntimeError, ValueError, TypeError):
         return False
 
 
@@ -280,9 +282,11 @@ def _check_existing(path: Path, results: list[Result], force: bool) -> None:
     """
     import h5py
 
+    from randlidar_cli.io._hdf5 import attribute
+
     try:
         with h5py.File(path, "r") as fh:
-            ours = fh.attrs.get("randlidar_results") is not None
+            ours = attribute(fh, "randlidar_results", None) is not None
             if not ours and not force:
                 raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
                                    "(use --force to add results beside its content)")
@@ -296,7 +300,7 @@ def _check_existing(path: Path, results: list[Result], force: bool) -> None:
                 if foreign:
                     raise ResultsError(f"{path.name}: holds /{kind}, which randlidar did not "
                                        "write; not changed (choose another file)")
-    except (OSError, RuntimeError, ValueError, KeyError) as exc:
+    except (OSError, RuntimeError, ValueError, KeyError, TypeError) as exc:
         raise ResultsError(f"{path.name}: exists and is not a readable HDF5 file; not "
                            f"replaced, even with --force ({_first_line(exc)})") from exc
 
@@ -308,17 +312,31 @@ def _first_line(exc: BaseException) -> str:
 def _next_sequence(fh) -> int:
     """The root's ``next_sequence`` when it is a sane integer, else one past the largest
     sequence stored (a damaged counter never makes two groups share a number)."""
-    value = np.asarray(fh.attrs.get("next_sequence", 0))
-    if value.size == 1 and value.dtype.kind in "iu" and 0 <= int(value.reshape(-1)[0]) < 2**62:
-        return int(value.reshape(-1)[0])
+    value = _whole_number(fh, "next_sequence", 0)
+    if value is not None and 0 <= value < 2**62:
+        return value
     largest = -1
     for item in fh.values():
         if hasattr(item, "values"):
             for child in item.values():
-                seq = np.asarray(child.attrs.get("sequence", -1))
-                if seq.size == 1 and seq.dtype.kind in "iu":
-                    largest = max(largest, int(seq.reshape(-1)[0]))
+                seq = _whole_number(child, "sequence", -1)
+                if seq is not None:
+                    largest = max(largest, seq)
     return largest + 1
+
+
+def _whole_number(obj, key: str, default: int) -> int | None:
+    """Attribute ``key`` as one whole number (``default`` when absent), or ``None`` when
+    it is anything else (read within bounds: :func:`randlidar_cli.io._hdf5.attribute`)."""
+    from randlidar_cli.io._hdf5 import Refused, attribute
+
+    try:
+        value = np.asarray(attribute(obj, key, default))
+    except (Refused, TypeError, OSError):
+        return None
+    if value.size == 1 and value.dtype.kind in "iu":
+        return int(value.reshape(-1)[0])
+    return None
 
 
 def _write_group(fh, result: Result, command_line: str, hashes: dict[Path, str]) -> str:
@@ -402,6 +420,8 @@ def load(path: str | Path) -> list[StoredResult]:
     """
     import h5py
 
+    from randlidar_cli.io._hdf5 import attribute
+
     path = Path(path)
     if not path.exists():
         raise ResultsError(f"{path}: no such file")
@@ -411,10 +431,11 @@ def load(path: str | Path) -> list[StoredResult]:
         raise ResultsError(f"{path.name}: not an HDF5 file or damaged "
                            f"({_first_line(exc)})") from exc
     # h5py raises OSError, RuntimeError, KeyError, ValueError or TypeError on damaged
-    # structures; each is damage of this file here
+    # structures; each is damage of this file here.  Every value is read within bounds
+    # (randlidar_cli.io._hdf5): a damaged file is refused, never read without end.
     try:
         with fh:
-            if fh.attrs.get("randlidar_results") is None:
+            if attribute(fh, "randlidar_results", None) is None:
                 raise ResultsError(f"{path.name}: not a randlidar results file")
             out = []
             for item in fh.values():
@@ -437,15 +458,25 @@ MAX_DATASET_BYTES = 1 << 30
 def _read_group(path: Path, group) -> StoredResult:
     import h5py
 
+    from randlidar_cli.io import _hdf5
+
     def fail(message: str) -> ResultsError:
         return ResultsError(f"{path.name}: damaged results group {group.name}: {message}")
 
     attrs = group.attrs
 
+    def bounded(obj, key: str, default=None):
+        try:
+            return _hdf5.attribute(obj, key, default)
+        except _hdf5.Refused as exc:
+            message = str(exc)
+            raise fail(message.removeprefix(f"{group.name}: ") if obj == group
+                       else message) from None
+
     def text(key: str) -> str:
         if key not in attrs:
             raise fail(f"missing attribute {key}")
-        value = attrs[key]
+        value = bounded(group, key)
         if isinstance(value, bytes | np.bytes_):
             value = bytes(value).decode("utf-8", "replace")
         if not isinstance(value, str):
@@ -465,26 +496,24 @@ def _read_group(path: Path, group) -> StoredResult:
     def array(dset) -> np.ndarray:
         if not isinstance(dset, h5py.Dataset):
             raise fail("a table column is not a dataset (or a broken link)")
-        if dset.dtype.kind not in "biufSU" or dset.shape is None:
-            raise fail(f"{dset.name} holds {dset.dtype} values")
-        declared = int(dset.size) * dset.dtype.itemsize
-        stored = int(dset.id.get_storage_size())
-        if declared > MAX_DATASET_BYTES or (declared and stored == 0) or \
-                declared > 1100 * stored:
-            raise fail(f"{dset.name} declares {declared} bytes but stores {stored}")
-        return dset[()]
+        if dset.shape is None:
+            raise fail(f"{dset.name} holds no values (null dataspace)")
+        try:
+            return _hdf5.dataset(dset, kinds="biufSU", max_bytes=MAX_DATASET_BYTES)
+        except _hdf5.Refused as exc:
+            raise fail(str(exc).removeprefix(f"{group.name}/")) from None
 
-    def number(a, key: str) -> float | None:
-        if key not in a:
+    def number(obj, key: str) -> float | None:
+        if key not in obj.attrs:
             return None
-        value = np.asarray(a[key])
+        value = np.asarray(bounded(obj, key))
         if value.size != 1 or value.dtype.kind not in "iuf" or \
                 not np.isfinite(value.reshape(-1)[0]):
             raise fail(f"attribute {key} is not a finite number")
         return float(value.reshape(-1)[0])
 
-    def label(a, key: str) -> str:
-        value = a.get(key, "")
+    def label(obj, key: str) -> str:
+        value = bounded(obj, key, "")
         if isinstance(value, bytes | np.bytes_):
             value = bytes(value).decode("utf-8", "replace")
         return value if isinstance(value, str) else ""
@@ -502,11 +531,10 @@ def _read_group(path: Path, group) -> StoredResult:
             continue
         if not isinstance(item, h5py.Dataset):
             raise fail(f"{key} is not a dataset (or a broken link)")
-        a = item.attrs
-        start, step = number(a, "axis_start"), number(a, "axis_step")
-        curves[key] = Curve(array(item), label(a, "unit"), label(a, "axis_name"),
-                            label(a, "axis_unit"), start, step)
-    sequence = np.asarray(attrs.get("sequence", None))
+        start, step = number(item, "axis_start"), number(item, "axis_step")
+        curves[key] = Curve(array(item), label(item, "unit"), label(item, "axis_name"),
+                            label(item, "axis_unit"), start, step)
+    sequence = np.asarray(bounded(group, "sequence", None))
     if sequence.size != 1 or sequence.dtype.kind not in "iu":
         raise fail("attribute sequence is not a whole number")
     inputs = parsed("inputs_json", list)

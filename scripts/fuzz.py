@@ -6,9 +6,11 @@ Usage::
 
 Each case is a mutant (:func:`randlidar_cli.fuzzing.mutant`) of one seed file: every file
 in ``../shared/real_captures/`` and ``sample_data/``, plus files our writers make (a
-``.npy`` with its sidecar, an ``.h5``, a CSV, a results file).  A worker process runs
-``randlidar info --check --json`` on it (and ``spectrum --json`` on every third capture,
-``results --json`` on results files) in-process, under an address-space limit
+``.npy`` with its sidecar, an ``.h5``, a CSV, and results files: one made in the library,
+and those of ``range`` and ``spectrum`` on the sample capture).  A worker process runs
+``randlidar info --check --json`` on it (and ``spectrum --json`` on every third capture;
+``results --json``, ``results`` and ``report`` on results files) in-process, under an
+address-space limit
 (``RLIMIT_AS``), and reports how each case ended.  The supervisor kills a worker whose
 case uses more than the timeout in CPU seconds (or ten minutes of wall time: CPU time,
 so that a busy shared machine does not turn slow cases into hangs) and restarts it; a
@@ -77,6 +79,15 @@ def seeds(workdir: Path) -> list[Path]:
                             tables={"windows": {"delay_s": np.arange(4.0)}},
                             parameters={"rbw_hz": 1e6})
     results.append(made / "made_results.h5", [result, result], argv=["randlidar", "fuzz"])
+    sample = ROOT / "sample_data" / "single" / "single.bin"
+    if sample.exists():  # results files as the commands write them, figures and all
+        from randlidar_cli.fuzzing import run_cli
+
+        for name, argv in (("range_results.h5", ["range", "--window", "200ns"]),
+                           ("spectrum_results.h5", ["spectrum", "--rbw", "10MHz"])):
+            outcome, message = run_cli([*argv, str(sample), "-o", str(made / name)])
+            if outcome != "ok":
+                print(f"no seed {name}: {message}", flush=True)
     return found + sorted(p for p in made.iterdir() if not p.name.endswith(".json"))
 
 
@@ -116,7 +127,9 @@ OUTCOME_RANK = {"ok": 0, "refused": 1, "internal": 2, "blowup": 3, "hang": 4}
 def commands(case: dict, path: Path) -> list[list[str]]:
     """The commands run on one mutant."""
     if case["seed"].endswith("_results.h5"):
-        return [["results", "--json", str(path)], ["results", str(path)]]
+        report = path.with_name("report.html")  # in the worker's scratch directory
+        return [["results", "--json", str(path)], ["results", str(path)],
+                ["report", str(path), "-o", str(report)]]
     argv = [["info", "--check", "--json", str(path)]]
     if case["id"] % 3 == 0:
         argv.append(["spectrum", "--json", str(path)])

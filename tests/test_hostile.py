@@ -340,7 +340,7 @@ def _results(tmp_path: Path) -> Path:
     (lambda g: g["psd"].attrs.__setitem__("axis_step", np.float64(np.nan)),
      "axis_step is not a finite number"),
     (lambda g: (g.__delitem__("psd"), g.create_dataset("psd", shape=(2**40,), dtype="f8")),
-     "psd declares 8796093022208 bytes but stores 0"),
+     "psd declares 8796093022208 bytes but the file stores 0"),
     (lambda g: g.__setitem__("tables", np.arange(3)), "tables is not a group"),
 ])
 def test_damaged_results_file_is_one_line(tmp_path: Path, damage, match: str) -> None:

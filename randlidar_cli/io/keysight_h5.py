@@ -6,6 +6,7 @@ the dataset ``<label>Data`` (or ``<label> Seg<k>Data`` per segment).  Integer da
 codes (``volts = raw * YInc + YOrg``, kept raw and scaled lazily by :class:`Waveform`);
 float32 datasets are volts already.  A MATLAB v7.3 file (HDF5 behind a 512-byte text
 preamble) holds a struct such as ``/Channel_1`` with the same fields as datasets.
+Every attribute and dataset is read within bounds (:mod:`randlidar_cli.io._hdf5`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import h5py
 import numpy as np
 
 from randlidar_cli.errors import FormatError
+from randlidar_cli.io import _hdf5
 from randlidar_cli.io._binary import (
     check_span,
     fits_int32,
@@ -111,7 +113,7 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
     tracked = fh["Waveforms"].id.get_create_plist().get_link_creation_order() != 0
     ordered = groups if tracked else sorted(groups, key=lambda item: _natural(item[0]))
     for name, group in ordered:
-        attrs, where = group.attrs, (path, name)
+        where = (path, name)
         datasets = {k: d for k, d in group.items() if isinstance(d, h5py.Dataset)}
         segs = sorted((int(m["k"]), d) for k, d in datasets.items()
                       if (m := _SEGMENT.match(k)))
@@ -124,8 +126,8 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
             dsets = [d for _, d in segs]
             for key, attr in (("time_tags", "SegmentedTimeTag"), ("segment_t0", "SegmentedXOrg")):
                 if all(attr in d.attrs for d in dsets):
-                    fields[key] = np.array([header_time(path, d.attrs[attr], f"{name}: {attr}")
-                                            for d in dsets])
+                    fields[key] = np.array([header_time(path, _attr(d, attr, where=where),
+                                                        f"{name}: {attr}") for d in dsets])
         else:
             dset = datasets.get(f"{name}Data")
             if dset is None:
@@ -136,8 +138,8 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
             raw = _mapped(dset) or _whole(path, name, dset)
             if isinstance(raw, np.ndarray) and raw.ndim != 1:
                 raise FormatError(path, f"{name}: dataset is {raw.ndim}-D, expected 1-D")
-        def value(key: str, default=None, where=where, attrs=attrs):
-            return _attr(attrs, key, default, where=where)
+        def value(key: str, default=None, where=where, group=group):
+            return _attr(group, key, default, where=where)
 
         code = header_int(path, value("WaveformType", 1), f"{name}: WaveformType",
                           low=-2**31, high=2**31 - 1)
@@ -148,7 +150,7 @@ def _read_keysight(path: Path, fh: h5py.File) -> list[dict]:
                                  low=0.0)
         fields.update(
             raw=raw, label=name, waveform_type=wtype,
-            instrument=replace(_record_instrument(path, name, attrs, instrument),
+            instrument=replace(_record_instrument(path, name, group, instrument),
                                bandwidth_hz=bandwidth or None),
             count=header_int(path, value("Count", 0), f"{name}: Count",
                              low=-2**31, high=2**63 - 1),
@@ -170,7 +172,7 @@ def _frame(fh: h5py.File) -> Instrument:
         return Instrument()
     if frame.shape != () or frame.dtype.itemsize > 4096:
         return Instrument()
-    value = frame[()]
+    value = _hdf5.dataset(frame, kinds="V", max_points=1)[()]  # one record (numpy.void)
     return _instrument({n: _text(value[n]) for n in frame.dtype.names})
 
 
@@ -180,11 +182,12 @@ _RECORD_INSTRUMENT = {"model": "InstrumentModel", "serial": "InstrumentSerial",
                       "date": "InstrumentDate", "time": "InstrumentTime"}
 
 
-def _record_instrument(path: Path, name: str, attrs, frame: Instrument) -> Instrument:
+def _record_instrument(path: Path, name: str, group, frame: Instrument) -> Instrument:
     """The record's own instrument attributes where present, else the file's frame."""
-    if not all(key in attrs for key in _RECORD_INSTRUMENT.values()):
+    if not all(key in group.attrs for key in _RECORD_INSTRUMENT.values()):
         return frame
-    return replace(frame, **{field: header_text(path, attrs[key], f"{name}: {key}")
+    return replace(frame, **{field: header_text(path, _attr(group, key, where=(path, name)),
+                                                f"{name}: {key}")
                              for field, key in _RECORD_INSTRUMENT.items()})
 
 
@@ -205,43 +208,34 @@ def _mapped(dset: h5py.Dataset) -> tuple | None:
     offset = dset.id.get_offset()
     if offset is None or dset.dtype.kind not in "iuf" or dset.ndim != 1:
         return None
+    # within the file; no limit but the file's own size (the samples are mapped, not read)
+    _hdf5.check_dataset(dset, kinds="iuf", max_bytes=Path(dset.file.filename).stat().st_size,
+                        what="samples")
     return offset, dset.dtype, dset.shape
 
 
 def _whole(path: Path, name: str, dset: h5py.Dataset) -> np.ndarray:
+    """The whole dataset, read only when the file stores what it declares.
+
+    HDF5 lets a 17 KB file declare a 4 GiB dataset with no storage allocated (reading it
+    returns fill values); such a dataset is refused before anything is allocated
+    (:func:`randlidar_cli.io._hdf5.dataset`).
+    """
     what = f"{name}: dataset {dset.name.rsplit('/', 1)[-1]!r}"
     if dset.size == 0 or dset.shape is None:
         raise FormatError(path, f"{what} is empty")
-    _check_storage(path, what, dset)
-    return np.asarray(dset[()])
-
-
-#: Largest expansion a filtered (compressed) dataset may claim: DEFLATE's limit is about
-#: 1032:1, so a dataset declaring more than this times its stored bytes is damage.
-MAX_EXPANSION = 1100
-
-
-def _check_storage(path: Path, what: str, dset: h5py.Dataset) -> None:
-    """Refuse a dataset that declares more bytes than the file stores for it.
-
-    HDF5 lets a 17 KB file declare a 4 GiB dataset with no storage allocated (reading it
-    returns fill values); such a dataset is refused before anything is allocated.
-    """
     if dset.dtype.kind not in "iuf":
         raise FormatError(path, f"{what}: unsupported sample type {dset.dtype}")
-    declared = int(dset.size) * dset.dtype.itemsize
-    stored = int(dset.id.get_storage_size())
-    filtered = bool(dset.compression) or bool(dset.id.get_create_plist().get_nfilters())
-    limit = stored * (MAX_EXPANSION if filtered else 1)
-    if declared > limit or stored > Path(path).stat().st_size:
-        raise FormatError(path, f"{what} declares {declared} bytes of samples but the file "
-                                f"stores {stored} bytes for it")
+    try:
+        return _hdf5.dataset(dset, kinds="iuf", what="samples")
+    except _hdf5.Refused as exc:
+        raise FormatError(path, str(exc)) from None
 
 
 # ------------------------------------------------------------------------- MATLAB v7.3
 def _matlab_structs(fh: h5py.File) -> list[str]:
     return [k for k, g in fh.items() if isinstance(g, h5py.Group)
-            and _text(g.attrs.get("MATLAB_class", b"")) == "struct"
+            and _text(_hdf5.attribute(g, "MATLAB_class", b"")) == "struct"
             and isinstance(g.get("Data"), h5py.Dataset) and "XInc" in g]
 
 
@@ -262,7 +256,8 @@ def _read_matlab(path: Path, fh: h5py.File) -> list[dict]:
             item = group[field]
             if not isinstance(item, h5py.Dataset) or item.size != 1:
                 raise FormatError(path, f"{label}: field {field} is not one number")
-            return header_float(path, np.asarray(item[()]), f"{label}: {field}")
+            return header_float(path, _hdf5.dataset(item, kinds="biufSU", max_points=1),
+                                f"{label}: {field}")
 
         raw = _whole(path, label, group["Data"])
         if raw.ndim == 2 and 1 in raw.shape:
@@ -286,9 +281,9 @@ def _mat_text(path: Path, dset, what: str) -> str:
     """A MATLAB char array (UTF-16 code units stored as integers) as text."""
     if not isinstance(dset, h5py.Dataset) or dset.size > 4096:
         raise FormatError(path, f"{what} is not a short MATLAB text")
-    codes = np.asarray(dset[()]).reshape(-1)
-    if codes.dtype.kind not in "iu":
+    if dset.dtype.kind not in "iu":
         return ""
+    codes = _hdf5.dataset(dset, kinds="iu", max_points=4096).reshape(-1)
     if codes.size and (codes.min() < 0 or codes.max() > 0xFFFF):
         raise FormatError(path, f"{what} holds character codes outside 0..65535")
     text = codes.astype("<u2").tobytes().decode("utf-16-le", errors="replace")
@@ -301,11 +296,16 @@ def _timebase(path: Path, name: str, values: dict) -> dict:
             "t0": header_time(path, values["XOrg"], f"{name}: time origin XOrg")}
 
 
-def _attr(attrs, key: str, default=None, *, where: tuple[Path, str]):
-    """Scalar attribute ``key``; ``default`` when absent (FormatError when no default)."""
+def _attr(obj, key: str, default=None, *, where: tuple[Path, str]):
+    """Scalar attribute ``key`` of ``obj``; ``default`` when absent (FormatError when no
+    default).  Read within bounds: an attribute declaring more than 64 values is refused
+    unread (:func:`randlidar_cli.io._hdf5.attribute`)."""
     path, name = where
-    if key in attrs:
-        value = np.asarray(attrs[key])
+    if key in obj.attrs:
+        try:
+            value = np.asarray(_hdf5.attribute(obj, key, max_points=64))
+        except _hdf5.Refused as exc:
+            raise FormatError(path, f"{name}: {str(exc).split(': ', 1)[-1]}") from None
         if value.size != 1:
             raise FormatError(path, f"{name}: attribute {key} holds {value.size} values, "
                                     "expected one")

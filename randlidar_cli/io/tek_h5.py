@@ -4,7 +4,8 @@ Layout (as the public DPO 5000 readers use it): a 1-D dataset ``/Data`` of sampl
 volts and two scalar datasets, ``/Spacing`` (the sample interval, s) and ``/StartTime``
 (the time of the first sample, s).  Recognised by those three names, so it is probed
 before the Keysight HDF5 schema.  A contiguous uncompressed ``/Data`` is memory-mapped.
-Integer data (which would need a scale the export does not state) is refused.  Read only.
+Integer data (which would need a scale the export does not state) is refused.  Read only;
+every dataset is read within bounds (:mod:`randlidar_cli.io._hdf5`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from randlidar_cli.errors import FormatError
+from randlidar_cli.io import _hdf5
 from randlidar_cli.io._binary import check_span, header_dt, header_time, read_head
 from randlidar_cli.waveform import Capture, Waveform
 
@@ -60,19 +62,30 @@ def read(path: Path, **options) -> Capture:
             if data.dtype.kind != "f":
                 raise FormatError(path, f"/Data holds {data.dtype} values; only volts "
                                         "(floating point) can be read without a scale")
-            dt = header_dt(path, np.asarray(fh["Spacing"][()]), "/Spacing")
-            t0 = header_time(path, np.asarray(fh["StartTime"][()]), "/StartTime")
+            dt = header_dt(path, _number(fh["Spacing"]), "/Spacing")
+            t0 = header_time(path, _number(fh["StartTime"]), "/StartTime")
+            # mapped (contiguous) or read: either way only what the file stores
             where = None
             if data.chunks is None and not data.compression:
                 offset = data.id.get_offset()
                 if offset is not None:
+                    _hdf5.check_dataset(data, kinds="f", max_bytes=path.stat().st_size,
+                                        what="samples")
                     where = (offset, data.dtype, data.shape)
-            raw = None if where else np.asarray(data[()])
-    except OSError as exc:
-        raise FormatError(path, f"damaged HDF5 file ({str(exc).splitlines()[0]})") from exc
+            raw = None if where else _hdf5.dataset(data, kinds="f", what="samples")
+    except _hdf5.Refused as exc:
+        raise FormatError(path, str(exc)) from None
+    except (OSError, ValueError, TypeError, KeyError, RuntimeError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise FormatError(path, f"damaged HDF5 file ({first})") from exc
     if where is not None:
         offset, dtype, shape = where
         check_span(path, path.stat().st_size, offset, shape[0] * dtype.itemsize, "/Data")
         raw = np.memmap(path, dtype=dtype, mode="r", offset=offset, shape=shape)
     return Capture(path=path, format=NAME, waveforms=(Waveform(
         raw=raw, dt=dt, t0=t0, label="Waveform 1"),))
+
+
+def _number(dset) -> np.ndarray:
+    """A one-value dataset (``/Spacing``, ``/StartTime``), read within bounds."""
+    return _hdf5.dataset(dset, kinds="biufSU", max_points=1)
