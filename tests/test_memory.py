@@ -143,3 +143,59 @@ def test_a_result_and_its_excerpt_never_view_the_capture(tmp_path):
     assert mapping_of(result.curves["a"]) is None
     assert mapping_of(result.tables["t"]["v_V"]) is None
     assert np.array_equal(result.tables["t"]["v_V"], [5, 6, 7, 8])
+
+
+def _mapped(paths) -> int:
+    """How many mappings of these files the process holds (``/proc/self/maps``)."""
+    names = {str(p) for p in paths}
+    return sum(1 for line in Path("/proc/self/maps").read_text().splitlines()
+               if line.rsplit(" ", 1)[-1] in names)
+
+
+COMMANDS = {
+    "range": ["--window", "200ns"], "spectrum": ["--rbw", "10MHz"], "autocorr": [],
+    "crosstalk": [], "image": ["--layout", "{layout}", "--window", "200ns"],
+    "info": ["--check"], "sweep": ["--noise", "{noise}", "--window", "200ns"],
+    "spatial": ["--fixed", "R1", "--scanned", "S1"],
+}
+
+
+_SWEEP_REOPENS = pytest.mark.xfail(
+    strict=True, reason="cli/sweep.py opens every capture again after the campaign, all at "
+    "once, for the sweep record's sources and instruments (headers only: no sample page is "
+    "touched, resident memory stays flat; the mappings do not)")
+
+
+@pytest.mark.parametrize("command", [pytest.param(c, marks=_SWEEP_REOPENS) if c == "sweep"
+                                     else c for c in sorted(COMMANDS)])
+def test_every_multi_input_command_unmaps_a_capture_when_its_task_ends(
+        tmp_path, monkeypatch, command):
+    """When a capture is opened, no earlier input is still mapped (serial run)."""
+    from click.testing import CliRunner
+
+    from randlidar_cli.cli import cli
+
+    sample = Path(__file__).parents[1] / "sample_data" / "single" / "single.bin"
+    inputs = []
+    for i in range(6):  # hard links: six files of the sample capture (S1, R1)
+        os.link(sample, tmp_path / f"c{i}.bin")
+        inputs.append((tmp_path / f"c{i}.bin").resolve())
+    os.link(sample, tmp_path / "noise.bin")
+    (tmp_path / "layout.csv").write_text("channel,x_m,y_m\n1,0,0\n")
+    (tmp_path / "scan.csv").write_text("file,x_m,y_m,fixed_x_m,fixed_y_m\n" + "".join(
+        f"c{i % 6}.bin,{(i % 3) * 1e-3},{(i // 3) * 1e-3},0,0\n" for i in range(9)))
+    still_mapped = []
+    read = io.read
+
+    def watched(path, **options):
+        still_mapped.append(_mapped(p for p in inputs if p != Path(path).resolve()))
+        return read(path, **options)
+
+    monkeypatch.setattr(io, "read", watched)
+    files = [str(tmp_path / "scan.csv")] if command == "spatial" else [str(p) for p in inputs]
+    extra = [a.format(layout=tmp_path / "layout.csv", noise=tmp_path / "noise.bin")
+             for a in COMMANDS[command]]
+    out = CliRunner().invoke(cli, [command, *files, *extra, "--json"])
+    assert out.exit_code == 0, out.output
+    assert len(still_mapped) >= 6
+    assert max(still_mapped) == 0, still_mapped
