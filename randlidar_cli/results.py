@@ -532,7 +532,11 @@ def _read_group(path: Path, group) -> StoredResult:
         if not isinstance(item, h5py.Dataset):
             raise fail(f"{key} is not a dataset (or a broken link)")
         start, step = number(item, "axis_start"), number(item, "axis_step")
-        curves[key] = Curve(array(item), label(item, "unit"), label(item, "axis_name"),
+        values = array(item)
+        if np.ndim(values) == 0 or np.size(values) == 0:  # every curve we write has values
+            raise fail(f"curve {key} holds no values along an axis (shape "
+                       f"{np.shape(values)})")
+        curves[key] = Curve(values, label(item, "unit"), label(item, "axis_name"),
                             label(item, "axis_unit"), start, step)
     sequence = np.asarray(bounded(group, "sequence", None))
     if sequence.size != 1 or sequence.dtype.kind not in "iu":

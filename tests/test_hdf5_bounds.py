@@ -161,3 +161,22 @@ def test_datasets_are_read_only_within_what_the_file_stores(tmp_path):
         with pytest.raises(_hdf5.Refused, match=r"/text holds \|S2 values"):
             _hdf5.dataset(fh["text"])
         assert list(_hdf5.dataset(fh["text"], kinds="S")) == [b"ab", b"cd"]
+
+
+@pytest.mark.parametrize("shape", [(0,), (), (3, 0)])
+def test_a_curve_without_values_is_refused_not_drawn(tmp_path, shape):
+    """Found by make fuzz (a range results file whose trace excerpt became an empty
+    dataset): ``report`` failed with an internal error drawing it."""
+    path = tmp_path / "r.h5"
+    result = results.Result("range", {"distance_m": 0.3},
+                            {"trace_signal": results.Curve(np.ones(16, np.float32), "V",
+                                                           "time", "s", 0.0, 1e-9)})
+    results.append(path, result, argv=["randlidar", "range"])
+    with h5py.File(path, "r+") as fh:
+        group = next(iter(fh["range"].values()))
+        del group["trace_signal"]
+        group.create_dataset("trace_signal", data=np.zeros(shape, np.float32))
+    with pytest.raises(results.ResultsError, match="curve trace_signal holds no values"):
+        results.load(path)
+    line = _one_line_refusal(_run("report", path, "-o", tmp_path / "r.html"), "r.h5")
+    assert f"curve trace_signal holds no values along an axis (shape {shape})" in line
