@@ -536,6 +536,10 @@ def _read_group(path: Path, group) -> StoredResult:
         if np.ndim(values) == 0 or np.size(values) == 0:  # every curve we write has values
             raise fail(f"curve {key} holds no values along an axis (shape "
                        f"{np.shape(values)})")
+        if start is not None and step is not None and \
+                not np.isfinite(start + step * (np.shape(values)[-1] - 1)):
+            raise fail(f"the axis of curve {key} does not stay finite (start {start}, step "
+                       f"{step}, {np.shape(values)[-1]} values)")
         curves[key] = Curve(values, label(item, "unit"), label(item, "axis_name"),
                             label(item, "axis_unit"), start, step)
     sequence = np.asarray(bounded(group, "sequence", None))

@@ -180,3 +180,18 @@ def test_a_curve_without_values_is_refused_not_drawn(tmp_path, shape):
         results.load(path)
     line = _one_line_refusal(_run("report", path, "-o", tmp_path / "r.html"), "r.h5")
     assert f"curve trace_signal holds no values along an axis (shape {shape})" in line
+
+
+def test_a_curve_whose_axis_overflows_is_refused_not_drawn(tmp_path):
+    """Found by make fuzz (a spectrum result's axis_step set to 1e308): the axis runs to
+    inf after two values and report failed setting the figure's limits."""
+    path = tmp_path / "r.h5"
+    result = results.Result("spectrum", {"fsr_hz": 3.75e8},
+                            {"psd": results.Curve(np.ones(64), "V^2/Hz", "frequency", "Hz",
+                                                  0.0, 1e6)})
+    results.append(path, result, argv=["randlidar", "spectrum"])
+    with h5py.File(path, "r+") as fh:
+        next(iter(fh["spectrum"].values()))["psd"].attrs["axis_step"] = np.float64(1e308)
+    line = _one_line_refusal(_run("report", path, "-o", tmp_path / "r.html"), "r.h5")
+    assert line.endswith("the axis of curve psd does not stay finite (start 0.0, step "
+                         "1e+308, 64 values)")
