@@ -223,8 +223,12 @@ def _as_curve(curve):
 def title(result) -> str:
     """A short title naming the analysed channel(s) of a result."""
     s = getattr(result, "summary", {}) or {}
-    if s.get("signal") or s.get("reference"):
-        return f"{s.get('signal', '?')} vs {s.get('reference', '?')}"
+    if s.get("signal") or s.get("reference"):   # PATH:LABEL as given: the file's name
+        def short(name: str) -> str:
+            path, _, label = name.rpartition(":")
+            return f"{path.rsplit('/', 1)[-1]}:{label}" if path else label
+
+        return f"{short(str(s.get('signal', '?')))} vs {short(str(s.get('reference', '?')))}"
     parts = [str(s[k]) for k in ("channel", "manifest") if s.get(k)]
     if s.get("path"):
         parts.insert(0, str(s["path"]).rsplit("/", 1)[-1])

@@ -129,8 +129,8 @@ def crosstalk_matrix_figure(result):
     m = array(s.get("max_correlation"))
     if m.ndim != 2 or m.size == 0:
         return None
-    signals = [str(x) for x in s.get("signals") or []]
-    refs = [str(x) for x in s.get("references") or []]
+    signals, refs = (_tick_names([str(x) for x in s.get(key) or []])
+                     for key in ("signals", "references"))
     fig, (ax,) = new_figure(width=5.6, height=4.6)
     image = ax.imshow(m, cmap="viridis", vmin=0, vmax=max(1.0, float(np.nanmax(m))),
                       origin="upper", interpolation="nearest")
@@ -212,3 +212,14 @@ def sweep_figure(result):
     legend_below(fig)
     axes[2].set_ylim(-0.05, 1.05)
     return fig
+
+
+def _tick_names(names: list[str]) -> list[str]:
+    """Records named ``PATH:LABEL`` as a tick says them: the label alone when all come
+    from one file, else the file's name and the label (a path would squeeze the axes)."""
+    from pathlib import Path
+
+    parts = [n.rsplit(":", 1) if ":" in n else ["", n] for n in names]
+    if len({p[0] for p in parts}) <= 1:
+        return [p[1] for p in parts]
+    return [f"{Path(p[0]).name}:{p[1]}" if p[0] else p[1] for p in parts]
