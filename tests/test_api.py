@@ -149,7 +149,7 @@ def test_sweep_summary_is_the_json_line(run_cli):
     (line,) = json_lines(run_cli("sweep", SINGLE, "--snr-db", "-10,0,10", "--windows", "5",
                                  "--json"))
     cap = rl.read(SINGLE)
-    res = rl.sweep([(cap["S1"], cap["R1"])], snr_db=[-10, 0, 10], windows=5)
+    res = rl.sweep([(cap["S1"], cap["R1"])], snr=[-10, 0, 10], windows=5)
     assert same(res.summary()) == line
     assert line["snr_db"] == [-10, 0, 10] and line["detection_probability"][-1] == 1.0
 

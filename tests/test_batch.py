@@ -184,7 +184,7 @@ def test_sweep_of_captures_and_of_added_noise(captures, cluster):
     assert swept.inputs == 3
     one = captures / "single" / "single_D30cm.bin"
     swept = same_as_command(["sweep", one, "--snr-db", "-5,5", "--windows", "2"],
-                            lambda **run: rl.batch.sweep(one, snr_db=[-5, 5], windows=2,
+                            lambda **run: rl.batch.sweep(one, snr=[-5, 5], windows=2,
                                                          **run), cluster, expected=1)
     assert swept.summaries()[0]["snr_db"] == [-5.0, 5.0]
 
@@ -308,7 +308,7 @@ DELIVERY = {"json", "tsv", "no_color", "output", "force", "plot", "dpi", "log_fr
 @pytest.mark.parametrize("name", TAKES_CAPTURES)
 def test_each_option_of_the_command_is_a_keyword_of_its_call(name):
     """``--pair S:R`` is ``pairs=``, ``--channel L`` ``channels=`` (repeatable: plural);
-    every other option its own name in snake case (``--snr-db`` ``snr_db``, ``--at``
+    every other option its own name in snake case (``--snr`` ``snr``, ``--at``
     ``at``); the command's arguments are the first parameter."""
     import inspect
 
@@ -321,7 +321,7 @@ def test_each_option_of_the_command_is_a_keyword_of_its_call(name):
         if param.param_type_name == "argument":
             assert list(call.parameters)[0] in ("inputs", "captures", "manifests")
             continue
-        option = max(param.opts, key=len).lstrip("-").replace("-", "_")
+        option = next(o for o in param.opts if o.startswith("--")).lstrip("-").replace("-", "_")
         if option in DELIVERY or (name, option) in DROPPED:
             assert option not in keywords, (name, option)
             continue

@@ -28,6 +28,7 @@ def test_as_options_spells_parameters_as_the_commands_options():
     text = "t_max=10 ns must exceed t_min=40 ns; use resample=True (not my_t_max=3)"
     assert as_options(text, command) == ("--t-max 10 ns must exceed --t-min 40 ns; use "
                                          "--resample (not my_t_max=3)")
+    assert as_options("give t_max= and t_min=", command) == "give --t-max and --t-min"
     assert as_options("no parameter here", command) == "no parameter here"
 
 
@@ -145,3 +146,22 @@ def test_simulate_takes_one_distance_as_a_scalar(tmp_path):
                        duration=100e-9)
     assert one.truth["channels"][0]["distance_m"] == 0.25
     assert json.dumps(one.truth["channels"]) == json.dumps(many.truth["channels"])
+
+
+def test_library_errors_of_the_campaign_calls_name_parameters(capsys):
+    """The same refusal in a notebook names keywords, on the shell the options."""
+    import randlidar_cli as rl
+    from randlidar_cli.cli import main
+    from randlidar_cli.errors import DataError, OptionError
+
+    with pytest.raises(DataError, match=r"^give both signal= and reference= \(or pairs=S:R\)$"):
+        rl.batch.range("sample_data/single/single.bin", signal="S1")
+    with pytest.raises(OptionError, match=r"^snr_definition=mean: .*: give noise=FILE$"):
+        rl.batch.sweep("sample_data/single/single.bin", snr=[0.0], snr_definition="mean")
+    with pytest.raises(SystemExit):
+        main(["range", "sample_data/single/single.bin", "--signal", "S1"])
+    assert capsys.readouterr().err == ("randlidar: error: give both --signal and --reference "
+                                       "(or --pair S:R)\n")
+    with pytest.raises(SystemExit):
+        main(["range", "sample_data/single/single.bin", "--at", "1m"])
+    assert capsys.readouterr().err == "randlidar: error: --at needs --calibrate FILE\n"

@@ -17,7 +17,7 @@ from randlidar_cli.waveform import Capture, Waveform
 
 
 def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
-          snr_db: Sequence[float] | None = None, noise: Capture | Waveform | None = None,
+          snr: Sequence[float] | None = None, noise: Capture | Waveform | None = None,
           noise_channel: str | None = None, noise_shape: str = "shaped",
           snr_definition: str = "fluctuation",
           windows: int | None = None, window: float = 200e-9,
@@ -28,7 +28,7 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
           calibration=None, measured: Sequence[tuple] | None = None) -> AnalysisResult:
     """Ranging statistics against SNR, one row per SNR.
 
-    What ``randlidar sweep`` computes.  Either one clean pair and ``snr_db`` (noise added
+    What ``randlidar sweep`` computes.  Either one clean pair and ``snr`` (noise added
     at each SNR, ``windows`` windows each), or pairs captured at several attenuations whose
     SNR is measured against a noise-only capture (``noise``), or else read from the
     ``truth.json`` beside each signal's file.  Pairs are aligned and gated as by
@@ -37,7 +37,7 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
     Parameters
     ----------
     pairs : sequence of (signal, reference) Waveforms
-    snr_db : sequence of float, dB, optional
+    snr : sequence of float, dB, optional
         SNRs of the added noise (one clean pair).
     noise : Capture or Waveform, optional
         Noise-only capture (beam blocked); a Capture gives the record labelled
@@ -65,7 +65,7 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
         As for :func:`~randlidar_cli.api.ranging.range_pair` (``calibration`` sets the
         zero offset instead of ``offset``).
 
-    measured : sequence of (snr_db, ranging result), optional
+    measured : sequence of (snr, ranging result), optional
         :func:`sweep_point` of each pair, computed elsewhere (a campaign's workers).
 
     Returns
@@ -82,19 +82,20 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
     if snr_definition != "fluctuation" and noise is None:
         from randlidar_cli.errors import OptionError
 
-        raise OptionError(f"--snr-definition {snr_definition} counts the SNR measured "
-                          "against a noise-only capture: give --noise FILE")
+        raise OptionError(f"snr_definition={snr_definition} counts the SNR measured "
+                          "against a noise-only capture: give noise=FILE")
     options = point_options(min_distance=min_distance, max_distance=max_distance,
                             tolerance=tolerance, group_index=group_index, method=method,
                             threshold=threshold, lowpass=lowpass, offset=offset,
                             calibration=calibration)
     extra = []
-    if snr_db is not None:
+    if snr is not None:
         if len(pairs) != 1:
-            raise DataError(f"added noise (--snr-db) needs one clean pair, got {len(pairs)}")
+            raise DataError(f"snr={list(snr)} adds noise to one clean pair, got "
+                            f"{len(pairs)} pairs")
         (s, r), = pairs
         with pair_errors(s, r):
-            result = sweep_added_noise(s.samples, r.samples, s.dt, list(snr_db),
+            result = sweep_added_noise(s.samples, r.samples, s.dt, list(snr),
                                        dt_reference=r.dt, t0_signal=s.t0, t0_reference=r.t0,
                                        resample=resample, windows=windows, window_s=window,
                                        noise=noise_shape, seed=seed, truth_m=truth,
@@ -114,14 +115,14 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
     record = Result("sweep", result.summary(), {}, {"sweep": result.table()},
                     {**options, "windows": windows, "window_s": window, "seed": seed,
                      "noise_shape": noise_shape, "snr_definition": snr_definition,
-                     "snr_db": None if snr_db is None else list(snr_db), "truth_m": truth,
+                     "snr_db": None if snr is None else list(snr), "truth_m": truth,
                      "resample": resample, "noise_channel": noise_channel},
                     sources(*waves, extra=extra + ([str(calibration.source)] if
                                                    calibration is not None and
                                                    calibration.source else [])),
                     instruments(*waves))
     return AnalysisResult(record, result, call_text(
-        "sweep", pairs, snr_db=None if snr_db is None else list(snr_db),
+        "sweep", pairs, snr=None if snr is None else list(snr),
         noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))
 
 
@@ -162,7 +163,7 @@ def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = 
     if noise is None:
         if s.source is None:
             raise DataError(f"{s.label}: made in memory, so no truth.json gives its "
-                            "SNR: give snr_db or noise")
+                            "SNR: give snr or noise")
         info = truth_for(local_path(s.source), s.label)  # on a worker too
     else:
         info = {}

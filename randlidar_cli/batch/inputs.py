@@ -70,7 +70,7 @@ def load_capture(path: str | Path, **options):
     where = local_path(path)  # on a worker: relative to the client's directory
     module = io.probe(where)
     if options.get("dt") is not None and module.NAME != "npy":
-        raise FormatError(path, f"--dt applies only to .npy files; this {module.NAME} file "
+        raise FormatError(path, f"dt= applies only to .npy files; this {module.NAME} file "
                                 "states its own sample interval")
     capture = io.read(where, **options)
     if where == Path(path):

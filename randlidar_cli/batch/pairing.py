@@ -31,10 +31,10 @@ def explicit_pairs(signal: str | None = None, reference: str | None = None,
     from randlidar_cli.errors import OptionError
 
     if (signal is None) != (reference is None):
-        raise OptionError("give both --signal and --reference (or --pair S:R)")
+        raise OptionError("give both signal= and reference= (or pairs=S:R)")
     given = [tuple(p.split(":", 1)) if isinstance(p, str) else tuple(p) for p in pairs]
     if any(len(p) != 2 or not all(p) for p in given):
-        raise OptionError(f"--pair takes SIGNAL:REFERENCE labels, got {tuple(pairs)!r}")
+        raise OptionError(f"pairs= takes SIGNAL:REFERENCE labels, got {tuple(pairs)!r}")
     explicit: list[Labels] = [(p[0], p[1]) for p in given]
     if signal is not None and reference is not None:
         explicit.insert(0, (signal, reference))
@@ -118,10 +118,10 @@ def calibration(calibrate: Input | None, at: float | None, options: dict,
 
     if calibrate is None:
         if at is not None:
-            raise DataError("--at needs --calibrate FILE")
+            raise DataError("at= needs calibrate=FILE")
         return None
     if at is None:
-        raise DataError("--calibrate needs --at DISTANCE (the target's known distance)")
+        raise DataError("calibrate= needs at=DISTANCE (the target's known distance)")
     from randlidar_cli.api.ranging import calibrate as measure
 
     try:

@@ -1,7 +1,7 @@
 """``rl.batch.sweep``: precision, PSL and detection probability against SNR from captures.
 
 Two ways, as ``randlidar sweep``: one clean pair with noise added at each SNR
-(``snr_db``: one task), or captures at several attenuations (one task a capture: each
+(``snr``: one task), or captures at several attenuations (one task a capture: each
 pair's SNR, from ``noise`` or the ``truth.json`` beside it, and its ranging; the sweep is
 made of them all).
 """
@@ -19,7 +19,7 @@ from randlidar_cli.batch.run import Batch, Failure, RunOptions, execute
 
 def sweep(inputs: Input | Sequence[Input], *, signal: str | None = None,
           reference: str | None = None, pairs: Sequence[str | Labels] = (),
-          resample: bool = False, snr_db: Sequence[float] | None = None,
+          resample: bool = False, snr: Sequence[float] | None = None,
           noise: Input | None = None, noise_channel: str | None = None,
           snr_definition: str = "fluctuation", noise_shape: str = "shaped",
           windows: int | None = None, window: float = 200e-9,
@@ -34,7 +34,7 @@ def sweep(inputs: Input | Sequence[Input], *, signal: str | None = None,
     ----------
     inputs, signal, reference, pairs, calibrate, at, calibration
         As for :func:`randlidar_cli.batch.range`.
-    snr_db : sequence of float, dB, optional
+    snr : sequence of float, dB, optional
         Add noise at these SNRs to the one clean pair of the inputs.
     noise : path or Capture, optional
         Noise-only capture: each capture's SNR measured against it (else read from the
@@ -72,16 +72,16 @@ def sweep(inputs: Input | Sequence[Input], *, signal: str | None = None,
     if snr_definition != "fluctuation" and noise is None:
         from randlidar_cli.errors import OptionError
 
-        raise OptionError(f"--snr-definition {snr_definition}: the SNR is measured only "
-                          "against a noise-only capture: give --noise FILE")
+        raise OptionError(f"snr_definition={snr_definition}: the SNR is measured only "
+                          "against a noise-only capture: give noise=FILE")
     every = dict(noise_channel=noise_channel, noise_shape=noise_shape, windows=windows,
                  snr_definition=snr_definition, truth=truth, seed=seed, offset=offset,
                  calibration=calibration, **ranging)
-    call = call_text("batch.sweep", call_inputs(expand(inputs)), snr_db=snr_db,
+    call = call_text("batch.sweep", call_inputs(expand(inputs)), snr=snr,
                      pairs=list(explicit) or None, windows=windows, window=window, seed=seed)
-    if snr_db is not None:  # one clean pair, noise added: one task
+    if snr is not None:  # one clean pair, noise added: one task
         task = partial(sweep_inputs, explicit=explicit, noise=noise,
-                       options=dict(snr_db=list(snr_db), **every))
+                       options=dict(snr=list(snr), **every))
         outcomes = execute(task, [tuple(expand(inputs))], **run)
         (outcome,) = outcomes
         return Batch([AnalysisResult(outcome.value, None, call) if outcome.ok

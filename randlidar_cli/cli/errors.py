@@ -43,9 +43,10 @@ def as_options(message: str, command: click.Command | None = None) -> str:
 
     The library names a parameter as a notebook writes it, ``name=value``
     (``t_max=10 ns must exceed t_min=40 ns``); on the command line the same text names the
-    option: ``--t-max 10 ns must exceed --t-min 40 ns``.  A flag's ``name=True`` is the
-    flag alone.  Only the parameters of ``command`` (default: the running command) are
-    translated, so other text is left as it is.
+    option: ``--t-max 10 ns must exceed --t-min 40 ns``.  A flag's ``name=True``, and a
+    bare ``name=`` (``give signal= and reference=``), is the option alone.  Only the
+    parameters of ``command`` (default: the running command) are translated, so other
+    text is left as it is.
     """
     if command is None:
         ctx = click.get_current_context(silent=True)
@@ -59,6 +60,8 @@ def as_options(message: str, command: click.Command | None = None) -> str:
         name = re.escape(param.name)
         if param.is_flag:
             message = re.sub(rf"(?<![\w.-]){name}=True\b", option, message)
+        # ``name=`` alone (``give signal= and reference=``): the option alone
+        message = re.sub(rf"(?<![\w.-]){name}=(?=[\s),;]|$)", option, message)
         message = re.sub(rf"(?<![\w.-]){name}=", f"{option} ", message)
     return message
 

@@ -39,7 +39,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 @output_option
 @cluster_option
 def command(captures, layout, window, min_distance, max_distance, offset, calibrate,
-            at_distance, group_index, method, threshold, tolerance, lowpass, min_probability,
+            at, group_index, method, threshold, tolerance, lowpass, min_probability,
             threads, depth_path, cloud_path, per_channel, as_json, output, force, workers,
             scheduler):
     """Depth images from the S<k>/R<k> pairs of hundreds of channels.
@@ -69,7 +69,7 @@ def command(captures, layout, window, min_distance, max_distance, offset, calibr
             raise DataError(f"{what} {Path(path).name}: exists already (use --force)")
     imaged = run_batch(batch.image, captures, layout, window=window,
                        min_distance=min_distance, max_distance=max_distance, offset=offset,
-                       calibrate=calibrate, at=at_distance, group_index=group_index,
+                       calibrate=calibrate, at=at, group_index=group_index,
                        method=method, threshold=threshold, tolerance=tolerance,
                        lowpass=lowpass,
                        min_probability=min_probability, threads=threads, workers=workers,

@@ -241,7 +241,7 @@ def range_options(window: float | None = None) -> Callable[[Callable], Callable]
         click.option("--calibrate", type=click.Path(dir_okay=False),
                      help="Capture of a target at a known distance (--at): sets tau0.  "
                           "Searched over lags +-N*dt/2 (not the range gate)."),
-        click.option("--at", "at_distance", type=METRES, help="Distance of --calibrate."),
+        click.option("--at", type=METRES, help="Distance of --calibrate."),
         click.option("--group-index", type=GROUP_INDEX, default=D.group_index,
                      show_default=True,
                      help="Group index n_g of air (> 0; 1.000273 at 1064 nm, 15 C)."),

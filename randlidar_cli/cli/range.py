@@ -52,7 +52,7 @@ PSL_HELP = ("Peak-sidelobe ratio (the paper's definition): PSL = 10*log10(c_peak
                    "to read it from) [default: not checked, 'revivals' null].")
 @result_options
 def command(inputs, signal, reference, pairs, resample, window, min_distance, max_distance,
-            offset, calibrate, at_distance, group_index, method, threshold, tolerance,
+            offset, calibrate, at, group_index, method, threshold, tolerance,
             lowpass, truth, max_targets, round_trip, as_json, output, force, plot, workers,
             scheduler):
     """Distance from signal and reference traces by cross-correlation.
@@ -73,7 +73,7 @@ def command(inputs, signal, reference, pairs, resample, window, min_distance, ma
     ranged = run_batch(batch.range, inputs, signal=signal, reference=reference, pairs=pairs,
                        resample=resample, window=window, min_distance=min_distance,
                        max_distance=max_distance, offset=offset, calibrate=calibrate,
-                       at=at_distance, group_index=group_index, method=method,
+                       at=at, group_index=group_index, method=method,
                        threshold=threshold, tolerance=tolerance, lowpass=lowpass, truth=truth,
                        targets=max_targets, round_trip=round_trip, workers=workers,
                        scheduler=scheduler, digests=output is not None, description="range")

@@ -29,16 +29,16 @@ def parse_snr_list(text: str) -> list[float]:
             return [round(start + k * step, 9) for k in range(count)]
         return [float(v) for v in text.split(",")]
     except ValueError:
-        raise DataError(f"--snr-db {text!r}: give start:stop:step (e.g. -2:12:1) or a "
+        raise DataError(f"--snr {text!r}: give start:stop:step (e.g. -2:12:1) or a "
                         "comma list") from None
 
 
 @click.command("sweep", epilog=PSL_HELP)
 @click.argument("inputs", nargs=-1, required=True)
 @pairing_options
-@click.option("--snr-db", "snr_text", help="Add noise at these SNRs to a clean pair: "
-              "start:stop:step (dB, stop included) or a comma list.")
-@click.option("--noise", "noise_file", type=click.Path(dir_okay=False),
+@click.option("--snr", "--snr-db", "snr_text", help="Add noise at these SNRs to a clean "
+              "pair: start:stop:step (dB, stop included) or a comma list.")
+@click.option("--noise", type=click.Path(dir_okay=False),
               help="Noise-only capture: each capture's SNR measured against it.")
 @click.option("--noise-channel", metavar="LABEL",
               help="Waveform of --noise to use (default: the signal's label, else its only "
@@ -60,13 +60,13 @@ def parse_snr_list(text: str) -> list[float]:
 @click.option("--truth", type=METRES, help="True distance (default: truth.json if any).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Noise seed.")
 @result_options
-def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, noise_channel,
+def command(inputs, signal, reference, pairs, resample, snr_text, noise, noise_channel,
             snr_definition, noise_shape, windows, window, min_distance, max_distance, offset,
-            calibrate, at_distance, group_index, method, threshold, tolerance, lowpass, truth, seed,
+            calibrate, at, group_index, method, threshold, tolerance, lowpass, truth, seed,
             as_json, output, force, plot, workers, scheduler):
     """Precision, peak-sidelobe ratio and detection probability against SNR.
 
-    Either a clean pair and --snr-db -2:12:1 (noise added, WINDOWS windows each), or
+    Either a clean pair and --snr -2:12:1 (noise added, WINDOWS windows each), or
     captures at several attenuations whose SNR comes from truth.json beside them or is
     measured against a noise-only capture (--noise FILE).  --plot FILE.png draws the
     three curves (Fig. 5).  Pairs are aligned (t0, --resample) and gated exactly as by
@@ -79,10 +79,10 @@ def command(inputs, signal, reference, pairs, resample, snr_text, noise_file, no
     check_gate(min_distance, max_distance)
     swept = run_batch(
         batch.sweep, inputs, signal=signal, reference=reference, pairs=pairs,
-        resample=resample, snr_db=None if snr_text is None else parse_snr_list(snr_text),
-        noise=noise_file, noise_channel=noise_channel, snr_definition=snr_definition,
+        resample=resample, snr=None if snr_text is None else parse_snr_list(snr_text),
+        noise=noise, noise_channel=noise_channel, snr_definition=snr_definition,
         noise_shape=noise_shape, windows=windows, window=window, min_distance=min_distance,
-        max_distance=max_distance, offset=offset, calibrate=calibrate, at=at_distance,
+        max_distance=max_distance, offset=offset, calibrate=calibrate, at=at,
         group_index=group_index, method=method, threshold=threshold, tolerance=tolerance,
         lowpass=lowpass, truth=truth, seed=seed, workers=workers, scheduler=scheduler,
         description="sweep")
