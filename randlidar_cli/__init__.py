@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:  # what type checkers see of the lazy names below (mypy, IDEs)
+    import randlidar_cli.batch as batch  # noqa: F401
     from randlidar_cli.api._base import AnalysisResult as AnalysisResult
     from randlidar_cli.api.autocorr import autocorrelation as autocorrelation
     from randlidar_cli.api.crosstalk import crosstalk as crosstalk

@@ -165,3 +165,40 @@ def test_library_errors_of_the_campaign_calls_name_parameters(capsys):
     with pytest.raises(SystemExit):
         main(["range", "sample_data/single/single.bin", "--at", "1m"])
     assert capsys.readouterr().err == "randlidar: error: --at needs --calibrate FILE\n"
+
+
+#: Keywords whose library default is None, "the analysis's own default, not asked for":
+#: autocorr warns about a --max-lag longer than the window only when the user gave one.
+LIBRARY_NONE = {("autocorr", "max-lag")}
+
+
+@pytest.mark.parametrize("name", ["range", "spectrum", "autocorr", "crosstalk", "sweep",
+                                  "image", "spatial", "info"])
+def test_each_click_default_is_the_calls_default(name):
+    """Where an option of the command is a keyword of ``rl.batch.<command>`` with a
+    default, the two defaults are equal (in SI), so a notebook and the shell compute the
+    same thing when neither says otherwise."""
+    import randlidar_cli as rl
+
+    command = _command(name)
+    args = {"image": ["x.bin", "--layout", "l.csv"]}.get(name, ["x.bin"])
+    ctx = command.make_context(name, list(args))
+    call = inspect.signature(getattr(rl.batch, name)).parameters
+    compared = 0
+    for param in command.params:
+        if not isinstance(param, click.Option):
+            continue
+        option = next(o for o in param.opts if o.startswith("--")).lstrip("-")
+        keyword = option.replace("-", "_")
+        keyword = keyword + "s" if param.multiple and keyword + "s" in call else keyword
+        if keyword not in call or call[keyword].default is inspect.Parameter.empty:
+            continue
+        given, default = ctx.params[param.name], call[keyword].default
+        if (name, option) in LIBRARY_NONE:
+            assert default is None
+            continue
+        if param.multiple:
+            given, default = tuple(given), tuple(default)
+        assert given == default, (name, option, given, default)
+        compared += 1
+    assert compared >= 1
