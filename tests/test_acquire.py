@@ -200,7 +200,9 @@ def test_the_lab_loop(scope, tmp_path, run_main):
     writer.join()
     assert code == 0, err
     lines = [json.loads(x) for x in out.decode().splitlines()]
-    assert [x["signal"] for x in lines] == [f"acq-{k:05d}.h5:Channel 2" for k in (1, 2, 3)]
+    # named by the path the watch gave the command: DIR as the user typed it, then the file
+    assert [x["signal"] for x in lines] == [f"{run7 / f'acq-{k:05d}.h5'}:Channel 2"
+                                            for k in (1, 2, 3)]
     expected = 299792458.0 * scope.emulator.delay_s / 2  # the emulator's target
     assert all(x["distance_m"] == pytest.approx(expected, abs=0.002) for x in lines)
     stored = results.load(tmp_path / "run7.h5")

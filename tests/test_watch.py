@@ -326,9 +326,11 @@ def test_live_depth_image_of_each_capture(tmp_path, delayed_traces, run_main, pn
                               "--force", "--json", "-o", tmp_path / "images.h5")
     assert code == 0, err
     lines = json_lines(out)
-    assert [x["capture"] for x in lines] == ["scan0.h5"] * 2 + ["scan1.h5"] * 2  # 2 frames
+    # each capture named by the path the watch gave the command (DIR as typed, then the file)
+    names = [str(folder / "scan0.h5")] * 2 + [str(folder / "scan1.h5")] * 2  # 2 frames each
+    assert [x["capture"] for x in lines] == names
     for x in lines:
-        near, far = truths[int(x["capture"][4])]
+        near, far = truths[int(Path(x["capture"]).name[4])]
         assert x["detected_channels"] == 2
         assert x["min_distance_m"] == pytest.approx(near, abs=0.01)
         assert x["max_distance_m"] == pytest.approx(far, abs=0.01)
