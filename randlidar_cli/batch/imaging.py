@@ -52,7 +52,8 @@ def image(captures: Input | Sequence[Input], layout, *, window: float | None = N
 
     options: dict[str, Any] = dict(
         window=window, min_distance=min_distance, max_distance=max_distance,
-        group_index=group_index, threshold=threshold, method=method, lowpass=lowpass)
+        group_index=group_index, threshold=threshold, method=method, tolerance=tolerance,
+        lowpass=lowpass)
     calibration = calibration or measure_calibration(calibrate, at, options, ())
     paths = [path_of(item) for item in expand(captures)]
     ranging = ranging_options(offset=offset, calibration=calibration, threads=threads,
