@@ -160,14 +160,7 @@ COMMANDS = {
 }
 
 
-_SWEEP_REOPENS = pytest.mark.xfail(
-    strict=True, reason="cli/sweep.py opens every capture again after the campaign, all at "
-    "once, for the sweep record's sources and instruments (headers only: no sample page is "
-    "touched, resident memory stays flat; the mappings do not)")
-
-
-@pytest.mark.parametrize("command", [pytest.param(c, marks=_SWEEP_REOPENS) if c == "sweep"
-                                     else c for c in sorted(COMMANDS)])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_every_multi_input_command_unmaps_a_capture_when_its_task_ends(
         tmp_path, monkeypatch, command):
     """When a capture is opened, no earlier input is still mapped (serial run)."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from randlidar_cli.api._base import (
@@ -25,7 +25,8 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
           tolerance: float = 0.01, truth: float | None = None, seed: int = 0,
           resample: bool = False, offset: float = 0.0, group_index: float = 1.0,
           method: str = "gaussian", threshold: float = 3.0, lowpass: float | None = None,
-          calibration=None, measured: Sequence[tuple] | None = None) -> AnalysisResult:
+          calibration=None, measured: Sequence[tuple] | None = None,
+          origins: Mapping[str, str] | None = None) -> AnalysisResult:
     """Ranging statistics against SNR, one row per SNR.
 
     What ``randlidar sweep`` computes.  Either one clean pair and ``snr`` (noise added
@@ -67,6 +68,10 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
 
     measured : sequence of (snr, ranging result), optional
         :func:`sweep_point` of each pair, computed elsewhere (a campaign's workers).
+    origins : mapping of str to str, optional
+        ``{file: instrument text}`` of pairs measured elsewhere (what
+        :func:`capture_origins` gives), recorded with those of ``pairs``: a campaign
+        need not open its captures again for the record's provenance.
 
     Returns
     -------
@@ -112,15 +117,16 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
                                     resample=resample, options=options) for s, r in pairs]
         result = sweep_results([snr for snr, _ in measured], [r for _, r in measured])
     waves = [w for pair in pairs for w in pair]
+    found = {**(origins or {}), **instruments(*waves)}
     record = Result("sweep", result.summary(), {}, {"sweep": result.table()},
                     {**options, "windows": windows, "window_s": window, "seed": seed,
                      "noise_shape": noise_shape, "snr_definition": snr_definition,
                      "snr_db": None if snr is None else list(snr), "truth_m": truth,
                      "resample": resample, "noise_channel": noise_channel},
-                    sources(*waves, extra=extra + ([str(calibration.source)] if
-                                                   calibration is not None and
-                                                   calibration.source else [])),
-                    instruments(*waves))
+                    sources(*waves, extra=[*found, *extra] + (
+                        [str(calibration.source)] if calibration is not None and
+                        calibration.source else [])),
+                    found)
     return AnalysisResult(record, result, call_text(
         "sweep", pairs, snr=None if snr is None else list(snr),
         noise_shape=noise_shape, windows=windows, window=window, seed=seed, truth=truth))
@@ -136,6 +142,11 @@ def point_options(*, offset: float = 0.0, calibration=None, **keywords: Any) -> 
     out = opts.analysis_kwargs()
     del out["window_s"], out["resample"]
     return out
+
+
+def capture_origins(pairs: Sequence[tuple[Waveform, Waveform]]) -> dict[str, str]:
+    """``{file: instrument text}`` of the pairs' files: ``origins`` of :func:`sweep`."""
+    return instruments(*(w for pair in pairs for w in pair))
 
 
 def sweep_point(s: Waveform, r: Waveform, *, noise: Capture | Waveform | None = None,

@@ -97,10 +97,10 @@ def sweep(inputs: Input | Sequence[Input], *, signal: str | None = None,
     entries: list = [Failure.of(o) for o in outcomes if not o.ok]
     done = [o for o in outcomes if o.ok]
     if done:
-        channel_pairs = [p for o in done for _, ps in resolve_pairs(o.item, explicit)
-                         for p in ps]
-        record = combine(channel_pairs, noise=None if noise is None else capture_of(noise),
-                         measured=[v for o in done for v in o.value], **every).record
+        origins = {f: text for o in done for f, text in o.value[1].items()}
+        record = combine([], noise=None if noise is None else capture_of(noise),
+                         measured=[v for o in done for v in o.value[0]], origins=origins,
+                         **every).record
         entries.append(AnalysisResult(record, None, call))
     return Batch(entries, inputs=len(outcomes), call=call)
 
@@ -116,10 +116,12 @@ def sweep_inputs(unit: tuple, progress=None, *, explicit: tuple[Labels, ...],
 
 
 def sweep_capture(unit: tuple, progress=None, *, explicit: tuple[Labels, ...],
-                  noise: Input | None, point: dict) -> list:
-    """:func:`randlidar_cli.api.sweep.sweep_point` of every pair of one capture."""
-    from randlidar_cli.api.sweep import sweep_point
+                  noise: Input | None, point: dict) -> tuple[list, dict[str, str]]:
+    """:func:`randlidar_cli.api.sweep.sweep_point` of every pair of one capture, and the
+    capture's origins (its files' instruments: the sweep record's provenance, so that the
+    capture need not be opened again once its task has ended)."""
+    from randlidar_cli.api.sweep import capture_origins, sweep_point
 
     noise = None if noise is None else capture_of(noise)
-    return [sweep_point(s, r, noise=noise, **point)
-            for _, ps in resolve_pairs(unit, explicit) for s, r in ps]
+    pairs = [p for _, ps in resolve_pairs(unit, explicit) for p in ps]
+    return [sweep_point(s, r, noise=noise, **point) for s, r in pairs], capture_origins(pairs)
