@@ -27,9 +27,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft as sfft
 from numpy.lib.stride_tricks import sliding_window_view
 
+from randlidar_cli.analysis import fft
 from randlidar_cli.errors import DataError
 
 # FFT input handled at a time (S and R of a few windows): fits the caches of a shared
@@ -88,11 +88,11 @@ def choose_block(n_points: int, lo: int, hi: int) -> int:
     of length ``L``).
     """
     width = hi - lo + 1
-    long_fft = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    long_fft = fft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
     best, best_cost = 0, 0.85 * 3 * long_fft * math.log2(long_fft)
     for factor in (2, 3, 4, 6, 8, 12, 16):
         # below ~1024 samples the per-transform overhead dominates (measured)
-        m = sfft.next_fast_len(max(_MIN_BLOCK, factor * width), real=True)
+        m = fft.next_fast_len(max(_MIN_BLOCK, factor * width), real=True)
         if m >= n_points:
             break
         blocks = -(-n_points // (m - width + 1))
@@ -137,7 +137,7 @@ def _rows_per_chunk(chunk: int | None, bytes_per_row: int, n_rows: int) -> int:
 def _long_fft(s, r, lo, hi, out, workers, chunk, block):
     n_rows, n_points = s.shape
     dtype = out.dtype
-    length = sfft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    length = fft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
     chunk = _rows_per_chunk(chunk, 2 * length * dtype.itemsize, n_rows)
     buf = np.zeros((2, chunk, length), dtype)    # the tail [n_points:] stays zero
     for i0 in range(0, n_rows, chunk):
@@ -145,10 +145,10 @@ def _long_fft(s, r, lo, hi, out, workers, chunk, block):
         part = buf[:, :rows]
         std_s = centre_into(s[i0:i0 + rows], part[0, :, :n_points], "signal", i0)
         std_r = centre_into(r[i0:i0 + rows], part[1, :, :n_points], "reference", i0)
-        spec = sfft.rfft(part, axis=-1, workers=workers)                # (2, rows, F)
+        spec = fft.rfft(part, axis=-1, workers=workers)                # (2, rows, F)
         cross = spec[0]
         cross *= np.conjugate(spec[1], out=spec[1])
-        full = sfft.irfft(cross, length, axis=-1, workers=workers, overwrite_x=True)
+        full = fft.irfft(cross, length, axis=-1, workers=workers)
         scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
         dest = out[i0:i0 + rows]
         if lo >= 0 or hi < 0:   # one stretch (negative lags wrap to the end of the circle)
@@ -163,7 +163,7 @@ def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
     n_rows, n_points = s.shape
     dtype = out.dtype
     width = hi - lo + 1
-    length = sfft.next_fast_len(max(int(block), 2 * width), real=True)
+    length = fft.next_fast_len(max(int(block), 2 * width), real=True)
     step = length - width + 1                      # reference samples per block
     blocks = -(-n_points // step)
     left = max(0, -lo)                             # signal zeros before t = 0
@@ -178,11 +178,10 @@ def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
                             i0)
         std_r = centre_into(r[i0:i0 + rows], r_pad[:rows, :n_points], "reference", i0)
         segments = sliding_window_view(s_pad[:rows], length, axis=-1)[:, starts]
-        spec = sfft.rfft(segments, axis=-1, workers=workers)          # (rows, nb, F)
-        r_spec = sfft.rfft(r_pad[:rows].reshape(rows, blocks, step), length, axis=-1,
+        spec = fft.rfft(segments, axis=-1, workers=workers)          # (rows, nb, F)
+        r_spec = fft.rfft(r_pad[:rows].reshape(rows, blocks, step), length, axis=-1,
                            workers=workers)
         spec *= np.conjugate(r_spec, out=r_spec)
-        full = sfft.irfft(spec.sum(axis=1), length, axis=-1, workers=workers,
-                          overwrite_x=True)
+        full = fft.irfft(spec.sum(axis=1), length, axis=-1, workers=workers)
         scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
         np.multiply(full[:, :width], scale, out=out[i0:i0 + rows])

@@ -30,8 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft as sfft
 
+from randlidar_cli.analysis import fft
 from randlidar_cli.errors import OptionError
 from randlidar_cli.units import format_quantity as _q
 
@@ -80,7 +80,7 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
     sub = sub.reshape(-1, seg)
     sub -= sub.mean(axis=1, keepdims=True)
     sub *= np.hanning(width).astype(np.float32)
-    spec = sfft.rfft(sub, axis=1)
+    spec = fft.rfft(sub, axis=1)
     power = (spec.real ** 2 + spec.imag ** 2).mean(axis=0, dtype=np.float64)
     f = np.fft.rfftfreq(width, dt)
     nyquist = 0.5 / dt
@@ -123,11 +123,11 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, *, pad: int = 64,
     pad = max(0, min(pad, width - 1))
     if pad:
         x = np.concatenate([x[..., pad:0:-1], x, x[..., -2:-pad - 2:-1]], axis=-1)
-    size = sfft.next_fast_len(x.shape[-1], real=True)
-    spec = sfft.rfft(np.asarray(x, dtype), size, axis=-1, workers=workers)
-    f = sfft.rfftfreq(size, dt)
+    size = fft.next_fast_len(x.shape[-1], real=True)
+    spec = fft.rfft(np.asarray(x, dtype), size, axis=-1, workers=workers)
+    f = fft.rfftfreq(size, dt)
     spec *= (1.0 / np.sqrt(1.0 + (f / cutoff_hz) ** (2 * ORDER))).astype(dtype)
-    out = sfft.irfft(spec, size, axis=-1, workers=workers)
+    out = fft.irfft(spec, size, axis=-1, workers=workers)
     return np.ascontiguousarray(out[..., pad:pad + width], dtype=dtype)
 
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft as sfft
 
+from randlidar_cli.analysis import fft
 from randlidar_cli.analysis._fftpairs import checked_std, correlate_rows
 from randlidar_cli.analysis.peakshape import central_lobe, fwhm, peak_offset
 from randlidar_cli.errors import DataError
@@ -123,10 +123,10 @@ def xcorr(signal: np.ndarray, reference: np.ndarray, dt: float, max_lag: LagRang
     s = normalise(signal, "signal")
     r = normalise(reference, "reference")
     lo, hi = lag_indices(max_lag, dt, s.size, r.size)
-    length = sfft.next_fast_len(max(s.size, r.size) + max(abs(lo), abs(hi)), real=True)
-    spec = sfft.rfft(s.astype(dtype), length, workers=workers)
-    spec *= np.conj(sfft.rfft(r.astype(dtype), length, workers=workers))
-    full = sfft.irfft(spec, length, workers=workers)
+    length = fft.next_fast_len(max(s.size, r.size) + max(abs(lo), abs(hi)), real=True)
+    spec = fft.rfft(s.astype(dtype), length, workers=workers)
+    spec *= np.conj(fft.rfft(r.astype(dtype), length, workers=workers))
+    full = fft.irfft(spec, length, workers=workers)
     lags = np.arange(lo, hi + 1)
     return lags * dt, full[lags % length] / min(s.size, r.size)
 
@@ -192,7 +192,7 @@ def _blocked_spectra(s: np.ndarray, r: np.ndarray, lo: int, hi: int, block: int)
     """
     n_points = s.shape[1]
     width = hi - lo + 1
-    length = sfft.next_fast_len(block + width - 1, real=True)
+    length = fft.next_fast_len(block + width - 1, real=True)
     n_blocks = -(-n_points // block)
     left = max(0, -lo)
     padded = np.zeros((s.shape[0], left + n_blocks * block + max(0, hi) + length), s.dtype)
@@ -202,8 +202,8 @@ def _blocked_spectra(s: np.ndarray, r: np.ndarray, lo: int, hi: int, block: int)
     r_blocks = np.zeros((r.shape[0], n_blocks * block), r.dtype)
     r_blocks[:, :n_points] = r
     r_blocks = r_blocks.reshape(r.shape[0], n_blocks, block)
-    s_spec = sfft.rfft(s_blocks, length, axis=-1)
-    r_spec = np.conj(sfft.rfft(r_blocks, length, axis=-1))
+    s_spec = fft.rfft(s_blocks, length, axis=-1)
+    r_spec = np.conj(fft.rfft(r_blocks, length, axis=-1))
     # (F, n, nb) @ (F, nb, m) -> (F, n, m)
     return (np.ascontiguousarray(s_spec.transpose(2, 0, 1)),
             np.ascontiguousarray(r_spec.transpose(2, 1, 0)), length, width)
@@ -227,7 +227,7 @@ def _batch_chunks(signals, references, dt, max_lag, dtype, chunk):
             for i0 in range(0, s.shape[0], chunk):
                 cross = np.matmul(s_t[:, i0:i0 + chunk], r_t)          # (F, c, m)
                 cross = np.ascontiguousarray(cross.transpose(1, 2, 0))  # FFT on last axis
-                c = sfft.irfft(cross, length, axis=-1)[..., :width]     # (c, m, W)
+                c = fft.irfft(cross, length, axis=-1)[..., :width]     # (c, m, W)
                 c /= n_points
                 yield i0, c
 

@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.fft as sfft
 
+from randlidar_cli.analysis import fft
 from randlidar_cli.analysis.correlation import lag_indices
 
 #: Pairs correlated per chunk (bounds the memory of the inverse FFTs).
@@ -33,12 +33,12 @@ class _Window:
     def __init__(self, references: np.ndarray, dt: float, max_lag: float | None) -> None:
         self.n = references.shape[-1]
         self.lo, self.hi = lag_indices(max_lag, dt, self.n, self.n)
-        self.length = sfft.next_fast_len(self.n + max(abs(self.lo), abs(self.hi)), real=True)
+        self.length = fft.next_fast_len(self.n + max(abs(self.lo), abs(self.hi)), real=True)
         self.ref = np.conj(self.spectrum(references))
 
     def spectrum(self, traces: np.ndarray) -> np.ndarray:
         """Real FFT (float32) of mean-removed traces, rows along the last axis."""
-        return sfft.rfft(np.asarray(traces, dtype=np.float32), self.length, axis=-1)
+        return fft.rfft(np.asarray(traces, dtype=np.float32), self.length, axis=-1)
 
     def maxima(self, spectra: np.ndarray, refs: np.ndarray) -> np.ndarray:
         """``max_lag c`` of signal spectra ``spectra[k]`` with references ``refs[k]``."""
@@ -46,7 +46,7 @@ class _Window:
         for i in range(0, len(refs), CHUNK):
             prod = self.ref[refs[i:i + CHUNK]]
             prod *= spectra[i:i + CHUNK]
-            c = sfft.irfft(prod, self.length, axis=-1, overwrite_x=True)
+            c = fft.irfft(prod, self.length, axis=-1)
             best = c[:, max(self.lo, 0):self.hi + 1].max(axis=-1)
             if self.lo < 0:
                 best = np.maximum(best, c[:, self.length + self.lo:

@@ -225,8 +225,9 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
         A segment too short, a record shorter than one segment, or non-finite samples
         in these segments (the sums are not finite).
     """
-    import scipy.fft as sfft
     from scipy.signal import get_window
+
+    from randlidar_cli.analysis import fft
 
     label = waveform.label
     if nperseg < 4:
@@ -261,7 +262,7 @@ def welch_sums(waveform: Waveform, nperseg: int, first: int = 0, count: int | No
             block = buf[:k]
             np.subtract(view, means, out=block)
             block *= win
-            spec = sfft.rfft(block, axis=1, workers=1).view(real)
+            spec = fft.rfft(block, axis=1, workers=1).view(real)
             np.square(spec, out=spec)
             acc += spec.sum(axis=0).reshape(-1, 2).sum(axis=1, dtype=np.float64)
             # the mapped pages of this batch leave the resident set (flat RSS at any length)
@@ -319,7 +320,7 @@ def periodogram(waveform: Waveform, *, workers: int | None = None,
         memory (32 bytes a sample) for hundreds of millions of single-realisation bins;
         the message says so and asks for ``--rbw`` (usage, exit 2).
     """
-    import scipy.fft as sfft
+    from randlidar_cli.analysis import fft
 
     n, fs, total = waveform.points, waveform.sample_rate, waveform.segments
     if n < 4:
@@ -338,7 +339,7 @@ def periodogram(waveform: Waveform, *, workers: int | None = None,
                    for i in range(0, n, _CHUNK)) / n
         dc = max(dc, abs(mean))
         y = np.subtract(x, np.float32(mean), dtype=np.float32)
-        spec = sfft.rfft(y, workers=_workers(workers), overwrite_x=True).view(np.float32)
+        spec = fft.rfft(y, workers=_workers(workers)).view(np.float32)
         del y
         pairs = spec.reshape(-1, 2)
         np.square(pairs, out=pairs)
