@@ -28,7 +28,12 @@ class FormatError(RandlidarError):
     def __init__(self, path: str | Path, message: str) -> None:
         self.path = Path(path)
         self.reason = message
+        self._given = path
         super().__init__(f"{self.path.name}: {message}")
+
+    def __reduce__(self):
+        # picklable (a worker process's error reaches the parent as it was raised)
+        return type(self), (self._given, self.reason)
 
 
 class PathError(FormatError):

@@ -41,14 +41,49 @@ _SIMD_ROWS = 8
 _MIN_BLOCK = 1024
 
 
-def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0
-                ) -> np.ndarray:
+class RowStack:
+    """Blocks of rows (2-D arrays of one width, e.g. the windows of many pairs) seen as
+    one stack of rows without copying them: what :func:`correlate_rows` takes as well as
+    an array.  Each chunk of rows is read from its blocks straight into the FFT input.
+    """
+
+    def __init__(self, blocks) -> None:
+        self.blocks = [np.atleast_2d(b) for b in blocks]
+        widths = {b.shape[1] for b in self.blocks if b.ndim == 2}
+        if not self.blocks or len(widths) != 1 or any(b.ndim != 2 for b in self.blocks):
+            raise DataError(f"row blocks of different widths or dimensions: "
+                            f"{[b.shape for b in self.blocks]}")
+        self.starts = np.cumsum([0] + [b.shape[0] for b in self.blocks])
+        self.shape = (int(self.starts[-1]), widths.pop())
+
+    def pieces(self, i0: int, i1: int):
+        """``(offset from i0, rows)`` of the blocks' rows ``i0..i1``, views."""
+        k = int(np.searchsorted(self.starts, i0, "right")) - 1
+        while i0 < i1:
+            block, start = self.blocks[k], int(self.starts[k])
+            stop = min(i1, start + block.shape[0])
+            yield i0, block[i0 - start:stop - start]
+            i0, k = stop, k + 1
+
+
+def _centre_rows(x, i0: int, rows: int, out: np.ndarray, name: str) -> np.ndarray:
+    """:func:`centre_into` of rows ``i0..i0+rows`` of an array or a :class:`RowStack`."""
+    if not isinstance(x, RowStack):
+        return centre_into(x[i0:i0 + rows], out, name, i0)
+    return np.concatenate([centre_into(piece, out[at - i0:at - i0 + piece.shape[0]], name,
+                                       at) for at, piece in x.pieces(i0, i0 + rows)])
+
+
+def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0,
+                sum_squares: np.ndarray | None = None) -> np.ndarray:
     """Population std (float64, keepdims) of mean-removed rows; DataError if constant.
 
-    ``row0`` is the index of the first row in the caller's array (for the message).
+    ``row0`` is the index of the first row in the caller's array (for the message);
+    ``sum_squares``: the rows' sums of squares when already known (else float64 sums).
     """
-    std = np.sqrt(np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
-                  / centred.shape[-1])[..., np.newaxis]
+    if sum_squares is None:
+        sum_squares = np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
+    std = np.sqrt(np.asarray(sum_squares, np.float64) / centred.shape[-1])[..., np.newaxis]
     # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
     bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
     if bad.any():
@@ -61,23 +96,26 @@ def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0
 def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.ndarray:
     """Write the rows of ``x`` minus their means into ``out``; return their std.
 
-    Same arithmetic as :func:`~randlidar_cli.analysis.correlation.normalise` (``x`` cast
-    to ``out.dtype`` first, float64 sums) without the division.
+    Means and sums of squares are pairwise sums in ``out``'s precision (float32: about
+    1e-7 relative, the working precision of the correlation; twice as fast as float64
+    sums, which took a tenth of ``image``'s time); integers are converted to ``out``'s
+    dtype first (no wrap-around).
 
     Returns
     -------
     numpy.ndarray, shape (n, 1), float64
         Population standard deviation of each row (input units).
     """
-    # x.mean's own arithmetic (float64 sum, then one division), without its overhead
-    mean = np.add.reduce(x, axis=-1, keepdims=True, dtype=np.float64) / x.shape[-1]
+    n = x.shape[-1]
     if x.dtype == out.dtype:
-        np.subtract(x, mean.astype(out.dtype), out=out)
+        mean = np.add.reduce(x, axis=-1, keepdims=True) / out.dtype.type(n)
+        np.subtract(x, mean, out=out)
     else:
-        out[...] = x                      # ints -> float first (no wrap-around)
-        mean = out.mean(axis=-1, keepdims=True, dtype=np.float64)
-        out -= mean.astype(out.dtype)
-    return checked_std(out, mean, name, row0)
+        out[...] = x
+        mean = np.add.reduce(out, axis=-1, keepdims=True) / out.dtype.type(n)
+        out -= mean
+    squares = np.square(out)
+    return checked_std(out, mean, name, row0, np.add.reduce(squares, axis=-1))
 
 
 def choose_block(n_points: int, lo: int, hi: int) -> int:
@@ -102,7 +140,8 @@ def choose_block(n_points: int, lo: int, hi: int) -> int:
     return best
 
 
-def correlate_rows(s: np.ndarray, r: np.ndarray, lo: int, hi: int, dtype, workers: int,
+def correlate_rows(s: np.ndarray | RowStack, r: np.ndarray | RowStack, lo: int, hi: int,
+                   dtype, workers: int,
                    chunk: int | None = None, block: int | None = None) -> np.ndarray:
     """``c`` of shape ``(n, hi - lo + 1)`` (module convention), ``dtype``.
 
@@ -143,8 +182,8 @@ def _long_fft(s, r, lo, hi, out, workers, chunk, block):
     for i0 in range(0, n_rows, chunk):
         rows = min(chunk, n_rows - i0)
         part = buf[:, :rows]
-        std_s = centre_into(s[i0:i0 + rows], part[0, :, :n_points], "signal", i0)
-        std_r = centre_into(r[i0:i0 + rows], part[1, :, :n_points], "reference", i0)
+        std_s = _centre_rows(s, i0, rows, part[0, :, :n_points], "signal")
+        std_r = _centre_rows(r, i0, rows, part[1, :, :n_points], "reference")
         spec = fft.rfft(part, axis=-1, workers=workers)                # (2, rows, F)
         cross = spec[0]
         cross *= np.conjugate(spec[1], out=spec[1])
@@ -174,9 +213,8 @@ def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
     starts = left + lo + np.arange(blocks) * step  # >= 0
     for i0 in range(0, n_rows, chunk):
         rows = min(chunk, n_rows - i0)
-        std_s = centre_into(s[i0:i0 + rows], s_pad[:rows, left:left + n_points], "signal",
-                            i0)
-        std_r = centre_into(r[i0:i0 + rows], r_pad[:rows, :n_points], "reference", i0)
+        std_s = _centre_rows(s, i0, rows, s_pad[:rows, left:left + n_points], "signal")
+        std_r = _centre_rows(r, i0, rows, r_pad[:rows, :n_points], "reference")
         segments = sliding_window_view(s_pad[:rows], length, axis=-1)[:, starts]
         spec = fft.rfft(segments, axis=-1, workers=workers)          # (rows, nb, F)
         r_spec = fft.rfft(r_pad[:rows].reshape(rows, blocks, step), length, axis=-1,

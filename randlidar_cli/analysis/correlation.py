@@ -30,13 +30,13 @@ import math
 import numpy as np
 
 from randlidar_cli.analysis import fft
-from randlidar_cli.analysis._fftpairs import checked_std, correlate_rows
+from randlidar_cli.analysis._fftpairs import RowStack, checked_std, correlate_rows
 from randlidar_cli.analysis.peakshape import central_lobe, fwhm, peak_offset
 from randlidar_cli.errors import DataError
 from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["LagRange", "central_lobe", "fwhm", "lag_indices", "normalise", "peak_offset",
-           "xcorr", "xcorr_batch", "xcorr_max", "xcorr_pairs"]
+           "RowStack", "xcorr", "xcorr_batch", "xcorr_max", "xcorr_pairs"]
 
 LagRange = float | tuple[float, float] | None
 
@@ -145,8 +145,9 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
 
     Parameters
     ----------
-    signals, references : array_like, shape (n, N)
-        Paired traces (e.g. consecutive windows of S and R; any unit).
+    signals, references : array_like or RowStack, shape (n, N)
+        Paired traces (e.g. consecutive windows of S and R; any unit); a
+        :class:`RowStack` stacks the windows of many pairs without copying them.
     dt : float, seconds
         Sample interval.
     max_lag : float or (float, float), seconds, optional
@@ -169,11 +170,12 @@ def xcorr_pairs(signals: np.ndarray, references: np.ndarray, dt: float,
     c : numpy.ndarray, shape (n, L), ``dtype``
         Correlation of each pair (1 at zero lag for identical rows).
     """
-    s = np.atleast_2d(np.asarray(signals))
-    r = np.atleast_2d(np.asarray(references))
-    if s.shape != r.shape or s.ndim != 2:
-        normalise(s, "signal", dtype)
-        normalise(r, "reference", dtype)
+    s, r = (x if isinstance(x, RowStack) else np.atleast_2d(np.asarray(x))
+            for x in (signals, references))
+    if s.shape != r.shape or len(s.shape) != 2:
+        for x, name in ((s, "signal"), (r, "reference")):
+            if not isinstance(x, RowStack):
+                normalise(x, name, dtype)
         raise DataError(f"signal windows {s.shape} and reference windows {r.shape} differ")
     if s.shape[1] == 0:
         raise DataError("signal: no samples")

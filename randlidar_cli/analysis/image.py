@@ -33,8 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis.alignment import lag_gate
-from randlidar_cli.analysis.pipeline import ordered_map
+from randlidar_cli.analysis.pipeline import forked_map
 from randlidar_cli.analysis.ranging import (
     analyse_windows,
     correlate,
@@ -100,9 +101,9 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
         Carried to the channel statistics: a frame counts for the detection
         probability when detected within this of the median distance (as ``range``).
     workers : int
-        Threads: batches of channels are read, correlated and analysed this many at a
-        time (one thread each, :func:`~randlidar_cli.analysis.pipeline.ordered_map`),
-        so one's FFTs overlap another's peak analysis; the numbers do not depend on it.
+        Batches of channels read, correlated and analysed this many at a time, each in
+        a forked worker process (:func:`~randlidar_cli.analysis.pipeline.forked_map`;
+        threads where ``fork`` is not available); the numbers do not depend on it.
     batch_bytes : int
         Signal and reference samples correlated per call.
     progress : callable, optional
@@ -130,7 +131,7 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
                 for row in _analyse(*group, settings)]
 
     rows: list[dict] = []
-    for done in ordered_map(run, _batches(pairs, batch_bytes), workers):
+    for done in forked_map(run, _batches(pairs, batch_bytes), workers):
         rows.extend(done)
         if progress is not None:
             progress(len(rows), len(pairs))
@@ -180,8 +181,8 @@ def _correlated(batch: list, settings: dict) -> list[tuple]:
     dt, points, residual = keys[0]
     gate_s = lag_gate(settings["min_distance_m"], settings["max_distance_m"], points, dt,
                       offset_s=settings["offset_s"], n_group=settings["n_group"])
-    sw = np.concatenate([b[1].signal for b in batch])
-    rw = np.concatenate([b[1].reference for b in batch])
+    sw = corr.RowStack([b[1].signal for b in batch])       # not copied: read into the FFTs
+    rw = corr.RowStack([b[1].reference for b in batch])
     try:
         lags, c = correlate(sw, rw, dt, residual, gate_s, workers=settings["workers"])
     except DataError:           # name the pair (the batch's row number means nothing)

@@ -221,9 +221,7 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     n, width = c.shape
     g0, g1 = _gate(gate, width)
     a, b = max(g0, 1), min(g1, width - 1)
-    mid = c[:, a:b]
-    peak = np.where((mid > c[:, a - 1:b - 1]) & (mid > c[:, a + 1:b + 1]), mid,
-                    -np.inf).argmax(axis=1) + a
+    peak = _strongest_local_maxima(c, a, b)
     in_gate = np.zeros(width, bool)
     in_gate[g0:g1] = True
     others = np.zeros(width, bool) if exclude is None else np.asarray(exclude, bool)
@@ -238,6 +236,7 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
         total2 -= np.einsum("ij,ij->i", out_cols, out_cols)
     out = {k: np.full(n, math.nan) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
     near = _near_peak(c, peak, dt)
+    background_count = int(np.count_nonzero(background))
     for row, i in enumerate(peak.tolist()):
         curve = c[row]
         height = float(curve[i])
@@ -261,13 +260,34 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             continue
         lo, hi = quick[1:] if quick is not None else corr.central_lobe(curve, i)
         out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
-                                            background, in_gate, others)
+                                            background, in_gate, others, background_count)
         out["height"][row] = height
         out["fwhm_s"][row] = fw
         out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
     out["distance_m"] = np.asarray(distance_from_lag(out["lag_s"], offset_s, n_group),
                                    dtype=np.float64)
     return out
+
+
+def _strongest_local_maxima(c: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Each row's highest sample in ``a..b-1`` above both neighbours (the first of equal
+    ones; ``a`` when there is none): ``argmax`` of the row, else a search of them all.
+
+    The highest sample of a row is that answer whenever it is above both neighbours; only
+    the other rows (a maximum on the gate's edge or a flat top, NaN) are searched.
+    """
+    mid = c[:, a:b]
+    rows = np.arange(c.shape[0])
+    peak = mid.argmax(axis=1) + a
+    top = c[rows, peak]
+    fine = (top > c[rows, peak - 1]) & (top > c[rows, peak + 1])
+    if not fine.all():
+        rest = np.flatnonzero(~fine)
+        sub = c[rest]
+        inner = sub[:, a:b]
+        local = (inner > sub[:, a - 1:b - 1]) & (inner > sub[:, a + 1:b + 1])
+        peak[rest] = np.where(local, inner, -np.inf).argmax(axis=1) + a
+    return peak
 
 
 def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
@@ -344,12 +364,14 @@ def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
 
 def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,
                    total2: float, background: np.ndarray, in_gate: np.ndarray,
-                   others: np.ndarray) -> float:
+                   others: np.ndarray, background_count: int | None = None) -> float:
     """:func:`_psl` with the lobe ``lo:hi`` also excluded, from the background's sums
     (``background`` = ``in_gate`` outside the ``others`` lobes)."""
     height = float(curve[i])
     inside = background[lo:hi]
-    count = int(background.sum()) - int(inside.sum())
+    if background_count is None:
+        background_count = int(np.count_nonzero(background))
+    count = background_count - int(np.count_nonzero(inside))
     if height <= 0:
         return -math.inf
     lobe = np.asarray(curve[lo:hi], dtype=np.float64)[inside]

@@ -359,8 +359,9 @@ def correlate(signal: np.ndarray, reference: np.ndarray, dt: float, residual_s: 
 
     Parameters
     ----------
-    signal, reference : numpy.ndarray, shape (rows, points)
-        Windows (:class:`PreparedPair`).
+    signal, reference : numpy.ndarray or RowStack, shape (rows, points)
+        Windows (:class:`PreparedPair`), or many pairs' windows stacked
+        (:class:`~randlidar_cli.analysis.correlation.RowStack`).
     dt : float, seconds
     residual_s : float, seconds
         :attr:`PreparedPair.residual_s`: the lags are true lags.

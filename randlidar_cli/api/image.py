@@ -101,9 +101,9 @@ def image(captures: Sequence[str | Path] | str | Path, layout, *,
     calibration : Calibration, optional
         Sets ``tau0`` (instead of ``offset``) and adds its capture to the inputs.
     threads : int
-        Batches of channels ranged at once, one thread each
-        (:func:`randlidar_cli.analysis.pipeline.ordered_map`); the numbers do not depend
-        on it.
+        Batches of channels ranged at once, each in a forked worker process (threads
+        where ``fork`` is not available: :func:`randlidar_cli.analysis.pipeline.forked_map`);
+        the numbers do not depend on it.
     progress : callable, optional
         ``progress(pairs done, pairs)``.
     **options

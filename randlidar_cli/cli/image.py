@@ -25,9 +25,9 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
               help="A detected channel is drawn when its detection probability is at least "
                    "this.")
 @click.option("--threads", type=click.IntRange(1, 64), default=1, show_default=True,
-              help="Threads: batches of channels ranged at once (one's FFTs overlap "
-                   "another's peak analysis; 2 on a 2-core machine for live images). "
-                   "The numbers do not depend on it.")
+              help="Cores: batches of channels ranged at once, each in a worker process "
+                   "forked from this one (threads where fork is not available); 2 on a "
+                   "2-core machine for live images. The numbers do not depend on it.")
 @click.option("--depth", "depth_path", type=click.Path(dir_okay=False),
               help="Draw the median depth image to this .png, .pdf or .svg file.")
 @click.option("--cloud", "cloud_path", type=click.Path(dir_okay=False),
