@@ -50,17 +50,18 @@ def _curves(seed: int, rows: int = 400, width: int = 600) -> tuple[np.ndarray, n
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_near_peak_equals_the_one_row_functions(seed):
     c, where = _curves(seed)
-    quick = peaks._near_peak(c, where, DT)
+    near = peaks._near_peak(c, where, DT)
     used = 0
-    for row, (i, q) in enumerate(zip(where.tolist(), quick, strict=True)):
+    for row, i in enumerate(where.tolist()):
         fw = resolved_fwhm(c[row], i, DT)
         lobe = central_lobe(c[row], i)
-        if q is None:
+        if not near["ok"][row]:
             continue
         used += 1
-        assert q[0] == fw and (q[1], q[2]) == lobe, row
-        assert isinstance(q[1], int) and math.isfinite(q[0])
-    assert 0.3 * len(quick) < used < len(quick)        # both paths are exercised
+        assert near["fwhm_s"][row] == fw, row
+        assert (int(near["lo"][row]), int(near["hi"][row])) == lobe, row
+        assert math.isfinite(near["fwhm_s"][row])
+    assert 0.3 * len(where) < used < len(where)        # both paths are exercised
 
 
 def test_window_peaks_is_the_same_with_and_without_the_shortcut(monkeypatch):
@@ -69,8 +70,15 @@ def test_window_peaks_is_the_same_with_and_without_the_shortcut(monkeypatch):
     exclude = np.zeros(c.shape[1], bool)
     exclude[300:320] = True
     fast = peaks.window_peaks(c, lags, DT, gate=(40, 560), exclude=exclude)
-    monkeypatch.setattr(peaks, "_near_peak", lambda c, peak, dt: [None] * len(peak))
+    near = peaks._near_peak
+
+    def nothing_near(c, peak, dt):          # every row takes the one-row functions
+        found = near(c, peak, dt)
+        return {**found, "ok": np.zeros(len(peak), bool)}
+
+    monkeypatch.setattr(peaks, "_near_peak", nothing_near)
     slow = peaks.window_peaks(c, lags, DT, gate=(40, 560), exclude=exclude)
-    for key in slow:
-        np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
+    for key in slow:   # the PSLs' sums are taken in another order: equal to rounding
+        np.testing.assert_allclose(fast[key], slow[key], rtol=1e-12 if key == "psl_db" else 0,
+                                   err_msg=key)
     assert np.isfinite(slow["psl_db"]).sum() > 100

@@ -25,6 +25,7 @@ every lobe); fewer still, the PSL is undefined (NaN: not detected).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,19 @@ def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
     g0, g1 = _gate(gate, c.size)
     idx = peakshape.local_maxima(c, g0, g1)
     return idx[np.argsort(-c[idx], kind="stable")]
+
+
+def _strongest_first(c: np.ndarray, gate: Gate, head: int = 32) -> Iterator[int]:
+    """:func:`local_maxima` one by one, sorting only the ``head`` highest until more are
+    asked for (a search of a noisy curve's thousands of maxima stops after a few)."""
+    idx = peakshape.local_maxima(c, *gate)
+    heights = c[idx]
+    if idx.size > 2 * head:
+        cut = np.partition(heights, idx.size - head)[idx.size - head]
+        top = heights >= cut            # every maximum as high as the head-th, ties too
+        yield from idx[top][np.argsort(-heights[top], kind="stable")].tolist()
+        idx, heights = idx[~top], heights[~top]
+    yield from idx[np.argsort(-heights, kind="stable")].tolist()
 
 
 def _background(in_gate: np.ndarray, lobes: np.ndarray) -> np.ndarray:
@@ -156,7 +170,7 @@ def _find(c: np.ndarray, dt: float, threshold_db: float, max_targets: int, gate:
     in_gate[g0:g1] = True
     lobes = np.zeros(c.size, bool)
     kept: list[tuple[int, int, int, float]] = []     # (i, lo, hi, fwhm)
-    for i in local_maxima(c, gate).tolist():
+    for i in _strongest_first(c, gate):
         if len(kept) == max_targets:
             break
         if lobes[i]:
@@ -237,11 +251,15 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     out = {k: np.full(n, math.nan) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
     near = _near_peak(c, peak, dt)
     background_count = int(np.count_nonzero(background))
-    for row, i in enumerate(peak.tolist()):
+    done = _quick_rows(c, peak, near, (a, b), total1, total2, background,
+                       background_count, lags_s, dt, method, out)
+    for row in np.flatnonzero(~done).tolist():
         curve = c[row]
+        i = int(peak[row])
         height = float(curve[i])
         local = a <= i < b and curve[i - 1] < height > curve[i + 1]
-        quick = near[row]
+        quick = ((float(near["fwhm_s"][row]), int(near["lo"][row]), int(near["hi"][row]))
+                 if near["ok"][row] else None)
         fw = math.nan if not (local and math.isfinite(height)) else (
             quick[0] if quick is not None else resolved_fwhm(curve, i, dt))
         if not math.isfinite(fw):
@@ -269,6 +287,46 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     return out
 
 
+def _quick_rows(c: np.ndarray, peak: np.ndarray, near: dict, inner: Gate,
+                total1: np.ndarray, total2: np.ndarray, background: np.ndarray,
+                background_count: int, lags_s: np.ndarray, dt: float, method: str,
+                out: dict[str, np.ndarray]) -> np.ndarray:
+    """:func:`window_peaks` of the usual rows, all at once; returns which rows it did.
+
+    A row is done here when its peak is a local maximum inside ``inner`` with a finite
+    height, :func:`_near_peak` found its FWHM and lobe, and the PSL background's sums
+    give a variance (the tests of :func:`_psl_from_sums`, which does the others).  The
+    lobe's own sums are taken over the gathered columns that lie in ``lo:hi`` and in the
+    background.
+    """
+    a, b = inner
+    rows = np.arange(c.shape[0])
+    height = np.asarray(c[rows, peak], dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        local = ((peak >= a) & (peak < b) & (c[rows, peak - 1] < height)
+                 & (height > c[rows, peak + 1]) & np.isfinite(height))
+    take = local & near["ok"] & np.isfinite(near["fwhm_s"]) & (height > 0)
+    cols = near["columns"]
+    lobe = ((cols >= near["lo"][:, np.newaxis]) & (cols < near["hi"][:, np.newaxis])
+            & background[np.clip(cols, 0, background.size - 1)])
+    values = np.where(lobe, near["values"], 0.0)
+    count = background_count - np.count_nonzero(lobe, axis=1)
+    share = np.maximum(count, 1)
+    mean = (total1 - values.sum(axis=1)) / share
+    var = (total2 - np.einsum("ij,ij->i", values, values)) / share - mean * mean
+    with np.errstate(invalid="ignore"):
+        take &= (count >= MIN_BACKGROUND) & (var > 1e-6 * (mean * mean + 1e-300))
+    if take.any():
+        k = np.flatnonzero(take)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out["psl_db"][k] = 10.0 * np.log10(height[k] / (3.0 * np.sqrt(var[k])))
+        out["height"][k] = height[k]
+        out["fwhm_s"][k] = near["fwhm_s"][k]
+        out["lag_s"][k] = lags_s[peak[k]] + peakshape.peak_offsets(c, peak[k], method,
+                                                                   rows=k) * dt
+    return take
+
+
 def _strongest_local_maxima(c: np.ndarray, a: int, b: int) -> np.ndarray:
     """Each row's highest sample in ``a..b-1`` above both neighbours (the first of equal
     ones; ``a`` when there is none): ``argmax`` of the row, else a search of them all.
@@ -290,8 +348,7 @@ def _strongest_local_maxima(c: np.ndarray, a: int, b: int) -> np.ndarray:
     return peak
 
 
-def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
-               ) -> list[tuple[float, int, int] | None]:
+def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64) -> dict:
     """Every row's :func:`resolved_fwhm` and :func:`central_lobe` at ``peak``, for all
     rows at once, where each is found within ``reach`` samples of the peak.
 
@@ -304,8 +361,11 @@ def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
 
     Returns
     -------
-    list of (float, int, int) or None
-        ``(fwhm_s, lobe_lo, lobe_hi)`` per row.
+    dict of numpy.ndarray
+        Per row ``fwhm_s``, ``lo`` and ``hi`` (the lobe ``lo:hi``) and ``ok`` (False:
+        the caller's one-row path); and the gathered ``columns`` (``peak - reach - 1``
+        to ``peak + reach + 1``, shape (n, 2 reach + 3)) with their float64 ``values``
+        (outside the curve: clipped, masked by ``lo:hi``).
     """
     n, width = c.shape
     rows = np.arange(n)
@@ -357,9 +417,8 @@ def _near_peak(c: np.ndarray, peak: np.ndarray, dt: float, reach: int = 64
     lo = peak + (klo + 2 - mid)
     hi = peak + khi
     ok &= oklo & okhi
-    return [(float(f), int(a), int(b) + 1) if good else None
-            for f, a, b, good in zip(fwhm.tolist(), lo.tolist(), hi.tolist(), ok.tolist(),
-                                     strict=True)]
+    return {"fwhm_s": fwhm, "lo": lo, "hi": hi + 1, "ok": ok, "columns": idx,
+            "values": wide}
 
 
 def _psl_from_sums(curve: np.ndarray, i: int, lo: int, hi: int, total1: float,

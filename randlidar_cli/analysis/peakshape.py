@@ -82,6 +82,53 @@ def peak_offset(c: np.ndarray, i: int, method: str = "gaussian") -> float:
     return offset if -1.0 <= offset <= 1.0 else float(np.clip(offset, -1.0, 1.0))
 
 
+def peak_offsets(c: np.ndarray, i: np.ndarray, method: str = "gaussian",
+                 rows: np.ndarray | None = None) -> np.ndarray:
+    """:func:`peak_offset` of row ``rows[k]`` of ``c`` at ``i[k]``, for all ``k`` at once.
+
+    The same three-point arithmetic as :func:`peak_offset` on float64 values (NumPy's
+    ``log`` for :mod:`math`'s: equal to rounding); ``"fft"`` row by row.
+
+    Parameters
+    ----------
+    c : numpy.ndarray, shape (n, L)
+    i : numpy.ndarray of int, shape (k,)
+        Index of a local maximum in each row.
+    method : {"gaussian", "parabolic", "fft"}
+    rows : numpy.ndarray of int, shape (k,), optional
+        The rows (default: every row, ``k = n``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (k,)
+        Offsets in samples within [-1, 1]; 0 at the ends of a row.
+    """
+    i = np.asarray(i, dtype=np.intp)
+    rows = np.arange(c.shape[0]) if rows is None else np.asarray(rows, dtype=np.intp)
+    if method == "fft":
+        return np.array([peak_offset(c[r], int(k), method)
+                         for r, k in zip(rows.tolist(), i.tolist(), strict=True)],
+                        dtype=np.float64)
+    if method not in ("gaussian", "parabolic"):
+        raise ValueError(f"unknown peak method {method!r} (gaussian, parabolic, fft)")
+    end = (i <= 0) | (i >= c.shape[1] - 1)
+    at = np.clip(i, 1, c.shape[1] - 2)
+    a, b, d = (np.asarray(c[rows, at + k], dtype=np.float64) for k in (-1, 0, 1))
+    if method == "gaussian":
+        positive = np.minimum(np.minimum(a, b), d) > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a, b, d = (np.where(positive, np.log(np.where(positive, v, 1.0)), v)
+                       for v in (a, b, d))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denominator = a - 2 * b + d
+        offset = np.clip(0.5 * (a - d) / denominator, -1.0, 1.0)
+    out = np.where(end | (denominator >= 0), 0.0, offset)
+    odd = ~end & ~np.isfinite(denominator)        # NaN or inf samples: as one row does
+    for k in np.flatnonzero(odd).tolist():
+        out[k] = peak_offset(c[rows[k]], int(i[k]), method)
+    return out
+
+
 def _fft_offset(c: np.ndarray, i: int, half: int = 128, factor: int = 64) -> float:
     lo, hi = max(0, i - half), min(len(c), i + half + 1)
     seg = c[lo:hi]
@@ -233,7 +280,11 @@ def local_maxima(c: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarra
         b = min(n, b + 2 * (b - a))
         x = np.asarray(c[a:b], dtype=np.float64)
     d = np.diff(x)
-    moves = np.flatnonzero(d != 0)          # NaN differences count as moves (never peaks)
+    moved = d != 0                          # NaN differences count as moves (never peaks)
+    if moved.all():                         # no flat stretch: a rise then a fall
+        idx = np.flatnonzero((d[:-1] > 0) & (d[1:] < 0)) + (1 + a)
+        return idx[(idx >= lo) & (idx < hi)].astype(np.intp)
+    moves = np.flatnonzero(moved)
     rise = d[moves[:-1]] > 0
     fall = d[moves[1:]] < 0
     k = np.flatnonzero(rise & fall)
