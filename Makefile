@@ -12,6 +12,9 @@ $(BIN)/python:
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@# bytecode now, as a non-editable pip install does (PYTHONDONTWRITEBYTECODE may be set:
+	@# then every command would compile the package again, 0.06-0.14 s of each start)
+	$(BIN)/python -m compileall -q randlidar_cli
 	touch $(STAMP)
 
 demo: $(STAMP)

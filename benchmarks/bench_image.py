@@ -130,8 +130,17 @@ def _child(args: list[str]) -> tuple[float, float, str]:
     return wall, cpu, done.stdout
 
 
-def whole_command(path: Path, layout: Path, truth: np.ndarray, repeats: int = 3) -> float:
-    """Part 1 of the module docstring; returns our best median rate (wall)."""
+def whole_command(path: Path, layout: Path, truth: np.ndarray, repeats: int = 5) -> float:
+    """Part 1 of the module docstring; returns our best median rate (wall).
+
+    The package's bytecode is compiled first, as ``pip install`` leaves it (with
+    ``PYTHONDONTWRITEBYTECODE`` set, as on these machines, an editable install would
+    otherwise compile every module again at each start)."""
+    import compileall
+
+    import randlidar_cli
+
+    compileall.compile_dir(Path(randlidar_cli.__file__).parent, quiet=1)
     randlidar = str(Path(sys.executable).with_name("randlidar"))
     command = [randlidar, "image", str(path), "--layout", str(layout), "--window", "200ns",
                "--json", "--per-channel"]

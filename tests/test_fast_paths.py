@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from randlidar_cli.analysis import peaks, peakshape
-from randlidar_cli.analysis.ranging import _mean, _median, _std
+from randlidar_cli.analysis._stats import mean as _mean
+from randlidar_cli.analysis._stats import median as _median
+from randlidar_cli.analysis._stats import std as _std
 
 
 def test_statistics_are_numpys_to_the_bit():

@@ -28,10 +28,11 @@ The same filter, given a cutoff, is the optional ``--lowpass`` pre-filter of bot
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
-from randlidar_cli.analysis import fft
+from randlidar_cli.analysis import _stats, fft
 from randlidar_cli.errors import OptionError
 from randlidar_cli.units import format_quantity as _q
 
@@ -79,12 +80,12 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
     sub = np.array(c[:: max(1, n // rows)][:rows, :seg * chunks], dtype=np.float32)
     sub = sub.reshape(-1, seg)
     sub -= sub.mean(axis=1, keepdims=True)
-    sub *= np.hanning(width).astype(np.float32)
+    sub *= _hann32(width)
     spec = fft.rfft(sub, axis=1)
     power = (spec.real ** 2 + spec.imag ** 2).mean(axis=0, dtype=np.float64)
     f = np.fft.rfftfreq(width, dt)
     nyquist = 0.5 / dt
-    floor = float(np.median(power[f >= 0.75 * nyquist]))
+    floor = _stats.median(power[f >= 0.75 * nyquist])
     if not floor > 0:
         return None
     k = max(3, power.size // 100)
@@ -94,6 +95,14 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
         return None
     cutoff = float(f[above[-1]])
     return cutoff if cutoff < 0.25 * nyquist else None
+
+
+@lru_cache(maxsize=8)
+def _hann32(width: int) -> np.ndarray:
+    """``np.hanning(width)`` as float32 (read-only: shared by every call)."""
+    window = np.hanning(width).astype(np.float32)
+    window.flags.writeable = False
+    return window
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, *, pad: int = 64,

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from randlidar_cli.analysis import bandlimit
+from randlidar_cli.analysis import _stats, bandlimit
 from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis.alignment import (
     C_LIGHT,
@@ -487,7 +487,7 @@ def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
     det_w = psl_w > threshold_db
     peaked = psl_w > -math.inf      # NaN (no background, see peaks.MIN_BACKGROUND): out
     undefined = bool(np.isnan(psl_w).any() and not peaked.any())
-    mean_psl = (_mean(psl_w[peaked]) if peaked.any() else
+    mean_psl = (_stats.mean(psl_w[peaked]) if peaked.any() else
                 math.nan if undefined else -math.inf)
     detected = bool(mean_psl > threshold_db)
     lag_d, dist_d, fwhm_d = (np.where(det_w, per[k], math.nan)
@@ -495,40 +495,20 @@ def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
     count = int(det_w.sum())
 
     def mean(x: np.ndarray) -> float:
-        return _mean(x[det_w]) if detected and count else math.nan
+        return _stats.mean(x[det_w]) if detected and count else math.nan
 
     centre = truth_m if truth_m is not None else (
-        _median(dist_d[det_w]) if count else math.nan)
+        _stats.median(dist_d[det_w]) if count else math.nan)
     hits = det_w & (np.abs(np.where(det_w, dist_d, math.inf) - centre) <= tolerance_m)
-    precision = _std(dist_d[det_w], ddof=1) if count > 1 else math.nan
+    precision = _stats.std(dist_d[det_w], ddof=1) if count > 1 else math.nan
     return {"lag_s": mean(lag_d), "distance_m": mean(dist_d), "fwhm_s": mean(fwhm_d),
             "detected": detected, "mean_psl_db": mean_psl, "windows": n,
             "psl_undefined_reason": _NO_BACKGROUND if undefined else None,
             "detected_windows": count, "precision_m": None if n == 1 else precision,
-            "detection_probability": _mean(hits) if n > 1 else None,
+            "detection_probability": _stats.mean(hits) if n > 1 else None,
             "table": {"lag_s": lag_d, "distance_m": dist_d,
                       "candidate_distance_m": per["distance_m"], "psl_db": psl_w,
                       "detected": det_w, "fwhm_s": fwhm_d}}
-
-
-# np.mean, np.median and np.std of a 1-D float64 array, to the bit (the same sums and
-# divisions), without their dispatch: 0.28 ms of window_statistics' 0.35 ms per pair,
-# a tenth of a live depth image's time in its 300 channels
-def _mean(x: np.ndarray) -> float:
-    return float(np.add.reduce(x, dtype=np.float64) / x.size)
-
-
-def _median(x: np.ndarray) -> float:
-    s = np.sort(x)
-    n = s.size
-    if np.isnan(s[-1]):
-        return math.nan
-    return float(s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2)
-
-
-def _std(x: np.ndarray, ddof: int = 0) -> float:
-    deviation = x - np.add.reduce(x, dtype=np.float64) / x.size
-    return math.sqrt(np.add.reduce(deviation * deviation) / (x.size - ddof))
 
 
 _NO_BACKGROUND = (f"fewer than {MIN_BACKGROUND} correlation lags outside the peak's lobe, "
