@@ -163,7 +163,7 @@ def test_batched_equals_range_pair(analytic):
     _, path, layout = analytic
     res = image([path], layout, window_s=WINDOW, batch_bytes=1)  # batches of one pair
     res2 = image([path], layout, window_s=WINDOW)                # one batch
-    # batches in two threads (one's FFTs overlap another's peaks): the same numbers
+    # batches in two forked worker processes (threads without fork): the same numbers
     res3 = image([path], layout, window_s=WINDOW, batch_bytes=1, threads=2)
     for key in ("distance_m", "psl_db", "lag_s", "fwhm_s", "detected", "start_s"):
         np.testing.assert_array_equal(getattr(res3.frames, key), getattr(res2.frames, key))

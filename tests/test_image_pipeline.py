@@ -144,8 +144,12 @@ def test_children_ignore_ctrl_c():
     def handler(_):
         return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
-    assert list(forked_map(handler, range(2), processes=2)) == [True, True]
-    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN     # not the parent
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a shell
+    try:
+        assert list(forked_map(handler, range(2), processes=2)) == [True, True]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the parent's
+    finally:
+        signal.signal(signal.SIGINT, before)
 
 
 def test_without_fork_or_in_a_daemonic_process_it_is_ordered_map(monkeypatch):
