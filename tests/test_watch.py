@@ -271,9 +271,12 @@ def test_ctrl_c_ends_with_130_and_the_results_intact(tmp_path, captures):
     folder.mkdir()
     (folder / "c0.h5").write_bytes(captures[0])
     store = tmp_path / "results.h5"
+    # Ctrl-C as in a terminal, even when the tests run as a background job (which starts
+    # with SIGINT ignored, and the watch would inherit that)
     proc = subprocess.Popen([sys.executable, "-m", "randlidar_cli", "watch", str(folder),
                              "range", "--json", "-o", str(store)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = proc.stdout.readline()  # the first result, flushed as it came
         assert json.loads(first)["signal"] == f"{folder / 'c0.h5'}:S1"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from randlidar_cli.api._base import (
@@ -93,7 +94,7 @@ def sweep(pairs: Sequence[tuple[Waveform, Waveform]], *,
                             tolerance=tolerance, group_index=group_index, method=method,
                             threshold=threshold, lowpass=lowpass, offset=offset,
                             calibration=calibration)
-    extra = []
+    extra: list[str | Path] = []
     if snr is not None:
         if len(pairs) != 1:
             raise DataError(f"snr={list(snr)} adds noise to one clean pair, got "
