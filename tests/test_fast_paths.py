@@ -92,3 +92,34 @@ def test_window_peaks_quick_rows_equal_the_one_row_path(monkeypatch):
     for key in ("lag_s", "distance_m", "height", "fwhm_s"):
         np.testing.assert_array_equal(fast[key], slow[key])
     np.testing.assert_allclose(fast["psl_db"], slow["psl_db"], rtol=1e-12)
+
+
+def test_analyse_pairs_gives_each_pair_what_analyse_windows_gives_it_alone():
+    # three pairs stacked: one band-limited (smooth curve + white floor: filtered), one
+    # with two targets (lobes left out of its own backgrounds only), one of plain noise
+    from randlidar_cli.analysis import ranging
+
+    rng = np.random.default_rng(6)
+    width, dt, frames = 3000, 1e-11, 6
+    lags = (np.arange(width) - 64) * dt
+    t = np.arange(width)
+    kernel = np.exp(-0.5 * (np.arange(-40, 41) / 8.0) ** 2)
+    smooth = np.array([np.convolve(rng.standard_normal(width), kernel, "same") * 0.02
+                       for _ in range(frames)])
+    band_limited = smooth + 0.3 * np.exp(-0.5 * ((t - 900) / 10.0) ** 2) \
+        + 0.004 * rng.standard_normal((frames, width))
+    two = 0.05 * rng.standard_normal((frames, width)) + 0.8 * np.exp(
+        -0.5 * ((t - 1200) / 3.0) ** 2) + 0.5 * np.exp(-0.5 * ((t - 2100) / 3.0) ** 2)
+    noise = 0.05 * rng.standard_normal((frames, width))
+    c = np.concatenate([band_limited, two, noise]).astype(np.float32)
+    gate = (64, width - 64)
+    together = ranging.analyse_pairs(c, [frames] * 3, lags, dt, gate)
+    alone = [ranging.analyse_windows(c[k * frames:(k + 1) * frames], lags, dt, gate)
+             for k in range(3)]
+    assert together[0].band_hz is not None and together[2].band_hz is None  # both paths
+    assert len([t for t in together[1].targets if t.psl_db > 3]) == 2
+    for got, want in zip(together, alone, strict=True):
+        assert got.band_hz == want.band_hz and got.targets == want.targets
+        np.testing.assert_array_equal(got.mean_correlation, want.mean_correlation)
+        for key in want.per:
+            np.testing.assert_array_equal(got.per[key], want.per[key], err_msg=key)

@@ -6,7 +6,9 @@ Each window of a pair is one frame.  The ranging is that of
 :func:`~randlidar_cli.analysis.ranging.correlate` (and ``gate_index``) and
 :func:`~randlidar_cli.analysis.ranging.analyse_windows` per channel, with one
 difference: the windows of *many channels* are correlated in one call (a batch of about
-``batch_bytes`` of samples), so the FFTs run over hundreds of rows at once.  Pairs are
+``batch_bytes`` of samples), so the FFTs run over hundreds of rows at once, and
+analysed in one (:func:`~randlidar_cli.analysis.ranging.analyse_pairs`: each channel's
+band, targets and lobes its own, every frame's peak in one pass).  Pairs are
 read one at a time (a memory-mapped capture is never loaded whole).
 
 Per channel and frame: distance (m; NaN when not detected), PSL (dB), detected
@@ -37,7 +39,7 @@ from randlidar_cli.analysis import correlation as corr
 from randlidar_cli.analysis.alignment import lag_gate
 from randlidar_cli.analysis.pipeline import forked_map
 from randlidar_cli.analysis.ranging import (
-    analyse_windows,
+    analyse_pairs,
     correlate,
     gate_index,
     prepare_pair,
@@ -197,18 +199,16 @@ def _correlated(batch: list, settings: dict) -> list[tuple]:
 
 def _analyse(batch: list, lags: np.ndarray, c: np.ndarray, gate: tuple[int, int],
              settings: dict) -> list[dict]:
-    """Each pair of a correlated batch analysed (:func:`analyse_windows`)."""
+    """Each pair of a correlated batch analysed (:func:`analyse_pairs`: what
+    :func:`analyse_windows` gives each pair alone)."""
     dt = batch[0][1].dt
     threshold = settings["threshold_db"]
-    out, row0 = [], 0
-    for index, pair, _ in batch:
-        frames = pair.signal.shape[0]
-        peaks = analyse_windows(c[row0:row0 + frames], lags, dt, gate,
-                                offset_s=settings["offset_s"], n_group=settings["n_group"],
-                                threshold_db=threshold, method=settings["method"],
-                                max_targets=settings["max_targets"],
-                                workers=settings["workers"])
-        row0 += frames
+    out = []
+    every = analyse_pairs(c, [pair.signal.shape[0] for _, pair, _ in batch], lags, dt, gate,
+                          offset_s=settings["offset_s"], n_group=settings["n_group"],
+                          threshold_db=threshold, method=settings["method"],
+                          max_targets=settings["max_targets"], workers=settings["workers"])
+    for (index, pair, _), peaks in zip(batch, every, strict=True):
         kept = _not_laser_echoes([t for t in peaks.targets if t.psl_db > threshold],
                                  pair.reference, dt, threshold)
         out.append({"index": index, "per": peaks.per, "start_s": pair.start_s, "dt": dt,

@@ -223,8 +223,10 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
         As for :func:`find_targets`.
     gate : (int, int), optional
         Columns inside the range gate (default all).
-    exclude : numpy.ndarray of bool, shape (L,), optional
-        Columns also left out of every background (the other targets' lobes).
+    exclude : numpy.ndarray of bool, shape (L,) or (n, L), optional
+        Columns also left out of every background (the other targets' lobes), the same
+        for every row or each row's own (the rows of several pairs: every row's numbers
+        are those of a call with its own rows alone).
 
     Returns
     -------
@@ -238,22 +240,25 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     peak = _strongest_local_maxima(c, a, b)
     in_gate = np.zeros(width, bool)
     in_gate[g0:g1] = True
-    others = np.zeros(width, bool) if exclude is None else np.asarray(exclude, bool)
-    background = in_gate & ~others
-    cols = np.flatnonzero(~background[g0:g1]) + g0
+    masks, row_group = _exclusion_groups(exclude, n, width)
+    backgrounds = in_gate & ~masks                            # (groups, L)
     gated = c[:, g0:g1]
     total1 = gated.sum(axis=1, dtype=np.float64)
     total2 = np.einsum("ij,ij->i", gated, gated, dtype=np.float64)
-    if cols.size:
-        out_cols = np.asarray(c[:, cols], dtype=np.float64)
-        total1 -= out_cols.sum(axis=1)
-        total2 -= np.einsum("ij,ij->i", out_cols, out_cols)
+    starts = np.flatnonzero(np.r_[True, row_group[1:] != row_group[:-1]])
+    for r0, r1 in zip(starts.tolist(), [*starts[1:].tolist(), n], strict=True):
+        cols = np.flatnonzero(~backgrounds[row_group[r0], g0:g1]) + g0
+        if cols.size:
+            out_cols = np.asarray(c[r0:r1, cols], dtype=np.float64)
+            total1[r0:r1] -= out_cols.sum(axis=1)
+            total2[r0:r1] -= np.einsum("ij,ij->i", out_cols, out_cols)
     out = {k: np.full(n, math.nan) for k in ("lag_s", "psl_db", "height", "fwhm_s")}
     near = _near_peak(c, peak, dt)
-    background_count = int(np.count_nonzero(background))
-    done = _quick_rows(c, peak, near, (a, b), total1, total2, background,
-                       background_count, lags_s, dt, method, out)
+    counts = np.count_nonzero(backgrounds, axis=1)[row_group]
+    done = _quick_rows(c, peak, near, (a, b), total1, total2, backgrounds, row_group,
+                       counts, lags_s, dt, method, out)
     for row in np.flatnonzero(~done).tolist():
+        others, background = masks[row_group[row]], backgrounds[row_group[row]]
         curve = c[row]
         i = int(peak[row])
         height = float(curve[i])
@@ -278,7 +283,7 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
             continue
         lo, hi = quick[1:] if quick is not None else corr.central_lobe(curve, i)
         out["psl_db"][row] = _psl_from_sums(curve, i, lo, hi, total1[row], total2[row],
-                                            background, in_gate, others, background_count)
+                                            background, in_gate, others, int(counts[row]))
         out["height"][row] = height
         out["fwhm_s"][row] = fw
         out["lag_s"][row] = lags_s[i] + corr.peak_offset(curve, i, method) * dt
@@ -287,10 +292,25 @@ def window_peaks(c: np.ndarray, lags_s: np.ndarray, dt: float, *, offset_s: floa
     return out
 
 
+def _exclusion_groups(exclude: np.ndarray | None, n: int, width: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """``exclude`` as distinct masks (groups, L) and each row's group (n,); consecutive
+    rows with the same mask (a pair's windows) share one."""
+    if exclude is None:
+        return np.zeros((1, width), bool), np.zeros(n, np.intp)
+    exclude = np.asarray(exclude, bool)
+    if exclude.ndim == 1:
+        return exclude[np.newaxis, :], np.zeros(n, np.intp)
+    if exclude.shape != (n, width):
+        raise ValueError(f"exclude of shape {exclude.shape} for {n} rows of {width} lags")
+    new = np.r_[True, (exclude[1:] != exclude[:-1]).any(axis=1)]
+    return exclude[new], np.cumsum(new) - 1
+
+
 def _quick_rows(c: np.ndarray, peak: np.ndarray, near: dict, inner: Gate,
-                total1: np.ndarray, total2: np.ndarray, background: np.ndarray,
-                background_count: int, lags_s: np.ndarray, dt: float, method: str,
-                out: dict[str, np.ndarray]) -> np.ndarray:
+                total1: np.ndarray, total2: np.ndarray, backgrounds: np.ndarray,
+                row_group: np.ndarray, background_count: np.ndarray, lags_s: np.ndarray,
+                dt: float, method: str, out: dict[str, np.ndarray]) -> np.ndarray:
     """:func:`window_peaks` of the usual rows, all at once; returns which rows it did.
 
     A row is done here when its peak is a local maximum inside ``inner`` with a finite
@@ -308,7 +328,7 @@ def _quick_rows(c: np.ndarray, peak: np.ndarray, near: dict, inner: Gate,
     take = local & near["ok"] & np.isfinite(near["fwhm_s"]) & (height > 0)
     cols = near["columns"]
     lobe = ((cols >= near["lo"][:, np.newaxis]) & (cols < near["hi"][:, np.newaxis])
-            & background[np.clip(cols, 0, background.size - 1)])
+            & backgrounds[row_group[:, np.newaxis], np.clip(cols, 0, c.shape[1] - 1)])
     values = np.where(lobe, near["values"], 0.0)
     count = background_count - np.count_nonzero(lobe, axis=1)
     share = np.maximum(count, 1)

@@ -38,6 +38,7 @@ re-exported here.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,7 +65,8 @@ from randlidar_cli.errors import DataError, OptionError, warn_record
 from randlidar_cli.units import format_quantity as _q
 
 __all__ = ["C_LIGHT", "MARGIN", "PreparedPair", "RangeResult", "Target", "WindowPeaks",
-           "align", "analyse_windows", "calibrate_offset", "corr", "correlate",
+           "align", "analyse_pairs", "analyse_windows", "calibrate_offset", "corr",
+           "correlate",
            "distance_from_lag", "find_targets", "gate_index", "lag_from_distance",
            "prepare_pair", "psl_db", "range_pair", "split_windows", "window_peaks",
            "window_points", "window_statistics"]
@@ -445,16 +447,51 @@ def analyse_windows(c: np.ndarray, lags: np.ndarray, dt: float, gate: tuple[int,
     (:func:`window_peaks`).  Parameters as for :func:`range_pair`; ``c`` and ``lags``
     from :func:`correlate` (the rows of one pair), ``gate`` from :func:`gate_index`.
     """
-    band = bandlimit.correlation_band(c, dt)
-    if band is not None:
-        c = bandlimit.lowpass(c, dt, band, pad=MARGIN, workers=workers)
-    mean_c = c.mean(axis=0)
-    found, lobes = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s, n_group=n_group,
-                                     threshold_db=threshold_db, method=method,
-                                     max_targets=max_targets, gate=gate)
-    per = window_peaks(c, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
-                       gate=gate, exclude=lobes)
-    return WindowPeaks(per, found, mean_c, band)
+    (peaks,) = analyse_pairs(c, [c.shape[0]], lags, dt, gate, offset_s=offset_s,
+                             n_group=n_group, threshold_db=threshold_db, method=method,
+                             max_targets=max_targets, workers=workers)
+    return peaks
+
+
+def analyse_pairs(c: np.ndarray, rows: Sequence[int], lags: np.ndarray, dt: float,
+                  gate: tuple[int, int], *, offset_s: float = 0.0, n_group: float = 1.0,
+                  threshold_db: float = 3.0, method: str = "gaussian", max_targets: int = 8,
+                  workers: int = 1) -> list[WindowPeaks]:
+    """:func:`analyse_windows` of several pairs whose windows are stacked in ``c``
+    (``rows[k]`` rows for pair ``k``, in order), with every window's peak found in one
+    :func:`window_peaks` call (its per-call cost was half of the analysis of a
+    10-window pair).
+
+    Each pair is band-limited with its own band and searched for its own targets, and
+    each window's background leaves out its own pair's lobes: every pair's result is
+    what :func:`analyse_windows` gives on its rows alone (which is this function on
+    one pair).
+    """
+    ends = np.cumsum(rows)
+    starts = ends - np.asarray(rows)
+    curves, bands, means, targets, lobes = [], [], [], [], []
+    for r0, r1 in zip(starts.tolist(), ends.tolist(), strict=True):
+        pair = c[r0:r1]
+        band = bandlimit.correlation_band(pair, dt)
+        if band is not None:
+            pair = bandlimit.lowpass(pair, dt, band, pad=MARGIN, workers=workers)
+        mean_c = pair.mean(axis=0)
+        found, lobe = targets_and_lobes(mean_c, lags, dt, offset_s=offset_s,
+                                        n_group=n_group, threshold_db=threshold_db,
+                                        method=method, max_targets=max_targets, gate=gate)
+        curves.append(pair)
+        bands.append(band)
+        means.append(mean_c)
+        targets.append(found)
+        lobes.append(lobe)
+    filtered = any(b is not None for b in bands)
+    stacked = np.concatenate(curves) if filtered else c[:int(ends[-1])]
+    exclude = np.repeat(np.asarray(lobes, bool), rows, axis=0)
+    per = window_peaks(stacked, lags, dt, offset_s=offset_s, n_group=n_group, method=method,
+                       gate=gate, exclude=exclude)
+    return [WindowPeaks({k: v[r0:r1] for k, v in per.items()}, found, mean_c, band)
+            for r0, r1, found, mean_c, band in zip(starts.tolist(), ends.tolist(), targets,
+                                                   means, bands, strict=True)]
 
 
 def window_statistics(per: dict[str, np.ndarray], threshold_db: float, *,
