@@ -123,3 +123,54 @@ def test_analyse_pairs_gives_each_pair_what_analyse_windows_gives_it_alone():
         np.testing.assert_array_equal(got.mean_correlation, want.mean_correlation)
         for key in want.per:
             np.testing.assert_array_equal(got.per[key], want.per[key], err_msg=key)
+
+
+def _band_plain(c, dt, rows=16, lags=2048):
+    """correlation_band as it was written for one pair (np.median, np.hanning)."""
+    from randlidar_cli.analysis import fft
+
+    n, width = c.shape
+    if width < 64:
+        return None
+    chunks = -(-rows // min(n, rows))
+    seg = max(64, min(lags, min(width, lags * chunks) // chunks))
+    chunks = max(1, min(chunks, width // seg))
+    sub = np.array(c[:: max(1, n // rows)][:rows, :seg * chunks], dtype=np.float32)
+    sub = sub.reshape(-1, seg)
+    sub -= sub.mean(axis=1, keepdims=True)
+    sub *= np.hanning(seg).astype(np.float32)
+    spec = fft.rfft(sub, axis=1)
+    power = (spec.real ** 2 + spec.imag ** 2).mean(axis=0, dtype=np.float64)
+    f = np.fft.rfftfreq(seg, dt)
+    floor = float(np.median(power[f >= 0.75 * 0.5 / dt]))
+    if not floor > 0:
+        return None
+    k = max(3, power.size // 100)
+    above = np.flatnonzero(np.convolve(power, np.ones(k) / k, mode="same") > 2.0 * floor)
+    if above.size == 0:
+        return None
+    cutoff = float(f[above[-1]])
+    return cutoff if cutoff < 0.25 * 0.5 / dt else None
+
+
+def test_correlation_bands_of_stacked_pairs_equal_the_plain_band_of_each():
+    from randlidar_cli.analysis import bandlimit
+
+    rng = np.random.default_rng(7)
+    dt, width = 1e-11, 5000
+    groups, counts = [], []
+    for k, n in enumerate([10, 10, 3, 10, 1, 40]):
+        sigma = [4.0, 12.0, 30.0, None, 8.0, 6.0][k]
+        rows = 0.01 * rng.standard_normal((n, width))              # the white floor
+        if sigma is not None:
+            kernel = np.exp(-0.5 * (np.arange(-100, 101) / sigma) ** 2)
+            rows += np.array([np.convolve(rng.standard_normal(width), kernel, "same")
+                              for _ in range(n)]) * 0.05
+        groups.append(rows.astype(np.float32))
+        counts.append(n)
+    c = np.concatenate(groups)
+    bands = bandlimit.correlation_bands(c, counts, dt)
+    plain = [_band_plain(g, dt) for g in groups]
+    assert bands == plain
+    assert [bandlimit.correlation_band(g, dt) for g in groups] == plain
+    assert sum(b is not None for b in plain) >= 3 and plain[3] is None   # both outcomes

@@ -28,11 +28,12 @@ The same filter, given a cutoff, is the optional ``--lowpass`` pre-filter of bot
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
 
-from randlidar_cli.analysis import _stats, fft
+from randlidar_cli.analysis import fft
 from randlidar_cli.errors import OptionError
 from randlidar_cli.units import format_quantity as _q
 
@@ -67,34 +68,54 @@ def correlation_band(c: np.ndarray, dt: float, *, rows: int = BAND_ROWS,
         the Nyquist frequency or the curves are too short (fewer than 64 lags).
     """
     c = np.atleast_2d(c)
-    n, width = c.shape
-    if width < 64:
-        return None
-    # fewer rows than ``rows``: each row is cut into chunks (more of its lags used), so
-    # that as many spectra are averaged and a lone noise excursion of the floor cannot
-    # pass for signal (one window must be filtered as it is in a batch of 100)
-    chunks = -(-rows // min(n, rows))
-    seg = max(64, min(lags, min(width, lags * chunks) // chunks))
-    chunks = max(1, min(chunks, width // seg))
-    width = seg
-    sub = np.array(c[:: max(1, n // rows)][:rows, :seg * chunks], dtype=np.float32)
-    sub = sub.reshape(-1, seg)
-    sub -= sub.mean(axis=1, keepdims=True)
-    sub *= _hann32(width)
-    spec = fft.rfft(sub, axis=1)
-    power = (spec.real ** 2 + spec.imag ** 2).mean(axis=0, dtype=np.float64)
-    f = np.fft.rfftfreq(width, dt)
-    nyquist = 0.5 / dt
-    floor = _stats.median(power[f >= 0.75 * nyquist])
-    if not floor > 0:
-        return None
-    k = max(3, power.size // 100)
-    smooth = np.convolve(power, np.ones(k) / k, mode="same")
-    above = np.flatnonzero(smooth > 2.0 * floor)
-    if above.size == 0:
-        return None
-    cutoff = float(f[above[-1]])
-    return cutoff if cutoff < 0.25 * nyquist else None
+    return correlation_bands(c, [c.shape[0]], dt, rows=rows, lags=lags)[0]
+
+
+def correlation_bands(c: np.ndarray, counts: Sequence[int], dt: float, *,
+                      rows: int = BAND_ROWS, lags: int = BAND_LAGS) -> list[float | None]:
+    """:func:`correlation_band` of each of several curves' groups stacked in ``c``
+    (``counts[k]`` rows for group ``k``: the windows of one pair), their spectra in one
+    batch per group size; each group's band is what it gives alone.
+    """
+    c = np.atleast_2d(c)
+    width = c.shape[1]
+    counts = [int(k) for k in counts]
+    out: list[float | None] = [None] * len(counts)
+    if width < 64 or not counts:
+        return out
+    starts = np.cumsum([0, *counts[:-1]])
+    for n in sorted(set(counts)):
+        which = [k for k, m in enumerate(counts) if m == n]
+        # fewer rows than ``rows``: each row is cut into chunks (more of its lags used),
+        # so that as many spectra are averaged and a lone noise excursion of the floor
+        # cannot pass for signal (one window must be filtered as it is in a batch of 100)
+        chunks = -(-rows // min(n, rows))
+        seg = max(64, min(lags, min(width, lags * chunks) // chunks))
+        chunks = max(1, min(chunks, width // seg))
+        picked = np.arange(0, n, max(1, n // rows))[:rows]
+        index = (starts[which][:, np.newaxis] + picked).reshape(-1)
+        sub = np.array(c[index, :seg * chunks], dtype=np.float32).reshape(len(which), -1, seg)
+        sub -= sub.mean(axis=2, keepdims=True)
+        sub *= _hann32(seg)
+        spec = fft.rfft(sub, axis=2)
+        power = (spec.real ** 2 + spec.imag ** 2).mean(axis=1, dtype=np.float64)
+        f = np.fft.rfftfreq(seg, dt)
+        nyquist = 0.5 / dt
+        top = np.sort(power[:, f >= 0.75 * nyquist], axis=1)
+        half = top.shape[1] // 2
+        floors = top[:, half] if top.shape[1] % 2 else (top[:, half - 1] + top[:, half]) / 2
+        floors = np.where(np.isnan(top[:, -1]), np.nan, floors)   # np.median's NaN
+        k = max(3, power.shape[1] // 100)
+        box = np.ones(k) / k
+        for group, spectrum, floor in zip(which, power, floors.tolist(), strict=True):
+            if not floor > 0:          # NaN (sorted last) or no white floor
+                continue
+            smooth = np.convolve(spectrum, box, mode="same")
+            above = np.flatnonzero(smooth > 2.0 * floor)
+            if above.size:
+                cutoff = float(f[above[-1]])
+                out[group] = cutoff if cutoff < 0.25 * nyquist else None
+    return out
 
 
 @lru_cache(maxsize=8)

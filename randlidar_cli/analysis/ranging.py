@@ -470,9 +470,9 @@ def analyse_pairs(c: np.ndarray, rows: Sequence[int], lags: np.ndarray, dt: floa
     ends = np.cumsum(rows)
     starts = ends - np.asarray(rows)
     curves, bands, means, targets, lobes = [], [], [], [], []
-    for r0, r1 in zip(starts.tolist(), ends.tolist(), strict=True):
+    for r0, r1, band in zip(starts.tolist(), ends.tolist(),
+                            bandlimit.correlation_bands(c, rows, dt), strict=True):
         pair = c[r0:r1]
-        band = bandlimit.correlation_band(pair, dt)
         if band is not None:
             pair = bandlimit.lowpass(pair, dt, band, pad=MARGIN, workers=workers)
         mean_c = pair.mean(axis=0)
