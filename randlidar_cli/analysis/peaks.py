@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from randlidar_cli.analysis import _stats, peakshape
 from randlidar_cli.analysis import correlation as corr
-from randlidar_cli.analysis import peakshape
 from randlidar_cli.analysis.alignment import distance_from_lag
 from randlidar_cli.analysis.peakshape import resolved_fwhm
 from randlidar_cli.errors import DataError
@@ -99,7 +99,7 @@ def _psl(c: np.ndarray, i: int, background: np.ndarray) -> float:
         return -math.inf
     if values.size < MIN_BACKGROUND:
         return math.nan
-    spread = float(values.std())
+    spread = _stats.std(values)          # float(values.std()), to the bit
     return 10.0 * math.log10(c[i] / (3.0 * spread)) if spread > 0 else math.inf
 
 
