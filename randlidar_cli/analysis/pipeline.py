@@ -116,8 +116,13 @@ def forked_map(fn: Callable[[T], R], items: Iterable[T], processes: int = 1
     if processes <= 1 or len(items) < 2 or not can_fork():
         yield from ordered_map(fn, items, processes)
         return
+    import gc
+
     token = id(items)
     _WORK[token] = (fn, items)
+    # the children's garbage collector would otherwise walk (and so copy, page by page)
+    # every object they inherit
+    gc.freeze()
     pool = ProcessPoolExecutor(min(processes, len(items)), initializer=_child_start,
                                mp_context=multiprocessing.get_context("fork"))
     try:
@@ -139,13 +144,20 @@ def forked_map(fn: Callable[[T], R], items: Iterable[T], processes: int = 1
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         del _WORK[token]
+        gc.unfreeze()
 
 
 def _child_start() -> None:
-    """In each forked child: Ctrl-C is the parent's to handle."""
+    """In each forked child: Ctrl-C is the parent's to handle; one BLAS thread and
+    glibc's malloc thresholds at a long serial run's (:func:`randlidar_cli.campaign.
+    prepare_worker`: a fresh child's are the parent's first ones, so its large
+    temporaries came as fresh pages, faulted in one by one, batch after batch)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from randlidar_cli.campaign import prepare_worker
+
+    prepare_worker()
 
 
 def _child_item(token: int, index: int):
