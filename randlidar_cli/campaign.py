@@ -304,16 +304,23 @@ def prepare_worker() -> None:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
+    steady_malloc()
+    _WORKER_PREPARED = True
+
+
+def steady_malloc() -> None:
+    """glibc's malloc thresholds at a long serial run's (:data:`WORKER_MMAP_THRESHOLD`,
+    :data:`WORKER_TRIM_THRESHOLD`): large temporaries reuse the heap's pages instead of
+    coming as fresh ones, faulted in page by page.  Nothing where ``mallopt`` does not
+    exist (not glibc)."""
     try:
         import ctypes
 
         mallopt = ctypes.CDLL(None).mallopt
     except (OSError, AttributeError):
-        pass
-    else:
-        mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD)
-        mallopt(_M_TRIM_THRESHOLD, WORKER_TRIM_THRESHOLD)
-    _WORKER_PREPARED = True
+        return
+    mallopt(_M_MMAP_THRESHOLD, WORKER_MMAP_THRESHOLD)
+    mallopt(_M_TRIM_THRESHOLD, WORKER_TRIM_THRESHOLD)
 
 
 def _attempt(func, item, *, base: str, debug: bool) -> tuple[bool, Any, int, tuple]:

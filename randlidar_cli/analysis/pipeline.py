@@ -148,16 +148,16 @@ def forked_map(fn: Callable[[T], R], items: Iterable[T], processes: int = 1
 
 
 def _child_start() -> None:
-    """In each forked child: Ctrl-C is the parent's to handle; one BLAS thread and
-    glibc's malloc thresholds at a long serial run's (:func:`randlidar_cli.campaign.
-    prepare_worker`: a fresh child's are the parent's first ones, so its large
-    temporaries came as fresh pages, faulted in one by one, batch after batch)."""
+    """In each forked child: Ctrl-C is the parent's to handle, and glibc's malloc
+    thresholds are a long serial run's (:func:`randlidar_cli.campaign.steady_malloc`: a
+    fresh child's are the parent's first ones, so its large temporaries came as fresh
+    pages, faulted in one by one, batch after batch)."""
     import signal
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from randlidar_cli.campaign import prepare_worker
+    from randlidar_cli.campaign import steady_malloc
 
-    prepare_worker()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    steady_malloc()
 
 
 def _child_item(token: int, index: int):
