@@ -9,7 +9,8 @@ what is measured), then:
 1. **The whole command**, as a user runs it in a new process (interpreter start,
    imports, reading, FFTs, peak analysis, ``--json`` output):
    ``randlidar image CAP --layout L --window 200ns --json`` with ``--threads 1`` and
-   ``--threads 2``, against the plain SciPy way, also a whole process: read the same
+   ``--threads 2`` (two forked worker processes), against the plain SciPy way, also a
+   whole process: read the same
    capture with ``randlidar_cli.io``, then per channel and frame
    ``scipy.signal.correlate(s, r, method="fft")``, the strongest peak in the same gate,
    a three-point Gaussian and the PSL against the gate's other lags.  Wall (perf_counter)
@@ -18,7 +19,7 @@ what is measured), then:
    is printed with each repeat (2 shared cores: under load the wall time says more about
    the other sessions than about us; CPU time per channel-frame says what we cost).
 2. **In process** (``--in-process``): :func:`randlidar_cli.api.image.image` with 1 and 2
-   threads against :func:`randlidar_cli.analysis.ranging.range_pair` per pair (its own
+   workers against :func:`randlidar_cli.analysis.ranging.range_pair` per pair (its own
    frames batched, one pair per call), with the default range gate (every lag up to
    half a window: 15 m) and with a 0-1 m gate.
 
@@ -205,7 +206,7 @@ def run_gate(name: str, path: Path, layout: Path, truth: np.ndarray, options: di
     def loop() -> None:
         results["loop"] = plain_loop(path, options)
 
-    contenders = {"ours, 1 thread": lambda: ours(1), "ours, 2 threads": lambda: ours(2),
+    contenders = {"ours, 1 worker": lambda: ours(1), "ours, 2 workers": lambda: ours(2),
                   "plain loop": loop}
     wall: dict[str, list[float]] = {k: [] for k in contenders}
     cpu: dict[str, list[float]] = {k: [] for k in contenders}
@@ -230,8 +231,8 @@ def run_gate(name: str, path: Path, layout: Path, truth: np.ndarray, options: di
         print(f"  {key:16s} wall {t:6.2f} s = {frames / t:6.0f} channel-frames/s, "
               f"x{loop_t / t:.2f} vs loop; CPU {c:6.2f} s = {frames / c:6.0f} per CPU-s "
               f"(wall repeats {', '.join(f'{v:.2f}' for v in wall[key])} s)")
-    return frames / min(statistics.median(wall["ours, 1 thread"]),
-                        statistics.median(wall["ours, 2 threads"]))
+    return frames / min(statistics.median(wall["ours, 1 worker"]),
+                        statistics.median(wall["ours, 2 workers"]))
 
 
 def main(argv: list[str]) -> int:

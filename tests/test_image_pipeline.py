@@ -170,3 +170,20 @@ def test_in_a_daemonic_process_it_is_ordered_map(monkeypatch):
     monkeypatch.setattr(multiprocessing, "current_process",
                         lambda: SimpleNamespace(daemon=True))
     assert not can_fork()
+
+
+@needs_fork
+def test_forked_map_while_another_thread_runs():
+    # `watch DIR image --threads 2`: the file watcher's thread is alive when the children
+    # are forked; they run only fn and return
+    import queue
+
+    stop = queue.Queue()
+    watcher = threading.Thread(target=stop.get, daemon=True, name="observer")
+    watcher.start()
+    try:
+        out = list(forked_map(_square_and_pid, range(6), processes=2))
+    finally:
+        stop.put(None)
+        watcher.join()
+    assert [v for v, _ in out] == [x * x for x in range(6)]
