@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -368,6 +369,15 @@ class Capture:
         """Labels in file order."""
         return [w.label for w in self.waveforms]
 
+    @cached_property
+    def _by_label(self) -> dict[str, Waveform]:
+        """The first record of each label (``get`` of 600 labels looked through 600
+        records each)."""
+        out: dict[str, Waveform] = {}
+        for w in self.waveforms:
+            out.setdefault(w.label, w)
+        return out
+
     def __len__(self) -> int:
         return len(self.waveforms)
 
@@ -392,9 +402,9 @@ class Capture:
             A ``KeyError`` (and a usage error, exit 2, on the command line) whose
             message lists the labels the file holds.
         """
-        for w in self.waveforms:
-            if w.label == label:
-                return w
+        found = self._by_label.get(label)
+        if found is not None:
+            return found
         wanted = normalise_label(label)
         matches = [w for w in self.waveforms if normalise_label(w.label) == wanted]
         if len(matches) == 1:

@@ -178,7 +178,8 @@ def capture_frames(path: str | Path, progress: Progress | None = None, *,
     name = Path(path).name
     with named_warnings(path, None):  # the same for every pair: the file named once
         capture = io.read(local_path(path))
-        missing = [lab for pair in pairs for lab in pair if lab not in capture.labels]
+        held = set(capture.labels)
+        missing = [lab for pair in pairs for lab in pair if lab not in held]
         if missing:
             raise DataError(f"{name}: no record {missing[0]!r} (layout channel); the "
                             f"capture holds {', '.join(capture.labels[:8])}"
