@@ -74,3 +74,23 @@ def test_the_image_path_imports_no_scipy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_without_the_direct_engine_scipy_fft_does_the_same():
+    # where SciPy's files are not where the loader looks, the engine is scipy.fft itself
+    code = (
+        "import importlib.util as u\n"
+        "find = u.find_spec\n"
+        "u.find_spec = lambda name, *a: None if name == 'scipy' else find(name, *a)\n"
+        "from randlidar_cli.analysis import fft\n"
+        "u.find_spec = find\n"
+        "import numpy as np, scipy.fft\n"
+        "x = np.random.default_rng(1).standard_normal((3, 1000)).astype(np.float32)\n"
+        "assert fft.ENGINE == 'scipy.fft', fft.ENGINE\n"
+        "assert np.array_equal(fft.rfft(x, 1200), scipy.fft.rfft(x, 1200))\n"
+        "assert np.array_equal(fft.irfft(fft.rfft(x), 1000), scipy.fft.irfft("
+        "scipy.fft.rfft(x), 1000))\n"
+        "assert fft.next_fast_len(38401) == scipy.fft.next_fast_len(38401, real=True)\n"
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
