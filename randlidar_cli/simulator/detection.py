@@ -35,9 +35,11 @@ real oscilloscope does.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
+from randlidar_cli.simulator._named import named
 
 #: The scope's filter order (a flat, steep response like a real-time oscilloscope's).
 SCOPE_ORDER = 4
@@ -198,10 +200,7 @@ def named_chain(name: str) -> DetectionParams:
     KeyError
         An unknown name (the message lists the known ones).
     """
-    if name not in CHAINS:
-        raise KeyError(f"chain={name!r}: unknown chain (known: "
-                       f"{', '.join(CHAINS)})")
-    return replace(DetectionParams(), configuration=name, **CHAINS[name])
+    return named(DetectionParams, CHAINS, "chain", name)
 
 
 #: The :class:`DetectionParams` fields (the ``--chain`` configurations set only these).

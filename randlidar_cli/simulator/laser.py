@@ -33,9 +33,11 @@ each block's ``t_mid``.  One thread by default: the output is then bit-reproduci
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
+from randlidar_cli.simulator._named import named
 
 
 def _modes():
@@ -149,10 +151,7 @@ def named_laser(name: str) -> LaserParams:
     KeyError
         An unknown name (the message lists the known ones).
     """
-    if name not in LASERS:
-        raise KeyError(f"laser={name!r}: unknown laser (known: "
-                       f"{', '.join(LASERS)})")
-    return replace(LaserParams(), configuration=name, **LASERS[name])
+    return named(LaserParams, LASERS, "laser", name)
 
 
 #: The :class:`LaserParams` fields (the ``--laser`` configurations set only these).
