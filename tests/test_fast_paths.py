@@ -53,7 +53,9 @@ def test_strongest_first_is_the_full_stable_sort():
     for trial in range(30):
         c = np.round(rng.standard_normal(5000), 1 if trial % 2 else 6)  # ties, plateaus
         gate = (int(rng.integers(0, 100)), int(rng.integers(4000, 5000)))
-        assert list(peaks._strongest_first(c, gate)) == peaks.local_maxima(c, gate).tolist()
+        idx = peakshape.local_maxima(c, *gate)             # the full stable sort
+        assert list(peaks._strongest_first(c, gate)) == idx[
+            np.argsort(-c[idx], kind="stable")].tolist()
 
 
 def test_local_maxima_with_and_without_flat_stretches_equal_scipy_find_peaks():

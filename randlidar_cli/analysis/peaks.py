@@ -63,17 +63,11 @@ def _gate(gate: Gate | None, size: int) -> Gate:
     return g0, g1
 
 
-def local_maxima(c: np.ndarray, gate: Gate | None = None) -> np.ndarray:
-    """Indices of the local maxima (:func:`~randlidar_cli.analysis.peakshape.local_maxima`:
-    both neighbours lower, a flat top at its middle) inside the gate, strongest first."""
-    g0, g1 = _gate(gate, c.size)
-    idx = peakshape.local_maxima(c, g0, g1)
-    return idx[np.argsort(-c[idx], kind="stable")]
-
-
 def _strongest_first(c: np.ndarray, gate: Gate, head: int = 32) -> Iterator[int]:
-    """:func:`local_maxima` one by one, sorting only the ``head`` highest until more are
-    asked for (a search of a noisy curve's thousands of maxima stops after a few)."""
+    """The local maxima inside the gate (:func:`~randlidar_cli.analysis.peakshape.
+    local_maxima`: both neighbours lower, a flat top at its middle), strongest first (equal
+    heights in index order), one by one: only the ``head`` highest are sorted until more
+    are asked for (a search of a noisy curve's thousands of maxima stops after a few)."""
     idx = peakshape.local_maxima(c, *gate)
     heights = c[idx]
     if idx.size > 2 * head:
