@@ -176,30 +176,3 @@ def test_correlation_bands_of_stacked_pairs_equal_the_plain_band_of_each():
     assert bands == plain
     assert [bandlimit.correlation_band(g, dt) for g in groups] == plain
     assert sum(b is not None for b in plain) >= 3 and plain[3] is None   # both outcomes
-
-
-def test_channel_statistics_from_the_workers_equal_those_of_the_frames():
-    # image computes each channel's statistics where its frames were ranged; recomputed
-    # from the assembled frames (as for several captures) they are the same
-    from dataclasses import replace
-
-    from randlidar_cli.analysis import image
-    from randlidar_cli.waveform import Waveform
-
-    rng = np.random.default_rng(8)
-    dt, n = 1e-11, 40_000
-    pairs = []
-    for shift in (300, 0, 512):           # two echoes and one channel of noise alone
-        x = rng.standard_normal(n + 600)
-        s = x[600 - shift:600 - shift + n] + 0.7 * rng.standard_normal(n) if shift \
-            else rng.standard_normal(n)
-        pairs.append((Waveform(s.astype(np.float32), dt, label="S"),
-                      Waveform(x[600:].astype(np.float32), dt, label="R")))
-    frames = image.range_pairs(pairs, window_s=2e-8, tolerance_m=0.002)
-    assert frames.stats is not None
-    got = image.channel_statistics(frames)
-    want = image.channel_statistics(replace(frames, stats=None))
-    assert got.keys() == want.keys()
-    for key in got:
-        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
-    assert got["detected"].tolist() == [True, False, True]

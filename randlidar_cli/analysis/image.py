@@ -58,10 +58,8 @@ class ChannelFrames:
     All arrays have shape ``(channels, frames)`` except ``start_s`` (frames) and the
     per-channel lists; SI units.  ``distance_m`` and ``lag_s`` are NaN where a frame is
     not detected.  ``threshold_db`` and ``tolerance_m`` are those the frames were ranged
-    with, for their statistics (:func:`channel_statistics`); ``stats``, each channel's
-    statistics over these frames, computed where the frames were ranged (in the worker
-    processes; None once several captures' frames are put together).  Picklable (plain
-    numpy arrays and floats).
+    with, for their statistics (:func:`channel_statistics`).  Picklable (plain numpy
+    arrays and floats).
     """
 
     distance_m: np.ndarray
@@ -75,21 +73,6 @@ class ChannelFrames:
     dt: float = math.nan
     threshold_db: float = 3.0
     tolerance_m: float = 0.01
-    stats: list[dict] | None = None
-
-
-#: What :func:`channel_statistics` takes from ``range``'s
-#: :func:`~randlidar_cli.analysis.ranging.window_statistics` of each channel.
-STAT_KEYS = ("distance_m", "lag_s", "fwhm_s", "detected", "mean_psl_db", "detected_windows",
-             "precision_m", "detection_probability")
-
-
-def frame_statistics(per: dict[str, np.ndarray], threshold_db: float, tolerance_m: float
-                     ) -> dict:
-    """One channel's :data:`STAT_KEYS` from its frames' peaks (``window_peaks`` output, or
-    the frames' columns), as ``range`` computes them (None: NaN)."""
-    stats = window_statistics(per, threshold_db, tolerance_m=tolerance_m)
-    return {k: math.nan if stats[k] is None else stats[k] for k in STAT_KEYS}
 
 
 def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
@@ -140,7 +123,7 @@ def range_pairs(pairs: Sequence[tuple], *, window_s: float | None = None,
     """
     settings = dict(min_distance_m=min_distance_m, max_distance_m=max_distance_m,
                     offset_s=offset_s, n_group=n_group, threshold_db=threshold_db,
-                    method=method, max_targets=max_targets, tolerance_m=tolerance_m,
+                    method=method, max_targets=max_targets,
                     workers=1 if workers > 1 else workers)   # threads: one batch each
     prepare = dict(resample=resample, window_s=window_s, lowpass_hz=lowpass_hz,
                    workers=settings["workers"])
@@ -229,7 +212,6 @@ def _analyse(batch: list, lags: np.ndarray, c: np.ndarray, gate: tuple[int, int]
         kept = _not_laser_echoes([t for t in peaks.targets if t.psl_db > threshold],
                                  pair.reference, dt, threshold)
         out.append({"index": index, "per": peaks.per, "start_s": pair.start_s, "dt": dt,
-                    "stats": frame_statistics(peaks.per, threshold, settings["tolerance_m"]),
                     "targets_m": [t.distance_m for t in kept],
                     "targets_psl_db": [t.psl_db for t in kept], "threshold_db": threshold})
     return out
@@ -295,7 +277,7 @@ def _assemble(rows: list[dict], pairs: Sequence[tuple]) -> ChannelFrames:
                          stack("fwhm_s"), np.asarray(rows[0]["start_s"], dtype=np.float64),
                          [row["targets_m"] for row in rows],
                          [row["targets_psl_db"] for row in rows], rows[0]["dt"],
-                         rows[0]["threshold_db"], stats=[row["stats"] for row in rows])
+                         rows[0]["threshold_db"])
 
 
 def concat_frames(parts: Sequence[ChannelFrames]) -> ChannelFrames:
@@ -346,17 +328,15 @@ def channel_statistics(frames: ChannelFrames, min_probability: float = 0.5
         ``range`` gives None); ``shown``; ``second_target``, ``second_distance_m``,
         ``second_psl_db``, ``targets`` (the frame-averaged correlation's).
     """
-    columns: dict[str, list] = {k: [] for k in STAT_KEYS}
+    keys = ("distance_m", "lag_s", "fwhm_s", "detected", "mean_psl_db", "detected_windows",
+            "precision_m", "detection_probability")
+    columns: dict[str, list] = {k: [] for k in keys}
     for k in range(frames.psl_db.shape[0]):
-        if frames.stats is not None:    # the same function, run in the worker processes
-            stats = frames.stats[k]
-        else:
-            stats = frame_statistics({"psl_db": frames.psl_db[k], "lag_s": frames.lag_s[k],
-                                      "distance_m": frames.distance_m[k],
-                                      "fwhm_s": frames.fwhm_s[k]},
-                                     frames.threshold_db, frames.tolerance_m)
-        for key in STAT_KEYS:
-            columns[key].append(stats[key])
+        per = {"psl_db": frames.psl_db[k], "lag_s": frames.lag_s[k],
+               "distance_m": frames.distance_m[k], "fwhm_s": frames.fwhm_s[k]}
+        stats = window_statistics(per, frames.threshold_db, tolerance_m=frames.tolerance_m)
+        for key in keys:
+            columns[key].append(math.nan if stats[key] is None else stats[key])
     out = {k: np.array(v, dtype=bool if k == "detected" else
                        np.int64 if k == "detected_windows" else np.float64)
            for k, v in columns.items()}
