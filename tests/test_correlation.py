@@ -174,3 +174,24 @@ def test_block_choice_narrow_gates_only():
     assert choose_block(25_600, 0, 853) > 0            # 0-1 m at 128 GS/s: blocks
     assert choose_block(25_600, -25_599, 25_599) == 0  # every lag: one long FFT
     assert choose_block(100, -99, 99) == 0
+
+
+@pytest.mark.parametrize("n, lo, hi", [(300, -160, 160), (300, -200, 40), (300, 5, 190),
+                                       (300, -190, -3), (25_600, -64, 12_864)])
+def test_short_circle_wraparound_is_corrected(n, lo, hi):
+    """The long FFT runs on a circle shorter than ``n + max(|lo|, hi)`` (38,400 points
+    instead of 38,880 for the default gate of a 25,600-sample window): the lags it wraps
+    are corrected, so every lag equals ``scipy.signal.correlate`` (float64) as before."""
+    from randlidar_cli.analysis import fft
+    from randlidar_cli.analysis._fftpairs import circle_length, correlate_rows
+
+    length = circle_length(n, lo, hi)
+    assert length < fft.next_fast_len(n + max(-lo, hi, 0))      # the wrap is exercised
+    rng = np.random.default_rng(n + hi)
+    sig = rng.standard_normal((3, n)).astype(np.float32) * 3 + 7
+    ref = rng.standard_normal((3, n)).astype(np.float32)
+    sig[:, 20:] += ref[:, :-20]
+    c = correlate_rows(sig, ref, lo, hi, np.float32, 1, chunk=2, block=0)
+    for i in range(3):
+        full = scipy.signal.correlate(C.normalise(sig[i]), C.normalise(ref[i])) / n
+        np.testing.assert_allclose(c[i], full[np.arange(lo, hi + 1) + n - 1], atol=2e-7)

@@ -9,7 +9,10 @@ Two FFT schemes, both batched over rows (pocketfft then transforms several rows 
 with SIMD) and run a few rows at a time (``_CHUNK_BYTES``) so that the working set stays
 in the cache of a shared machine:
 
-* one FFT per row of length ``next_fast_len(N + max(|lo|, |hi|))``;
+* one FFT per row of a fast length ``L`` near ``N + max(|lo|, |hi|)`` (the smallest
+  5-smooth length at most :data:`_MAX_WRAP` below it: 38,400 rather than 38,880 for the
+  default gate of a 25,600-sample window, 10 % faster); the few lags beyond ``L - N``
+  that the circle wraps onto the far lags are corrected exactly (:class:`_Wrap`);
 * overlap-save blocks for a narrow gate: the reference is cut into blocks of ``B``
   samples, each paired with the stretch of signal it reaches,
   ``s[b*B + lo : b*B + B + hi]``, and the block cross-spectra are summed before a single
@@ -39,6 +42,9 @@ _CHUNK_BYTES = 2 << 20
 #: multiple of SSE's 4).
 _SIMD_ROWS = 8
 _MIN_BLOCK = 1024
+#: Lags at each end of the gate that a long FFT may leave wrapped around its circle, to be
+#: corrected (:class:`_Wrap`, ``e^2 / 2`` products a row: nothing beside the FFT).
+_MAX_WRAP = 128
 
 
 class RowStack:
@@ -126,7 +132,7 @@ def choose_block(n_points: int, lo: int, hi: int) -> int:
     of length ``L``).
     """
     width = hi - lo + 1
-    long_fft = fft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    long_fft = circle_length(n_points, lo, hi)
     best, best_cost = 0, 0.85 * 3 * long_fft * math.log2(long_fft)
     for factor in (2, 3, 4, 6, 8, 12, 16):
         # below ~1024 samples the per-transform overhead dominates (measured)
@@ -173,12 +179,86 @@ def _rows_per_chunk(chunk: int | None, bytes_per_row: int, n_rows: int) -> int:
     return max(1, min(n_rows, rows))
 
 
+def circle_length(n_points: int, lo: int, hi: int) -> int:
+    """Length of the long FFT of ``n_points``-sample rows for lags ``lo..hi``.
+
+    A circle of ``n_points + max(|lo|, |hi|)`` holds every lag unwrapped; a shorter fast
+    length ``L >= n_points`` is taken when it wraps at most :data:`_MAX_WRAP` lags at
+    each end (:class:`_Wrap` corrects them).
+    """
+    need = n_points + max(-lo, hi, 0)
+    return min(fft.next_fast_len(need, real=True),
+               fft.next_fast_len(max(need - _MAX_WRAP, n_points, hi - lo + 1,
+                                     max(-lo, hi) + 1), real=True))
+
+
+def _edge_products(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``w[:, j - 1] = sum_{u < j} a[:, u] b[:, e - j + u]`` for ``j = 1..e`` (float64):
+    the products of the first ``j`` samples of ``a`` with the last ``j`` of ``b``."""
+    e = a.shape[1]
+    padded = np.zeros((a.shape[0], 2 * e), np.float64)
+    padded[:, :e] = b
+    shifted = sliding_window_view(padded, e, axis=1)[:, :e]    # [m, u] = b[m + u], 0 past e
+    return np.einsum("ru,rmu->rm", a, shifted, dtype=np.float64)[:, ::-1]
+
+
+class _Wrap:
+    """The wrap-around of the long FFT's circle, removed from its correlations.
+
+    On a circle of ``L`` samples (``N <= L``, ``|lo|, hi < L``; rows of ``N`` samples,
+    means removed, zero-padded) the lag ``k`` also collects the lag ``k - L`` when
+    ``k > L - N``, and ``k + L`` when ``k < N - L``: for ``k = L - N + j`` that is
+    ``sum_{u<j} s[u] r[N - j + u]``, the first ``j`` samples of ``s`` against the last
+    ``j`` of ``r`` (the mirror image for ``k = N - L - j``).  The edges of each chunk's
+    rows are kept (:meth:`keep`: at most :data:`_MAX_WRAP` samples a row and side) and
+    those products subtracted from the scaled correlations of all rows at once
+    (:meth:`remove`).
+    """
+
+    def __init__(self, n_rows: int, n_points: int, length: int, lo: int, hi: int,
+                 dtype) -> None:
+        self.lo, self.hi, self.n_points = lo, hi, n_points
+        self.clean = length - n_points          # lags -clean..clean are not wrapped
+        self.right = max(0, hi - self.clean)    # lags clean + j, j = 1..right
+        self.left = max(0, -lo - self.clean)    # lags -clean - j, j = 1..left
+        self.edges = np.zeros((4, n_rows, max(self.right, self.left)), dtype)
+        self.scale = np.zeros((n_rows, 1))
+
+    def __bool__(self) -> bool:
+        return bool(self.right or self.left)
+
+    def keep(self, i0: int, s: np.ndarray, r: np.ndarray, scale: np.ndarray) -> None:
+        """Keep the edges of rows ``i0..`` (their centred samples) and their scale."""
+        n, e, f = self.n_points, self.right, self.left
+        at = slice(i0, i0 + s.shape[0])
+        self.edges[0, at, :e], self.edges[1, at, :e] = s[:, :e], r[:, n - e:]
+        self.edges[2, at, :f], self.edges[3, at, :f] = r[:, :f], s[:, n - f:]
+        self.scale[at] = scale
+
+    def remove(self, out: np.ndarray) -> None:
+        """Subtract the wrapped products from ``out`` (lags ``lo..hi``, scaled)."""
+        lo, hi, clean, e, f = self.lo, self.hi, self.clean, self.right, self.left
+        if e:               # w[:, i]: lag clean + 1 + i
+            w = _edge_products(self.edges[0, :, :e], self.edges[1, :, :e])
+            self._subtract(out, w, clean + 1, max(clean + 1, lo), hi)
+        if f:               # reversed, w[:, i]: lag -clean - f + i
+            w = _edge_products(self.edges[2, :, :f], self.edges[3, :, :f])[:, ::-1]
+            self._subtract(out, w, -clean - f, lo, min(-clean - 1, hi))
+
+    def _subtract(self, out, w, first_lag: int, a: int, b: int) -> None:
+        """``out``'s lags ``a..b`` minus ``w`` (whose column 0 is ``first_lag``), scaled."""
+        if a <= b:
+            out[:, a - self.lo:b - self.lo + 1] -= (
+                w[:, a - first_lag:b - first_lag + 1] * self.scale).astype(out.dtype)
+
+
 def _long_fft(s, r, lo, hi, out, workers, chunk, block):
     n_rows, n_points = s.shape
     dtype = out.dtype
-    length = fft.next_fast_len(n_points + max(abs(lo), abs(hi)), real=True)
+    length = circle_length(n_points, lo, hi)
     chunk = _rows_per_chunk(chunk, 2 * length * dtype.itemsize, n_rows)
     buf = np.zeros((2, chunk, length), dtype)    # the tail [n_points:] stays zero
+    wrap = _Wrap(n_rows, n_points, length, lo, hi, dtype)
     for i0 in range(0, n_rows, chunk):
         rows = min(chunk, n_rows - i0)
         part = buf[:, :rows]
@@ -189,6 +269,8 @@ def _long_fft(s, r, lo, hi, out, workers, chunk, block):
         cross *= np.conjugate(spec[1], out=spec[1])
         full = fft.irfft(cross, length, axis=-1, workers=workers)
         scale = (1.0 / (n_points * std_s * std_r)).astype(dtype)
+        if wrap:
+            wrap.keep(i0, part[0, :, :n_points], part[1, :, :n_points], scale)
         dest = out[i0:i0 + rows]
         if lo >= 0 or hi < 0:   # one stretch (negative lags wrap to the end of the circle)
             start = lo if lo >= 0 else length + lo
@@ -196,6 +278,8 @@ def _long_fft(s, r, lo, hi, out, workers, chunk, block):
         else:
             np.multiply(full[:, length + lo:], scale, out=dest[:, :-lo])
             np.multiply(full[:, :hi + 1], scale, out=dest[:, -lo:])
+    if wrap:
+        wrap.remove(out)
 
 
 def _overlap_save(s, r, lo, hi, out, workers, chunk, block):
