@@ -379,7 +379,7 @@ def test_segmented_records_on_disk_and_strided_view(tmp_path):
     assert [WF.unpack_from(data, o)[15] for o in offsets] == [0.0, 1e-3, 2.5e-3, 4e-3]
     got = kb.read(path)["Channel 2"]
     # equally spaced segments: a strided view of the memory map, not a stacked copy
-    assert isinstance(got.raw, np.memmap) and got.raw.strides == (352, 4)
+    assert is_memory_mapped(got.raw) and got.raw.strides == (352, 4)
     assert not got.raw.flags.writeable
 
 
@@ -556,7 +556,7 @@ def test_large_sparse_file_opens_at_once(tmp_path, version, segments, points):
     w = kb.read(path)["Channel 1"]
     elapsed = time.perf_counter() - start
     assert elapsed < 1.0
-    assert isinstance(w.raw, np.memmap) and is_memory_mapped(w.raw)
+    assert is_memory_mapped(w.raw)
     assert w.raw.shape == ((points,) if segments == 1 else (segments, points))
     assert np.all(w.raw[..., -1] == 0.0)  # the hole reads as zeros (one page touched)
     if segments > 1:

@@ -99,7 +99,9 @@ def read(path: Path, **options) -> Capture:
     if not 1 <= n_records <= room:
         raise FormatError(path, f"declares {n_records} waveform records; "
                                 f"1 to {room} fit in {size} bytes")
-    mm = np.memmap(path, dtype=np.uint8, mode="r")
+    # a plain array over the map (its base): slices of a np.memmap cost 10 us each in
+    # memmap.__array_finalize__, a third of reading the headers of 600 records
+    mm = np.memmap(path, dtype=np.uint8, mode="r").view(np.ndarray)
     records, offset = [], header_size
     for index in range(n_records):
         record, offset = _parse_record(path, mm, version, offset, index, rigol)
@@ -122,7 +124,7 @@ def read(path: Path, **options) -> Capture:
     return Capture(path=path, format=FORMAT_NAMES[rigol], waveforms=waveforms)
 
 
-def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
+def _parse_record(path: Path, mm: np.ndarray, version: bytes, offset: int,
                   index: int, rigol: bool) -> tuple[_Record, int]:
     """Parse and check the record at ``offset``; return it and the next record's offset."""
     size = mm.size
@@ -180,7 +182,7 @@ def _parse_record(path: Path, mm: np.memmap, version: bytes, offset: int,
     return _Record(h, label, dtype, False, data, by_type[lay.BUFFER_MINIMUM][1]), offset
 
 
-def _waveform(path: Path, mm: np.memmap, label: str, group: list[_Record],
+def _waveform(path: Path, mm: np.ndarray, label: str, group: list[_Record],
               rigol: bool) -> Waveform:
     """One :class:`Waveform` from the records of one label (several: segmented memory).
 
@@ -249,7 +251,7 @@ def _logic_from_float_counts(path: Path, label: str, raw: np.ndarray) -> np.ndar
     return out
 
 
-def _samples(mm: np.memmap, offsets: list[int], dtype: np.dtype, points: int) -> np.ndarray:
+def _samples(mm: np.ndarray, offsets: list[int], dtype: np.dtype, points: int) -> np.ndarray:
     """Read-only samples at ``offsets``: 1-D for one buffer, ``(segments, points)`` else.
 
     Equally spaced segments give a strided view of the memory map (no copy); others are
