@@ -415,6 +415,24 @@ def test_progress_bar_callback_draws_on_stderr_only_when_slow(capsys, monkeypatc
         assert (captured.err == "") is not drawn
 
 
+def test_progress_bar_does_not_import_rich_off_a_terminal():
+    """stderr a pipe, no FORCE_COLOR/TTY_COMPATIBLE: no bar, and rich is not imported
+    (0.13 s of CPU in the middle of a parallel image); TTY_COMPATIBLE=1: it is."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, time; from randlidar_cli.cli.progress import progress_bar\n"
+            "with progress_bar('x', delay=0.0) as update:\n"
+            "    update(1, 10); update(5, 10)\n"
+            "print('rich.progress' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k not in ("FORCE_COLOR", "TTY_COMPATIBLE")}
+    for extra, imported in (({}, "False"), ({"TTY_COMPATIBLE": "1"}, "True")):
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**env, **extra}, check=True)
+        assert run.stdout.strip() == imported, (extra, run.stdout, run.stderr)
+
+
 def test_welch_blocks_cover_every_segment_once():
     """1000 samples, 100-sample segments at 50% overlap: 19 per record, 38 in 2 segments;
     blocks of 500 samples = 10 segments of step 50."""

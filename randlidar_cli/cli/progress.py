@@ -30,7 +30,7 @@ def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int
         ``progress(done, total)``, for an analysis's ``progress`` argument.
     """
     start = time.monotonic()
-    state: dict = {}
+    state: dict = {} if could_draw() else {"bar": None}
 
     def update(done: int, total: int) -> None:
         if "bar" not in state:
@@ -45,10 +45,28 @@ def progress_bar(description: str, delay: float = 0.5) -> Iterator[Callable[[int
                                     disable=not console.is_terminal)
             state["bar"].start()
             state["task"] = state["bar"].add_task(description, total=total)
-        state["bar"].update(state["task"], completed=done, total=total)
+        if state["bar"] is not None:
+            state["bar"].update(state["task"], completed=done, total=total)
 
     try:
         yield update
     finally:
-        if "bar" in state:
+        if state.get("bar") is not None:
             state["bar"].stop()
+
+
+def could_draw() -> bool:
+    """Whether rich may draw on stderr: a terminal, or one declared by ``FORCE_COLOR``
+    or ``TTY_COMPATIBLE=1`` (rich's own rules).  Otherwise rich is not imported at all:
+    importing it took 0.13 s of CPU, in the middle of ``image``'s work on both cores."""
+    import os
+    import sys
+
+    if os.environ.get("TTY_COMPATIBLE") == "0":
+        return False
+    if os.environ.get("TTY_COMPATIBLE") == "1" or os.environ.get("FORCE_COLOR"):
+        return True
+    try:
+        return sys.stderr is not None and sys.stderr.isatty()
+    except (AttributeError, ValueError):   # a closed or replaced stderr
+        return False
