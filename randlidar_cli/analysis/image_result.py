@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from randlidar_cli.analysis import _stats
 from randlidar_cli.analysis.image import (
     ChannelFrames,
     channel_statistics,
@@ -104,9 +105,9 @@ class ImageResult:
                 "layout": self.layout.kind, "nx": nx, "ny": ny,
                 "regular_grid": self.grid.regular, "gridding": self.grid.method,
                 "detected_channels": int(det.sum()),
-                "median_distance_m": _stat(np.median, med),
+                "median_distance_m": _stat(_stats.median, med),
                 "min_distance_m": _stat(np.min, med), "max_distance_m": _stat(np.max, med),
-                "median_precision_m": _stat(np.median, prec[np.isfinite(prec)]),
+                "median_precision_m": _stat(_stats.median, prec[np.isfinite(prec)]),
                 "mean_detection_probability": float(st["detection_probability"].mean()),
                 "mixed_channels": int(st["second_target"].sum())}
 
@@ -121,7 +122,7 @@ class ImageResult:
             out.append({"frame": k, "capture": str(self.captures[self.frame_capture[k]]),
                         "start_s": float(f.start_s[k]), "channels": int(d.size),
                         "detected_channels": int(ok.sum()),
-                        "median_distance_m": _stat(np.median, d[ok]),
+                        "median_distance_m": _stat(_stats.median, d[ok]),
                         "min_distance_m": _stat(np.min, d[ok]),
                         "max_distance_m": _stat(np.max, d[ok]),
                         "mean_psl_db": _stat(np.mean, psl[np.isfinite(psl)])})
