@@ -195,3 +195,49 @@ def test_short_circle_wraparound_is_corrected(n, lo, hi):
     for i in range(3):
         full = scipy.signal.correlate(C.normalise(sig[i]), C.normalise(ref[i])) / n
         np.testing.assert_allclose(c[i], full[np.arange(lo, hi + 1) + n - 1], atol=2e-7)
+
+
+@pytest.mark.parametrize("value", [0.1, 1 / 3, 1234.567, -0.0071, 0.0])
+@pytest.mark.parametrize("n", [50, 25_600, 256_000])
+def test_constant_float32_rows_are_refused_whatever_their_rounding(value, n):
+    """A constant float32 row whose value float32 sums cannot add exactly (0.1 V) keeps
+    a residue of its mean after removal, up to 1e-4 of the mean; it is still a trace
+    with no variance, refused by the long FFT, the overlap-save blocks and range_pair."""
+    from randlidar_cli.analysis.ranging import range_pair
+
+    rng = np.random.default_rng(n)
+    rows = rng.standard_normal((3, n)).astype(np.float32)
+    rows[1] = value
+    for block in (0, 16):
+        with pytest.raises(DataError, match=r"signal \(row 1\) has no variance"):
+            C.xcorr_pairs(rows, rows[::-1].copy(), 1e-9, 5e-9, block=block)
+    if n >= 25_600:
+        with pytest.raises(DataError, match=r"signal( \(row 0\))? has no variance"):
+            range_pair(rows[1], rows[0], 1 / 128e9, window_s=n / 128e9)
+
+
+def test_nearly_constant_rows_with_variance_are_kept():
+    """A 1 V offset carrying 1 uV of noise (std 1e-6 of the mean) has variance: kept,
+    and its std is the samples' own (float64 reference)."""
+    from randlidar_cli.analysis._fftpairs import centre_into
+
+    rng = np.random.default_rng(3)
+    x = (1.0 + 1e-6 * rng.standard_normal((2, 25_600))).astype(np.float32)
+    std = centre_into(x, np.empty_like(x), "signal")
+    np.testing.assert_allclose(std[:, 0], x.astype(np.float64).std(axis=1), rtol=1e-3)
+
+
+@pytest.mark.parametrize("n, rtol", [(25_600, 2e-6), (65_536, 5e-6), (256_000, 2e-7)])
+def test_centred_row_std_precision(n, rtol):
+    """centre_into's float32 sums against float64: SIMD sums up to 65,536 samples a
+    row, pairwise sums beyond (whose rounding does not grow with the row)."""
+    from randlidar_cli.analysis._fftpairs import centre_into
+
+    rng = np.random.default_rng(n)
+    x = (0.05 + 0.01 * rng.standard_normal((4, n))).astype(np.float32)
+    out = np.empty_like(x)
+    std = centre_into(x, out, "signal")
+    exact = x.astype(np.float64)
+    np.testing.assert_allclose(std[:, 0], exact.std(axis=1), rtol=rtol)
+    # the means' rounding: a DC residue of at most 1e-5 of the std (0.01)
+    np.testing.assert_allclose(out, exact - exact.mean(axis=1, keepdims=True), atol=1e-7)

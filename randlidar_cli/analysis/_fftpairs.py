@@ -20,9 +20,9 @@ in the cache of a shared machine:
   than the long FFT when ``W`` is a small part of ``N`` (e.g. the 854 lags of a 0-1 m
   gate in 25,600 samples).
 
-The means are removed in the time domain (float64 sums) while the rows are copied into
-the zero-padded FFT input; the division by ``N * std_s * std_r`` is applied to the lags
-kept only.
+The means are removed in the time domain (sums in the rows' precision, see
+:func:`centre_into`) while the rows are copied into the zero-padded FFT input; the
+division by ``N * std_s * std_r`` is applied to the lags kept only.
 """
 
 from __future__ import annotations
@@ -45,6 +45,10 @@ _MIN_BLOCK = 1024
 #: Lags at each end of the gate that a long FFT may leave wrapped around its circle, to be
 #: corrected (:class:`_Wrap`, ``e^2 / 2`` products a row: nothing beside the FFT).
 _MAX_WRAP = 128
+#: Longest row whose means and sums of squares are SIMD sums (:func:`centre_into`).
+_SIMD_SUMS_MAX = 1 << 16
+#: A row's std below this fraction of its mean: checked for constant samples.
+_CONSTANT_SUSPECT = 1e-3
 
 
 class RowStack:
@@ -81,17 +85,28 @@ def _centre_rows(x, i0: int, rows: int, out: np.ndarray, name: str) -> np.ndarra
 
 
 def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0,
-                sum_squares: np.ndarray | None = None) -> np.ndarray:
+                sum_squares: np.ndarray | None = None,
+                samples: np.ndarray | None = None) -> np.ndarray:
     """Population std (float64, keepdims) of mean-removed rows; DataError if constant.
 
     ``row0`` is the index of the first row in the caller's array (for the message);
-    ``sum_squares``: the rows' sums of squares when already known (else float64 sums).
+    ``sum_squares``: the rows' sums of squares when already known (else float64 sums);
+    ``samples``: the rows before their means were removed.  A constant row leaves only
+    the rounding of its mean's removal, which float32 sums make up to ~1e-4 of the mean
+    (0.1 V in 256,000 float32 samples): a row whose std is below
+    :data:`_CONSTANT_SUSPECT` of its mean is refused when its ``samples`` are all equal
+    (without ``samples``, when its std is below 1e-12 of its mean).
     """
     if sum_squares is None:
         sum_squares = np.einsum("...i,...i->...", centred, centred, dtype=np.float64)
     std = np.sqrt(np.asarray(sum_squares, np.float64) / centred.shape[-1])[..., np.newaxis]
-    # a constant float trace leaves rounding residue ~1e-16 of its mean: not variance
-    bad = ~(std > 1e-12 * np.abs(mean)) | ~np.isfinite(std)
+    scale = np.abs(np.asarray(mean, np.float64))
+    bad = ~(std > 1e-12 * scale) | ~np.isfinite(std)
+    if samples is not None:
+        rows = np.asarray(samples).reshape(-1, centred.shape[-1])
+        for i in np.flatnonzero(~bad & ~(std > _CONSTANT_SUSPECT * scale)):
+            row = rows[i]
+            bad.reshape(-1)[i] = row.min() == row.max()
     if bad.any():
         where = (f" (row {row0 + int(np.flatnonzero(bad.reshape(-1))[0])})"
                  if centred.ndim > 1 else "")
@@ -99,29 +114,48 @@ def checked_std(centred: np.ndarray, mean: np.ndarray, name: str, row0: int = 0,
     return std
 
 
-def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.ndarray:
-    """Write the rows of ``x`` minus their means into ``out``; return their std.
+def _row_sums(x: np.ndarray) -> np.ndarray:
+    """Sums of the rows of a 2-D array, in its precision (see :func:`centre_into`)."""
+    if x.shape[-1] <= _SIMD_SUMS_MAX:
+        return np.einsum("ij->i", x)
+    return np.add.reduce(x, axis=-1)
 
-    Means and sums of squares are pairwise sums in ``out``'s precision (float32: about
-    1e-7 relative, the working precision of the correlation; twice as fast as float64
-    sums, which took a tenth of ``image``'s time); integers are converted to ``out``'s
-    dtype first (no wrap-around).
+
+def _row_sums_of_squares(x: np.ndarray) -> np.ndarray:
+    if x.shape[-1] <= _SIMD_SUMS_MAX:
+        return np.einsum("ij,ij->i", x, x)
+    return np.add.reduce(np.square(x), axis=-1)
+
+
+def centre_into(x: np.ndarray, out: np.ndarray, name: str, row0: int = 0) -> np.ndarray:
+    """Write the rows of ``x`` (2-D) minus their means into ``out``; return their std.
+
+    Means and sums of squares are sums in ``out``'s precision: for float32, NumPy's
+    SIMD sums (``einsum``) up to :data:`_SIMD_SUMS_MAX` samples a row, whose rounding
+    grows with the row (relative 5e-7 at 25,600 samples, 9e-6 at 256,000, 2e-4 at
+    2,560,000), pairwise sums beyond (3e-8).  The SIMD sums took 126 us for 8 rows of
+    25,600 samples against 200 us, a twentieth of ``image``'s time.  Integers are
+    converted to ``out``'s dtype first (no wrap-around).
 
     Returns
     -------
     numpy.ndarray, shape (n, 1), float64
         Population standard deviation of each row (input units).
+
+    Raises
+    ------
+    DataError
+        A constant row (:func:`checked_std`).
     """
     n = x.shape[-1]
     if x.dtype == out.dtype:
-        mean = np.add.reduce(x, axis=-1, keepdims=True) / out.dtype.type(n)
+        mean = _row_sums(x)[:, np.newaxis] / out.dtype.type(n)
         np.subtract(x, mean, out=out)
     else:
         out[...] = x
-        mean = np.add.reduce(out, axis=-1, keepdims=True) / out.dtype.type(n)
+        mean = _row_sums(out)[:, np.newaxis] / out.dtype.type(n)
         out -= mean
-    squares = np.square(out)
-    return checked_std(out, mean, name, row0, np.add.reduce(squares, axis=-1))
+    return checked_std(out, mean, name, row0, _row_sums_of_squares(out), samples=x)
 
 
 def choose_block(n_points: int, lo: int, hi: int) -> int:
