@@ -5,7 +5,8 @@ lab; this script plays the scope:
 
 * **Latency.**  A 100 MB capture (a Keysight ``.bin``: S1 and R1, 12.5 M samples each,
   98 us at 128 GS/s, stored as float32) lands in DIR three times each way: renamed in
-  (an atomic writer such as ``acquire``) and written in place (1 MB writes, then close).
+  (an atomic writer such as ``acquire``), renamed in from a folder beside DIR (which
+  inotify reports as a creation) and written in place (1 MB writes, then close).
   The latency is the time from the rename (or the close) returning to the JSON line
   reaching this process.  First with ``info --json`` (it reads the header only, so the
   latency is the watch's own), then with ``range --window 200ns --json``, whose own
@@ -20,6 +21,7 @@ lab; this script plays the scope:
 
 from __future__ import annotations
 
+import functools
 import os
 import queue
 import shutil
@@ -105,6 +107,14 @@ def land_renamed(source: Path, target: Path, last: int | None = None) -> float:
     return time.perf_counter()
 
 
+def land_from_beside(staging: Path, source: Path, target: Path) -> float:
+    """Copy into ``staging``, a folder beside DIR (same file system), rename into DIR:
+    inotify reports a creation, not a rename."""
+    shutil.copyfile(source, staging / target.name)
+    os.rename(staging / target.name, target)
+    return time.perf_counter()
+
+
 def land_in_place(source: Path, target: Path) -> float:
     with source.open("rb") as src, target.open("wb") as dst:
         while chunk := src.read(1 << 20):
@@ -136,14 +146,18 @@ def latency(base: Path, command: tuple[str, ...]) -> None:
     analysis = analysis_time(base, command)
     print(f"{' '.join(command)} alone on the {size:.0f} MB capture (warm process): "
           f"{analysis:.3f} s")
-    with tempfile.TemporaryDirectory(dir=base.parent) as tmp:
+    with tempfile.TemporaryDirectory(dir=base.parent) as tmp, \
+            tempfile.TemporaryDirectory(dir=base.parent) as beside:
         folder = Path(tmp)
         watch = Watch(folder, *command)
         try:
-            for how, land in (("renamed in", land_renamed), ("written in place", land_in_place)):
+            for how, land in (("renamed in", land_renamed),
+                              ("renamed in from beside DIR",
+                               functools.partial(land_from_beside, Path(beside))),
+                              ("written in place", land_in_place)):
                 seen = []
                 for k in range(3):
-                    target = folder / f"{how.split()[0]}-{k}.bin"
+                    target = folder / f"{how.replace(' ', '-')}-{k}.bin"
                     done = land(base, target)
                     seen.append(watch.result() - done)
                     target.unlink()

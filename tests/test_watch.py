@@ -130,6 +130,35 @@ def test_old_empty_renamed_and_rewritten_files(tmp_path):
     assert tracker.due() == [old]
 
 
+def test_a_file_that_appears_unopened_came_whole(tmp_path):
+    """Renamed in from outside the directory (inotify reports a creation): complete
+    APPEARED_GRACE later, without waiting for settle; a file opened after it appeared
+    (created by open(), its writer's) follows the other rules; empty: never."""
+    from randlidar_cli.watching.completion import APPEARED_GRACE
+
+    clock = Clock()
+    tracker = Tracker(60.0, clock=clock)
+    moved, opened, empty = (tmp_path / n for n in ("moved.h5", "opened.h5", "empty.h5"))
+    moved.write_bytes(b"x" * 10)
+    opened.write_bytes(b"y" * 10)
+    empty.touch()
+    for p in (moved, opened, empty):
+        tracker.appeared(p)
+    tracker.opened(opened)
+    assert tracker.due() == [] and tracker.soonest() == pytest.approx(APPEARED_GRACE)
+    clock.now += 2 * APPEARED_GRACE
+    assert tracker.due() == [moved] and tracker.soonest() is not None  # the empty one
+    clock.now += 30
+    assert tracker.due() == []          # opened: waits for its close or for settle
+    tracker.closed(opened)
+    assert tracker.due() == [opened]
+    clock.now += 1000
+    assert tracker.due() == []          # empty: never
+    tracker.appeared(moved)             # reported again, unchanged: not a new capture
+    clock.now += 1
+    assert tracker.due() == []
+
+
 def test_selection_and_network_shares(tmp_path):
     chosen = Selection(ignore=frozenset({(tmp_path / "out.h5").resolve()}))
     assert chosen(tmp_path / "cap.H5") and chosen(tmp_path / "x.bin")
@@ -215,6 +244,28 @@ def test_renames_in_and_foreign_files(tmp_path, captures, run_main):
     [line] = json_lines(out)
     assert Path(line["path"]).name in ("landed.h5", "renamed-again.h5")
     assert line["waveforms"][0]["points"] == 4096
+
+
+def test_rename_from_outside_the_directory_is_taken_at_once(tmp_path, captures, run_main):
+    """The atomic publication from beside the directory (write elsewhere on the same
+    file system, rename into DIR): taken without waiting for --settle (60 s, longer than
+    the whole watch), once; a capture written in place is taken at its close."""
+    folder, staging = tmp_path / "run", tmp_path / "staging"
+    folder.mkdir()
+    staging.mkdir()
+
+    def land():
+        (staging / "c0.h5").write_bytes(captures[0])
+        os.rename(staging / "c0.h5", folder / "c0.h5")
+        time.sleep(0.5)
+        (folder / "c1.h5").write_bytes(captures[1])
+
+    writer = later(0.5, land)
+    code, out, err = run_main("watch", "--count", "2", "--timeout", "20s", "--settle",
+                              "60s", folder, "info", "--json")
+    writer.join()
+    assert code == 0, err
+    assert [Path(r["path"]).name for r in json_lines(out)] == ["c0.h5", "c1.h5"]
 
 
 def test_existing_first_in_order_a_bad_file_and_the_watch_goes_on(tmp_path, captures,

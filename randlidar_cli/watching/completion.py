@@ -5,14 +5,18 @@ writing, a rename into the directory, a removal) and, on every :meth:`Tracker.du
 answers which files are complete now, each once, in the order they were completed:
 
 * **renamed into the directory** (``mv``, or an atomic writer such as ours): complete at
-  once; a rename never exposes a half-written file;
+  once; a rename never exposes a half-written file.  A rename from outside the
+  directory reaches watchdog as a creation (inotify's ``IN_MOVED_TO`` without its
+  ``IN_MOVED_FROM``): where the watcher reports opens (inotify), a file that appears
+  and is not opened within :data:`APPEARED_GRACE` came whole (a rename, a hard link),
+  since a file created by ``open()`` is opened by the same call;
 * **closed after writing** (inotify's ``IN_CLOSE_WRITE``, where events arrive): complete
   at once.  A file written to and not yet closed is never complete, however long its
   writer pauses;
 * otherwise (a file found when the watch starts, a network share polled without events,
-  a hard link): complete once its size and modification time have not changed for
-  ``settle`` seconds (a file found at the start last modified longer ago than that
-  counts as settled).
+  a file opened after it appeared): complete once its size and modification time have
+  not changed for ``settle`` seconds (a file found at the start last modified longer
+  ago than that counts as settled).
 
 An empty file is never complete (``touch`` before the writer starts).  A file that
 changes after it was delivered (written again in place, or replaced) becomes pending
@@ -43,12 +47,18 @@ def identity(path: Path) -> Identity | None:
     return st.st_size, st.st_mtime_ns, st.st_ino
 
 
+#: How long a file that appeared must go unopened to count as renamed in whole (s): its
+#: creator's open, if any, is reported with the creation (the same system call).
+APPEARED_GRACE = 0.05
+
+
 @dataclass
 class _Pending:
     seen: Identity | None  # at the last look
     changed: float  # clock time of the last change seen
     writing: bool = False  # written to, not closed since (events only)
     finished: float | None = None  # closed after writing / renamed in: when
+    appeared: float | None = None  # appeared, not opened since (events with opens): when
 
 
 class Tracker:
@@ -90,6 +100,24 @@ class Tracker:
         elif entry.seen != now_id:
             entry.seen, entry.changed, entry.finished = now_id, self.clock(), None
 
+    def appeared(self, path: Path) -> None:
+        """The file appeared (created, or renamed in from outside), as a watcher that
+        reports opens saw it: complete :data:`APPEARED_GRACE` later unless opened (or
+        written) meanwhile; opened, it follows the other rules."""
+        path = Path(path)
+        now_id = identity(path)
+        if now_id is None or self.delivered.get(path) == now_id or path in self.pending:
+            self.found(path)
+            return
+        self.pending[path] = _Pending(now_id, self.clock(), appeared=self.clock())
+
+    def opened(self, path: Path) -> None:
+        """The file was opened (by its writer, or by any reader): no longer taken as
+        renamed in whole."""
+        entry = self.pending.get(Path(path))
+        if entry is not None and entry.appeared is not None:
+            entry.appeared, entry.changed = None, self.clock()
+
     def written(self, path: Path) -> None:
         """The file was written to (it is open for writing until :meth:`closed`)."""
         path = Path(path)
@@ -97,6 +125,7 @@ class Tracker:
         if entry is None:
             entry = self.pending[path] = _Pending(identity(path), self.clock())
         entry.writing, entry.finished, entry.changed = True, None, self.clock()
+        entry.appeared = None
         entry.seen = identity(path)
 
     def closed(self, path: Path) -> None:
@@ -151,11 +180,14 @@ class Tracker:
                 continue
             if current != entry.seen:  # changed since the last look
                 if entry.finished is None or entry.writing:
-                    entry.seen, entry.changed = current, now
+                    entry.seen, entry.changed, entry.appeared = current, now, None
                     continue
                 entry.seen = current  # metadata settled after the close or rename
             if current[0] == 0 or entry.writing:
                 continue
+            if entry.finished is None and entry.appeared is not None \
+                    and now - entry.appeared >= APPEARED_GRACE:
+                entry.finished = entry.appeared      # came whole: renamed or linked in
             if entry.finished is not None:
                 ready.append((entry.finished, path.name, path, current))
             elif now - entry.changed >= self.settle:
@@ -169,3 +201,10 @@ class Tracker:
     def waiting(self) -> int:
         """How many files are seen but not complete yet."""
         return len(self.pending)
+
+    def soonest(self) -> float | None:
+        """Seconds until a file that appeared unopened may be complete (``None``: no
+        such file), for a watcher to look again then rather than a poll interval later."""
+        times = [entry.appeared + APPEARED_GRACE - self.clock()
+                 for entry in self.pending.values() if entry.appeared is not None]
+        return max(0.0, min(times)) if times else None

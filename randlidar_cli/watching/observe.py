@@ -123,9 +123,19 @@ class _Handler:
                              getattr(event, "dest_path", "") or ""))
 
 
+def _reports_opens(observer) -> bool:
+    """Whether ``observer`` reports files being opened (watchdog's inotify observer,
+    Linux): only then does a file that appears unopened count as renamed in whole."""
+    try:
+        from watchdog.observers.inotify import InotifyObserver
+    except ImportError:      # not Linux
+        return False
+    return isinstance(observer, InotifyObserver)
+
+
 def _feed(tracker: Tracker, kind: str, src: str, dest: str, chosen, directory: Path,
-          polled: bool) -> None:
-    """One watchdog event, told to the tracker."""
+          polled: bool, opens: bool = False) -> None:
+    """One watchdog event, told to the tracker (``opens``: the watcher reports opens)."""
     src_path = Path(os.fsdecode(src))
     if kind == "events_lost":  # the kernel's queue overflowed: look at everything again
         for path in _listing(directory, chosen):
@@ -150,6 +160,10 @@ def _feed(tracker: Tracker, kind: str, src: str, dest: str, chosen, directory: P
         tracker.closed(src_path)
     elif kind == "modified" and not polled:
         tracker.written(src_path)
+    elif kind == "opened" and opens:
+        tracker.opened(src_path)
+    elif kind == "created" and opens and not polled:
+        tracker.appeared(src_path)
     elif kind in ("created", "modified"):
         tracker.found(src_path)
 
@@ -211,6 +225,7 @@ def captures(directory: str | Path, *, selection: Selection = Selection(),
     polled = bool(poll) or (poll is None and shared is not None)
     events: queue.Queue = queue.Queue()
     observer = _observer(polled, interval)
+    opens = _reports_opens(observer)
     observer.schedule(_Handler(events), os.fspath(directory), recursive=False)
     tracker = Tracker(settle)
     observer.start()  # before the listing: nothing written meanwhile is missed
@@ -223,8 +238,8 @@ def captures(directory: str | Path, *, selection: Selection = Selection(),
         if on_start is not None:
             on_start("polling (--poll)" if poll else f"polling ({shared} share)" if polled
                      else "events")
-        yield from _deliver(tracker, events, selection, directory, polled, interval,
-                            deadline)
+        yield from _deliver(tracker, events, selection, directory, polled, opens,
+                            interval, deadline)
     except OSError as exc:
         raise PathError(directory, f"cannot be watched ({exc.strerror or exc})") from None
     finally:
@@ -233,16 +248,18 @@ def captures(directory: str | Path, *, selection: Selection = Selection(),
 
 
 def _deliver(tracker: Tracker, events: queue.Queue, chosen, directory: Path, polled: bool,
-             interval: float, deadline: float | None) -> Iterable[Path]:
+             opens: bool, interval: float, deadline: float | None) -> Iterable[Path]:
     while deadline is None or time.monotonic() < deadline:
-        wait = interval if deadline is None else max(0.0, min(interval,
-                                                              deadline - time.monotonic()))
+        soonest = tracker.soonest()
+        wait = interval if soonest is None else min(interval, soonest)
+        if deadline is not None:
+            wait = max(0.0, min(wait, deadline - time.monotonic()))
         try:
             item = events.get(timeout=wait)
         except queue.Empty:
             item = None
         while item is not None:  # everything that happened, before deciding
-            _feed(tracker, *item, chosen, directory, polled)
+            _feed(tracker, *item, chosen, directory, polled, opens)
             try:
                 item = events.get_nowait()
             except queue.Empty:
