@@ -196,19 +196,19 @@ def client_for(workers: int | None, scheduler: str | None):
         See :func:`run`.
     """
     if workers is not None and scheduler is not None:
-        raise ClusterUsageError("give --workers or --scheduler, not both")
+        raise ClusterUsageError("give workers= or scheduler=, not both")
     if workers is not None and workers < 1:
-        raise ClusterUsageError(f"--workers {workers}: give at least 1")
+        raise ClusterUsageError(f"workers={workers}: give at least 1")
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise MissingExtra(f"--workers/--scheduler need Dask: {EXTRA}") from None
+        raise MissingExtra(f"workers= and scheduler= need Dask: {EXTRA}") from None
     logging.getLogger("distributed").setLevel(logging.ERROR)
     if scheduler is not None:
         try:
             client = Client(scheduler, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise ClusterError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+            raise ClusterError(f"scheduler={scheduler}: cannot reach the Dask scheduler "
                                f"({_short(exc)})") from None
         with client:
             yield client

@@ -289,7 +289,7 @@ def _check_existing(path: Path, results: list[Result], force: bool) -> None:
             ours = attribute(fh, "randlidar_results", None) is not None
             if not ours and not force:
                 raise ResultsError(f"{path.name}: exists and is not a randlidar results file "
-                                   "(use --force to add results beside its content)")
+                                   "(use force=True to add results beside its content)")
             for kind in {r.kind for r in results}:
                 item = fh.get(kind)
                 if item is None:

@@ -195,7 +195,7 @@ def test_npy_corrupt_header(tmp_path: Path, header: bytes) -> None:
 def test_npy_dt_option_is_checked(tmp_path: Path) -> None:
     path = tmp_path / "y.npy"
     np.save(path, np.arange(16, dtype=np.float32))
-    _refused(path, "--dt: sample interval 4.941e-324 s is not a plausible", dt=5e-324)
+    _refused(path, "dt= 4.941e-324 s is not a plausible sample interval", dt=5e-324)
 
 
 # ------------------------------------------------------------------------------- .bin

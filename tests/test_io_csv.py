@@ -169,6 +169,6 @@ def test_nan_rows_allowed(tmp_path: Path) -> None:
 
 def test_writer_refuses_several_records(tmp_path: Path) -> None:
     w = Waveform(raw=np.zeros(3, np.float32), dt=1.0)
-    with pytest.raises(FormatError, match="--channel"):
+    with pytest.raises(FormatError, match="choose one with channels="):
         io.write([w, w], tmp_path / "two.csv")
     assert not list(tmp_path.iterdir())

@@ -46,7 +46,7 @@ def test_write_leaves_array_and_sidecar_under_final_names(tmp_path: Path) -> Non
 def test_no_sidecar_needs_dt(tmp_path: Path) -> None:
     np.save(tmp_path / "bare.npy", np.linspace(-1, 1, 8, dtype=np.float32))
     error = _fail(tmp_path / "bare.npy",
-                  "^bare.npy: no sample interval: give --dt or keep the .npy.json sidecar$")
+                  "^bare.npy: no sample interval: give dt= or keep the .npy.json sidecar$")
     assert error.path.name == "bare.npy"
     w = io.read(tmp_path / "bare.npy", dt=1e-9).waveforms[0]
     assert (w.dt, w.t0, w.label, w.points) == (1e-9, 0.0, "Channel 1", 8)
@@ -105,7 +105,7 @@ def test_bad_sidecar(tmp_path: Path) -> None:
 
 def test_writer_refuses_several_records(tmp_path: Path) -> None:
     w = Waveform(raw=np.zeros(3, np.float32), dt=1.0)
-    with pytest.raises(FormatError, match="--channel"):
+    with pytest.raises(FormatError, match="choose one with channels="):
         io.write([w, w], tmp_path / "two.npy")
     assert not list(tmp_path.iterdir())
 

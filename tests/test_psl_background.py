@@ -42,7 +42,7 @@ def test_tiny_window_is_a_usage_error_naming_window(tmp_path):
                            "--window", "50ps", "--json"], capture_output=True, text=True)
     assert done.returncode == 2 and done.stdout == ""
     assert "--window" in done.stderr and len(done.stderr.strip().splitlines()) == 1
-    with pytest.raises(DataError, match="--window"):
+    with pytest.raises(DataError, match="window= of 127 samples"):
         R.split_windows(s, R.MIN_WINDOW - 1)
     assert R.split_windows(s, R.MIN_WINDOW).shape == (s.size // R.MIN_WINDOW, R.MIN_WINDOW)
 

@@ -150,7 +150,7 @@ def test_the_warning_in_a_notebook_is_a_python_warning(pair):
     from randlidar_cli.errors import RecordWarning
 
     capture = rl.read(pair)
-    with pytest.warns(RecordWarning, match="--window 1 µs is longer than the trace"):
+    with pytest.warns(RecordWarning, match="window=1 µs is longer than the trace"):
         result = rl.range_pair(capture["S1"], capture["R1"], window=1e-6)
     assert result.summary()["windows"] == 1
 

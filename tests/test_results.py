@@ -222,7 +222,7 @@ def test_force_semantics(tmp_path):
         fh["mine/data"] = np.arange(5.0)
         fh["mine"].attrs["owner"] = "someone"
         fh.attrs["title"] = "their file"
-    with pytest.raises(ResultsError, match="--force to add results beside its content"):
+    with pytest.raises(ResultsError, match="force=True to add results beside its content"):
         store.append(path, _result(tmp_path))
     first, = store.append(path, _result(tmp_path), force=True)
     assert store.is_results_file(path)

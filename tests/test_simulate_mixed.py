@@ -43,7 +43,7 @@ def test_overlap_g_scales_the_beat_of_two_single_frequency_echoes(g):
 def test_overlap_groups_refuses_an_overlap_outside_0_1():
     from randlidar_cli.simulator.scenes import SimulationError, overlap_groups
 
-    with pytest.raises(SimulationError, match="echo-overlap"):
+    with pytest.raises(SimulationError, match="echo_overlap= must be in"):
         overlap_groups([Term(np.ones(2))], 1.5)
 
 

@@ -122,7 +122,7 @@ def test_gain_bandwidth_must_be_positive():
     from randlidar_cli.simulator.laser import LaserParams
     from randlidar_cli.simulator.scenes import SceneConfig, SimulationError, validate
 
-    with pytest.raises(SimulationError, match="--gain-bandwidth"):
+    with pytest.raises(SimulationError, match="gain_bandwidth= must be positive"):
         validate(SceneConfig("detuned", laser=LaserParams(gain_bandwidth_hz=-1.0)))
 
 

@@ -475,7 +475,7 @@ def test_periodogram_of_a_record_too_long_is_refused_before_reading(tmp_path, ru
     assert "\n" not in message
     assert message.startswith("long.npy: Channel 1: 134,217,730 samples: the full "
                               "periodogram (no --rbw) would hold about 4 GiB")
-    assert "give --rbw (e.g. --rbw 1MHz" in message and "at most 134,217,728" in message
+    assert "give --rbw (a resolution bandwidth such as 1 MHz" in message and "at most 134,217,728" in message
     # the child's own peak: VmHWM of its address space (its ru_maxrss would start at
     # the RSS of this test process, which exec records for a vforked child)
     code = (f"import sys\nfrom randlidar_cli.cli import main\ntry:\n    main(['spectrum', "

@@ -60,7 +60,7 @@ def common_interval(dts: list[float], resample: bool, names: list[str] | None = 
         first = dts.index(dt)
         who = "" if names is None else f" ({names[k]} vs {names[first]})"
         raise DataError(f"sample intervals differ{who} ({_q(dts[k], 's', 6)} vs {_q(dt, 's', 6)}): "
-                        "use --resample")
+                        "use resample=True")
     return dt
 
 
@@ -171,7 +171,7 @@ def lag_gate(min_distance_m: float | None, max_distance_m: float | None, points:
                                  offset_s, n_group))
     reach = (points - 1) * dt  # the longest lag a window of `points` samples holds
     if min_distance_m is not None and lo > reach:
-        raise OptionError(f"--min-distance {_q(min_distance_m, 'm')}: beyond the longest "
+        raise OptionError(f"min_distance={_q(min_distance_m, 'm')}: beyond the longest "
                           f"lag a {_q(points * dt, 's')} window holds ({_q(reach, 's')}, "
                           f"{_q(float(distance_from_lag(reach, offset_s, n_group)), 'm')})")
     hi = (half if lo <= half else reach) if max_distance_m is None else float(
@@ -179,7 +179,7 @@ def lag_gate(min_distance_m: float | None, max_distance_m: float | None, points:
     if lo > hi:
         raise DataError(f"the range gate {_q(lo, 's')} to {_q(hi, 's')} excludes every lag")
     if hi > reach:
-        warn_record(f"--max-distance {_q(max_distance_m, 'm')} is beyond the longest lag a "
+        warn_record(f"max_distance={_q(max_distance_m, 'm')} is beyond the longest lag a "
                     f"{_q(points * dt, 's')} window holds ({_q(reach, 's')}): searching up "
                     f"to {_q(float(distance_from_lag(reach, offset_s, n_group)), 'm')}")
         hi = reach

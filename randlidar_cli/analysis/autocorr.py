@@ -142,7 +142,7 @@ def correlation_curve(waveform: Waveform, max_lag: float | None = DEFAULT_MAX_LA
     else:
         width = round(window / dt)
         if width > points:  # more than the record holds: the whole record
-            warn_record(f"--window {_q(window, 's')} is longer than the capture "
+            warn_record(f"window={_q(window, 's')} is longer than the capture "
                         f"({_q(points * dt, 's')}, {points} samples): the whole capture is "
                         "one window")
             width = points
@@ -150,7 +150,7 @@ def correlation_curve(waveform: Waveform, max_lag: float | None = DEFAULT_MAX_LA
         if width < 2:
             raise DataError(f"{label}: a window of {width} sample(s) holds no lag")
         if asked:   # warn only of an option the user set
-            warn_record(f"--max-lag {_q(max_lag, 's')} is not shorter than the "
+            warn_record(f"max_lag={_q(max_lag, 's')} is not shorter than the "
                         f"{_q(width * dt, 's')} window: lags up to "
                         f"{_q((width - 1) * dt, 's')} only")
         lag_points = width - 1

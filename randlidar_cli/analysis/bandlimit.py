@@ -168,6 +168,6 @@ def check_cutoff(cutoff_hz: float, dt: float) -> None:
     impossible for the file (usage, exit 2), named with its value and the limit.
     """
     if not (math.isfinite(cutoff_hz) and 0 < cutoff_hz < 0.5 / dt):
-        raise OptionError(f"--lowpass {_q(cutoff_hz, 'Hz')}: the cutoff must lie between 0 "
+        raise OptionError(f"lowpass={_q(cutoff_hz, 'Hz')}: the cutoff must lie between 0 "
                           f"and the Nyquist frequency {_q(0.5 / dt, 'Hz')} of this record "
                           f"({_q(1 / dt, 'S/s')})")

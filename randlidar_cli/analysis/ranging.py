@@ -154,7 +154,7 @@ def window_points(window_s: float | None, dt: float, samples: int) -> int | None
         return None
     points = round(window_s / dt)
     if points > samples:
-        warn_record(f"--window {_q(window_s, 's')} is longer than the trace "
+        warn_record(f"window={_q(window_s, 's')} is longer than the trace "
                     f"({_q(samples * dt, 's')}, {samples} samples): the whole trace is one "
                     "window")
         return None
@@ -173,7 +173,7 @@ def split_windows(x: np.ndarray, points: int | None) -> np.ndarray:
         raise DataError(f"the window ({points} samples) is longer than the trace "
                         f"({rows.shape[1]} samples)")
     if points < MIN_WINDOW:
-        raise OptionError(f"--window: {points} samples, fewer than {MIN_WINDOW}: too short "
+        raise OptionError(f"window= of {points} samples: fewer than {MIN_WINDOW}, too short "
                           "for a correlation with a background")
     count = rows.shape[1] // points
     return rows[:, :count * points].reshape(-1, points)
@@ -341,7 +341,7 @@ def prepare_pair(signal: np.ndarray, reference: np.ndarray, dt: float, *,
     per_segment = sw.shape[0] // np.atleast_2d(s).shape[0]
     if max_windows is not None:
         if max_windows > sw.shape[0]:
-            raise DataError(f"--windows {max_windows}: the pair holds only {sw.shape[0]} "
+            raise DataError(f"windows={max_windows}: the pair holds only {sw.shape[0]} "
                             "window(s)")
         sw, rw = sw[:max_windows], rw[:max_windows]
     start = _window_starts(sw.shape[0], sw.shape[1], per_segment, dt,

@@ -241,7 +241,7 @@ def fit_profile(r: np.ndarray, c: np.ndarray) -> ProfileFit:
 
     if r.size < MIN_BINS:
         raise DataError(f"{r.size} radial bins; the fit needs at least {MIN_BINS} "
-                        "(scan a wider area or use a narrower --bin-width)")
+                        "(scan a wider area or use a narrower bin_width=)")
     order = np.argsort(r)
     r, c = r[order], c[order]
     background = float(np.min(c))

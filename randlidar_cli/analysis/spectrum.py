@@ -328,9 +328,10 @@ def periodogram(waveform: Waveform, *, workers: int | None = None,
     if n > PERIODOGRAM_MAX_POINTS:
         need = n * PERIODOGRAM_BYTES_PER_POINT / 2**30
         raise OptionError(
-            f"{waveform.label}: {n:,} samples: the full periodogram (no --rbw) would hold "
-            f"about {need:.0f} GiB for {n // 2 + 1:,} bins of {_q(fs / n, 'Hz')}; give --rbw "
-            f"(e.g. --rbw 1MHz, Welch-averaged in bounded memory) or at most "
+            f"{waveform.label}: {n:,} samples: the full periodogram (no rbw=) would hold "
+            f"about {need:.0f} GiB for {n // 2 + 1:,} bins of {_q(fs / n, 'Hz')}; give rbw= "
+            f"(a resolution bandwidth such as 1 MHz, Welch-averaged in bounded memory) or "
+            f"at most "
             f"{PERIODOGRAM_MAX_POINTS:,} samples")
     acc, dc = None, 0.0
     for seg in range(total):

@@ -128,7 +128,7 @@ def sweep_added_noise(signal: np.ndarray, reference: np.ndarray, dt: float,
     available = min(np.size(s), np.size(r)) // max(points, 1)
     use = available if windows is None else windows
     if use > available:
-        raise DataError(f"--windows {windows}: the pair holds only {available} window(s) "
+        raise DataError(f"windows={windows}: the pair holds only {available} window(s) "
                         f"of {_q(window_s, 's')}")
     if use < 2:
         raise DataError(f"the pair holds {available} window(s) of {_q(window_s, 's')}: "

@@ -21,7 +21,7 @@ def check_target(target: str | Path, *, force: bool = False) -> None:
 
     io.writer_for(target)
     if Path(target).exists() and not force:
-        raise FormatError(target, "exists already (use --force to replace it)")
+        raise FormatError(target, "exists already (use force=True to replace it)")
 
 
 def convert(capture: Capture, target: str | Path, *, channels: Sequence[str] = (),

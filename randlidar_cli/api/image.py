@@ -63,7 +63,7 @@ class ImageAnalysis(AnalysisResult):
         if suffix not in (".png", ".pdf", ".svg"):
             raise FormatError(path, "a depth figure must end in .png, .pdf or .svg")
         if path.exists() and not force:
-            raise FormatError(path, "exists already (use --force to replace it)")
+            raise FormatError(path, "exists already (use force=True to replace it)")
         fig = depth_figure(self.record)
         plt = pyplot()
         try:

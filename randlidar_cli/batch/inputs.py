@@ -65,7 +65,7 @@ def load_capture(path: str | Path, **options):
     if stdin.is_stdin(path):
         if on_worker():
             raise DataError("-: standard input is read in the client only; give files "
-                            "with --workers/--scheduler")
+                            "with workers= or scheduler=")
         return stdin.read(io.probe, **options)
     where = local_path(path)  # on a worker: relative to the client's directory
     module = io.probe(where)

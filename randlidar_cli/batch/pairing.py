@@ -86,8 +86,8 @@ def resolve_pairs(unit: Sequence, explicit: tuple[Labels, ...]) -> list[tuple[li
                               "(randlidar range SIGNAL.bin REFERENCE.bin)")
         if not wanted:
             raise OptionError(f"{path.name}: cannot tell signal from reference among "
-                              f"{', '.join(capture.labels)}: use --signal/--reference or "
-                              "--pair")
+                              f"{', '.join(capture.labels)}: use signal= and reference=, or "
+                              "pairs=")
         chosen = [tuple(checked(capture, list(p))) for p in wanted]
         for s, r in chosen:
             try:

@@ -101,7 +101,7 @@ def write(acquisition: Acquisition, path: str | Path, *, acquired_utc: str,
         return Path("-")
     path = Path(path)
     if path.exists() and not force:
-        raise FormatError(path, "exists already (use --force to replace it)")
+        raise FormatError(path, "exists already (use force=True to replace it)")
     return _write_checked(acquisition, records, path, acquired_utc)
 
 

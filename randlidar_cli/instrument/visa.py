@@ -57,7 +57,7 @@ class Session:
             if self._closed_by_peer():
                 return self.fail(f"connection closed by the instrument during {command}")
             return self.fail(f"no answer to {command} within {self.timeout:g} s "
-                             "(--timeout)")
+                             "(timeout=)")
         text = " ".join(str(exc).split()) or type(exc).__name__
         if isinstance(exc, ConnectionRefusedError):
             return self.fail(f"cannot connect ({text[:120]})")

@@ -159,7 +159,7 @@ def write(waveforms: Sequence[Waveform] | Waveform, path: str | Path, *,
     module = writer_for(path)
     check_metadata(path, list(waveforms))
     if path.exists() and not force:
-        raise FormatError(path, "exists already (use --force to replace it)")
+        raise FormatError(path, "exists already (use force=True to replace it)")
     try:
         with atomic_path(path) as tmp:
             module.write(waveforms, tmp)

@@ -62,7 +62,7 @@ def single_record(waveforms: Sequence[Waveform], path: Path, kind: str) -> Wavef
     """
     if len(waveforms) != 1:
         raise FormatError(path, f"a {kind} file holds one waveform, got {len(waveforms)}: "
-                                "choose one with --channel")
+                                "choose one with channels=")
     w = waveforms[0]
     if w.minimum is not None:
         raise FormatError(path, f"peak-detect (min/max) records cannot be stored in {kind}")

@@ -41,7 +41,7 @@ def write_cloud(points: dict[str, np.ndarray], path: str | Path, *, force: bool 
     if suffix not in EXTENSIONS:
         raise FormatError(path, f"a point cloud must end in {', '.join(EXTENSIONS)}")
     if path.exists() and not force:
-        raise FormatError(path, "exists already (use --force to replace it)")
+        raise FormatError(path, "exists already (use force=True to replace it)")
     missing = [c for c in _COLUMNS if c not in points]
     if missing:
         raise RandlidarError(f"points lack the columns {', '.join(missing)}")

@@ -73,9 +73,9 @@ def read(path: Path, dt: float | None = None, **options) -> Capture:
     raw = _map(path)
     meta = _load_sidecar(sidecar(path))
     if dt is not None:
-        meta["dt_s"] = header_dt(path, dt, "--dt: sample interval")
+        meta["dt_s"] = header_dt(path, dt, "dt=")
     if "dt_s" not in meta:
-        raise FormatError(path, "no sample interval: give --dt or keep the .npy.json sidecar")
+        raise FormatError(path, "no sample interval: give dt= or keep the .npy.json sidecar")
     where = sidecar(path) if sidecar(path).exists() else path
     fields = _fields(where, meta, raw)
     try:

@@ -59,7 +59,7 @@ def read(probe, **options) -> Capture:
         try:
             module = probe(tmp)
             if options.get("dt") is not None and module.NAME != "npy":
-                raise FormatError(NAME, f"--dt applies only to .npy files; this "
+                raise FormatError(NAME, f"dt= applies only to .npy files; this "
                                         f"{module.NAME} capture states its own sample interval")
             capture = module.read(tmp, **options)
         except FormatError as exc:  # name standard input, not the temporary file

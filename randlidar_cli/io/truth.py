@@ -51,8 +51,8 @@ def truth_for(capture: str | Path, label: str) -> dict[str, Any]:
     capture = Path(capture)
     truth_file = capture.parent / NAME
     if not truth_file.exists():
-        raise DataError(f"{capture.name}: no truth.json beside it (use --noise FILE or "
-                        "--snr-db with a clean pair)")
+        raise DataError(f"{capture.name}: no truth.json beside it (give noise= or "
+                        "snr= with a clean pair)")
     for entry in read_truth(truth_file).get("captures", []):
         if entry.get("file") == capture.name:
             for trace in entry.get("traces", []):

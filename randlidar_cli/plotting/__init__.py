@@ -100,7 +100,7 @@ def plot_format(path: str | Path) -> str:
 
     suffix = Path(path).suffix.lower()
     if suffix not in PLOT_FORMATS:
-        raise PathError(path, f"--plot writes .png, .pdf or .svg files, not "
+        raise PathError(path, f"plot= writes .png, .pdf or .svg files, not "
                               f"{suffix or 'a name without extension'!r}")
     return PLOT_FORMATS[suffix]
 

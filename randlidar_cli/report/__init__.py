@@ -152,10 +152,10 @@ def write(results_path: str | Path, output: str | Path, fmt: str = "html",
     figures_dir = output.with_name(output.stem + "_files")
     if not force:
         if output.exists():
-            raise ResultsError(f"{output.name}: exists already (use --force to replace it)")
+            raise ResultsError(f"{output.name}: exists already (use force=True to replace it)")
         if fmt == "md" and figures_dir.is_dir() and any(figures_dir.iterdir()):
             raise ResultsError(f"{figures_dir.name}: exists already and is not empty "
-                               "(use --force to replace it)")
+                               "(use force=True to replace it)")
     if output.is_dir():
         raise ResultsError(f"{output.name}: is a directory")
     secs = sections(results_path)

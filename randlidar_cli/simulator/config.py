@@ -129,7 +129,7 @@ def channel_positions(cfg: SceneConfig, count: int) -> np.ndarray:
     """Detector-plane positions (metres, shape ``(count, 2)``) of the first channels."""
     if cfg.positions_m:
         if len(cfg.positions_m) < count:
-            raise SimulationError(f"{count} channels need {count} --position values, "
+            raise SimulationError(f"{count} channels need {count} position= values, "
                                   f"got {len(cfg.positions_m)}")
         return np.asarray(cfg.positions_m[:count], dtype=np.float64)
     w0_detector = cfg.laser.w0_m * cfg.magnification

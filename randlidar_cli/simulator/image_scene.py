@@ -196,9 +196,9 @@ def validate(scene: ImageScene) -> None:
     if scene.target not in TARGETS:
         raise SimulationError(f"unknown target {scene.target!r} (known: {', '.join(TARGETS)})")
     if not scene.spacing_m > 0:
-        raise SimulationError("--spacing must be positive")
+        raise SimulationError("spacing= must be positive")
     if not 0 <= scene.spot < 0.5:
-        raise SimulationError("--spot must be at least 0 and below 0.5 (of the spacing)")
+        raise SimulationError("spot= must be at least 0 and below 0.5 (of the spacing)")
     if scene.channels < 4:
         raise SimulationError("an image needs at least 4 channels")
 
@@ -231,7 +231,7 @@ def run_image_scene(scene: ImageScene, output_dir, *, force: bool = False,
     capture_name = f"{FILE}.{cfg.fmt}"
     for name in (capture_name, "layout.csv", "truth.json"):
         if (out / name).exists() and not force:
-            raise SimulationError(f"{out / name} exists already (use --force to replace it)")
+            raise SimulationError(f"{out / name} exists already (use force=True to replace it)")
     n = scene.channels
     positions = grid_positions(n, scene.spacing_m)
     truth_channels = channel_truth(scene, positions)
@@ -261,7 +261,7 @@ def run_image_scene(scene: ImageScene, output_dir, *, force: bool = False,
     plan = render_plan(laser, traces, det, fs, points)
     if plan.bytes_needed() > available_memory():
         raise SimulationError(f"this scene needs about {plan.bytes_needed() / 1e9:.3g} GB of "
-                              "memory: use fewer --channels or a shorter --duration")
+                              "memory: use fewer channels= or a shorter duration=")
     clean = render(laser, traces, det, fs, points)
     instrument = Instrument(model="randlidar-sim", serial=f"seed{cfg.seed}"[:11],
                             bandwidth_hz=det.scope_bandwidth_hz)

@@ -58,7 +58,7 @@ def run_scene(cfg, output_dir, *, force: bool = False, progress=None) -> dict:
     existing = [n for n in names if (out_dir / n).exists()]
     if existing and not force:
         raise SimulationError(f"{out_dir / existing[0]} exists already "
-                              "(use --force to replace it)")
+                              "(use force=True to replace it)")
     fs, points = cfg.sample_rate_hz, cfg.points
     detection = cfg.effective_detection()
     instrument = Instrument(model="randlidar-sim", serial=f"seed{cfg.seed}"[:11],

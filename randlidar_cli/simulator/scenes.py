@@ -76,14 +76,14 @@ def validate(cfg: SceneConfig) -> None:
     det, las = cfg.detection, cfg.laser
     checks = [
         (cfg.scene in SCENES, f"unknown scene {cfg.scene!r} (known: {', '.join(SCENES)})"),
-        (las.modes >= 1, f"--modes must be at least 1, got {las.modes}"),
-        (las.groups >= 1, f"--groups must be at least 1, got {las.groups}"),
+        (las.modes >= 1, f"modes= must be at least 1, got {las.modes}"),
+        (las.groups >= 1, f"groups= must be at least 1, got {las.groups}"),
         (las.fsr_hz > 0 and las.w0_m > 0 and las.wavelength_m > 0,
-         "--fsr, --w0 and --wavelength must be positive"),
-        (cfg.spread is None or cfg.spread >= 0, "--transverse-spread must not be negative"),
+         "fsr=, w0= and wavelength= must be positive"),
+        (cfg.spread is None or cfg.spread >= 0, "transverse_spread= must not be negative"),
         (las.gain_bandwidth_hz is None or las.gain_bandwidth_hz > 0,
-         "--gain-bandwidth must be positive"),
-        (0 < las.mode_power_ratio <= 1, "--mode-power-ratio must be in (0, 1]"),
+         "gain_bandwidth= must be positive"),
+        (0 < las.mode_power_ratio <= 1, "mode_power_ratio= must be in (0, 1]"),
         (det.snr_definition in SNR_DEFINITIONS,
          f"unknown SNR definition {det.snr_definition!r} "
          f"(known: {', '.join(SNR_DEFINITIONS)})"),
@@ -91,19 +91,19 @@ def validate(cfg: SceneConfig) -> None:
         (cfg.points >= 16, f"{cfg.points} samples is too short a trace (need at least 16)"),
         (all(d >= 0 for d in cfg.distances_m),
          f"target distance must not be negative, got {_q(min(cfg.distances_m, default=0), 'm')}"),
-        (cfg.magnification > 0, "--magnification must be positive"),
-        (cfg.group_index >= 1.0, "--group-index must be at least 1"),
+        (cfg.magnification > 0, "magnification= must be positive"),
+        (cfg.group_index >= 1.0, "group_index= must be at least 1"),
         (cfg.channels is None or 1 <= cfg.channels <= MAX_CHANNELS,
-         f"--channels must be between 1 and {MAX_CHANNELS}, got {cfg.channels}"),
-        (det.bits is None or 1 <= det.bits <= 16, "--bits must be between 1 and 16"),
-        (cfg.scan_step_m > 0 and cfg.scan_extent_m >= 0, "--scan-step must be positive"),
+         f"channels= must be between 1 and {MAX_CHANNELS}, got {cfg.channels}"),
+        (det.bits is None or 1 <= det.bits <= 16, "bits= must be between 1 and 16"),
+        (cfg.scan_step_m > 0 and cfg.scan_extent_m >= 0, "scan_step= must be positive"),
         (cfg.fmt in ("bin", "h5", "npy"), f"unknown format {cfg.fmt!r}"),
         (cfg.echo_overlap is None or 0.0 <= cfg.echo_overlap <= 1.0,
-         f"--echo-overlap must be in [0, 1], got {cfg.echo_overlap}"),
+         f"echo_overlap= must be in [0, 1], got {cfg.echo_overlap}"),
         (cfg.coherent or cfg.echo_overlap in (None, 0.0),
-         "--incoherent is --echo-overlap 0: give one of them"),
+         "incoherent=True is echo_overlap=0: give one of them"),
         (cfg.scene == "mixed" or (cfg.echo_overlap is None and not cfg.echoes_alone),
-         "--echo-overlap and --echoes-alone are options of the mixed scene"),
+         "echo_overlap= and echoes_alone= are options of the mixed scene"),
         (det.noise_band in NOISE_BANDS,
          f"unknown noise band {det.noise_band!r} (known: {', '.join(NOISE_BANDS)})"),
     ]
@@ -114,7 +114,7 @@ def validate(cfg: SceneConfig) -> None:
     if band is not None and cfg.sample_rate_hz < 2 * band:
         raise SimulationError(
             f"sample rate {cfg.sample_rate_hz / 1e9:g} GS/s is below twice the detector "
-            f"bandwidth ({band / 1e9:g} GHz): raise --sample-rate or lower the bandwidth")
+            f"bandwidth ({band / 1e9:g} GHz): raise sample_rate= or lower the bandwidth")
 
 
 def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
@@ -130,8 +130,8 @@ def build(cfg: SceneConfig) -> tuple[Laser, list[Job]]:
     have = available_memory()
     if need > have:
         raise SimulationError(f"this scene needs about {need / 1e9:.3g} GB of memory but "
-                              f"{have / 1e9:.3g} GB is available: shorten --duration, lower "
-                              "--sample-rate or use fewer channels")
+                              f"{have / 1e9:.3g} GB is available: shorten duration=, lower "
+                              "sample_rate= or use fewer channels")
     return laser, jobs
 
 
@@ -263,7 +263,7 @@ def overlap_groups(terms: list[Term], overlap: float) -> list[list[Term]]:
     the field sum, or only the intensities).
     """
     if not 0.0 <= overlap <= 1.0:
-        raise SimulationError(f"--echo-overlap must be in [0, 1], got {overlap:g}")
+        raise SimulationError(f"echo_overlap= must be in [0, 1], got {overlap:g}")
     if overlap == 1.0:
         return [list(terms)]
     if overlap == 0.0:
@@ -303,6 +303,6 @@ def _distances(cfg: SceneConfig, n: int, first: float, last: float) -> tuple[flo
     if len(cfg.distances_m) == 1:
         return cfg.distances_m * n
     if len(cfg.distances_m) != n:
-        raise SimulationError(f"{n} channels need 1 or {n} --distance values, "
+        raise SimulationError(f"{n} channels need 1 or {n} distance= values, "
                               f"got {len(cfg.distances_m)}")
     return cfg.distances_m
