@@ -163,17 +163,45 @@ class Result:
                 columns[key] = detached(values)
 
 
+#: Digests already computed in this process, by file identity (:func:`_identity`): a
+#: watch with ``-o`` hashes each capture to skip those recorded, then its command hashes
+#: it again for the provenance (a 614 MB capture: 0.4-1.3 s each time).
+_DIGESTS: dict[tuple, str] = {}
+_DIGESTS_KEPT = 64
+
+
+def _identity(path: Path) -> tuple | None:
+    """``(device, inode, size, mtime in ns, path)`` of a regular file, or None."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, os.path.abspath(path))
+
+
 def sha256(path: str | Path, block: int = 1 << 22) -> str:
-    """Hex SHA-256 of a file, read in blocks (``-``: of what standard input held)."""
+    """Hex SHA-256 of a file, read in blocks (``-``: of what standard input held).
+
+    A file hashed before in this process and unchanged since (same device, inode, size
+    and modification time to the nanosecond) is not read again.
+    """
     from randlidar_cli.io import stdin
 
     if stdin.is_stdin(path) and stdin.sha256() is not None:
         return stdin.sha256()
+    before = _identity(Path(path))
+    if before is not None and before in _DIGESTS:
+        return _DIGESTS[before]
     digest = hashlib.sha256()
     with Path(path).open("rb") as fh:
         while chunk := fh.read(block):
             digest.update(chunk)
-    return digest.hexdigest()
+    hexdigest = digest.hexdigest()
+    if before is not None and _identity(Path(path)) == before:   # unchanged meanwhile
+        if len(_DIGESTS) >= _DIGESTS_KEPT:
+            del _DIGESTS[next(iter(_DIGESTS))]
+        _DIGESTS[before] = hexdigest
+    return hexdigest
 
 
 def is_results_file(path: str | Path) -> bool:

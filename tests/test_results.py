@@ -274,3 +274,31 @@ def test_concurrent_appends_keep_every_result(tmp_path):
     assert sorted((r.summary["who"], r.summary["n"]) for r in stored) == sorted(
         (f"p{i}", k) for i in range(4) for k in range(3))
     assert sorted(r.sequence for r in stored) == list(range(12))
+
+
+def test_sha256_reads_an_unchanged_file_once(tmp_path, monkeypatch):
+    """A watch with -o hashes each capture for the restart check and its command hashes
+    it for the provenance: the second digest comes from the first; a file written again
+    (new content, same size) is read again, and its digest is hashlib's."""
+    import hashlib
+    import os
+
+    path = tmp_path / "cap.bin"
+    path.write_bytes(b"a" * 100_000)
+    opened = []
+    real_open = Path.open
+
+    def counting_open(self, mode="r", *args, **kwargs):
+        if self == path and "r" in mode:
+            opened.append(1)
+        return real_open(self, mode, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "open", counting_open)
+    first = store.sha256(path)
+    assert store.sha256(path) == first == hashlib.sha256(b"a" * 100_000).hexdigest()
+    assert len(opened) == 1
+    path.write_bytes(b"b" * 100_000)
+    stat = path.stat()
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000))  # a later write
+    assert store.sha256(path) == hashlib.sha256(b"b" * 100_000).hexdigest()
+    assert len(opened) == 2
