@@ -147,7 +147,8 @@ def test_a_file_that_appears_unopened_came_whole(tmp_path):
     tracker.opened(opened)
     assert tracker.due() == [] and tracker.soonest() == pytest.approx(APPEARED_GRACE)
     clock.now += 2 * APPEARED_GRACE
-    assert tracker.due() == [moved] and tracker.soonest() is not None  # the empty one
+    # the empty one waits, and wakes nobody early (no busy loop of the watch)
+    assert tracker.due() == [moved] and tracker.soonest() is None
     clock.now += 30
     assert tracker.due() == []          # opened: waits for its close or for settle
     tracker.closed(opened)

@@ -204,7 +204,9 @@ class Tracker:
 
     def soonest(self) -> float | None:
         """Seconds until a file that appeared unopened may be complete (``None``: no
-        such file), for a watcher to look again then rather than a poll interval later."""
-        times = [entry.appeared + APPEARED_GRACE - self.clock()
-                 for entry in self.pending.values() if entry.appeared is not None]
-        return max(0.0, min(times)) if times else None
+        such file still in its grace), for a watcher to look again then rather than a
+        poll interval later (a file past its grace, e.g. an empty one, wakes nobody)."""
+        now = self.clock()
+        times = [entry.appeared + APPEARED_GRACE - now for entry in self.pending.values()
+                 if entry.appeared is not None and entry.appeared + APPEARED_GRACE > now]
+        return min(times) if times else None
