@@ -171,7 +171,7 @@ _DIGESTS_KEPT = 64
 
 
 def _identity(path: Path) -> tuple | None:
-    """``(device, inode, size, mtime in ns, path)`` of a regular file, or None."""
+    """``(device, inode, size, mtime in ns, absolute path)`` of a file, or None."""
     try:
         st = os.stat(path)
     except OSError:
